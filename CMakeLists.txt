@@ -1,0 +1,32 @@
+cmake_minimum_required(VERSION 3.25)
+project(lfslam VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(LFSLAM_BUILD_TESTS "Build the tests" ON)
+set(LFSLAM_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined or thread")
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+if(LFSLAM_SANITIZE)
+  add_compile_options(-fsanitize=${LFSLAM_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${LFSLAM_SANITIZE})
+endif()
+
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+
+# Where the shared light-field data lives (read-only, beside the checkout).
+set(LFSLAM_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH "The project's shared/ folder")
+
+add_subdirectory(pipeline)
+if(LFSLAM_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(test)
+endif()

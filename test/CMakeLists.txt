@@ -1,0 +1,16 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# lfslam_test(NAME LIBS...): one GoogleTest program NAME.cpp linked with LIBS, registered with CTest.
+function(lfslam_test name)
+  add_executable(${name} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE GTest::gtest_main ${ARGN})
+  target_compile_definitions(${name} PRIVATE
+    LFSLAM_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    LFSLAM_SHARED_DIR="${LFSLAM_SHARED_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES LABELS unit)
+endfunction()
+
+lfslam_test(test_config_reader lfslam_core)
+lfslam_test(test_calibration lfslam_core)
+
