@@ -26,6 +26,8 @@ find_package(yaml-cpp REQUIRED)
 set(LFSLAM_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH "The project's shared/ folder")
 
 add_subdirectory(pipeline)
+add_subdirectory(drivers)
+add_subdirectory(tools)
 if(LFSLAM_BUILD_TESTS)
   enable_testing()
   add_subdirectory(test)

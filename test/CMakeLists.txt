@@ -14,3 +14,4 @@ endfunction()
 lfslam_test(test_config_reader lfslam_core)
 lfslam_test(test_calibration lfslam_core)
 
+lfslam_test(test_simulator lfslam_sim)

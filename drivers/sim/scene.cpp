@@ -1,0 +1,364 @@
+#include "drivers/sim/scene.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <limits>
+#include <stdexcept>
+
+#include <sys/mman.h>
+
+#include <Eigen/Geometry>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "drivers/sim/random.h"
+
+namespace lfslam::sim {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+struct FurnitureKind {
+  double w_lo, w_hi, d_lo, d_hi, h_lo, h_hi;  // size ranges, m
+  bool against_wall;
+};
+
+// Cabinet, shelf, table, crate, pillar.
+constexpr std::array<FurnitureKind, 5> kKinds{{{0.5, 1.2, 0.4, 0.6, 0.8, 2.0, true},
+                                               {0.8, 1.6, 0.3, 0.4, 1.5, 2.2, true},
+                                               {0.8, 1.6, 0.6, 1.0, 0.72, 0.78, false},
+                                               {0.3, 0.7, 0.3, 0.7, 0.3, 0.8, false},
+                                               {0.3, 0.5, 0.3, 0.5, -1, -1, false}}};
+
+// Separating-axis test of two boxes' floor footprints.
+bool footprintsOverlap(const Box& a, const Box& b, double gap) {
+  auto axes = [](const Box& x) {
+    return std::array<Eigen::Vector2d, 2>{Eigen::Vector2d(std::cos(x.yaw), std::sin(x.yaw)),
+                                          Eigen::Vector2d(-std::sin(x.yaw), std::cos(x.yaw))};
+  };
+  const auto aa = axes(a), ba = axes(b);
+  const Eigen::Vector2d d = (b.centre - a.centre).head<2>();
+  for (const auto& axis : {aa[0], aa[1], ba[0], ba[1]}) {
+    const double ra =
+        a.half.x() * std::abs(aa[0].dot(axis)) + a.half.y() * std::abs(aa[1].dot(axis));
+    const double rb =
+        b.half.x() * std::abs(ba[0].dot(axis)) + b.half.y() * std::abs(ba[1].dot(axis));
+    if (std::abs(d.dot(axis)) > ra + rb + gap) return false;
+  }
+  return true;
+}
+
+std::vector<cv::Mat> loadImages(const std::string& dir) {
+  std::vector<cv::Mat> images;
+  if (dir.empty()) return images;
+  std::vector<std::filesystem::path> files;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string ext = e.path().extension().string();
+    if (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".PNG" || ext == ".JPG")
+      files.push_back(e.path());
+  }
+  if (ec)
+    throw std::invalid_argument("room.texture_dir: cannot read folder " + dir + ": " +
+                                ec.message());
+  std::sort(files.begin(), files.end());
+  for (const auto& f : files) {
+    cv::Mat img = cv::imread(f.string(), cv::IMREAD_COLOR);
+    if (img.empty())
+      throw std::invalid_argument("room.texture_dir: cannot decode image " + f.string());
+    images.push_back(img);
+  }
+  if (images.empty())
+    throw std::invalid_argument("room.texture_dir: no PNG or JPEG images in " + dir);
+  return images;
+}
+
+}  // namespace
+
+std::array<Eigen::Vector3d, 8> Box::corners() const {
+  std::array<Eigen::Vector3d, 8> out;
+  for (int i = 0; i < 8; ++i) {
+    const Eigen::Vector3d s((i & 1) ? 1 : -1, (i & 2) ? 1 : -1, (i & 4) ? 1 : -1);
+    out[static_cast<size_t>(i)] = centre + R_world_box * s.cwiseProduct(half);
+  }
+  return out;
+}
+
+StaticScene::StaticScene(const RoomOptions& options, uint64_t seed,
+                         const std::vector<cv::Point2d>& keep_clear)
+    : options_(options), user_images_(loadImages(options.texture_dir)) {
+  const double W = options.width, D = options.depth, H = options.height;
+  Rng rng(hash64(seed, 0x5ce7e));
+
+  // Lights in a 3 x 2 grid under the ceiling, a little jittered.
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 2; ++j)
+      lights_.emplace_back(W * (i + 0.5) / 3 + rng.uniform(-0.5, 0.5),
+                           D * (j + 0.5) / 2 + rng.uniform(-0.5, 0.5), H - 0.15);
+
+  // Furniture, by rejection sampling: inside the room, off the robot's path, not overlapping.
+  for (int n = 0; n < options.furniture; ++n) {
+    for (int attempt = 0; attempt < 200; ++attempt) {
+      const FurnitureKind& k = kKinds[static_cast<size_t>(rng.integer(0, 4))];
+      Box b;
+      const double w = rng.uniform(k.w_lo, k.w_hi), d = rng.uniform(k.d_lo, k.d_hi);
+      const double h = k.h_lo < 0 ? H : rng.uniform(k.h_lo, k.h_hi);
+      b.half = Eigen::Vector3d(w / 2, d / 2, h / 2);
+      if (k.against_wall) {
+        const int wall = rng.integer(0, 3);
+        const double along = rng.uniform(0, 1);
+        const double off = d / 2 + 0.02;
+        switch (wall) {
+          case 0:
+            b.centre = {along * W, off, 0};
+            b.yaw = 0;
+            break;
+          case 1:
+            b.centre = {along * W, D - off, 0};
+            b.yaw = CV_PI;
+            break;
+          case 2:
+            b.centre = {off, along * D, 0};
+            b.yaw = -CV_PI / 2;
+            break;
+          default:
+            b.centre = {W - off, along * D, 0};
+            b.yaw = CV_PI / 2;
+            break;
+        }
+      } else {
+        b.centre = {rng.uniform(0, W), rng.uniform(0, D), 0};
+        b.yaw = rng.uniform(0, CV_PI);
+      }
+      b.centre.z() = h / 2;
+      b.R_world_box = Eigen::AngleAxisd(b.yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      bool ok = true;
+      for (const auto& c : b.corners()) {
+        if (c.x() < 0.01 || c.x() > W - 0.01 || c.y() < 0.01 || c.y() > D - 0.01) ok = false;
+      }
+      const double radius = std::hypot(b.half.x(), b.half.y());
+      for (const auto& p : keep_clear) {
+        if (std::hypot(p.x - b.centre.x(), p.y - b.centre.y()) < radius + 1.0) ok = false;
+      }
+      for (const Box& other : boxes_) ok = ok && !footprintsOverlap(b, other, 0.05);
+      if (!ok) continue;
+      boxes_.push_back(b);
+      break;
+    }
+  }
+
+  // Textures: room faces, then box faces. Normals point to the side that is seen.
+  const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(),
+                        Z = Eigen::Vector3d::UnitZ();
+  uint64_t tex_seed = hash64(seed, 0x7e87);
+  auto next_seed = [&] { return tex_seed = mix64(tex_seed); };
+  // Face coordinates (s, t) are the two axes other than the face's own, in axis order.
+  room_face_texture_[0] = static_cast<int>(textures_.size());
+  addTexture(TextureStyle::kWall, D, H, next_seed(), {0, 0, 0}, Y, Z, X);
+  room_face_texture_[1] = static_cast<int>(textures_.size());
+  addTexture(TextureStyle::kWall, D, H, next_seed(), {W, 0, 0}, Y, Z, -X);
+  room_face_texture_[2] = static_cast<int>(textures_.size());
+  addTexture(TextureStyle::kWall, W, H, next_seed(), {0, 0, 0}, X, Z, Y);
+  room_face_texture_[3] = static_cast<int>(textures_.size());
+  addTexture(TextureStyle::kWall, W, H, next_seed(), {0, D, 0}, X, Z, -Y);
+  room_face_texture_[4] = static_cast<int>(textures_.size());
+  addTexture(TextureStyle::kFloor, W, D, next_seed(), {0, 0, 0}, X, Y, Z);
+  room_face_texture_[5] = static_cast<int>(textures_.size());
+  addTexture(TextureStyle::kCeiling, W, D, next_seed(), {0, 0, H}, X, Y, -Z);
+  for (Box& b : boxes_) {
+    for (int f = 0; f < 6; ++f) {
+      const int axis = f / 2;
+      const double sign = (f & 1) ? 1.0 : -1.0;
+      const int sa = axis == 0 ? 1 : 0, ta = axis == 2 ? 1 : 2;
+      Eigen::Vector3d local_origin = -b.half;
+      local_origin[axis] = sign * b.half[axis];
+      const Eigen::Vector3d origin = b.centre + b.R_world_box * local_origin;
+      const Eigen::Vector3d axis_s = b.R_world_box.col(sa), axis_t = b.R_world_box.col(ta);
+      const Eigen::Vector3d normal = sign * b.R_world_box.col(axis);
+      b.face_texture[static_cast<size_t>(f)] = static_cast<int>(textures_.size());
+      addTexture(TextureStyle::kFurniture, 2 * b.half[sa], 2 * b.half[ta], next_seed(), origin,
+                 axis_s, axis_t, normal);
+    }
+  }
+  packTextures();
+}
+
+// Texture fetches jump between rows kilobytes apart, so with 4 KiB pages nearly every fetch
+// misses the TLB, which under a hypervisor's nested paging costs hundreds of cycles. Packing
+// all textures into one arena backed by transparent huge pages (where the kernel allows)
+// makes rendering about twice as fast; the pixels are the same either way.
+void StaticScene::packTextures() {
+  constexpr size_t kHuge = size_t{2} << 20;
+  size_t total = 0;
+  for (const Texture& t : textures_)
+    for (const cv::Mat& m : t.levels) total += (m.total() * m.elemSize() + 63) / 64 * 64;
+  total = (total + kHuge - 1) / kHuge * kHuge;
+  void* arena = std::aligned_alloc(kHuge, total);
+  if (!arena) throw std::bad_alloc();
+#ifdef MADV_HUGEPAGE
+  madvise(arena, total, MADV_HUGEPAGE);  // advice only: without huge pages it still works
+#endif
+  texture_arena_ =
+      std::unique_ptr<uint8_t, void (*)(void*)>(static_cast<uint8_t*>(arena), std::free);
+  uint8_t* next = texture_arena_.get();
+  for (Texture& t : textures_) {
+    for (cv::Mat& m : t.levels) {
+      cv::Mat packed(m.rows, m.cols, m.type(), next);
+      m.copyTo(packed);
+      m = packed;
+      next += (m.total() * m.elemSize() + 63) / 64 * 64;
+    }
+  }
+}
+
+void StaticScene::addTexture(TextureStyle style, double len_s, double len_t, uint64_t seed,
+                             const Eigen::Vector3d& origin, const Eigen::Vector3d& axis_s,
+                             const Eigen::Vector3d& axis_t, const Eigen::Vector3d& normal) {
+  const double texel = options_.texel;
+  const cv::Size size(std::max(2, static_cast<int>(std::ceil(len_s / texel))),
+                      std::max(2, static_cast<int>(std::ceil(len_t / texel))));
+  cv::Mat albedo;
+  if (user_images_.empty()) {
+    albedo = proceduralTexture(size, texel, style, seed);
+  } else {
+    cv::resize(user_images_[textures_.size() % user_images_.size()], albedo, size, 0, 0,
+               cv::INTER_LINEAR);
+  }
+  // Bake Lambertian lighting from the point lights on a coarse grid: it varies slowly, and a
+  // baked, view-independent shading keeps every view photometrically consistent.
+  const double cell = 0.05;
+  const int gw = static_cast<int>(std::ceil(len_s / cell)) + 2;
+  const int gh = static_cast<int>(std::ceil(len_t / cell)) + 2;
+  cv::Mat shade(gh, gw, CV_32F);
+  for (int j = 0; j < gh; ++j) {
+    for (int i = 0; i < gw; ++i) {
+      const Eigen::Vector3d p = origin + axis_s * (i * cell) + axis_t * (j * cell);
+      double light = 0;
+      for (const auto& l : lights_) {
+        const Eigen::Vector3d v = l - p;
+        const double r = v.norm();
+        light += std::max(0.0, normal.dot(v) / r) / (1.0 + (r / 3.5) * (r / 3.5));
+      }
+      shade.at<float>(j, i) = static_cast<float>(options_.ambient + (1 - options_.ambient) *
+                                                                        std::min(1.3, 0.9 * light));
+    }
+  }
+  cv::Mat shade_full;
+  cv::resize(shade, shade_full,
+             cv::Size(static_cast<int>(gw * cell / texel), static_cast<int>(gh * cell / texel)), 0,
+             0, cv::INTER_LINEAR);
+  shade_full = shade_full(cv::Rect(0, 0, size.width, size.height));
+  cv::Mat lit(size, CV_8UC3);
+  for (int y = 0; y < size.height; ++y) {
+    const auto* a = albedo.ptr<cv::Vec3b>(y);
+    const float* s = shade_full.ptr<float>(y);
+    auto* o = lit.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < size.width; ++x)
+      for (int c = 0; c < 3; ++c) o[x][c] = cv::saturate_cast<uchar>(a[x][c] * s[x]);
+  }
+  textures_.push_back(makeTexture(lit, texel));
+}
+
+cv::Vec3f StaticScene::sample(int texture, double s, double t, double footprint_m) const {
+  const Texture& tex = textures_[static_cast<size_t>(texture)];
+  int level = 0;
+  const double ratio = footprint_m / tex.texel;
+  if (ratio >= 2.0) level = std::min(static_cast<int>(tex.levels.size()) - 1, std::ilogb(ratio));
+  const cv::Mat& img = tex.levels[static_cast<size_t>(level)];
+  const cv::Vec2d& ts = tex.level_texel[static_cast<size_t>(level)];
+  const double u = std::clamp(s / ts[0] - 0.5, 0.0, img.cols - 1.001);
+  const double v = std::clamp(t / ts[1] - 0.5, 0.0, img.rows - 1.001);
+  const int x0 = static_cast<int>(u), y0 = static_cast<int>(v);
+  const float fx = static_cast<float>(u - x0), fy = static_cast<float>(v - y0);
+  const auto* r0 = img.ptr<cv::Vec3b>(y0) + x0;
+  const auto* r1 = img.ptr<cv::Vec3b>(y0 + 1) + x0;
+  cv::Vec3f out;
+  for (int c = 0; c < 3; ++c) {
+    const float top = r0[0][c] + fx * (r0[1][c] - r0[0][c]);
+    const float bottom = r1[0][c] + fx * (r1[1][c] - r1[0][c]);
+    out[c] = top + fy * (bottom - top);
+  }
+  return out;
+}
+
+StaticHit StaticScene::trace(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double d_sq,
+                             double inv_focal, const int* boxes, int box_count) const {
+  const double max[3] = {options_.width, options_.depth, options_.height};
+  // The room: the camera is inside, so the ray leaves through the nearest of three faces.
+  double t_best = kInf;
+  int axis = 0;
+  bool positive = true;
+  for (int i = 0; i < 3; ++i) {
+    if (d[i] > 1e-15 || d[i] < -1e-15) {
+      const double ti = ((d[i] > 0 ? max[i] : 0.0) - o[i]) / d[i];
+      if (ti < t_best) {
+        t_best = ti;
+        axis = i;
+        positive = d[i] > 0;
+      }
+    }
+  }
+  int box_hit = -1;
+  Eigen::Vector3d local_o, local_d;
+  for (int i = 0; i < box_count; ++i) {
+    const int b = boxes[i];
+    const Box& box = boxes_[static_cast<size_t>(b)];
+    const Eigen::Vector3d lo = box.R_world_box.transpose() * (o - box.centre);
+    const Eigen::Vector3d ld = box.R_world_box.transpose() * d;
+    double t_near = -kInf, t_far = kInf;
+    int near_axis = 0;
+    for (int i = 0; i < 3; ++i) {
+      const double inv = 1.0 / ld[i];
+      double t1 = (-box.half[i] - lo[i]) * inv, t2 = (box.half[i] - lo[i]) * inv;
+      if (t1 > t2) std::swap(t1, t2);
+      if (t1 > t_near) {
+        t_near = t1;
+        near_axis = i;
+      }
+      t_far = std::min(t_far, t2);
+    }
+    if (t_near <= t_far && t_near > 1e-9 && t_near < t_best) {
+      t_best = t_near;
+      box_hit = b;
+      axis = near_axis;
+      local_o = lo;
+      local_d = ld;
+    }
+  }
+
+  StaticHit hit;
+  hit.t = t_best;
+  const int sa = axis == 0 ? 1 : 0, ta = axis == 2 ? 1 : 2;
+  if (box_hit < 0) {
+    const Eigen::Vector3d p = o + t_best * d;
+    const double cos_d = std::max(std::abs(d[axis]), std::sqrt(d_sq) / 3);
+    const double footprint = t_best * d_sq * inv_focal / cos_d;
+    hit.colour = sample(room_face_texture_[2 * axis + (positive ? 1 : 0)], p[sa], p[ta], footprint);
+  } else {
+    const Box& box = boxes_[static_cast<size_t>(box_hit)];
+    const Eigen::Vector3d p = local_o + t_best * local_d + box.half;
+    // The ray enters through the face whose normal opposes it.
+    const int face = 2 * axis + (local_d[axis] < 0 ? 1 : 0);
+    const double cos_d = std::max(std::abs(local_d[axis]), std::sqrt(d_sq) / 3);
+    const double footprint = t_best * d_sq * inv_focal / cos_d;
+    hit.colour = sample(box.face_texture[static_cast<size_t>(face)], p[sa], p[ta], footprint);
+  }
+  return hit;
+}
+
+bool StaticScene::isFree(const cv::Point2d& p, double margin) const {
+  if (p.x < margin || p.y < margin || p.x > options_.width - margin ||
+      p.y > options_.depth - margin)
+    return false;
+  for (const Box& b : boxes_) {
+    const Eigen::Vector3d l =
+        b.R_world_box.transpose() * (Eigen::Vector3d(p.x, p.y, b.centre.z()) - b.centre);
+    if (std::abs(l.x()) < b.half.x() + margin && std::abs(l.y()) < b.half.y() + margin)
+      return false;
+  }
+  return true;
+}
+
+}  // namespace lfslam::sim

@@ -1,0 +1,70 @@
+// The static scene: a textured room with furniture, traced one ray at a time.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "drivers/sim/sim_options.h"
+#include "drivers/sim/texture.h"
+
+namespace lfslam::sim {
+
+/// A box standing on the floor, rotated about the vertical axis.
+struct Box {
+  Eigen::Vector3d centre;             ///< World position of its centre, m.
+  Eigen::Vector3d half;               ///< Half extents along its own axes, m.
+  double yaw = 0;                     ///< Rotation about world z, rad.
+  Eigen::Matrix3d R_world_box;        ///< From yaw.
+  std::array<int, 6> face_texture{};  ///< Texture of faces -x, +x, -y, +y, -z, +z.
+  /// The 8 corners in world coordinates.
+  std::array<Eigen::Vector3d, 8> corners() const;
+};
+
+/// Where a ray meets the static scene.
+struct StaticHit {
+  double t = 0;      ///< Ray parameter: the hit is origin + t * direction.
+  cv::Vec3f colour;  ///< Lit albedo (BGR, 0..255), before the sensor.
+};
+
+class StaticScene {
+ public:
+  /// Builds the room, places furniture away from `keep_clear` (points on the robot's path),
+  /// and bakes the lighting into the textures.
+  StaticScene(const RoomOptions& options, uint64_t seed,
+              const std::vector<cv::Point2d>& keep_clear);
+
+  /// Traces a ray from a point inside the room. `direction` need not be unit length;
+  /// `direction_sq` is its squared length and `inv_focal` the pixel's angular size (rad), which
+  /// give the pixel's footprint on the surface to pick the texture's mip level. Only the boxes
+  /// listed in `boxes` (indices, `box_count` of them) are tested: the caller culls the rest.
+  StaticHit trace(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
+                  double direction_sq, double inv_focal, const int* boxes, int box_count) const;
+
+  const std::vector<Box>& boxes() const { return boxes_; }
+  const RoomOptions& options() const { return options_; }
+  /// True when a floor point is inside the room and outside all furniture by `margin`.
+  bool isFree(const cv::Point2d& p, double margin) const;
+
+ private:
+  cv::Vec3f sample(int texture, double s, double t, double footprint_m) const;
+  void addTexture(TextureStyle style, double len_s, double len_t, uint64_t seed,
+                  const Eigen::Vector3d& origin, const Eigen::Vector3d& axis_s,
+                  const Eigen::Vector3d& axis_t, const Eigen::Vector3d& normal);
+
+  void packTextures();
+
+  RoomOptions options_;
+  std::vector<Texture> textures_;
+  std::unique_ptr<uint8_t, void (*)(void*)> texture_arena_{nullptr, nullptr};
+  std::vector<Box> boxes_;
+  std::vector<Eigen::Vector3d> lights_;
+  std::vector<cv::Mat> user_images_;
+  int room_face_texture_[6] = {};  // -x, +x, -y, +y, floor, ceiling
+};
+
+}  // namespace lfslam::sim

@@ -1,0 +1,359 @@
+#include "drivers/sim/simulator.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include <opencv2/core/utility.hpp>
+
+#include "drivers/sim/random.h"
+
+namespace lfslam::sim {
+namespace {
+
+constexpr int kTile = 16;  // pixels per side of a culling tile
+constexpr double kDeg = CV_PI / 180.0;
+
+// Normalised image-plane bounds of a set of world points seen from a camera, or nothing if any
+// point is too close to (or behind) the camera plane, where bounds are meaningless.
+struct Bounds {
+  bool always = false;
+  double x0 = 0, x1 = 0, y0 = 0, y1 = 0;
+};
+
+template <typename Points>
+Bounds boundsOf(const Points& points, const Eigen::Isometry3d& T_cam_world) {
+  Bounds b;
+  b.x0 = b.y0 = 1e300;
+  b.x1 = b.y1 = -1e300;
+  int behind = 0;
+  for (const Eigen::Vector3d& p : points) {
+    const Eigen::Vector3d c = T_cam_world * p;
+    if (c.z() < 0.05) {
+      ++behind;
+      continue;
+    }
+    b.x0 = std::min(b.x0, c.x() / c.z());
+    b.x1 = std::max(b.x1, c.x() / c.z());
+    b.y0 = std::min(b.y0, c.y() / c.z());
+    b.y1 = std::max(b.y1, c.y() / c.z());
+  }
+  // Wholly behind the camera: nothing to test (the empty bounds overlap no tile). Partly
+  // behind: its projection is unbounded, so test it everywhere.
+  if (behind > 0 && behind < static_cast<int>(points.size())) b.always = true;
+  return b;
+}
+
+bool overlaps(const Bounds& b, const cv::Vec4d& tile) {
+  return b.always || !(b.x1 < tile[0] || b.x0 > tile[1] || b.y1 < tile[2] || b.y0 > tile[3]);
+}
+
+std::array<Eigen::Vector3d, 8> bodyBoxCorners(const Body& body) {
+  std::array<Eigen::Vector3d, 8> out;
+  for (int i = 0; i < 8; ++i) {
+    out[static_cast<size_t>(i)] =
+        body.centre + Eigen::Vector3d((i & 1) ? body.radius : -body.radius,
+                                      (i & 2) ? body.radius : -body.radius,
+                                      (i & 4) ? body.height + 0.05 : 0.0);
+  }
+  return out;
+}
+
+}  // namespace
+
+Simulator::Simulator(SimulatorOptions options)
+    : options_((validate(options), std::move(options))),
+      trajectory_(options_.path.waypoints, options_.path.closed),
+      scene_(options_.room, options_.seed, trajectory_.sample(0.25)) {
+  const auto& a = options_.array;
+  reference_ = a.reference >= 0 ? a.reference : (a.cameras - 1) / 2;
+  if (options_.path.snapshots > 0) {
+    snapshot_count_ = options_.path.snapshots;
+  } else {
+    snapshot_count_ =
+        static_cast<int>(trajectory_.length() / options_.path.speed * options_.path.rate_hz) + 1;
+  }
+  buildArray();
+  buildPeople();
+}
+
+void Simulator::buildArray() {
+  const auto& a = options_.array;
+  Rng rng(hash64(options_.seed, 0xa77a));
+  std::vector<CameraModel> models;
+  std::vector<Eigen::Isometry3d> T_cam_cam0;
+  for (int k = 0; k < a.cameras; ++k) {
+    CameraModel m;
+    m.label = "cam" + std::to_string(k);
+    m.resolution = cv::Size(a.width, a.height);
+    const double j = a.intrinsics_jitter;
+    m.fx = a.fx * (1 + rng.uniform(-j, j));
+    m.fy = a.fy * (1 + rng.uniform(-j, j));
+    m.cx = (a.cx >= 0 ? a.cx : (a.width - 1) / 2.0) + a.width * rng.uniform(-j, j);
+    m.cy = (a.cy >= 0 ? a.cy : (a.height - 1) / 2.0) + a.height * rng.uniform(-j, j);
+    m.distortion_model = DistortionModel::kRadTan;
+    m.distortion = cv::Vec4d(a.distortion[0], a.distortion[1], a.distortion[2], a.distortion[3]);
+    m.rostopic = "/" + m.label + "/image_raw";
+    for (int o = 0; o < a.cameras; ++o)
+      if (o != k) m.overlaps.push_back(o);
+    models.push_back(m);
+
+    const double r = a.rotation_jitter_deg * kDeg, p = a.position_jitter;
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = (Eigen::AngleAxisd(rng.uniform(-r, r), Eigen::Vector3d::UnitX()) *
+                  Eigen::AngleAxisd(rng.uniform(-r, r), Eigen::Vector3d::UnitY()) *
+                  Eigen::AngleAxisd(rng.uniform(-r, r), Eigen::Vector3d::UnitZ()))
+                     .toRotationMatrix();
+    T.translation() = Eigen::Vector3d((k - (a.cameras - 1) / 2.0) * a.baseline + rng.uniform(-p, p),
+                                      rng.uniform(-p, p), rng.uniform(-p, p));
+    T_rig_cam_.push_back(T);
+    gain_.push_back(1 + rng.uniform(-a.exposure_spread, a.exposure_spread));
+  }
+  for (int k = 0; k < a.cameras; ++k) {
+    T_cam_cam0.push_back(T_rig_cam_[static_cast<size_t>(k)].inverse() * T_rig_cam_[0]);
+  }
+  calibration_ = Calibration(models, T_cam_cam0);
+
+  // Per-pixel rays and per-tile bounds of the rays, for culling.
+  for (int k = 0; k < a.cameras; ++k) {
+    cv::Mat rays = calibration_.camera(k).normalizedRayMap();
+    const int tw = (a.width + kTile - 1) / kTile, th = (a.height + kTile - 1) / kTile;
+    cv::Mat bounds(th, tw, CV_64FC4);
+    for (int ty = 0; ty < th; ++ty) {
+      for (int tx = 0; tx < tw; ++tx) {
+        cv::Vec4d b(1e300, -1e300, 1e300, -1e300);
+        for (int y = ty * kTile; y < std::min(a.height, (ty + 1) * kTile); ++y) {
+          for (int x = tx * kTile; x < std::min(a.width, (tx + 1) * kTile); ++x) {
+            const cv::Vec2d r = rays.at<cv::Vec2d>(y, x);
+            b[0] = std::min(b[0], r[0]);
+            b[1] = std::max(b[1], r[0]);
+            b[2] = std::min(b[2], r[1]);
+            b[3] = std::max(b[3], r[1]);
+          }
+        }
+        bounds.at<cv::Vec4d>(ty, tx) = b;
+      }
+    }
+    rays_.push_back(rays);
+    tile_bounds_.push_back(bounds);
+  }
+}
+
+void Simulator::buildPeople() {
+  const double speed = options_.path.speed;
+  auto robot = [&](double t) { return trajectory_.at(speed * std::max(0.0, t)); };
+  auto forward = [](const FloorPose& p) {
+    return cv::Point2d(std::cos(p.heading), std::sin(p.heading));
+  };
+  auto right = [](const FloorPose& p) {
+    return cv::Point2d(std::sin(p.heading), -std::cos(p.heading));
+  };
+
+  Rng rng(hash64(options_.seed, 0x9e091e));
+  for (size_t i = 0; i < options_.people.size(); ++i) {
+    const PersonScript& s = options_.people[i];
+    TimedPath path;
+    auto add = [&](cv::Point2d p, double t) { path.points.emplace_back(p.x, p.y, t); };
+    const FloorPose at = robot(s.time);
+    const double walk_out = 0.45 * s.distance + 1.0;  // far enough to be out of the view
+    if (s.kind == "cross") {
+      const cv::Point2d c = at.position + s.distance * forward(at);
+      const cv::Point2d across = s.side * right(at);
+      const double walk = walk_out / s.speed;
+      add(c - walk_out * across, s.time - walk);
+      add(c, s.time);
+      if (s.pause > 0) add(c, s.time + s.pause);
+      add(c + walk_out * across, s.time + s.pause + walk);
+    } else if (s.kind == "stand") {
+      const cv::Point2d p = at.position + s.distance * forward(at) + s.lateral * right(at);
+      const cv::Point2d out = (s.lateral < 0 ? -1.0 : 1.0) * right(at) * walk_out;
+      const double walk = walk_out / s.speed;
+      if (s.time > 0) add(p + out, s.time - walk);
+      add(p, s.time);
+      add(p, s.time + s.duration);
+      add(p + out, s.time + s.duration + walk);
+    } else if (s.kind == "lead") {
+      // Walks ahead of the robot along its path, stepping in from and out to the side.
+      auto ahead = [&](double t) {
+        const FloorPose r = robot(t);
+        const FloorPose p = trajectory_.at(speed * std::max(0.0, t) + s.distance);
+        return cv::Point2d(p.position + s.lateral * right(r));
+      };
+      const cv::Point2d side_step = (s.lateral < 0 ? -1.0 : 1.0) * right(at) * walk_out;
+      const double walk = walk_out / s.speed;
+      if (s.time > 0) add(ahead(s.time) + side_step, s.time - walk);
+      for (double t = s.time; t < s.time + s.duration; t += 0.25) add(ahead(t), t);
+      const double t1 = s.time + s.duration;
+      add(ahead(t1), t1);
+      add(ahead(t1) + side_step, t1 + walk);
+    } else if (s.kind == "path") {
+      for (const auto& w : s.waypoints) path.points.push_back(w);
+    } else {
+      throw std::invalid_argument("people[" + std::to_string(i) + "].kind: unknown '" + s.kind +
+                                  "'");
+    }
+    const double height = s.height * (1 + rng.uniform(-0.04, 0.04));
+    people_.emplace_back(std::move(path), height, hash64(options_.seed, 0x9e, i));
+  }
+}
+
+int64_t Simulator::timestampNs(int index) const {
+  return options_.path.start_time_ns +
+         static_cast<int64_t>(std::llround(index * 1e9 / options_.path.rate_hz));
+}
+
+double Simulator::timeSeconds(int index) const { return index / options_.path.rate_hz; }
+
+Eigen::Isometry3d Simulator::cameraPose(int index, int camera) const {
+  const double t = timeSeconds(index);
+  const FloorPose floor = trajectory_.at(options_.path.speed * t);
+  const double sway = options_.path.sway_deg * kDeg;
+  const double pitch = sway * std::sin(2 * CV_PI * 0.37 * t + 0.4);
+  const double roll = 0.6 * sway * std::sin(2 * CV_PI * 0.53 * t + 1.1);
+  return rigPose(floor, options_.array.mount_height, pitch, roll) *
+         T_rig_cam_[static_cast<size_t>(camera)];
+}
+
+std::vector<Body> Simulator::bodies(int index) const {
+  std::vector<Body> out;
+  const double t = timeSeconds(index);
+  for (const Person& p : people_) {
+    if (auto b = p.bodyAt(t)) out.push_back(std::move(*b));
+  }
+  return out;
+}
+
+ViewRender Simulator::renderWith(int index, int camera, const std::vector<Body>& bodies,
+                                 bool colour, bool want_static_image) const {
+  const CameraModel& model = calibration_.camera(camera);
+  const int W = model.resolution.width, H = model.resolution.height;
+  const Eigen::Isometry3d T_world_cam = cameraPose(index, camera);
+  const Eigen::Isometry3d T_cam_world = T_world_cam.inverse();
+  const Eigen::Matrix3d R = T_world_cam.linear();
+  const Eigen::Vector3d origin = T_world_cam.translation();
+  const double inv_focal = 2.0 / (model.fx + model.fy);
+  const float gain = static_cast<float>(gain_[static_cast<size_t>(camera)]);
+  const float sigma = static_cast<float>(options_.array.noise_sigma);
+  const uint64_t noise_seed =
+      hash64(options_.seed, 0x401fe, static_cast<uint64_t>(index), static_cast<uint64_t>(camera));
+
+  std::vector<Bounds> box_bounds;
+  for (const Box& b : scene_.boxes()) box_bounds.push_back(boundsOf(b.corners(), T_cam_world));
+  std::vector<Bounds> body_bounds;
+  for (const Body& b : bodies) body_bounds.push_back(boundsOf(bodyBoxCorners(b), T_cam_world));
+
+  ViewRender out;
+  out.depth.create(H, W, CV_32F);
+  out.mask.create(H, W, CV_8U);
+  out.static_depth.create(H, W, CV_32F);
+  if (colour) out.image.create(H, W, CV_8UC3);
+  if (want_static_image) out.static_image.create(H, W, CV_8UC3);
+
+  const cv::Mat& rays = rays_[static_cast<size_t>(camera)];
+  const cv::Mat& tiles = tile_bounds_[static_cast<size_t>(camera)];
+  cv::parallel_for_(cv::Range(0, tiles.rows), [&](const cv::Range& range) {
+    std::vector<int> boxes, people;
+    for (int ty = range.start; ty < range.end; ++ty) {
+      for (int tx = 0; tx < tiles.cols; ++tx) {
+        const cv::Vec4d tb = tiles.at<cv::Vec4d>(ty, tx);
+        boxes.clear();
+        people.clear();
+        for (size_t i = 0; i < box_bounds.size(); ++i)
+          if (overlaps(box_bounds[i], tb)) boxes.push_back(static_cast<int>(i));
+        for (size_t i = 0; i < body_bounds.size(); ++i)
+          if (overlaps(body_bounds[i], tb)) people.push_back(static_cast<int>(i));
+        for (int y = ty * kTile; y < std::min(H, (ty + 1) * kTile); ++y) {
+          const auto* ray = rays.ptr<cv::Vec2d>(y);
+          float* depth = out.depth.ptr<float>(y);
+          float* sdepth = out.static_depth.ptr<float>(y);
+          uchar* mask = out.mask.ptr<uchar>(y);
+          auto* img = colour ? out.image.ptr<cv::Vec3b>(y) : nullptr;
+          auto* simg = want_static_image ? out.static_image.ptr<cv::Vec3b>(y) : nullptr;
+          for (int x = tx * kTile; x < std::min(W, (tx + 1) * kTile); ++x) {
+            const Eigen::Vector3d r(ray[x][0], ray[x][1], 1.0);
+            const Eigen::Vector3d d = R * r;
+            const double dsq = r.squaredNorm();
+            // Rays are scaled to z = 1 in the camera, so the ray parameter is the z-depth.
+            const StaticHit hit = scene_.trace(origin, d, dsq, inv_focal, boxes.data(),
+                                               static_cast<int>(boxes.size()));
+            double t = hit.t;
+            cv::Vec3f c = hit.colour;
+            bool person = false;
+            for (int p : people) {
+              double tp;
+              cv::Vec3f cp;
+              if (traceBody(bodies[static_cast<size_t>(p)], origin, d, dsq, tp, cp) && tp < t) {
+                t = tp;
+                c = cp;
+                person = true;
+              }
+            }
+            depth[x] = static_cast<float>(t);
+            sdepth[x] = static_cast<float>(hit.t);
+            mask[x] = person ? 255 : 0;
+            if (simg) {
+              for (int ch = 0; ch < 3; ++ch)
+                simg[x][ch] = cv::saturate_cast<uchar>(gain * hit.colour[ch]);
+            }
+            if (img) {
+              const uint64_t pixel =
+                  static_cast<uint64_t>(y) * static_cast<uint64_t>(W) + static_cast<uint64_t>(x);
+              for (int ch = 0; ch < 3; ++ch) {
+                const float noise = sigma > 0
+                                        ? sigma * gaussianFromBits(mix64(noise_seed + 3 * pixel +
+                                                                         static_cast<uint64_t>(ch)))
+                                        : 0.0f;
+                img[x][ch] = cv::saturate_cast<uchar>(gain * c[ch] + noise);
+              }
+            }
+          }
+        }
+      }
+    }
+  });
+  return out;
+}
+
+ViewRender Simulator::renderView(int index, int camera, bool with_people, bool colour) const {
+  if (camera < 0 || camera >= calibration_.size())
+    throw std::out_of_range("camera " + std::to_string(camera) + " is not in the array");
+  return renderWith(index, camera, with_people ? bodies(index) : std::vector<Body>{}, colour,
+                    colour);
+}
+
+GroundTruthSnapshot Simulator::render(int index) const {
+  if (index < 0 || index >= snapshot_count_)
+    throw std::out_of_range("snapshot " + std::to_string(index) + " is outside [0, " +
+                            std::to_string(snapshot_count_) + ")");
+  const std::vector<Body> people = bodies(index);
+  GroundTruthSnapshot gt;
+  gt.reference = reference_;
+  gt.snapshot.seq = static_cast<uint64_t>(index);
+  gt.snapshot.trigger_time_ns = timestampNs(index);
+  for (int k = 0; k < calibration_.size(); ++k) {
+    ViewRender v = renderWith(index, k, people, true, k == reference_);
+    Frame f;
+    f.camera = k;
+    f.frame_id = static_cast<uint64_t>(index) + 1;
+    f.camera_time_ns = gt.snapshot.trigger_time_ns;
+    f.host_time_ns = gt.snapshot.trigger_time_ns;
+    f.image = v.image;
+    gt.snapshot.frames.push_back(f);
+    gt.depth.push_back(v.depth);
+    gt.masks.push_back(v.mask);
+    if (k == reference_) {
+      gt.background = v.static_image;
+      gt.background_depth = v.static_depth;
+      gt.coverage = cv::countNonZero(v.mask) / static_cast<double>(v.mask.total());
+    }
+  }
+  gt.T_world_ref = cameraPose(index, reference_);
+  return gt;
+}
+
+double Simulator::coverage(int index) const {
+  const ViewRender v = renderWith(index, reference_, bodies(index), false, false);
+  return cv::countNonZero(v.mask) / static_cast<double>(v.mask.total());
+}
+
+}  // namespace lfslam::sim
