@@ -51,4 +51,16 @@ inline float gaussianFromBits(uint64_t bits) {
   return (static_cast<float>(s) - 131070.0f) * (1.7320508f / 65536.0f);
 }
 
+/// Three approximately standard normal values from one 64-bit hash: each the sum of three 7-bit
+/// uniforms (Irwin-Hall, already close to Gaussian), rescaled to unit variance. One hash per
+/// pixel for its three colour channels keeps sensor noise cheap.
+inline void gaussian3FromBits(uint64_t bits, float out[3]) {
+  for (int c = 0; c < 3; ++c) {
+    const uint32_t f = static_cast<uint32_t>(bits >> (21 * c));
+    const uint32_t s = (f & 127u) + ((f >> 7) & 127u) + ((f >> 14) & 127u);
+    // Mean 3 * 63.5, variance 3 * (128^2 - 1) / 12 = 4095.75.
+    out[c] = (static_cast<float>(s) - 190.5f) * (1.0f / 63.998f);
+  }
+}
+
 }  // namespace lfslam::sim

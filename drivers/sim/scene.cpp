@@ -261,57 +261,81 @@ void StaticScene::addTexture(TextureStyle style, double len_s, double len_t, uin
   textures_.push_back(makeTexture(lit, texel));
 }
 
-cv::Vec3f StaticScene::sample(int texture, double s, double t, double footprint_m) const {
+inline cv::Vec3f StaticScene::sample(int texture, float s, float t, float footprint_m) const {
   const Texture& tex = textures_[static_cast<size_t>(texture)];
   int level = 0;
-  const double ratio = footprint_m / tex.texel;
-  if (ratio >= 2.0) level = std::min(static_cast<int>(tex.levels.size()) - 1, std::ilogb(ratio));
+  const float ratio = footprint_m / static_cast<float>(tex.texel);
+  if (ratio >= 2.0f) level = std::min(static_cast<int>(tex.levels.size()) - 1, std::ilogb(ratio));
   const cv::Mat& img = tex.levels[static_cast<size_t>(level)];
-  const cv::Vec2d& ts = tex.level_texel[static_cast<size_t>(level)];
-  const double u = std::clamp(s / ts[0] - 0.5, 0.0, img.cols - 1.001);
-  const double v = std::clamp(t / ts[1] - 0.5, 0.0, img.rows - 1.001);
+  const cv::Vec2f& ts = tex.level_inv_texel[static_cast<size_t>(level)];
+  const float u = std::clamp(s * ts[0] - 0.5f, 0.0f, static_cast<float>(img.cols) - 1.001f);
+  const float v = std::clamp(t * ts[1] - 0.5f, 0.0f, static_cast<float>(img.rows) - 1.001f);
   const int x0 = static_cast<int>(u), y0 = static_cast<int>(v);
-  const float fx = static_cast<float>(u - x0), fy = static_cast<float>(v - y0);
-  const auto* r0 = img.ptr<cv::Vec3b>(y0) + x0;
-  const auto* r1 = img.ptr<cv::Vec3b>(y0 + 1) + x0;
+  const float fx = u - static_cast<float>(x0), fy = v - static_cast<float>(y0);
+  // Four BGRA texels; the alpha byte pads each texel to 4 bytes for aligned loads.
+  const uint8_t* r0 = img.ptr<uint8_t>(y0) + 4 * x0;
+  const uint8_t* r1 = r0 + img.step[0];
+  const float w00 = (1 - fx) * (1 - fy), w01 = fx * (1 - fy), w10 = (1 - fx) * fy, w11 = fx * fy;
   cv::Vec3f out;
   for (int c = 0; c < 3; ++c) {
-    const float top = r0[0][c] + fx * (r0[1][c] - r0[0][c]);
-    const float bottom = r1[0][c] + fx * (r1[1][c] - r1[0][c]);
-    out[c] = top + fy * (bottom - top);
+    out[c] = w00 * r0[c] + w01 * r0[4 + c] + w10 * r1[c] + w11 * r1[4 + c];
   }
   return out;
 }
 
-StaticHit StaticScene::trace(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double d_sq,
-                             double inv_focal, const int* boxes, int box_count) const {
-  const double max[3] = {options_.width, options_.depth, options_.height};
-  // The room: the camera is inside, so the ray leaves through the nearest of three faces.
-  double t_best = kInf;
-  int axis = 0;
-  bool positive = true;
+StaticView::StaticView(const StaticScene& scene, const Eigen::Isometry3d& T_world_cam, double focal)
+    : scene_(scene), inv_focal_(static_cast<float>(1.0 / focal)) {
+  const RoomOptions& o = scene.options_;
+  const Eigen::Vector3d c = T_world_cam.translation();
+  const Eigen::Vector3d far(o.width, o.depth, o.height);
   for (int i = 0; i < 3; ++i) {
-    if (d[i] > 1e-15 || d[i] < -1e-15) {
-      const double ti = ((d[i] > 0 ? max[i] : 0.0) - o[i]) / d[i];
+    for (int j = 0; j < 3; ++j) R_world_cam_[i][j] = static_cast<float>(T_world_cam.linear()(i, j));
+    to_far_[i] = static_cast<float>(far[i] - c[i]);
+    to_near_[i] = static_cast<float>(-c[i]);
+  }
+  for (const Box& b : scene.boxes_) {
+    BoxFrame f;
+    const Eigen::Matrix3d R = b.R_world_box.transpose() * T_world_cam.linear();
+    const Eigen::Vector3d origin = b.R_world_box.transpose() * (c - b.centre);
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) f.R_box_cam[i][j] = static_cast<float>(R(i, j));
+      f.lo[i] = static_cast<float>(-b.half[i] - origin[i]);
+      f.hi[i] = static_cast<float>(b.half[i] - origin[i]);
+    }
+    boxes_.push_back(f);
+  }
+}
+
+StaticHit StaticView::trace(float x, float y, const int* boxes, int box_count) const {
+  constexpr float kInfF = std::numeric_limits<float>::infinity();
+  float d[3];
+  for (int i = 0; i < 3; ++i)
+    d[i] = R_world_cam_[i][0] * x + R_world_cam_[i][1] * y + R_world_cam_[i][2];
+  const float d_sq = x * x + y * y + 1.0f;
+  // The room: the camera is inside, so the ray leaves through the nearest of three faces.
+  float t_best = kInfF;
+  int axis = 0;
+  for (int i = 0; i < 3; ++i) {
+    if (d[i] != 0.0f) {
+      const float ti = (d[i] > 0 ? to_far_[i] : to_near_[i]) / d[i];
       if (ti < t_best) {
         t_best = ti;
         axis = i;
-        positive = d[i] > 0;
       }
     }
   }
   int box_hit = -1;
-  Eigen::Vector3d local_o, local_d;
-  for (int i = 0; i < box_count; ++i) {
-    const int b = boxes[i];
-    const Box& box = boxes_[static_cast<size_t>(b)];
-    const Eigen::Vector3d lo = box.R_world_box.transpose() * (o - box.centre);
-    const Eigen::Vector3d ld = box.R_world_box.transpose() * d;
-    double t_near = -kInf, t_far = kInf;
+  float hit_dir[3] = {0, 0, 0};
+  for (int n = 0; n < box_count; ++n) {
+    const BoxFrame& b = boxes_[static_cast<size_t>(boxes[n])];
+    float ld[3];
+    for (int i = 0; i < 3; ++i)
+      ld[i] = b.R_box_cam[i][0] * x + b.R_box_cam[i][1] * y + b.R_box_cam[i][2];
+    float t_near = -kInfF, t_far = kInfF;
     int near_axis = 0;
     for (int i = 0; i < 3; ++i) {
-      const double inv = 1.0 / ld[i];
-      double t1 = (-box.half[i] - lo[i]) * inv, t2 = (box.half[i] - lo[i]) * inv;
+      const float inv = 1.0f / ld[i];
+      float t1 = b.lo[i] * inv, t2 = b.hi[i] * inv;
       if (t1 > t2) std::swap(t1, t2);
       if (t1 > t_near) {
         t_near = t1;
@@ -319,31 +343,35 @@ StaticHit StaticScene::trace(const Eigen::Vector3d& o, const Eigen::Vector3d& d,
       }
       t_far = std::min(t_far, t2);
     }
-    if (t_near <= t_far && t_near > 1e-9 && t_near < t_best) {
+    if (t_near <= t_far && t_near > 1e-6f && t_near < t_best) {
       t_best = t_near;
-      box_hit = b;
+      box_hit = boxes[n];
       axis = near_axis;
-      local_o = lo;
-      local_d = ld;
+      for (int i = 0; i < 3; ++i) hit_dir[i] = ld[i];
     }
   }
 
   StaticHit hit;
   hit.t = t_best;
   const int sa = axis == 0 ? 1 : 0, ta = axis == 2 ? 1 : 2;
+  const float d_norm_third = std::sqrt(d_sq) * (1.0f / 3);
   if (box_hit < 0) {
-    const Eigen::Vector3d p = o + t_best * d;
-    const double cos_d = std::max(std::abs(d[axis]), std::sqrt(d_sq) / 3);
-    const double footprint = t_best * d_sq * inv_focal / cos_d;
-    hit.colour = sample(room_face_texture_[2 * axis + (positive ? 1 : 0)], p[sa], p[ta], footprint);
+    // Face coordinates are world coordinates of the hit (the room's corner is the origin).
+    const float footprint = t_best * d_sq * inv_focal_ / std::max(std::abs(d[axis]), d_norm_third);
+    hit.colour =
+        scene_.sample(scene_.room_face_texture_[2 * axis + (d[axis] > 0 ? 1 : 0)],
+                      t_best * d[sa] - to_near_[sa], t_best * d[ta] - to_near_[ta], footprint);
   } else {
-    const Box& box = boxes_[static_cast<size_t>(box_hit)];
-    const Eigen::Vector3d p = local_o + t_best * local_d + box.half;
-    // The ray enters through the face whose normal opposes it.
-    const int face = 2 * axis + (local_d[axis] < 0 ? 1 : 0);
-    const double cos_d = std::max(std::abs(local_d[axis]), std::sqrt(d_sq) / 3);
-    const double footprint = t_best * d_sq * inv_focal / cos_d;
-    hit.colour = sample(box.face_texture[static_cast<size_t>(face)], p[sa], p[ta], footprint);
+    const Box& box = scene_.boxes_[static_cast<size_t>(box_hit)];
+    const BoxFrame& b = boxes_[static_cast<size_t>(box_hit)];
+    // The ray enters through the face whose normal opposes it; face coordinates start at the
+    // box's -half corner.
+    const int face = 2 * axis + (hit_dir[axis] < 0 ? 1 : 0);
+    const float footprint =
+        t_best * d_sq * inv_focal_ / std::max(std::abs(hit_dir[axis]), d_norm_third);
+    hit.colour =
+        scene_.sample(box.face_texture[static_cast<size_t>(face)], t_best * hit_dir[sa] - b.lo[sa],
+                      t_best * hit_dir[ta] - b.lo[ta], footprint);
   }
   return hit;
 }

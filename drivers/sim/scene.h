@@ -6,7 +6,7 @@
 #include <memory>
 #include <vector>
 
-#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
 #include "drivers/sim/sim_options.h"
@@ -27,8 +27,33 @@ struct Box {
 
 /// Where a ray meets the static scene.
 struct StaticHit {
-  double t = 0;      ///< Ray parameter: the hit is origin + t * direction.
+  float t = 0;       ///< Ray parameter: the hit is origin + t * direction (the z-depth).
   cv::Vec3f colour;  ///< Lit albedo (BGR, 0..255), before the sensor.
+};
+
+class StaticScene;
+
+/// The static scene seen from one camera pose: the per-view constants of every ray test, in
+/// single precision, so that the per-pixel work is a few multiply-adds per surface.
+class StaticView {
+ public:
+  StaticView(const StaticScene& scene, const Eigen::Isometry3d& T_world_cam, double focal);
+  /// Traces the camera ray (x, y, 1) of a pixel's normalised coordinates. Only the boxes listed
+  /// in `boxes` (indices, `box_count` of them) are tested: the caller culls the rest.
+  StaticHit trace(float x, float y, const int* boxes, int box_count) const;
+
+ private:
+  // Plain arrays, not Eigen products: at -O2 GCC leaves Eigen's 3x3 products out of line,
+  // which costs more than the arithmetic in this per-pixel code.
+  struct BoxFrame {
+    float R_box_cam[3][3];  // camera-frame directions into the box frame
+    float lo[3], hi[3];     // box faces relative to the camera centre, in the box frame
+  };
+  const StaticScene& scene_;
+  float R_world_cam_[3][3];
+  float to_far_[3], to_near_[3];  // room bounds minus the camera centre, per axis
+  float inv_focal_;
+  std::vector<BoxFrame> boxes_;
 };
 
 class StaticScene {
@@ -38,20 +63,16 @@ class StaticScene {
   StaticScene(const RoomOptions& options, uint64_t seed,
               const std::vector<cv::Point2d>& keep_clear);
 
-  /// Traces a ray from a point inside the room. `direction` need not be unit length;
-  /// `direction_sq` is its squared length and `inv_focal` the pixel's angular size (rad), which
-  /// give the pixel's footprint on the surface to pick the texture's mip level. Only the boxes
-  /// listed in `boxes` (indices, `box_count` of them) are tested: the caller culls the rest.
-  StaticHit trace(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
-                  double direction_sq, double inv_focal, const int* boxes, int box_count) const;
-
   const std::vector<Box>& boxes() const { return boxes_; }
   const RoomOptions& options() const { return options_; }
   /// True when a floor point is inside the room and outside all furniture by `margin`.
   bool isFree(const cv::Point2d& p, double margin) const;
 
  private:
-  cv::Vec3f sample(int texture, double s, double t, double footprint_m) const;
+  friend class StaticView;
+  /// Bilinear lookup at face coordinates (s, t) in metres, at the mip level of a pixel
+  /// footprint of `footprint_m` metres.
+  cv::Vec3f sample(int texture, float s, float t, float footprint_m) const;
   void addTexture(TextureStyle style, double len_s, double len_t, uint64_t seed,
                   const Eigen::Vector3d& origin, const Eigen::Vector3d& axis_s,
                   const Eigen::Vector3d& axis_t, const Eigen::Vector3d& normal);

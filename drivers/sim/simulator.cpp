@@ -14,38 +14,39 @@ namespace {
 constexpr int kTile = 16;  // pixels per side of a culling tile
 constexpr double kDeg = CV_PI / 180.0;
 
-// Normalised image-plane bounds of a set of world points seen from a camera, or nothing if any
-// point is too close to (or behind) the camera plane, where bounds are meaningless.
+// Normalised image-plane bounds of a box (8 corners indexed by 3 bits, as Box::corners()) seen
+// from a camera. The part behind the near plane z = kNear is clipped off: the projection of the
+// clipped box is bounded by its corners in front and the points where its edges cross the plane.
 struct Bounds {
-  bool always = false;
-  double x0 = 0, x1 = 0, y0 = 0, y1 = 0;
+  double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;  // empty: overlaps nothing
+  void add(const Eigen::Vector3d& c) {
+    x0 = std::min(x0, c.x() / c.z());
+    x1 = std::max(x1, c.x() / c.z());
+    y0 = std::min(y0, c.y() / c.z());
+    y1 = std::max(y1, c.y() / c.z());
+  }
 };
 
-template <typename Points>
-Bounds boundsOf(const Points& points, const Eigen::Isometry3d& T_cam_world) {
+Bounds boundsOf(const std::array<Eigen::Vector3d, 8>& corners,
+                const Eigen::Isometry3d& T_cam_world) {
+  constexpr double kNear = 0.02;
+  std::array<Eigen::Vector3d, 8> c;
+  for (size_t i = 0; i < 8; ++i) c[i] = T_cam_world * corners[i];
   Bounds b;
-  b.x0 = b.y0 = 1e300;
-  b.x1 = b.y1 = -1e300;
-  int behind = 0;
-  for (const Eigen::Vector3d& p : points) {
-    const Eigen::Vector3d c = T_cam_world * p;
-    if (c.z() < 0.05) {
-      ++behind;
-      continue;
+  for (size_t i = 0; i < 8; ++i) {
+    if (c[i].z() >= kNear) b.add(c[i]);
+    for (size_t bit = 1; bit < 8; bit <<= 1) {
+      const size_t j = i | bit;
+      if (j == i) continue;  // each edge once: from the corner with the bit clear
+      const double za = c[i].z(), zb = c[j].z();
+      if ((za < kNear) != (zb < kNear)) b.add(c[i] + (kNear - za) / (zb - za) * (c[j] - c[i]));
     }
-    b.x0 = std::min(b.x0, c.x() / c.z());
-    b.x1 = std::max(b.x1, c.x() / c.z());
-    b.y0 = std::min(b.y0, c.y() / c.z());
-    b.y1 = std::max(b.y1, c.y() / c.z());
   }
-  // Wholly behind the camera: nothing to test (the empty bounds overlap no tile). Partly
-  // behind: its projection is unbounded, so test it everywhere.
-  if (behind > 0 && behind < static_cast<int>(points.size())) b.always = true;
   return b;
 }
 
 bool overlaps(const Bounds& b, const cv::Vec4d& tile) {
-  return b.always || !(b.x1 < tile[0] || b.x0 > tile[1] || b.y1 < tile[2] || b.y0 > tile[3]);
+  return !(b.x1 < tile[0] || b.x0 > tile[1] || b.y1 < tile[2] || b.y0 > tile[3]);
 }
 
 std::array<Eigen::Vector3d, 8> bodyBoxCorners(const Body& body) {
@@ -116,7 +117,8 @@ void Simulator::buildArray() {
 
   // Per-pixel rays and per-tile bounds of the rays, for culling.
   for (int k = 0; k < a.cameras; ++k) {
-    cv::Mat rays = calibration_.camera(k).normalizedRayMap();
+    cv::Mat rays;
+    calibration_.camera(k).normalizedRayMap().convertTo(rays, CV_32FC2);
     const int tw = (a.width + kTile - 1) / kTile, th = (a.height + kTile - 1) / kTile;
     cv::Mat bounds(th, tw, CV_64FC4);
     for (int ty = 0; ty < th; ++ty) {
@@ -124,7 +126,7 @@ void Simulator::buildArray() {
         cv::Vec4d b(1e300, -1e300, 1e300, -1e300);
         for (int y = ty * kTile; y < std::min(a.height, (ty + 1) * kTile); ++y) {
           for (int x = tx * kTile; x < std::min(a.width, (tx + 1) * kTile); ++x) {
-            const cv::Vec2d r = rays.at<cv::Vec2d>(y, x);
+            const cv::Vec2d r = rays.at<cv::Vec2f>(y, x);
             b[0] = std::min(b[0], r[0]);
             b[1] = std::max(b[1], r[0]);
             b[2] = std::min(b[2], r[1]);
@@ -231,7 +233,7 @@ ViewRender Simulator::renderWith(int index, int camera, const std::vector<Body>&
   const Eigen::Isometry3d T_cam_world = T_world_cam.inverse();
   const Eigen::Matrix3d R = T_world_cam.linear();
   const Eigen::Vector3d origin = T_world_cam.translation();
-  const double inv_focal = 2.0 / (model.fx + model.fy);
+  const StaticView view(scene_, T_world_cam, 0.5 * (model.fx + model.fy));
   const float gain = static_cast<float>(gain_[static_cast<size_t>(camera)]);
   const float sigma = static_cast<float>(options_.array.noise_sigma);
   const uint64_t noise_seed =
@@ -263,48 +265,49 @@ ViewRender Simulator::renderWith(int index, int camera, const std::vector<Body>&
         for (size_t i = 0; i < body_bounds.size(); ++i)
           if (overlaps(body_bounds[i], tb)) people.push_back(static_cast<int>(i));
         for (int y = ty * kTile; y < std::min(H, (ty + 1) * kTile); ++y) {
-          const auto* ray = rays.ptr<cv::Vec2d>(y);
+          const auto* ray = rays.ptr<cv::Vec2f>(y);
           float* depth = out.depth.ptr<float>(y);
           float* sdepth = out.static_depth.ptr<float>(y);
           uchar* mask = out.mask.ptr<uchar>(y);
           auto* img = colour ? out.image.ptr<cv::Vec3b>(y) : nullptr;
           auto* simg = want_static_image ? out.static_image.ptr<cv::Vec3b>(y) : nullptr;
           for (int x = tx * kTile; x < std::min(W, (tx + 1) * kTile); ++x) {
-            const Eigen::Vector3d r(ray[x][0], ray[x][1], 1.0);
-            const Eigen::Vector3d d = R * r;
-            const double dsq = r.squaredNorm();
             // Rays are scaled to z = 1 in the camera, so the ray parameter is the z-depth.
-            const StaticHit hit = scene_.trace(origin, d, dsq, inv_focal, boxes.data(),
-                                               static_cast<int>(boxes.size()));
-            double t = hit.t;
+            const StaticHit hit =
+                view.trace(ray[x][0], ray[x][1], boxes.data(), static_cast<int>(boxes.size()));
+            float t = hit.t;
             cv::Vec3f c = hit.colour;
             bool person = false;
-            for (int p : people) {
-              double tp;
-              cv::Vec3f cp;
-              if (traceBody(bodies[static_cast<size_t>(p)], origin, d, dsq, tp, cp) && tp < t) {
-                t = tp;
-                c = cp;
-                person = true;
+            if (!people.empty()) {
+              const Eigen::Vector3d r(ray[x][0], ray[x][1], 1.0);
+              const Eigen::Vector3d d = R * r;
+              const double dsq = r.squaredNorm();
+              for (int p : people) {
+                double tp;
+                cv::Vec3f cp;
+                if (traceBody(bodies[static_cast<size_t>(p)], origin, d, dsq, tp, cp) && tp < t) {
+                  t = static_cast<float>(tp);
+                  c = cp;
+                  person = true;
+                }
               }
             }
-            depth[x] = static_cast<float>(t);
-            sdepth[x] = static_cast<float>(hit.t);
+            depth[x] = t;
+            sdepth[x] = hit.t;
             mask[x] = person ? 255 : 0;
             if (simg) {
               for (int ch = 0; ch < 3; ++ch)
                 simg[x][ch] = cv::saturate_cast<uchar>(gain * hit.colour[ch]);
             }
             if (img) {
-              const uint64_t pixel =
-                  static_cast<uint64_t>(y) * static_cast<uint64_t>(W) + static_cast<uint64_t>(x);
-              for (int ch = 0; ch < 3; ++ch) {
-                const float noise = sigma > 0
-                                        ? sigma * gaussianFromBits(mix64(noise_seed + 3 * pixel +
-                                                                         static_cast<uint64_t>(ch)))
-                                        : 0.0f;
-                img[x][ch] = cv::saturate_cast<uchar>(gain * c[ch] + noise);
+              float noise[3] = {0, 0, 0};
+              if (sigma > 0) {
+                const uint64_t pixel =
+                    static_cast<uint64_t>(y) * static_cast<uint64_t>(W) + static_cast<uint64_t>(x);
+                gaussian3FromBits(mix64(noise_seed + pixel), noise);
               }
+              for (int ch = 0; ch < 3; ++ch)
+                img[x][ch] = cv::saturate_cast<uchar>(gain * c[ch] + sigma * noise[ch]);
             }
           }
         }

@@ -71,7 +71,7 @@ class Simulator {
   int snapshot_count_ = 0;
   std::vector<Eigen::Isometry3d> T_rig_cam_;  // camera k in the rig frame
   std::vector<double> gain_;                  // per-camera exposure gain
-  std::vector<cv::Mat> rays_;                 // per camera: CV_64FC2 normalised ray per pixel
+  std::vector<cv::Mat> rays_;                 // per camera: CV_32FC2 normalised ray per pixel
   std::vector<cv::Mat> tile_bounds_;  // per camera: CV_64FC4 (xmin, xmax, ymin, ymax) per tile
   std::vector<Person> people_;
 };

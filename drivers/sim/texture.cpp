@@ -155,7 +155,8 @@ cv::Mat proceduralTexture(cv::Size size, double texel, TextureStyle style, uint6
   for (int y = 0; y < size.height; ++y) {
     auto* p = img.ptr<cv::Vec3b>(y);
     for (int x = 0; x < size.width; ++x) {
-      const uint64_t h = hash64(seed, static_cast<uint64_t>(y), static_cast<uint64_t>(x));
+      const uint64_t h = mix64(seed + static_cast<uint64_t>(y) * static_cast<uint64_t>(size.width) +
+                               static_cast<uint64_t>(x));
       const int n = static_cast<int>(h & 15) - 8;
       for (int ch = 0; ch < 3; ++ch) p[x][ch] = cv::saturate_cast<uchar>(p[x][ch] + n);
     }
@@ -166,15 +167,18 @@ cv::Mat proceduralTexture(cv::Size size, double texel, TextureStyle style, uint6
 Texture makeTexture(cv::Mat base, double texel) {
   Texture tex;
   tex.texel = texel;
-  tex.level_texel.push_back({texel, texel});
   const double len_s = base.cols * texel, len_t = base.rows * texel;
-  tex.levels.push_back(std::move(base));
-  while (tex.levels.size() < 8 && tex.levels.back().cols >= 16 && tex.levels.back().rows >= 16) {
-    const cv::Mat& prev = tex.levels.back();
+  cv::Mat level = std::move(base);
+  for (;;) {
+    cv::Mat bgra;
+    cv::cvtColor(level, bgra, cv::COLOR_BGR2BGRA);
+    tex.levels.push_back(bgra);
+    tex.level_inv_texel.push_back(
+        cv::Vec2f(static_cast<float>(level.cols / len_s), static_cast<float>(level.rows / len_t)));
+    if (tex.levels.size() >= 8 || level.cols < 16 || level.rows < 16) break;
     cv::Mat next;
-    cv::resize(prev, next, cv::Size(prev.cols / 2, prev.rows / 2), 0, 0, cv::INTER_AREA);
-    tex.level_texel.push_back({len_s / next.cols, len_t / next.rows});
-    tex.levels.push_back(std::move(next));
+    cv::resize(level, next, cv::Size(level.cols / 2, level.rows / 2), 0, 0, cv::INTER_AREA);
+    level = next;
   }
   return tex;
 }

@@ -14,15 +14,15 @@ enum class TextureStyle { kWall, kFloor, kCeiling, kFurniture };
 
 /// A texture with its mip pyramid.
 struct Texture {
-  std::vector<cv::Mat> levels;         ///< CV_8UC3 BGR; levels[0] is the full resolution.
-  double texel = 0.004;                ///< Metres per texel of levels[0].
-  std::vector<cv::Vec2d> level_texel;  ///< Metres per texel along s and t of each level.
+  std::vector<cv::Mat> levels;             ///< CV_8UC3 BGR; levels[0] is the full resolution.
+  double texel = 0.004;                    ///< Metres per texel of levels[0].
+  std::vector<cv::Vec2f> level_inv_texel;  ///< Texels per metre along s and t of each level.
 };
 
 /// A procedural albedo image of `size` texels of `texel` metres each. Deterministic in `seed`.
 cv::Mat proceduralTexture(cv::Size size, double texel, TextureStyle style, uint64_t seed);
 
-/// Builds the mip pyramid of `base` (each level half the previous, area-averaged).
+/// Builds the mip pyramid of the BGR image `base` (each level half the previous, area-averaged).
 Texture makeTexture(cv::Mat base, double texel);
 
 }  // namespace lfslam::sim
