@@ -7,8 +7,6 @@
 #include <limits>
 #include <stdexcept>
 
-#include <sys/mman.h>
-
 #include <Eigen/Geometry>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -180,35 +178,6 @@ StaticScene::StaticScene(const RoomOptions& options, uint64_t seed,
       b.face_texture[static_cast<size_t>(f)] = static_cast<int>(textures_.size());
       addTexture(TextureStyle::kFurniture, 2 * b.half[sa], 2 * b.half[ta], next_seed(), origin,
                  axis_s, axis_t, normal);
-    }
-  }
-  packTextures();
-}
-
-// Texture fetches jump between rows kilobytes apart, so with 4 KiB pages nearly every fetch
-// misses the TLB, which under a hypervisor's nested paging costs hundreds of cycles. Packing
-// all textures into one arena backed by transparent huge pages (where the kernel allows)
-// makes rendering about twice as fast; the pixels are the same either way.
-void StaticScene::packTextures() {
-  constexpr size_t kHuge = size_t{2} << 20;
-  size_t total = 0;
-  for (const Texture& t : textures_)
-    for (const cv::Mat& m : t.levels) total += (m.total() * m.elemSize() + 63) / 64 * 64;
-  total = (total + kHuge - 1) / kHuge * kHuge;
-  void* arena = std::aligned_alloc(kHuge, total);
-  if (!arena) throw std::bad_alloc();
-#ifdef MADV_HUGEPAGE
-  madvise(arena, total, MADV_HUGEPAGE);  // advice only: without huge pages it still works
-#endif
-  texture_arena_ =
-      std::unique_ptr<uint8_t, void (*)(void*)>(static_cast<uint8_t*>(arena), std::free);
-  uint8_t* next = texture_arena_.get();
-  for (Texture& t : textures_) {
-    for (cv::Mat& m : t.levels) {
-      cv::Mat packed(m.rows, m.cols, m.type(), next);
-      m.copyTo(packed);
-      m = packed;
-      next += (m.total() * m.elemSize() + 63) / 64 * 64;
     }
   }
 }

@@ -77,11 +77,8 @@ class StaticScene {
                   const Eigen::Vector3d& origin, const Eigen::Vector3d& axis_s,
                   const Eigen::Vector3d& axis_t, const Eigen::Vector3d& normal);
 
-  void packTextures();
-
   RoomOptions options_;
   std::vector<Texture> textures_;
-  std::unique_ptr<uint8_t, void (*)(void*)> texture_arena_{nullptr, nullptr};
   std::vector<Box> boxes_;
   std::vector<Eigen::Vector3d> lights_;
   std::vector<cv::Mat> user_images_;
