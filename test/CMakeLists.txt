@@ -7,7 +7,8 @@ function(lfslam_test name)
   target_link_libraries(${name} PRIVATE GTest::gtest_main ${ARGN})
   target_compile_definitions(${name} PRIVATE
     LFSLAM_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
-    LFSLAM_SHARED_DIR="${LFSLAM_SHARED_DIR}")
+    LFSLAM_SHARED_DIR="${LFSLAM_SHARED_DIR}"
+    LFSLAM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES LABELS unit)
 endfunction()
 
@@ -15,3 +16,4 @@ lfslam_test(test_config_reader lfslam_core)
 lfslam_test(test_calibration lfslam_core)
 
 lfslam_test(test_simulator lfslam_sim)
+lfslam_test(test_dataset lfslam_sim lfslam_dataset)

@@ -323,3 +323,45 @@ TEST(SimulatorOptions, ConfigOverridesThePresetAndRejectsBadValues) {
 
 }  // namespace
 }  // namespace lfslam::sim
+
+namespace lfslam::sim {
+namespace {
+
+// The documented example config lists every key with its default: it must parse, and it must
+// say the truth about the defaults (preset B).
+TEST(SimulatorOptions, ExampleConfigIsCompleteAndTrue) {
+  ConfigReader cfg = ConfigReader::loadFile(LFSLAM_SOURCE_DIR "/drivers/sim/example.yaml");
+  const SimulatorOptions read = readSimulatorOptions(cfg);
+  const SimulatorOptions preset = presetOptions("B");
+  EXPECT_EQ(read.seed, preset.seed);
+  EXPECT_EQ(read.room.width, preset.room.width);
+  EXPECT_EQ(read.room.furniture, preset.room.furniture);
+  EXPECT_EQ(read.room.texel, preset.room.texel);
+  EXPECT_EQ(read.room.ambient, preset.room.ambient);
+  EXPECT_EQ(read.array.cameras, preset.array.cameras);
+  EXPECT_EQ(read.array.fx, preset.array.fx);
+  EXPECT_EQ(read.array.baseline, preset.array.baseline);
+  EXPECT_EQ(read.array.distortion, preset.array.distortion);
+  EXPECT_EQ(read.array.noise_sigma, preset.array.noise_sigma);
+  EXPECT_EQ(read.array.exposure_spread, preset.array.exposure_spread);
+  EXPECT_EQ(read.array.intrinsics_jitter, preset.array.intrinsics_jitter);
+  EXPECT_EQ(read.array.rotation_jitter_deg, preset.array.rotation_jitter_deg);
+  EXPECT_EQ(read.array.position_jitter, preset.array.position_jitter);
+  EXPECT_EQ(read.array.mount_height, preset.array.mount_height);
+  EXPECT_EQ(read.path.waypoints, preset.path.waypoints);
+  EXPECT_EQ(read.path.speed, preset.path.speed);
+  EXPECT_EQ(read.path.rate_hz, preset.path.rate_hz);
+  EXPECT_EQ(read.path.sway_deg, preset.path.sway_deg);
+  EXPECT_EQ(read.path.start_time_ns, preset.path.start_time_ns);
+  ASSERT_EQ(read.people.size(), preset.people.size());
+  for (size_t i = 0; i < read.people.size(); ++i) {
+    EXPECT_EQ(read.people[i].kind, preset.people[i].kind);
+    EXPECT_EQ(read.people[i].time, preset.people[i].time);
+    EXPECT_EQ(read.people[i].distance, preset.people[i].distance);
+    EXPECT_EQ(read.people[i].pause, preset.people[i].pause);
+    EXPECT_EQ(read.people[i].lateral, preset.people[i].lateral);
+  }
+}
+
+}  // namespace
+}  // namespace lfslam::sim
