@@ -21,10 +21,15 @@ endif()
 find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+find_package(Threads REQUIRED)
 
 # Where the shared light-field data lives (read-only, beside the checkout).
 set(LFSLAM_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH "The project's shared/ folder")
 
+add_subdirectory(lcmtypes)
 add_subdirectory(pipeline)
 add_subdirectory(drivers)
 add_subdirectory(tools)

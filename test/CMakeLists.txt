@@ -17,3 +17,13 @@ lfslam_test(test_calibration lfslam_core)
 
 lfslam_test(test_simulator lfslam_sim)
 lfslam_test(test_dataset lfslam_sim lfslam_dataset)
+
+# LCM types: C++ round trips and bus providers, and the Python modules against libbot's layouts.
+lfslam_test(test_lcmtypes lfslam_lcmtypes)
+add_executable(lcm_sample_writer lcm_sample_writer.cpp)
+target_link_libraries(lcm_sample_writer PRIVATE lfslam_lcmtypes)
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+add_test(NAME LcmTypes.PythonDecodesAndFingerprintsMatchLibbot
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_lcmtypes.py
+          $<TARGET_FILE:lcm_sample_writer> ${LFSLAM_LCMTYPES_PYTHON})
+set_tests_properties(LcmTypes.PythonDecodesAndFingerprintsMatchLibbot PROPERTIES LABELS unit)
