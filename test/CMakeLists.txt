@@ -27,3 +27,4 @@ add_test(NAME LcmTypes.PythonDecodesAndFingerprintsMatchLibbot
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_lcmtypes.py
           $<TARGET_FILE:lcm_sample_writer> ${LFSLAM_LCMTYPES_PYTHON})
 set_tests_properties(LcmTypes.PythonDecodesAndFingerprintsMatchLibbot PROPERTIES LABELS unit)
+lfslam_test(test_refocus lfslam_refocus lfslam_sim)
