@@ -1,8 +1,10 @@
 #include "drivers/sim/people.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
 #include "drivers/sim/random.h"
 
@@ -89,52 +91,71 @@ std::optional<Body> Person::bodyAt(double t) const {
   return body;
 }
 
-bool traceBody(const Body& body, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double dd,
-               double& t_out, cv::Vec3f& colour) {
-  double t_best = std::numeric_limits<double>::infinity();
-  const BodyPart* best = nullptr;
+BodyView::BodyView(const Body& body, const Eigen::Vector3d& origin) : body_(body), origin_(origin) {
+  if (body.parts.size() > kMaxParts)
+    throw std::invalid_argument("BodyView: a body has more than 32 parts");
   for (const BodyPart& part : body.parts) {
-    const double r2 = part.radius * part.radius;
+    PartView v;
+    v.ba = part.b - part.a;
+    v.oa = origin - part.a;
+    v.ob = origin - part.b;
+    v.r2 = part.radius * part.radius;
+    v.baba = v.ba.dot(v.ba);
+    v.baoa = v.ba.dot(v.oa);
+    const double oaoa = v.oa.dot(v.oa);
+    v.axis_c = v.baba * oaoa - v.baoa * v.baoa - v.r2 * v.baba;
+    v.sphere_c_a = oaoa - v.r2;
+    v.sphere_c_b = v.ob.dot(v.ob) - v.r2;
+    parts_.push_back(v);
+  }
+}
+
+bool BodyView::trace(const Eigen::Vector3d& d, double dd, uint32_t parts, double& t_out,
+                     cv::Vec3f& colour) const {
+  double t_best = std::numeric_limits<double>::infinity();
+  int best = -1;
+  for (; parts != 0; parts &= parts - 1) {
+    const int i = std::countr_zero(parts);
+    const PartView& v = parts_[static_cast<size_t>(i)];
     double t = -1;
-    const Eigen::Vector3d ba = part.b - part.a, oa = o - part.a;
-    const double baba = ba.dot(ba);
-    if (baba > 1e-12) {
+    if (v.baba > 1e-12) {
       // Capsule: the infinite cylinder first, then the end spheres.
-      const double bard = ba.dot(d), baoa = ba.dot(oa), rdoa = d.dot(oa), oaoa = oa.dot(oa);
-      const double qa = baba * dd - bard * bard, qb = baba * rdoa - baoa * bard,
-                   qc = baba * oaoa - baoa * baoa - r2 * baba;
-      const double h = qb * qb - qa * qc;
+      const double bard = v.ba.dot(d), rdoa = d.dot(v.oa);
+      const double qa = v.baba * dd - bard * bard, qb = v.baba * rdoa - v.baoa * bard;
+      const double h = qb * qb - qa * v.axis_c;
       if (h >= 0 && qa > 1e-18) {
         const double tc = (-qb - std::sqrt(h)) / qa;
-        const double y = baoa + tc * bard;
-        if (y > 0 && y < baba) {
+        const double y = v.baoa + tc * bard;
+        if (y > 0 && y < v.baba) {
           t = tc;
         } else {
-          const Eigen::Vector3d oc = y <= 0 ? oa : Eigen::Vector3d(o - part.b);
-          const double sb = d.dot(oc), sc = oc.dot(oc) - r2, sh = sb * sb - dd * sc;
+          const bool at_a = y <= 0;
+          const double sb = d.dot(at_a ? v.oa : v.ob);
+          const double sh = sb * sb - dd * (at_a ? v.sphere_c_a : v.sphere_c_b);
           if (sh > 0) t = (-sb - std::sqrt(sh)) / dd;
         }
       }
     } else {
-      const double sb = d.dot(oa), sc = oa.dot(oa) - r2, sh = sb * sb - dd * sc;
+      const double sb = d.dot(v.oa), sh = sb * sb - dd * v.sphere_c_a;
       if (sh > 0) t = (-sb - std::sqrt(sh)) / dd;
     }
     if (t > 1e-9 && t < t_best) {
       t_best = t;
-      best = &part;
+      best = i;
     }
   }
-  if (!best) return false;
-  const Eigen::Vector3d p = o + t_best * d;
+  if (best < 0) return false;
+  const BodyPart& part = body_.parts[static_cast<size_t>(best)];
+  const Eigen::Vector3d p = origin_ + t_best * d;
   // Normal: from the closest point of the part's axis.
-  const Eigen::Vector3d ba = best->b - best->a;
+  const Eigen::Vector3d ba = part.b - part.a;
   const double baba = ba.dot(ba);
-  const double k = baba > 1e-12 ? std::clamp((p - best->a).dot(ba) / baba, 0.0, 1.0) : 0.0;
-  const Eigen::Vector3d n = (p - (best->a + k * ba)) / best->radius;
+  const double k = baba > 1e-12 ? std::clamp((p - part.a).dot(ba) / baba, 0.0, 1.0) : 0.0;
+  const Eigen::Vector3d n = (p - (part.a + k * ba)) / part.radius;
   float shade = static_cast<float>(0.45 + 0.55 * std::max(0.0, n.dot(kLightDir)));
-  cv::Vec3f c = best->colour;
-  if (best->pattern == 1 && static_cast<int>(std::floor(p.z() / 0.035)) % 2 == 0) c = best->accent;
-  if (best->pattern == 2 && n.z() > 0.3) c = best->accent;
+  cv::Vec3f c = part.colour;
+  if (part.pattern == 1 && static_cast<int>(std::floor(p.z() / 0.035)) % 2 == 0) c = part.accent;
+  if (part.pattern == 2 && n.z() > 0.3) c = part.accent;
   t_out = t_best;
   colour = c * shade;
   return true;

@@ -49,9 +49,31 @@ class Person {
   cv::Vec3f shirt_, trousers_, skin_, hair_;
 };
 
-/// Nearest intersection of a ray with a body, with its shaded colour. `t` is in units of the
-/// (not necessarily unit) direction; returns false when the ray misses.
-bool traceBody(const Body& body, const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
-               double direction_sq, double& t, cv::Vec3f& colour);
+/// A body seen from one camera centre: the parts of its ray tests that depend on the centre
+/// only, computed once per view, so that a pixel costs a few dot products per part. The body
+/// must outlive the view.
+class BodyView {
+ public:
+  /// Most parts a body may have (bits of a part mask).
+  static constexpr size_t kMaxParts = 32;
+
+  BodyView(const Body& body, const Eigen::Vector3d& origin);
+  /// Nearest intersection of the ray origin + t * direction with the parts whose bits are set
+  /// in `parts` (bit i: body.parts[i]; the caller culls the rest), with its shaded colour. `t`
+  /// is in units of the (not necessarily unit) direction; returns false when the ray misses.
+  bool trace(const Eigen::Vector3d& direction, double direction_sq, uint32_t parts, double& t,
+             cv::Vec3f& colour) const;
+
+ private:
+  struct PartView {
+    Eigen::Vector3d ba, oa, ob;     // axis b - a; origin - a; origin - b
+    double r2, baba, baoa;          // radius^2, ba.ba, ba.oa
+    double axis_c;                  // constant term of the infinite cylinder's quadratic
+    double sphere_c_a, sphere_c_b;  // constant terms of the end spheres' quadratics
+  };
+  const Body& body_;
+  Eigen::Vector3d origin_;
+  std::vector<PartView> parts_;
+};
 
 }  // namespace lfslam::sim

@@ -1,6 +1,7 @@
 #include "drivers/sim/scene.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -12,6 +13,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "drivers/sim/random.h"
+#include "drivers/sim/simd.h"
 
 namespace lfslam::sim {
 namespace {
@@ -234,7 +236,12 @@ inline cv::Vec3f StaticScene::sample(int texture, float s, float t, float footpr
   const Texture& tex = textures_[static_cast<size_t>(texture)];
   int level = 0;
   const float ratio = footprint_m / static_cast<float>(tex.texel);
-  if (ratio >= 2.0f) level = std::min(static_cast<int>(tex.levels.size()) - 1, std::ilogb(ratio));
+  if (ratio >= 2.0f) {
+    // ilogb(ratio) from the exponent bits: ratio is positive and normal here, and the libm call
+    // costs more than the rest of the lookup.
+    const int exponent = static_cast<int>(std::bit_cast<uint32_t>(ratio) >> 23) - 127;
+    level = std::min(static_cast<int>(tex.levels.size()) - 1, exponent);
+  }
   const cv::Mat& img = tex.levels[static_cast<size_t>(level)];
   const cv::Vec2f& ts = tex.level_inv_texel[static_cast<size_t>(level)];
   const float u = std::clamp(s * ts[0] - 0.5f, 0.0f, static_cast<float>(img.cols) - 1.001f);
@@ -245,11 +252,11 @@ inline cv::Vec3f StaticScene::sample(int texture, float s, float t, float footpr
   const uint8_t* r0 = img.ptr<uint8_t>(y0) + 4 * x0;
   const uint8_t* r1 = r0 + img.step[0];
   const float w00 = (1 - fx) * (1 - fy), w01 = fx * (1 - fy), w10 = (1 - fx) * fy, w11 = fx * fy;
-  cv::Vec3f out;
-  for (int c = 0; c < 3; ++c) {
-    out[c] = w00 * r0[c] + w01 * r0[4 + c] + w10 * r1[c] + w11 * r1[4 + c];
-  }
-  return out;
+  // All four channels at once, alpha included, in a 4-float vector (the compiler alone blends
+  // two channels in a vector and one apart).
+  const Float4 bgra = w00 * bytesToFloat4(r0) + w01 * bytesToFloat4(r0 + 4) +
+                      w10 * bytesToFloat4(r1) + w11 * bytesToFloat4(r1 + 4);
+  return cv::Vec3f(bgra[0], bgra[1], bgra[2]);
 }
 
 StaticView::StaticView(const StaticScene& scene, const Eigen::Isometry3d& T_world_cam, double focal)
@@ -275,74 +282,95 @@ StaticView::StaticView(const StaticScene& scene, const Eigen::Isometry3d& T_worl
   }
 }
 
-StaticHit StaticView::trace(float x, float y, const int* boxes, int box_count) const {
+void StaticView::trace(const cv::Vec2f* rays, int count, const int* boxes, int box_count,
+                       StaticHit* hits) const {
   constexpr float kInfF = std::numeric_limits<float>::infinity();
-  float d[3];
-  for (int i = 0; i < 3; ++i)
-    d[i] = R_world_cam_[i][0] * x + R_world_cam_[i][1] * y + R_world_cam_[i][2];
-  const float d_sq = x * x + y * y + 1.0f;
-  // The room: the camera is inside, so the ray leaves through the nearest of three faces.
-  float t_best = kInfF;
-  int axis = 0;
-  for (int i = 0; i < 3; ++i) {
-    if (d[i] != 0.0f) {
-      const float ti = (d[i] > 0 ? to_far_[i] : to_near_[i]) / d[i];
-      if (ti < t_best) {
-        t_best = ti;
-        axis = i;
-      }
+  constexpr int G = kMaxSpan / 4;  // groups of four rays
+  // The ray tests run on four rays at a time, in vector extensions rather than relying on the
+  // auto-vectoriser: it leaves their selects scalar unless allowed to ignore FP traps. Lanes
+  // past `count` trace the optical axis and are dropped.
+  Float4 x[G], y[G], d[3][G], t_best[G], hit_dir[3][G];
+  Int4 axis[G], box_hit[G];
+  for (int g = 0; g < G; ++g) {
+    for (int k = 0; k < 4; ++k) {
+      const int l = 4 * g + k;
+      x[g][k] = l < count ? rays[l][0] : 0.0f;
+      y[g][k] = l < count ? rays[l][1] : 0.0f;
     }
   }
-  int box_hit = -1;
-  float hit_dir[3] = {0, 0, 0};
+  // The room: the camera is inside, so the ray leaves through the nearest of three faces.
+  for (int g = 0; g < G; ++g) {
+    Float4 t = splat(kInfF);
+    Int4 a = splat(0);
+    for (int i = 0; i < 3; ++i) {
+      const Float4 di = R_world_cam_[i][0] * x[g] + R_world_cam_[i][1] * y[g] + R_world_cam_[i][2];
+      d[i][g] = di;
+      const Float4 ti =
+          di != 0.0f ? (di > 0.0f ? splat(to_far_[i]) : splat(to_near_[i])) / di : splat(kInfF);
+      a = ti < t ? splat(i) : a;
+      t = ti < t ? ti : t;
+    }
+    t_best[g] = t;
+    axis[g] = a;
+    box_hit[g] = splat(-1);
+    for (int i = 0; i < 3; ++i) hit_dir[i][g] = splat(0.0f);
+  }
   for (int n = 0; n < box_count; ++n) {
     const BoxFrame& b = boxes_[static_cast<size_t>(boxes[n])];
-    float ld[3];
-    for (int i = 0; i < 3; ++i)
-      ld[i] = b.R_box_cam[i][0] * x + b.R_box_cam[i][1] * y + b.R_box_cam[i][2];
-    float t_near = -kInfF, t_far = kInfF;
-    int near_axis = 0;
-    for (int i = 0; i < 3; ++i) {
-      const float inv = 1.0f / ld[i];
-      float t1 = b.lo[i] * inv, t2 = b.hi[i] * inv;
-      if (t1 > t2) std::swap(t1, t2);
-      if (t1 > t_near) {
-        t_near = t1;
-        near_axis = i;
+    for (int g = 0; g < G; ++g) {
+      Float4 ld[3];
+      for (int i = 0; i < 3; ++i)
+        ld[i] = b.R_box_cam[i][0] * x[g] + b.R_box_cam[i][1] * y[g] + b.R_box_cam[i][2];
+      // Slabs: the ray is inside the box between the last entry and the first exit.
+      Float4 t_near = splat(-kInfF), t_far = splat(kInfF);
+      Int4 near_axis = splat(0);
+      for (int i = 0; i < 3; ++i) {
+        const Float4 inv = 1.0f / ld[i];
+        const Float4 t1 = b.lo[i] * inv, t2 = b.hi[i] * inv;
+        const Int4 swapped = t1 > t2;
+        const Float4 enter = swapped ? t2 : t1, leave = swapped ? t1 : t2;
+        near_axis = enter > t_near ? splat(i) : near_axis;
+        t_near = enter > t_near ? enter : t_near;
+        t_far = leave < t_far ? leave : t_far;
       }
-      t_far = std::min(t_far, t2);
-    }
-    if (t_near <= t_far && t_near > 1e-6f && t_near < t_best) {
-      t_best = t_near;
-      box_hit = boxes[n];
-      axis = near_axis;
-      for (int i = 0; i < 3; ++i) hit_dir[i] = ld[i];
+      const Int4 nearer = (t_near <= t_far) & (t_near > 1e-6f) & (t_near < t_best[g]);
+      t_best[g] = nearer ? t_near : t_best[g];
+      box_hit[g] = nearer ? splat(boxes[n]) : box_hit[g];
+      axis[g] = nearer ? near_axis : axis[g];
+      for (int i = 0; i < 3; ++i) hit_dir[i][g] = nearer ? ld[i] : hit_dir[i][g];
     }
   }
 
-  StaticHit hit;
-  hit.t = t_best;
-  const int sa = axis == 0 ? 1 : 0, ta = axis == 2 ? 1 : 2;
-  const float d_norm_third = std::sqrt(d_sq) * (1.0f / 3);
-  if (box_hit < 0) {
-    // Face coordinates are world coordinates of the hit (the room's corner is the origin).
-    const float footprint = t_best * d_sq * inv_focal_ / std::max(std::abs(d[axis]), d_norm_third);
-    hit.colour =
-        scene_.sample(scene_.room_face_texture_[2 * axis + (d[axis] > 0 ? 1 : 0)],
-                      t_best * d[sa] - to_near_[sa], t_best * d[ta] - to_near_[ta], footprint);
-  } else {
-    const Box& box = scene_.boxes_[static_cast<size_t>(box_hit)];
-    const BoxFrame& b = boxes_[static_cast<size_t>(box_hit)];
-    // The ray enters through the face whose normal opposes it; face coordinates start at the
-    // box's -half corner.
-    const int face = 2 * axis + (hit_dir[axis] < 0 ? 1 : 0);
-    const float footprint =
-        t_best * d_sq * inv_focal_ / std::max(std::abs(hit_dir[axis]), d_norm_third);
-    hit.colour =
-        scene_.sample(box.face_texture[static_cast<size_t>(face)], t_best * hit_dir[sa] - b.lo[sa],
-                      t_best * hit_dir[ta] - b.lo[ta], footprint);
+  // Shading: one texture lookup per ray.
+  for (int l = 0; l < count; ++l) {
+    const int g = l / 4, k = l % 4;
+    const float t = t_best[g][k];
+    const int ax = axis[g][k], sa = ax == 0 ? 1 : 0, ta = ax == 2 ? 1 : 2;
+    const float d_sq = x[g][k] * x[g][k] + y[g][k] * y[g][k] + 1.0f;
+    const float d_norm_third = std::sqrt(d_sq) * (1.0f / 3);
+    StaticHit& hit = hits[l];
+    hit.t = t;
+    const int box_index = box_hit[g][k];
+    if (box_index < 0) {
+      // Face coordinates are world coordinates of the hit (the room's corner is the origin).
+      const float d_axis = d[ax][g][k];
+      const float footprint = t * d_sq * inv_focal_ / std::max(std::abs(d_axis), d_norm_third);
+      hit.colour =
+          scene_.sample(scene_.room_face_texture_[2 * ax + (d_axis > 0 ? 1 : 0)],
+                        t * d[sa][g][k] - to_near_[sa], t * d[ta][g][k] - to_near_[ta], footprint);
+    } else {
+      const Box& box = scene_.boxes_[static_cast<size_t>(box_index)];
+      const BoxFrame& b = boxes_[static_cast<size_t>(box_index)];
+      // The ray enters through the face whose normal opposes it; face coordinates start at the
+      // box's -half corner.
+      const float dir_axis = hit_dir[ax][g][k];
+      const int face = 2 * ax + (dir_axis < 0 ? 1 : 0);
+      const float footprint = t * d_sq * inv_focal_ / std::max(std::abs(dir_axis), d_norm_third);
+      hit.colour = scene_.sample(box.face_texture[static_cast<size_t>(face)],
+                                 t * hit_dir[sa][g][k] - b.lo[sa], t * hit_dir[ta][g][k] - b.lo[ta],
+                                 footprint);
+    }
   }
-  return hit;
 }
 
 bool StaticScene::isFree(const cv::Point2d& p, double margin) const {

@@ -37,14 +37,20 @@ class StaticScene;
 /// single precision, so that the per-pixel work is a few multiply-adds per surface.
 class StaticView {
  public:
+  /// Most rays one trace() call takes: a row of a culling tile.
+  static constexpr int kMaxSpan = 16;
+
   StaticView(const StaticScene& scene, const Eigen::Isometry3d& T_world_cam, double focal);
-  /// Traces the camera ray (x, y, 1) of a pixel's normalised coordinates. Only the boxes listed
-  /// in `boxes` (indices, `box_count` of them) are tested: the caller culls the rest.
-  StaticHit trace(float x, float y, const int* boxes, int box_count) const;
+  /// Traces `count` (at most kMaxSpan) camera rays (x, y, 1), given by their normalised
+  /// coordinates, into `hits`. Only the boxes listed in `boxes` (indices, `box_count` of them)
+  /// are tested: the caller culls the rest.
+  void trace(const cv::Vec2f* rays, int count, const int* boxes, int box_count,
+             StaticHit* hits) const;
 
  private:
   // Plain arrays, not Eigen products: at -O2 GCC leaves Eigen's 3x3 products out of line,
-  // which costs more than the arithmetic in this per-pixel code.
+  // which costs more than the arithmetic in this per-pixel code. The ray tests run over a span
+  // of rays per surface, four rays per vector operation.
   struct BoxFrame {
     float R_box_cam[3][3];  // camera-frame directions into the box frame
     float lo[3], hi[3];     // box faces relative to the camera centre, in the box frame

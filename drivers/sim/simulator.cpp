@@ -7,11 +7,12 @@
 #include <opencv2/core/utility.hpp>
 
 #include "drivers/sim/random.h"
+#include "drivers/sim/simd.h"
 
 namespace lfslam::sim {
 namespace {
 
-constexpr int kTile = 16;  // pixels per side of a culling tile
+constexpr int kTile = StaticView::kMaxSpan;  // pixels per side of a culling tile: a row is a span
 constexpr double kDeg = CV_PI / 180.0;
 
 // Normalised image-plane bounds of a box (8 corners indexed by 3 bits, as Box::corners()) seen
@@ -49,13 +50,14 @@ bool overlaps(const Bounds& b, const cv::Vec4d& tile) {
   return !(b.x1 < tile[0] || b.x0 > tile[1] || b.y1 < tile[2] || b.y0 > tile[3]);
 }
 
-std::array<Eigen::Vector3d, 8> bodyBoxCorners(const Body& body) {
+// Corners of the axis-aligned box around a body part (a capsule or a sphere).
+std::array<Eigen::Vector3d, 8> partBoxCorners(const BodyPart& part) {
+  const Eigen::Vector3d lo = part.a.cwiseMin(part.b).array() - part.radius;
+  const Eigen::Vector3d hi = part.a.cwiseMax(part.b).array() + part.radius;
   std::array<Eigen::Vector3d, 8> out;
   for (int i = 0; i < 8; ++i) {
-    out[static_cast<size_t>(i)] =
-        body.centre + Eigen::Vector3d((i & 1) ? body.radius : -body.radius,
-                                      (i & 2) ? body.radius : -body.radius,
-                                      (i & 4) ? body.height + 0.05 : 0.0);
+    out[static_cast<size_t>(i)] = Eigen::Vector3d(
+        (i & 1) ? hi.x() : lo.x(), (i & 2) ? hi.y() : lo.y(), (i & 4) ? hi.z() : lo.z());
   }
   return out;
 }
@@ -241,8 +243,14 @@ ViewRender Simulator::renderWith(int index, int camera, const std::vector<Body>&
 
   std::vector<Bounds> box_bounds;
   for (const Box& b : scene_.boxes()) box_bounds.push_back(boundsOf(b.corners(), T_cam_world));
-  std::vector<Bounds> body_bounds;
-  for (const Body& b : bodies) body_bounds.push_back(boundsOf(bodyBoxCorners(b), T_cam_world));
+  // People are culled per part: a tile tests only the parts whose boxes it overlaps.
+  std::vector<BodyView> body_views;
+  std::vector<std::vector<Bounds>> part_bounds(bodies.size());
+  for (size_t i = 0; i < bodies.size(); ++i) {
+    body_views.emplace_back(bodies[i], origin);
+    for (const BodyPart& part : bodies[i].parts)
+      part_bounds[i].push_back(boundsOf(partBoxCorners(part), T_cam_world));
+  }
 
   ViewRender out;
   out.depth.create(H, W, CV_32F);
@@ -254,7 +262,8 @@ ViewRender Simulator::renderWith(int index, int camera, const std::vector<Body>&
   const cv::Mat& rays = rays_[static_cast<size_t>(camera)];
   const cv::Mat& tiles = tile_bounds_[static_cast<size_t>(camera)];
   cv::parallel_for_(cv::Range(0, tiles.rows), [&](const cv::Range& range) {
-    std::vector<int> boxes, people;
+    std::vector<int> boxes;
+    std::vector<std::pair<size_t, uint32_t>> people;  // body, mask of its parts in the tile
     for (int ty = range.start; ty < range.end; ++ty) {
       for (int tx = 0; tx < tiles.cols; ++tx) {
         const cv::Vec4d tb = tiles.at<cv::Vec4d>(ty, tx);
@@ -262,8 +271,12 @@ ViewRender Simulator::renderWith(int index, int camera, const std::vector<Body>&
         people.clear();
         for (size_t i = 0; i < box_bounds.size(); ++i)
           if (overlaps(box_bounds[i], tb)) boxes.push_back(static_cast<int>(i));
-        for (size_t i = 0; i < body_bounds.size(); ++i)
-          if (overlaps(body_bounds[i], tb)) people.push_back(static_cast<int>(i));
+        for (size_t i = 0; i < part_bounds.size(); ++i) {
+          uint32_t parts = 0;
+          for (size_t j = 0; j < part_bounds[i].size(); ++j)
+            if (overlaps(part_bounds[i][j], tb)) parts |= 1u << j;
+          if (parts != 0) people.emplace_back(i, parts);
+        }
         for (int y = ty * kTile; y < std::min(H, (ty + 1) * kTile); ++y) {
           const auto* ray = rays.ptr<cv::Vec2f>(y);
           float* depth = out.depth.ptr<float>(y);
@@ -271,10 +284,12 @@ ViewRender Simulator::renderWith(int index, int camera, const std::vector<Body>&
           uchar* mask = out.mask.ptr<uchar>(y);
           auto* img = colour ? out.image.ptr<cv::Vec3b>(y) : nullptr;
           auto* simg = want_static_image ? out.static_image.ptr<cv::Vec3b>(y) : nullptr;
-          for (int x = tx * kTile; x < std::min(W, (tx + 1) * kTile); ++x) {
-            // Rays are scaled to z = 1 in the camera, so the ray parameter is the z-depth.
-            const StaticHit hit =
-                view.trace(ray[x][0], ray[x][1], boxes.data(), static_cast<int>(boxes.size()));
+          const int x0 = tx * kTile, x1 = std::min(W, (tx + 1) * kTile);
+          // Rays are scaled to z = 1 in the camera, so the ray parameter is the z-depth.
+          StaticHit hits[kTile];
+          view.trace(ray + x0, x1 - x0, boxes.data(), static_cast<int>(boxes.size()), hits);
+          for (int x = x0; x < x1; ++x) {
+            const StaticHit& hit = hits[x - x0];
             float t = hit.t;
             cv::Vec3f c = hit.colour;
             bool person = false;
@@ -282,10 +297,10 @@ ViewRender Simulator::renderWith(int index, int camera, const std::vector<Body>&
               const Eigen::Vector3d r(ray[x][0], ray[x][1], 1.0);
               const Eigen::Vector3d d = R * r;
               const double dsq = r.squaredNorm();
-              for (int p : people) {
+              for (const auto& [body, parts] : people) {
                 double tp;
                 cv::Vec3f cp;
-                if (traceBody(bodies[static_cast<size_t>(p)], origin, d, dsq, tp, cp) && tp < t) {
+                if (body_views[body].trace(d, dsq, parts, tp, cp) && tp < t) {
                   t = static_cast<float>(tp);
                   c = cp;
                   person = true;
@@ -295,10 +310,8 @@ ViewRender Simulator::renderWith(int index, int camera, const std::vector<Body>&
             depth[x] = t;
             sdepth[x] = hit.t;
             mask[x] = person ? 255 : 0;
-            if (simg) {
-              for (int ch = 0; ch < 3; ++ch)
-                simg[x][ch] = cv::saturate_cast<uchar>(gain * hit.colour[ch]);
-            }
+            if (simg)
+              storeBgr(gain * Float4{hit.colour[0], hit.colour[1], hit.colour[2], 0}, simg[x]);
             if (img) {
               float noise[3] = {0, 0, 0};
               if (sigma > 0) {
@@ -306,8 +319,9 @@ ViewRender Simulator::renderWith(int index, int camera, const std::vector<Body>&
                     static_cast<uint64_t>(y) * static_cast<uint64_t>(W) + static_cast<uint64_t>(x);
                 gaussian3FromBits(mix64(noise_seed + pixel), noise);
               }
-              for (int ch = 0; ch < 3; ++ch)
-                img[x][ch] = cv::saturate_cast<uchar>(gain * c[ch] + sigma * noise[ch]);
+              storeBgr(gain * Float4{c[0], c[1], c[2], 0} +
+                           sigma * Float4{noise[0], noise[1], noise[2], 0},
+                       img[x]);
             }
           }
         }
