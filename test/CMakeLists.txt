@@ -28,3 +28,16 @@ add_test(NAME LcmTypes.PythonDecodesAndFingerprintsMatchLibbot
           $<TARGET_FILE:lcm_sample_writer> ${LFSLAM_LCMTYPES_PYTHON})
 set_tests_properties(LcmTypes.PythonDecodesAndFingerprintsMatchLibbot PROPERTIES LABELS unit)
 lfslam_test(test_refocus lfslam_refocus lfslam_sim)
+
+# lfslamd end to end (bad configs, a run on the simulated array with the bus in a log file,
+# systemd notifications to a socket the test owns, watchdog on stall, SIGTERM).
+if(TARGET lfslamd)
+  add_test(NAME Daemon.EndToEndOnTheSimulatedArray
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_daemon.py
+            $<TARGET_FILE:lfslamd> ${LFSLAM_LCMTYPES_PYTHON})
+  set_tests_properties(Daemon.EndToEndOnTheSimulatedArray PROPERTIES LABELS unit TIMEOUT 300)
+endif()
+
+lfslam_test(test_ring_buffer lfslam_core)
+lfslam_test(test_synchronizer lfslam_drivers lfslam_fake)
+lfslam_test(test_fake_drivers lfslam_fake)

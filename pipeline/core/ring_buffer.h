@@ -1,0 +1,108 @@
+// A bounded queue between acquisition and the pipeline that never blocks its producer.
+#pragma once
+
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <cstddef>
+#include <cstdint>
+#include <deque>
+#include <mutex>
+#include <optional>
+#include <utility>
+
+namespace lfslam {
+
+/// What push() does when the buffer is full.
+enum class OverflowPolicy {
+  kDropOldest,  ///< Discard the oldest element (the pipeline sees the freshest snapshots).
+  kDropNewest,  ///< Discard the element being pushed (the pipeline sees an unbroken run).
+};
+
+/// Counters of a RingBuffer.
+struct RingBufferStats {
+  uint64_t pushed = 0;   ///< push() calls.
+  uint64_t popped = 0;   ///< Elements handed to consumers.
+  uint64_t dropped = 0;  ///< Elements discarded by the overflow policy.
+  size_t depth = 0;      ///< Elements waiting now.
+  size_t max_depth = 0;  ///< Most elements ever waiting.
+};
+
+/// Multi-producer, multi-consumer bounded buffer. push() never waits; pop() waits up to a timeout.
+template <typename T>
+class RingBuffer {
+ public:
+  /// `capacity` 0 is taken as 1.
+  RingBuffer(size_t capacity, OverflowPolicy policy)
+      : capacity_(capacity ? capacity : 1), policy_(policy) {}
+
+  /// Adds `value`; when full, drops per the policy. Returns false when `value` itself was dropped
+  /// or the buffer is closed.
+  bool push(T value) {
+    std::optional<T> evicted;  // destroyed after the lock is released (frames can be large)
+    std::unique_lock lock(mutex_);
+    ++stats_.pushed;
+    if (closed_) {
+      ++stats_.dropped;
+      return false;
+    }
+    if (items_.size() >= capacity_) {
+      ++stats_.dropped;
+      if (policy_ == OverflowPolicy::kDropNewest) return false;
+      evicted.emplace(std::move(items_.front()));
+      items_.pop_front();
+    }
+    items_.push_back(std::move(value));
+    stats_.max_depth = std::max(stats_.max_depth, items_.size());
+    lock.unlock();
+    ready_.notify_one();
+    return true;
+  }
+
+  /// The oldest element, waiting up to `timeout`; nothing on timeout or when closed and empty.
+  /// A timeout of nanoseconds::max() waits without limit.
+  std::optional<T> pop(std::chrono::nanoseconds timeout) {
+    std::unique_lock lock(mutex_);
+    const auto ready = [&] { return !items_.empty() || closed_; };
+    // wait_for adds the timeout to now(): a huge one would overflow, so wait without a limit.
+    if (timeout >= kForever) {
+      ready_.wait(lock, ready);
+    } else if (!ready_.wait_for(lock, timeout, ready)) {
+      return std::nullopt;
+    }
+    if (items_.empty()) return std::nullopt;
+    T value = std::move(items_.front());
+    items_.pop_front();
+    ++stats_.popped;
+    return value;
+  }
+
+  /// Wakes every waiting pop(); later pushes are dropped. Elements already in stay poppable.
+  void close() {
+    {
+      std::lock_guard lock(mutex_);
+      closed_ = true;
+    }
+    ready_.notify_all();
+  }
+
+  RingBufferStats stats() const {
+    std::lock_guard lock(mutex_);
+    RingBufferStats s = stats_;
+    s.depth = items_.size();
+    return s;
+  }
+  size_t capacity() const { return capacity_; }
+
+ private:
+  static constexpr std::chrono::nanoseconds kForever = std::chrono::hours(24 * 365 * 100);
+  const size_t capacity_;
+  const OverflowPolicy policy_;
+  mutable std::mutex mutex_;
+  std::condition_variable ready_;
+  std::deque<T> items_;
+  RingBufferStats stats_;
+  bool closed_ = false;
+};
+
+}  // namespace lfslam
