@@ -32,6 +32,7 @@ set(LFSLAM_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH "The project's 
 add_subdirectory(lcmtypes)
 add_subdirectory(pipeline)
 add_subdirectory(drivers)
+add_subdirectory(daemon)
 add_subdirectory(tools)
 if(LFSLAM_BUILD_TESTS)
   enable_testing()

@@ -1,0 +1,122 @@
+#include "daemon/daemon_options.h"
+
+namespace lfslam {
+
+DaemonOptions readDaemonOptions(ConfigReader& cfg) {
+  DaemonOptions o;
+  ConfigReader d = cfg.child("driver");
+  d.readChoice("kind", o.driver.kind, {"sim"});
+  d.read("sim_preset", o.driver.sim_preset);
+  d.read("sim_config", o.driver.sim_config);
+  d.read("seed", o.driver.seed);
+  uint64_t first_id = o.driver.first_frame_id;
+  d.read("first_frame_id", first_id, uint64_t{1}, uint64_t{65535});
+  o.driver.first_frame_id = static_cast<uint32_t>(first_id);
+  for (ConfigReader& f : d.childList("faults")) {
+    int camera = 0;
+    f.read("camera", camera, 0, 63);
+    CameraFaults faults;
+    f.read("drop", faults.drop, 0.0, 1.0);
+    f.read("late", faults.late, 0.0, 1.0);
+    double late_ms = 0, skew_ms = 0;
+    f.read("late_ms", late_ms, 0.0, 60000.0);
+    f.read("bad_status", faults.bad_status, 0.0, 1.0);
+    f.read("skew", faults.skew, 0.0, 1.0);
+    f.read("skew_ms", skew_ms, -60000.0, 60000.0);
+    f.read("die_at_seq", faults.die_at_seq, int64_t{-1}, int64_t{1} << 40);
+    f.read("restart_at_seq", faults.restart_at_seq, int64_t{-1}, int64_t{1} << 40);
+    uint64_t offset = 0;
+    f.read("restart_id_offset", offset, uint64_t{0}, uint64_t{65535});
+    faults.restart_id_offset = static_cast<uint32_t>(offset);
+    faults.late_ns = static_cast<int64_t>(late_ms * 1e6);
+    faults.skew_ns = static_cast<int64_t>(skew_ms * 1e6);
+    if (o.driver.faults.size() <= static_cast<size_t>(camera))
+      o.driver.faults.resize(static_cast<size_t>(camera) + 1);
+    o.driver.faults[static_cast<size_t>(camera)] = faults;
+  }
+
+  ConfigReader t = cfg.child("trigger");
+  t.readChoice("source", o.trigger.source, {"fake"});
+  t.read("rate_hz", o.trigger.rate_hz, 0.1, 500.0);
+  t.read("realtime", o.trigger.realtime);
+
+  ConfigReader s = cfg.child("sync");
+  s.read("late_after_periods", o.sync.late_after_periods, 0.01, 100.0);
+  s.read("deadline_periods", o.sync.deadline_periods, 0.02, 1000.0);
+  s.read("timestamp_tolerance_ms", o.sync.timestamp_tolerance_ms, 0.001, 10000.0);
+  if (o.sync.deadline_periods <= o.sync.late_after_periods)
+    s.fail("deadline_periods", "must be greater than late_after_periods");
+
+  ConfigReader p = cfg.child("pipeline");
+  p.readChoice("mode", o.pipeline.mode, {"focal_plane"});
+  p.read("focal_depth_m", o.pipeline.focal_depth_m, 0.1, 1000.0);
+  p.read("reference_camera", o.pipeline.reference_camera, -1, 63);
+  int capacity = static_cast<int>(o.pipeline.queue_capacity);
+  p.read("queue_capacity", capacity, 1, 1024);
+  o.pipeline.queue_capacity = static_cast<size_t>(capacity);
+  std::string overflow = "drop_oldest";
+  p.readChoice("overflow", overflow, {"drop_oldest", "drop_newest"});
+  o.pipeline.overflow =
+      overflow == "drop_oldest" ? OverflowPolicy::kDropOldest : OverflowPolicy::kDropNewest;
+  p.read("stall_after", o.pipeline.stall_after, -1, 1 << 30);
+
+  ConfigReader l = cfg.child("lcm");
+  l.read("url", o.lcm.url);
+  if (o.lcm.url.find("://") == std::string::npos)
+    l.fail("url",
+           "expected PROVIDER://..., e.g. udpm://239.255.76.67:7667?ttl=0 or "
+           "file:///tmp/run.lcmlog?mode=w");
+  l.readChoice("image_encoding", o.lcm.image_encoding, {"jpeg", "raw"});
+  l.read("jpeg_quality", o.lcm.jpeg_quality, 1, 100);
+  l.read("channel_prefix", o.lcm.channel_prefix);
+  l.read("publish_reference", o.lcm.publish_reference);
+
+  ConfigReader r = cfg.child("run");
+  r.read("duration_s", o.run.duration_s, 0.0, 1e9);
+  r.read("max_snapshots", o.run.max_snapshots, int64_t{0}, int64_t{1} << 40);
+  r.read("health_period_s", o.run.health_period_s, 0.05, 3600.0);
+  cfg.finish();
+  return o;
+}
+
+std::string defaultDaemonConfig() {
+  return R"(# lfslamd configuration. Every key is shown with its default; keys left out keep it.
+# Unknown keys, wrong types and out-of-range values are rejected with the file, key and reason.
+driver:
+  kind: sim                 # sim: the simulated camera array (drivers/sim)
+  sim_preset: B             # simulator preset (A, B, C, LOOP, STATIC) when sim_config is empty
+  sim_config: ""            # simulator config file (see drivers/sim/example.yaml)
+  seed: 1                   # camera clocks and fault draws of the simulated array
+  first_frame_id: 65400     # raw id of each camera's first frame (near the 16-bit wrap)
+  faults: []                # fault injection, per camera, e.g.
+  # - {camera: 1, drop: 0.01, late: 0.01, late_ms: 80, bad_status: 0.01, skew: 0.01, skew_ms: 5,
+  #    die_at_seq: -1, restart_at_seq: -1, restart_id_offset: 0}
+trigger:
+  source: fake              # fake: no hardware (the GPIO trigger comes with the camera issue)
+  rate_hz: 10               # pulses per second
+  realtime: true            # true: pulses paced on the wall clock; false: as fast as possible
+sync:
+  late_after_periods: 0.5   # a frame later than this (trigger periods) is late
+  deadline_periods: 2.0     # a snapshot waits at most this long for its frames
+  timestamp_tolerance_ms: 2.0  # allowed camera time stamp deviation from the trigger
+pipeline:
+  mode: focal_plane         # focal_plane: equal-weight synthetic aperture at a focal plane
+  focal_depth_m: 3.0        # focal plane distance from the reference camera, m
+  reference_camera: -1      # -1: the centre camera
+  queue_capacity: 4         # snapshots between acquisition and the pipeline
+  overflow: drop_oldest     # drop_oldest or drop_newest when the pipeline falls behind
+  stall_after: -1           # fault injection: hang the pipeline after N snapshots (-1: never)
+lcm:
+  url: "udpm://239.255.76.67:7667?ttl=0"  # or file:///path/run.lcmlog?mode=w, memq://
+  image_encoding: jpeg      # jpeg or raw
+  jpeg_quality: 90          # 1..100
+  channel_prefix: LFSLAM_   # channels: REFERENCE, REFOCUSED, SNAPSHOT, TIMINGS, HEALTH, TRIGGER
+  publish_reference: true   # also publish the undistorted reference image
+run:
+  duration_s: 0             # stop after this much trigger time; 0: until SIGTERM/SIGINT
+  max_snapshots: 0          # stop after this many triggers; 0: no limit
+  health_period_s: 1.0      # health message and systemd STATUS period
+)";
+}
+
+}  // namespace lfslam

@@ -1,0 +1,83 @@
+// lfslamd's configuration: YAML parsed into typed options with defaults.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "drivers/fake/simulated_array.h"
+#include "pipeline/core/config_reader.h"
+#include "pipeline/core/ring_buffer.h"
+
+namespace lfslam {
+
+/// Where snapshots come from.
+struct DriverOptions {
+  std::string kind = "sim";      ///< sim: the simulated array (the only driver so far).
+  std::string sim_preset = "B";  ///< Simulator preset when sim_config is empty.
+  std::string
+      sim_config;     ///< A simulator config file (drivers/sim/example.yaml); overrides the preset.
+  uint64_t seed = 1;  ///< Camera clocks and fault draws of the simulated array.
+  uint32_t first_frame_id = 65400;   ///< Raw id of each camera's first frame.
+  std::vector<CameraFaults> faults;  ///< Per camera, for fault-injection runs.
+};
+
+/// The trigger.
+struct TriggerOptions {
+  std::string source = "fake";  ///< fake: no hardware.
+  double rate_hz = 10;          ///< Pulses per second.
+  bool realtime = true;  ///< true: pace pulses on the wall clock; false: as fast as the pipeline
+                         ///< keeps up (virtual clock).
+};
+
+/// Frame-to-trigger matching.
+struct SyncOptions {
+  double late_after_periods = 0.5;      ///< A frame later than this after its trigger is late.
+  double deadline_periods = 2.0;        ///< A snapshot waits at most this long for its frames.
+  double timestamp_tolerance_ms = 2.0;  ///< Allowed camera time stamp deviation.
+};
+
+/// The processing pipeline.
+struct PipelineOptions {
+  std::string mode = "focal_plane";  ///< focal_plane: the classic synthetic-aperture average.
+  double focal_depth_m = 3.0;        ///< Focal plane distance from the reference camera, m.
+  int reference_camera = -1;         ///< -1: the centre camera.
+  size_t queue_capacity = 4;         ///< Ring buffer between acquisition and the pipeline.
+  OverflowPolicy overflow = OverflowPolicy::kDropOldest;  ///< What a full ring buffer drops.
+  int stall_after =
+      -1;  ///< Fault injection: the pipeline hangs after this many snapshots (-1: never).
+};
+
+/// LCM output.
+struct LcmOptions {
+  std::string url =
+      "udpm://239.255.76.67:7667?ttl=0";  ///< LCM provider URL (ttl=0: this host only).
+  std::string image_encoding = "jpeg";    ///< jpeg or raw (GRAY/RGB).
+  int jpeg_quality = 90;                  ///< 1..100.
+  std::string channel_prefix =
+      "LFSLAM_";  ///< Channels: <prefix>REFERENCE, REFOCUSED, SNAPSHOT, TIMINGS, HEALTH, TRIGGER.
+  bool publish_reference = true;  ///< Also publish the (undistorted) reference image.
+};
+
+/// How long to run (simulation runs).
+struct RunOptions {
+  double duration_s = 0;         ///< Stop after this much trigger time; 0: until a signal.
+  int64_t max_snapshots = 0;     ///< Stop after this many triggers; 0: no limit.
+  double health_period_s = 1.0;  ///< Health and STATUS period.
+};
+
+struct DaemonOptions {
+  DriverOptions driver;
+  TriggerOptions trigger;
+  SyncOptions sync;
+  PipelineOptions pipeline;
+  LcmOptions lcm;
+  RunOptions run;
+};
+
+/// Reads and validates a config (throws ConfigError with file, key and reason).
+DaemonOptions readDaemonOptions(ConfigReader& config);
+/// A complete, commented config with every key at its default.
+std::string defaultDaemonConfig();
+
+}  // namespace lfslam

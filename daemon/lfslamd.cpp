@@ -1,0 +1,431 @@
+// lfslamd: trigger -> cameras -> synchronizer -> ring buffer -> pipeline -> LCM, as a
+// systemd-notify service. Threads: acquisition (trigger, cameras, synchronizer), pipeline
+// worker, and the main thread (signals, health, systemd).
+#include <signal.h>
+#include <systemd/sd-daemon.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cinttypes>
+#include <cstdio>
+#include <cstring>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "daemon/daemon_options.h"
+#include "daemon/lcm_publisher.h"
+#include "drivers/fake/fake_trigger.h"
+#include "drivers/fake/simulated_array.h"
+#include "drivers/sim/simulator.h"
+#include "drivers/synchronizer.h"
+#include "pipeline/core/ring_buffer.h"
+#include "pipeline/refocus/focal_plane_refocus.h"
+
+namespace lfslam {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+constexpr const char* kUsage =
+    R"(usage: lfslamd --config FILE [--duration SECONDS] [--max-snapshots N]
+       lfslamd --check-config FILE      validate a config and exit (0: good, 2: bad)
+       lfslamd --print-default-config   print a complete commented config
+)";
+
+int64_t monotonicNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return int64_t{ts.tv_sec} * 1000000000 + ts.tv_nsec;
+}
+
+// Log lines: journald reads the <N> priority prefix when stderr is not a terminal.
+bool g_tty = false;
+void logLine(const char* prio, const std::string& text) {
+  if (g_tty) {
+    std::fprintf(stderr, "\rlfslamd: %s\n", text.c_str());
+  } else {
+    std::fprintf(stderr, "%slfslamd: %s\n", prio, text.c_str());
+  }
+}
+
+struct Counters {
+  std::atomic<uint64_t> triggers{0};
+  std::atomic<uint64_t> processed{0};
+  std::atomic<uint64_t> errors{0};
+  std::mutex error_mutex;
+  std::string last_error;
+  void error(const std::string& text) {
+    ++errors;
+    std::lock_guard lock(error_mutex);
+    last_error = text;
+  }
+};
+
+sim::SimulatorOptions simulatorOptions(const DriverOptions& d) {
+  if (!d.sim_config.empty()) {
+    ConfigReader cfg = ConfigReader::loadFile(d.sim_config);
+    return sim::readSimulatorOptions(cfg);
+  }
+  try {
+    return sim::presetOptions(d.sim_preset);
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(std::string("driver.sim_preset: ") + e.what());
+  }
+}
+
+class Daemon {
+ public:
+  Daemon(DaemonOptions options, const std::string& config_name)
+      : options_(std::move(options)), config_name_(config_name) {
+    simulator_ = std::make_unique<sim::Simulator>(simulatorOptions(options_.driver));
+    const Calibration& calib = simulator_->calibration();
+    reference_ = options_.pipeline.reference_camera >= 0 ? options_.pipeline.reference_camera
+                                                         : simulator_->referenceCamera();
+    if (reference_ >= calib.size())
+      throw ConfigError(
+          config_name_ + ": pipeline.reference_camera: " + std::to_string(reference_) +
+          " is not a camera of the array (" + std::to_string(calib.size()) + " cameras)");
+    refocus_ = std::make_unique<FocalPlaneRefocus>(
+        calib, reference_, FocalPlaneRefocusOptions{options_.pipeline.focal_depth_m});
+    publisher_ = std::make_unique<LcmPublisher>(options_.lcm);
+    ring_ = std::make_unique<RingBuffer<Snapshot>>(options_.pipeline.queue_capacity,
+                                                   options_.pipeline.overflow);
+    const int64_t period_ns = static_cast<int64_t>(1e9 / options_.trigger.rate_hz);
+    SynchronizerOptions so;
+    so.cameras = calib.size();
+    so.period_ns = period_ns;
+    so.late_after_periods = options_.sync.late_after_periods;
+    so.deadline_periods = options_.sync.deadline_periods;
+    so.timestamp_tolerance_ns = static_cast<int64_t>(options_.sync.timestamp_tolerance_ms * 1e6);
+    sync_ = std::make_unique<Synchronizer>(so, [this](Snapshot&& s) {
+      publisher_->publishSnapshot(s);
+      ring_->push(std::move(s));
+    });
+    SimulatedArrayOptions ao;
+    ao.cameras = calib.size();
+    ao.first_frame_id = options_.driver.first_frame_id;
+    ao.seed = options_.driver.seed;
+    ao.faults = options_.driver.faults;
+    array_ = std::make_unique<SimulatedArray>(simulator_.get(), ao);
+    FakeTriggerOptions to;
+    to.virtual_clock = true;
+    to.start_ns = monotonicNs();
+    trigger_ = std::make_unique<FakeTrigger>(to);
+  }
+
+  int run(std::atomic<bool>& stop_requested) {
+    started_ = Clock::now();
+    array_->start([this](RawFrame&& f) { sync_->onFrame(std::move(f)); });
+    trigger_->start(options_.trigger.rate_hz, [](const TriggerEvent&) {});
+    std::thread acquisition([&] { acquire(stop_requested); });
+    std::thread worker([&] { process(); });
+    superviseUntilDone(stop_requested);
+    acquisition.join();
+    worker.join();
+    trigger_->stop();
+    array_->stop();
+    // A last health message, so that a recording ends with the final counts.
+    publisher_->publishHealth(
+        health(std::chrono::duration<double>(Clock::now() - started_).count(), 0, 0, "stopped"));
+    printSummary();
+    return 0;
+  }
+
+ private:
+  // Acquisition: step the trigger; the simulated cameras are wired to it; the synchronizer
+  // assembles and emits snapshots into the ring buffer (which never blocks this thread).
+  void acquire(std::atomic<bool>& stop_requested) {
+    const int64_t max = options_.run.max_snapshots;
+    const double duration = options_.run.duration_s;
+    const auto wall_start = Clock::now();
+    const int64_t period_ns = static_cast<int64_t>(1e9 / options_.trigger.rate_hz);
+    int64_t first_ns = 0;
+    try {
+      while (!stop_requested) {
+        const TriggerEvent e = trigger_->step();
+        if (counters_.triggers == 0) first_ns = e.time_ns;
+        if (max > 0 && static_cast<int64_t>(e.seq) >= max) break;
+        if (duration > 0 && (e.time_ns - first_ns) >= duration * 1e9) break;
+        ++counters_.triggers;
+        publisher_->publishTrigger(e);
+        sync_->onTrigger(e);
+        array_->onTrigger(e);
+        sync_->advanceTo(e.time_ns);
+        if (options_.trigger.realtime) {
+          std::this_thread::sleep_until(
+              wall_start + std::chrono::nanoseconds((e.time_ns - first_ns) + period_ns));
+        }
+      }
+      // Let every frame in flight arrive, then emit what is still open.
+      const int64_t end = trigger_->now() +
+                          static_cast<int64_t>(options_.sync.deadline_periods * period_ns) +
+                          period_ns;
+      array_->drain(end);
+      sync_->advanceTo(end);
+      sync_->flush();
+    } catch (const std::exception& e) {
+      counters_.error(std::string("acquisition: ") + e.what());
+      logLine(SD_ERR, std::string("acquisition failed: ") + e.what());
+    }
+    acquisition_done_ = true;
+    ring_->close();
+  }
+
+  // Pipeline worker: one snapshot at a time through the stages, then publish.
+  void process() {
+    while (true) {
+      std::optional<Snapshot> s = ring_->pop(std::chrono::milliseconds(100));
+      if (!s) {
+        if (acquisition_done_ && ring_->stats().depth == 0) break;
+        continue;
+      }
+      if (options_.pipeline.stall_after >= 0 &&
+          counters_.processed >= static_cast<uint64_t>(options_.pipeline.stall_after)) {
+        // Fault injection: hang like a wedged stage would, until asked to stop.
+        while (!stalled_release_) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        break;
+      }
+      try {
+        processOne(*s);
+      } catch (const std::exception& e) {
+        counters_.error(std::string("pipeline: ") + e.what());
+        logLine(SD_WARNING, "snapshot " + std::to_string(s->seq) + ": " + e.what());
+      }
+      ++counters_.processed;
+    }
+    worker_done_ = true;
+  }
+
+  void processOne(const Snapshot& s) {
+    const auto t0 = Clock::now();
+    std::vector<cv::Mat> images;
+    std::vector<bool> usable;
+    for (const Frame& f : s.frames) {
+      images.push_back(f.image);
+      usable.push_back(f.problem == FrameProblem::kOk && !f.image.empty());
+    }
+    const auto t1 = Clock::now();
+    cv::Mat reference;
+    if (usable[static_cast<size_t>(reference_)])
+      reference = refocus_->undistortReference(images[static_cast<size_t>(reference_)]);
+    const auto t2 = Clock::now();
+    const cv::Mat refocused = refocus_->refocus(images, usable);
+    const auto t3 = Clock::now();
+    if (options_.lcm.publish_reference && !reference.empty())
+      publisher_->publishImage("REFERENCE", reference, s);
+    publisher_->publishImage("REFOCUSED", refocused, s);
+    const auto t4 = Clock::now();
+    auto ms = [](auto a, auto b) {
+      return std::chrono::duration<double, std::milli>(b - a).count();
+    };
+    publisher_->publishTimings(s,
+                               {{"gather", ms(t0, t1)},
+                                {"undistort", ms(t1, t2)},
+                                {"refocus", ms(t2, t3)},
+                                {"publish", ms(t3, t4)}},
+                               ms(t0, t4), (monotonicNs() - s.trigger_time_ns) / 1e6);
+  }
+
+  lfslam::health_t health(double uptime_s, double pipeline_hz, double trigger_hz,
+                          const std::string& state) {
+    const SynchronizerStats ss = sync_->stats();
+    const RingBufferStats rs = ring_->stats();
+    lfslam::health_t h{};
+    h.utime = monotonicNs() / 1000;
+    h.uptime_s = uptime_s;
+    h.state = state;
+    h.triggers = static_cast<int64_t>(counters_.triggers);
+    h.snapshots = static_cast<int64_t>(ss.snapshots);
+    h.complete = static_cast<int64_t>(ss.complete);
+    h.incomplete = static_cast<int64_t>(ss.snapshots - ss.complete);
+    for (int p = 1; p < kFrameProblemCount; ++p) {
+      h.cause.push_back(toString(static_cast<FrameProblem>(p)));
+      h.cause_count.push_back(static_cast<int64_t>(ss.problems[static_cast<size_t>(p)]));
+    }
+    h.ncauses = static_cast<int32_t>(h.cause.size());
+    h.frames_after_deadline = static_cast<int64_t>(ss.frames_after_deadline);
+    h.dropped_by_ring_buffer = static_cast<int64_t>(rs.dropped);
+    h.processed = static_cast<int64_t>(counters_.processed);
+    h.queue_depth = static_cast<int32_t>(rs.depth);
+    h.pipeline_hz = pipeline_hz;
+    h.trigger_hz = trigger_hz;
+    h.errors = static_cast<int64_t>(counters_.errors);
+    std::lock_guard lock(counters_.error_mutex);
+    h.last_error = counters_.last_error;
+    return h;
+  }
+
+  // Main thread: health, systemd READY/STATUS/WATCHDOG, progress, and the stop request.
+  void superviseUntilDone(std::atomic<bool>& stop_requested) {
+    uint64_t watchdog_usec = 0;
+    const bool watchdog = sd_watchdog_enabled(0, &watchdog_usec) > 0;
+    const auto start = Clock::now();
+    auto next_health = start;
+    auto next_ping = start;
+    uint64_t last_processed = 0, last_triggers = 0, pinged_at = 0;
+    bool ready = false, stopping = false;
+    auto last_health_time = start;
+    while (!worker_done_) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      const auto now = Clock::now();
+      const uint64_t processed = counters_.processed;
+      if (!ready && processed > 0) {
+        sd_notify(0, "READY=1");
+        ready = true;
+        logLine(SD_INFO, "streaming: first snapshot processed");
+      }
+      if (stop_requested && !stopping) {
+        stopping = true;
+        sd_notify(0, "STOPPING=1");
+        logLine(SD_INFO, "stopping: finishing the snapshots in flight");
+        stalled_release_ = true;
+      }
+      // The watchdog is fed only when the pipeline made progress since the last ping, so a
+      // wedged stage or camera thread gets the service restarted.
+      if (watchdog && now >= next_ping) {
+        next_ping = now + std::chrono::microseconds(watchdog_usec / 2);
+        if (processed > pinged_at) {
+          sd_notify(0, "WATCHDOG=1");
+          pinged_at = processed;
+        }
+      }
+      if (now >= next_health) {
+        const double dt = std::chrono::duration<double>(now - last_health_time).count();
+        const double pipeline_hz = dt > 0 ? (processed - last_processed) / dt : 0;
+        const double trigger_hz = dt > 0 ? (counters_.triggers - last_triggers) / dt : 0;
+        last_processed = processed;
+        last_triggers = counters_.triggers;
+        last_health_time = now;
+        next_health = now + std::chrono::duration_cast<Clock::duration>(
+                                std::chrono::duration<double>(options_.run.health_period_s));
+        const lfslam::health_t h =
+            health(std::chrono::duration<double>(now - start).count(), pipeline_hz, trigger_hz,
+                   stopping ? "stopping" : (ready ? "running" : "starting"));
+        publisher_->publishHealth(h);
+        char status[256];
+        std::snprintf(status, sizeof status,
+                      "snapshots %" PRId64 " (complete %" PRId64 ", incomplete %" PRId64
+                      "), processed %" PRId64 ", dropped %" PRId64 ", %.1f Hz",
+                      h.snapshots, h.complete, h.incomplete, h.processed, h.dropped_by_ring_buffer,
+                      h.pipeline_hz);
+        sd_notifyf(0, "STATUS=%s", status);
+        if (g_tty) std::fprintf(stderr, "\rlfslamd: %s   ", status);
+      }
+    }
+    if (!stopping) sd_notify(0, "STOPPING=1");
+  }
+
+  void printSummary() {
+    const lfslam::health_t h = health(0, 0, 0, "stopped");
+    std::printf("lfslamd summary\n");
+    std::printf("  triggers            %" PRId64 "\n", h.triggers);
+    std::printf("  snapshots           %" PRId64 " (complete %" PRId64 ", incomplete %" PRId64
+                ")\n",
+                h.snapshots, h.complete, h.incomplete);
+    for (int i = 0; i < h.ncauses; ++i)
+      std::printf("    frames %-12s %" PRId64 "\n", h.cause[static_cast<size_t>(i)].c_str(),
+                  h.cause_count[static_cast<size_t>(i)]);
+    std::printf("  frames after deadline %" PRId64 "\n", h.frames_after_deadline);
+    std::printf("  dropped (ring buffer) %" PRId64 "\n", h.dropped_by_ring_buffer);
+    std::printf("  processed           %" PRId64 "\n", h.processed);
+    std::printf("  errors              %" PRId64 "%s%s\n", h.errors,
+                h.last_error.empty() ? "" : ", last: ", h.last_error.c_str());
+    std::printf("  lcm send failures   %" PRIu64 "\n", publisher_->failures());
+  }
+
+  DaemonOptions options_;
+  std::string config_name_;
+  int reference_ = 0;
+  std::unique_ptr<sim::Simulator> simulator_;
+  std::unique_ptr<FocalPlaneRefocus> refocus_;
+  std::unique_ptr<LcmPublisher> publisher_;
+  std::unique_ptr<RingBuffer<Snapshot>> ring_;
+  std::unique_ptr<Synchronizer> sync_;
+  std::unique_ptr<SimulatedArray> array_;
+  std::unique_ptr<FakeTrigger> trigger_;
+  Counters counters_;
+  Clock::time_point started_;
+  std::atomic<bool> acquisition_done_{false}, worker_done_{false}, stalled_release_{false};
+};
+
+std::atomic<bool> g_stop{false};
+void onSignal(int) { g_stop = true; }
+
+DaemonOptions loadConfig(const std::string& file) {
+  ConfigReader cfg = ConfigReader::loadFile(file);
+  return readDaemonOptions(cfg);
+}
+
+}  // namespace
+}  // namespace lfslam
+
+int main(int argc, char** argv) {
+  using namespace lfslam;
+  g_tty = isatty(STDERR_FILENO);
+  std::string config;
+  double duration = -1;
+  long long max_snapshots = -1;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&](const char* what) -> std::string {
+      if (i + 1 >= argc) {
+        std::cerr << "lfslamd: " << a << " needs " << what << "\n" << kUsage;
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    try {
+      if (a == "--print-default-config") {
+        std::cout << defaultDaemonConfig();
+        return 0;
+      } else if (a == "--check-config") {
+        const std::string file = value("a file");
+        loadConfig(file);
+        std::cout << "lfslamd: " << file << ": good\n";
+        return 0;
+      } else if (a == "--config") {
+        config = value("a file");
+      } else if (a == "--duration") {
+        duration = std::stod(value("seconds"));
+      } else if (a == "--max-snapshots") {
+        max_snapshots = std::stoll(value("a count"));
+      } else if (a == "-h" || a == "--help") {
+        std::cout << kUsage;
+        return 0;
+      } else {
+        std::cerr << "lfslamd: unknown option '" << a << "'\n" << kUsage;
+        return 2;
+      }
+    } catch (const ConfigError& e) {
+      std::cerr << "lfslamd: " << e.what() << "\n";
+      return 2;
+    } catch (const std::invalid_argument&) {
+      std::cerr << "lfslamd: " << a << ": not a number\n";
+      return 2;
+    }
+  }
+  if (config.empty()) {
+    std::cerr << "lfslamd: --config FILE is required\n" << kUsage;
+    return 2;
+  }
+  try {
+    DaemonOptions options = loadConfig(config);
+    if (duration >= 0) options.run.duration_s = duration;
+    if (max_snapshots >= 0) options.run.max_snapshots = max_snapshots;
+    struct sigaction sa {};
+    sa.sa_handler = onSignal;
+    sigaction(SIGTERM, &sa, nullptr);
+    sigaction(SIGINT, &sa, nullptr);
+    Daemon daemon(options, config);
+    return daemon.run(g_stop);
+  } catch (const ConfigError& e) {
+    std::cerr << "lfslamd: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "lfslamd: " << e.what() << "\n";
+    return 1;
+  }
+}

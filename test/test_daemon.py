@@ -1,0 +1,199 @@
+#!/usr/bin/env python3
+"""lfslamd end to end on the simulated array, with the bus written to a file (no network):
+bad configs fail with file/key/reason, a run publishes every message type, systemd
+notifications arrive at a socket this test owns, the watchdog stops being fed when the pipeline
+stalls, and SIGTERM stops the daemon cleanly.
+
+Usage: test_daemon.py LFSLAMD GENERATED_PYTHON_DIR"""
+import os
+import socket
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+
+lfslamd, gen = sys.argv[1], sys.argv[2]
+sys.path.insert(0, gen)
+from lfslam.health_t import health_t  # noqa: E402
+from lfslam.snapshot_status_t import snapshot_status_t  # noqa: E402
+from bot_core.image_t import image_t  # noqa: E402
+
+passed, failed = 0, 0
+
+
+def check(cond, what):
+    global passed, failed
+    if cond:
+        passed += 1
+    else:
+        failed += 1
+        print("FAIL:", what)
+
+
+def read_log(path):
+    data = open(path, "rb").read()
+    events, pos = [], 0
+    while pos + 28 <= len(data):
+        sync, _n, _t, clen, dlen = struct.unpack(">IqqII", data[pos:pos + 28])
+        assert sync == 0xEDA1DA01
+        channel = data[pos + 28:pos + 28 + clen].decode()
+        events.append((channel, data[pos + 28 + clen:pos + 28 + clen + dlen]))
+        pos += 28 + clen + dlen
+    return events
+
+
+# A small, fast simulated array so that the test runs in seconds.
+SIM = """preset: B
+array: {width: 240, height: 180, fx: 297, fy: 297}
+room: {texel: 0.012}
+"""
+
+
+def config(tmp, extra="", url=None, driver_extra=""):
+    sim = os.path.join(tmp, "sim.yaml")
+    with open(sim, "w") as f:
+        f.write(SIM)
+    log = os.path.join(tmp, "bus.lcmlog")
+    path = os.path.join(tmp, "lfslamd.yaml")
+    with open(path, "w") as f:
+        f.write("driver: {kind: sim, sim_config: %s%s}\n" % (sim, driver_extra))
+        f.write("trigger: {rate_hz: 10, realtime: false}\n")
+        f.write('lcm: {url: "%s", image_encoding: jpeg}\n' % (url or ("file://%s?mode=w" % log)))
+        f.write(extra)
+    return path, log
+
+
+def run(args, env=None, timeout=120):
+    return subprocess.run([lfslamd] + args, capture_output=True, text=True, timeout=timeout, env=env)
+
+
+with tempfile.TemporaryDirectory() as tmp:
+    # --- configuration errors: message names file, key and reason; exit 2 --------------------
+    bad_cases = [
+        ("trigger: {rate_hz: -5}\n", "trigger.rate_hz", "must be in"),
+        ("trigger: {rate_hz: fast}\n", "trigger.rate_hz", "expected a number"),
+        ("pipeline: {mode: magic}\n", "pipeline.mode", "one of"),
+        ("lcm: {urll: x}\n", "lcm.urll", "unknown key"),
+        ("driver: {kind: aravis}\n", "driver.kind", "one of"),
+        ("sync: {late_after_periods: 3, deadline_periods: 2}\n", "sync.deadline_periods", "greater"),
+    ]
+    for i, (text, key, reason) in enumerate(bad_cases):
+        path = os.path.join(tmp, "bad%d.yaml" % i)
+        with open(path, "w") as f:
+            f.write(text)
+        for args in (["--check-config", path], ["--config", path]):
+            r = run(args)
+            check(r.returncode == 2, "%s exits 2 for %s (got %d)" % (args[0], key, r.returncode))
+            check(path in r.stderr and key in r.stderr and reason in r.stderr,
+                  "%s names file, key and reason: %s" % (key, r.stderr.strip()))
+    r = run(["--check-config", os.path.join(tmp, "missing.yaml")])
+    check(r.returncode == 2 and "cannot open" in r.stderr, "missing config file")
+    bad_sim, _ = config(tmp)
+    with open(bad_sim, "a") as f:
+        f.write("pipeline: {reference_camera: 7}\n")
+    r = run(["--config", bad_sim, "--max-snapshots", "3"])
+    check(r.returncode == 2 and "pipeline.reference_camera" in r.stderr, "reference camera outside the array")
+    r = run(["--config"])
+    check(r.returncode == 2, "--config without a file")
+
+    # --- the default config is complete and valid ----------------------------------------------
+    r = run(["--print-default-config"])
+    default = os.path.join(tmp, "default.yaml")
+    with open(default, "w") as f:
+        f.write(r.stdout)
+    r = run(["--check-config", default])
+    check(r.returncode == 0, "--print-default-config output passes --check-config: " + r.stderr)
+
+    # --- a run: every message type on the bus, all snapshots complete ------------------------
+    path, log = config(tmp)
+    r = run(["--config", path, "--max-snapshots", "25"])
+    check(r.returncode == 0, "run exits 0: " + r.stderr[-500:])
+    check("snapshots           25 (complete 25, incomplete 0)" in r.stdout, "summary: " + r.stdout)
+    events = read_log(log)
+    by_channel = {}
+    for ch, data in events:
+        by_channel.setdefault(ch, []).append(data)
+    for ch in ("LFSLAM_TRIGGER", "LFSLAM_SNAPSHOT", "LFSLAM_REFOCUSED", "LFSLAM_REFERENCE", "LFSLAM_TIMINGS",
+               "LFSLAM_HEALTH"):
+        check(ch in by_channel, "channel %s published" % ch)
+    statuses = [snapshot_status_t.decode(d) for d in by_channel.get("LFSLAM_SNAPSHOT", [])]
+    check([s.seq for s in statuses] == list(range(25)), "snapshot statuses in order, once each")
+    check(all(s.complete and s.ncameras == 5 for s in statuses), "all snapshots complete")
+    img = image_t.decode(by_channel["LFSLAM_REFOCUSED"][0])
+    check(img.pixelformat == image_t.PIXEL_FORMAT_MJPEG and img.size > 1000, "refocused image is a JPEG")
+    check(len(by_channel["LFSLAM_REFOCUSED"]) == 25, "one refocused image per snapshot")
+    meta = {m.key: bytes(m.value).decode() for m in img.metadata}
+    check(meta.get("seq") == "0" and "trigger_time_ns" in meta, "image metadata carries seq and time")
+    health = health_t.decode(by_channel["LFSLAM_HEALTH"][-1])
+    check(health.snapshots == 25 and health.processed == 25, "last health counts everything")
+
+    # --- faults show up as their causes, counted, and the run goes on ------------------------
+    path, log = config(tmp, driver_extra=", faults: [{camera: 1, drop: 0.2}, {camera: 3, bad_status: 0.2}]")
+    r = run(["--config", path, "--max-snapshots", "40"])
+    check(r.returncode == 0, "fault run exits 0: " + r.stderr[-300:])
+    health = health_t.decode([d for ch, d in read_log(log) if ch == "LFSLAM_HEALTH"][-1])
+    causes = dict(zip(health.cause, health.cause_count))
+    check(health.snapshots == 40 and health.incomplete > 0, "faults make incomplete snapshots")
+    check(causes.get("bad_status", 0) > 0 and causes.get("id_gap", 0) + causes.get("missing", 0) > 0,
+          "drops and bad status are counted by cause: %s" % causes)
+    statuses = [snapshot_status_t.decode(d) for ch, d in read_log(log) if ch == "LFSLAM_SNAPSHOT"]
+    check([s.seq for s in statuses] == list(range(40)), "every snapshot published once, in order, despite faults")
+    check(all(c.problem == 0 for s in statuses for c in s.cameras if c.camera in (0, 2, 4)),
+          "cameras without faults stay clean")
+
+    # --- systemd: READY, STATUS, WATCHDOG on progress only, STOPPING on SIGTERM --------------
+    sock_path = os.path.join(tmp, "notify.sock")
+    sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    sock.bind(sock_path)
+    sock.settimeout(0.2)
+    path, log = config(tmp, "pipeline: {stall_after: 15}\nrun: {health_period_s: 0.2}\n")
+    with open(path) as f:
+        text = f.read().replace("realtime: false", "realtime: true")
+    with open(path, "w") as f:
+        f.write(text)
+    env = dict(os.environ, NOTIFY_SOCKET=sock_path, WATCHDOG_USEC="200000")
+    proc = subprocess.Popen([lfslamd, "--config", path], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=env)
+    messages = []  # (time, text)
+    deadline = time.monotonic() + 20
+    stalled_since = None
+    while time.monotonic() < deadline:
+        try:
+            messages.append((time.monotonic(), sock.recv(4096).decode()))
+        except socket.timeout:
+            pass
+        # The pipeline stalls after 15 snapshots (1.5 s at 10 Hz); watch 1.5 s more.
+        statuses = [m for _, m in messages if m.startswith("STATUS=") and "processed 15," in m]
+        if statuses and stalled_since is None:
+            stalled_since = time.monotonic()
+        if stalled_since and time.monotonic() - stalled_since > 1.5:
+            break
+    check(any(m == "READY=1" for _, m in messages), "READY=1 sent")
+    check(any(m.startswith("STATUS=") for _, m in messages), "STATUS= sent")
+    pings = [t for t, m in messages if m == "WATCHDOG=1"]
+    check(len(pings) >= 3, "watchdog fed while the pipeline runs (%d pings)" % len(pings))
+    check(stalled_since is not None, "pipeline stall observed in STATUS")
+    if stalled_since is not None:
+        late_pings = [t for t in pings if t > stalled_since + 0.5]
+        check(not late_pings, "no watchdog pings once the pipeline is stalled (%d)" % len(late_pings))
+    t0 = time.monotonic()
+    proc.terminate()
+    try:
+        out, err = proc.communicate(timeout=10)
+        stop_s = time.monotonic() - t0
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, err = proc.communicate()
+        stop_s = 99
+    while True:
+        try:
+            messages.append((time.monotonic(), sock.recv(4096).decode()))
+        except socket.timeout:
+            break
+    check(any(m == "STOPPING=1" for _, m in messages), "STOPPING=1 on SIGTERM")
+    check(proc.returncode == 0, "clean exit on SIGTERM (%s): %s" % (proc.returncode, err[-300:]))
+    check(stop_s < 2.0, "stopped within 2 s of SIGTERM (%.2f s)" % stop_s)
+
+print("%d passed, %d failed" % (passed, failed))
+sys.exit(1 if failed else 0)
