@@ -21,6 +21,7 @@
 #include "drivers/fake/simulated_array.h"
 #include "drivers/sim/simulator.h"
 #include "drivers/synchronizer.h"
+#include "pipeline/core/clock.h"
 #include "pipeline/core/ring_buffer.h"
 #include "pipeline/refocus/focal_plane_refocus.h"
 
@@ -34,12 +35,6 @@ constexpr const char* kUsage =
        lfslamd --check-config FILE      validate a config and exit (0: good, 2: bad)
        lfslamd --print-default-config   print a complete commented config
 )";
-
-int64_t monotonicNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return int64_t{ts.tv_sec} * 1000000000 + ts.tv_nsec;
-}
 
 // Log lines: journald reads the <N> priority prefix when stderr is not a terminal.
 bool g_tty = false;

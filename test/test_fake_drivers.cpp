@@ -11,15 +11,10 @@
 #include "drivers/fake/fake_trigger.h"
 #include "drivers/fake/simulated_array.h"
 #include "drivers/sim/simulator.h"
+#include "pipeline/core/clock.h"
 
 namespace lfslam {
 namespace {
-
-int64_t monotonicNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-}
 
 TEST(FakeTrigger, VirtualClockStepsOnePeriodAtATime) {
   FakeTrigger trigger(FakeTriggerOptions{true, 7000});

@@ -57,17 +57,23 @@ TEST(LcmTypes, RoundTrip) {
 struct Receiver {
   int count = 0;
   int64_t last_snapshots = 0;
-  void onHealth(const lcm::ReceiveBuffer*, const std::string&, const lfslam::health_t* msg) {
-    ++count;
-    last_snapshots = msg->snapshots;
-  }
 };
+
+// Through LCM's C API: the C++ wrapper's typed subscribe trips UBSan inside lcm-cpp-impl.hpp
+// (1.3.1), and the daemon only publishes.
+void onHealth(const lcm_recv_buf_t* rbuf, const char*, void* user) {
+  auto* r = static_cast<Receiver*>(user);
+  lfslam::health_t msg;
+  if (msg.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) return;
+  ++r->count;
+  r->last_snapshots = msg.snapshots;
+}
 
 TEST(LcmTypes, MemqProviderDeliversInProcess) {
   lcm::LCM lc("memq://");
   ASSERT_TRUE(lc.good());
   Receiver r;
-  lc.subscribe("HEALTH", &Receiver::onHealth, &r);
+  lcm_subscribe(lc.getUnderlyingLCM(), "HEALTH", onHealth, &r);
   lfslam::health_t h{};
   h.snapshots = 12;
   h.state = "running";

@@ -2,6 +2,7 @@
 // never accumulates). A pulse whose slot has passed by a whole period is skipped and counted,
 // never sent in a burst; seq counts the pulses that went out.
 #include "drivers/fake/fake_trigger.h"
+#include "pipeline/core/clock.h"
 
 #include <algorithm>
 #include <cerrno>
@@ -14,12 +15,6 @@
 
 namespace lfslam {
 namespace {
-
-int64_t monotonicNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-}
 
 // Sleeps until `deadline_ns` on CLOCK_MONOTONIC, but at most `max_ns`, so that stop() is noticed.
 void sleepUntil(int64_t deadline_ns, int64_t max_ns) {
