@@ -96,6 +96,7 @@ class Daemon {
     so.deadline_periods = options_.sync.deadline_periods;
     so.timestamp_tolerance_ns = static_cast<int64_t>(options_.sync.timestamp_tolerance_ms * 1e6);
     sync_ = std::make_unique<Synchronizer>(so, [this](Snapshot&& s) {
+      s.assembled_ns = monotonicNs();
       publisher_->publishSnapshot(s);
       ring_->push(std::move(s));
     });
@@ -146,9 +147,15 @@ class Daemon {
         if (duration > 0 && (e.time_ns - first_ns) >= duration * 1e9) break;
         ++counters_.triggers;
         publisher_->publishTrigger(e);
+        // The cameras' rendering is the simulated exposure, not overhead: time the
+        // synchronizer's share of the acquisition thread on its own.
+        const int64_t t0 = monotonicNs();
         sync_->onTrigger(e);
+        const int64_t t1 = monotonicNs();
         array_->onTrigger(e);
+        const int64_t t2 = monotonicNs();
         sync_->advanceTo(e.time_ns);
+        overhead_.sync_ns += (t1 - t0) + (monotonicNs() - t2);
         if (options_.trigger.realtime) {
           std::this_thread::sleep_until(
               wall_start + std::chrono::nanoseconds((e.time_ns - first_ns) + period_ns));
@@ -195,6 +202,7 @@ class Daemon {
   }
 
   void processOne(const Snapshot& s) {
+    const int64_t popped_ns = monotonicNs();
     const auto t0 = Clock::now();
     std::vector<cv::Mat> images;
     std::vector<bool> usable;
@@ -222,6 +230,11 @@ class Daemon {
                                 {"refocus", ms(t2, t3)},
                                 {"publish", ms(t3, t4)}},
                                ms(t0, t4), (monotonicNs() - s.trigger_time_ns) / 1e6);
+    // The skeleton's own cost per snapshot, stages excluded: waiting in the ring buffer,
+    // gathering, publishing (encode + send), and the synchronizer (timed in acquire()).
+    overhead_.queue_ns += s.assembled_ns > 0 ? popped_ns - s.assembled_ns : 0;
+    overhead_.gather_publish_ns += static_cast<int64_t>((ms(t0, t1) + ms(t3, t4)) * 1e6);
+    overhead_.stage_ns += static_cast<int64_t>(ms(t1, t3) * 1e6);
   }
 
   lfslam::health_t health(double uptime_s, double pipeline_hz, double trigger_hz,
@@ -329,6 +342,16 @@ class Daemon {
     std::printf("  errors              %" PRId64 "%s%s\n", h.errors,
                 h.last_error.empty() ? "" : ", last: ", h.last_error.c_str());
     std::printf("  lcm send failures   %" PRIu64 "\n", publisher_->failures());
+    const double n = std::max<int64_t>(1, h.processed);
+    const double wall_s = std::chrono::duration<double>(Clock::now() - started_).count();
+    std::printf("  pipeline rate       %.1f snapshots/s over %.1f s%s\n", h.processed / wall_s,
+                wall_s,
+                options_.trigger.realtime ? " (paced by the trigger)" : " (as fast as it goes)");
+    std::printf(
+        "  per snapshot        stages %.2f ms; overhead: synchronizer %.3f ms, queue %.2f ms,"
+        " gather+publish %.2f ms\n",
+        overhead_.stage_ns / n / 1e6, overhead_.sync_ns / n / 1e6, overhead_.queue_ns / n / 1e6,
+        overhead_.gather_publish_ns / n / 1e6);
   }
 
   DaemonOptions options_;
@@ -343,6 +366,14 @@ class Daemon {
   std::unique_ptr<FakeTrigger> trigger_;
   Counters counters_;
   Clock::time_point started_;
+  // Accumulated per-snapshot costs for the summary; each written by one thread only and read
+  // after both threads joined.
+  struct Overhead {
+    int64_t sync_ns = 0;            // acquisition thread
+    int64_t queue_ns = 0;           // worker: synchronizer emission to pop
+    int64_t gather_publish_ns = 0;  // worker
+    int64_t stage_ns = 0;           // worker: undistort + refocus
+  } overhead_;
   std::atomic<bool> acquisition_done_{false}, worker_done_{false}, stalled_release_{false};
 };
 

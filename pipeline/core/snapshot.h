@@ -38,10 +38,10 @@ struct Frame {
 
 /// The K frames of one trigger, in array order.
 struct Snapshot {
-  uint64_t seq = 0;  ///< Trigger sequence number.
-  int64_t trigger_time_ns =
-      0;  ///< Trigger time on the host's CLOCK_MONOTONIC (or a virtual clock), ns.
-  std::vector<Frame> frames;  ///< One per camera, frames[k].camera == k.
+  uint64_t seq = 0;             ///< Trigger sequence number.
+  int64_t trigger_time_ns = 0;  ///< Trigger time: CLOCK_MONOTONIC (or a virtual clock), ns.
+  int64_t assembled_ns = 0;     ///< CLOCK_MONOTONIC when it left the synchronizer (0: unset).
+  std::vector<Frame> frames;    ///< One per camera, frames[k].camera == k.
 
   /// True when every camera's frame is there and good.
   bool complete() const;
