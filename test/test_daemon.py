@@ -122,11 +122,29 @@ with tempfile.TemporaryDirectory() as tmp:
     check(all(s.complete and s.ncameras == 5 for s in statuses), "all snapshots complete")
     img = image_t.decode(by_channel["LFSLAM_REFOCUSED"][0])
     check(img.pixelformat == image_t.PIXEL_FORMAT_MJPEG and img.size > 1000, "refocused image is a JPEG")
-    check(len(by_channel["LFSLAM_REFOCUSED"]) == 25, "one refocused image per snapshot")
-    meta = {m.key: bytes(m.value).decode() for m in img.metadata}
-    check(meta.get("seq") == "0" and "trigger_time_ns" in meta, "image metadata carries seq and time")
     health = health_t.decode(by_channel["LFSLAM_HEALTH"][-1])
-    check(health.snapshots == 25 and health.processed == 25, "last health counts everything")
+    # Unpaced, acquisition may outrun the pipeline: the ring buffer then drops, and counts it.
+    check(len(by_channel["LFSLAM_REFOCUSED"]) == health.processed, "one refocused image per processed snapshot")
+    check(health.processed + health.dropped_by_ring_buffer == 25,
+          "every snapshot processed or counted as dropped (%d + %d)" % (health.processed, health.dropped_by_ring_buffer))
+    meta = {m.key: bytes(m.value).decode() for m in img.metadata}
+    check(meta.get("seq", "x").isdigit() and int(meta["seq"]) < 25 and meta.get("trigger_time_ns", "x").isdigit(),
+          "image metadata carries seq and time: %s" % meta)
+    check(health.snapshots == 25 and health.state == "stopped", "the last health message has the final counts")
+
+    # --- raw images: RGB with the row stride of the image ------------------------------------
+    path, log = config(tmp, url="file://%s?mode=w" % os.path.join(tmp, "raw.lcmlog"))
+    with open(path) as f:
+        text = f.read().replace("image_encoding: jpeg", "image_encoding: raw")
+    with open(path, "w") as f:
+        f.write(text)
+    r = run(["--config", path, "--max-snapshots", "3"])
+    raw = [image_t.decode(d) for ch, d in read_log(os.path.join(tmp, "raw.lcmlog")) if ch == "LFSLAM_REFOCUSED"]
+    check(r.returncode == 0 and len(raw) >= 1, "raw run publishes refocused images")
+    if raw:
+        m = raw[0]
+        check(m.pixelformat == image_t.PIXEL_FORMAT_RGB and m.width == 240 and m.height == 180 and
+              m.row_stride == 240 * 3 and m.size == 240 * 180 * 3, "raw image is RGB, 240x180, stride 720")
 
     # --- faults show up as their causes, counted, and the run goes on ------------------------
     path, log = config(tmp, driver_extra=", faults: [{camera: 1, drop: 0.2}, {camera: 3, bad_status: 0.2}]")
@@ -156,7 +174,7 @@ with tempfile.TemporaryDirectory() as tmp:
     proc = subprocess.Popen([lfslamd, "--config", path], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, env=env)
     messages = []  # (time, text)
-    deadline = time.monotonic() + 20
+    deadline = time.monotonic() + 60  # generous: sanitizer builds render slowly
     stalled_since = None
     while time.monotonic() < deadline:
         try:
