@@ -182,6 +182,22 @@ StaticScene::StaticScene(const RoomOptions& options, uint64_t seed,
                  axis_s, axis_t, normal);
     }
   }
+  for (const Texture& tex : textures_) {
+    Mip m{};
+    m.texel = static_cast<float>(tex.texel);
+    m.last = static_cast<int>(std::min(tex.levels.size(), m.levels.size())) - 1;
+    for (int l = 0; l <= m.last; ++l) {
+      const cv::Mat& img = tex.levels[static_cast<size_t>(l)];
+      const cv::Vec2f& ts = tex.level_inv_texel[static_cast<size_t>(l)];
+      m.levels[static_cast<size_t>(l)] = {img.ptr<uint8_t>(),
+                                          img.step[0],
+                                          static_cast<float>(img.cols) - 1.001f,
+                                          static_cast<float>(img.rows) - 1.001f,
+                                          ts[0],
+                                          ts[1]};
+    }
+    mips_.push_back(m);
+  }
 }
 
 void StaticScene::addTexture(TextureStyle style, double len_s, double len_t, uint64_t seed,
@@ -233,24 +249,23 @@ void StaticScene::addTexture(TextureStyle style, double len_s, double len_t, uin
 }
 
 inline cv::Vec3f StaticScene::sample(int texture, float s, float t, float footprint_m) const {
-  const Texture& tex = textures_[static_cast<size_t>(texture)];
+  const Mip& mip = mips_[static_cast<size_t>(texture)];
   int level = 0;
-  const float ratio = footprint_m / static_cast<float>(tex.texel);
+  const float ratio = footprint_m / mip.texel;
   if (ratio >= 2.0f) {
     // ilogb(ratio) from the exponent bits: ratio is positive and normal here, and the libm call
     // costs more than the rest of the lookup.
     const int exponent = static_cast<int>(std::bit_cast<uint32_t>(ratio) >> 23) - 127;
-    level = std::min(static_cast<int>(tex.levels.size()) - 1, exponent);
+    level = std::min(mip.last, exponent);
   }
-  const cv::Mat& img = tex.levels[static_cast<size_t>(level)];
-  const cv::Vec2f& ts = tex.level_inv_texel[static_cast<size_t>(level)];
-  const float u = std::clamp(s * ts[0] - 0.5f, 0.0f, static_cast<float>(img.cols) - 1.001f);
-  const float v = std::clamp(t * ts[1] - 0.5f, 0.0f, static_cast<float>(img.rows) - 1.001f);
+  const MipLevel& lv = mip.levels[static_cast<size_t>(level)];
+  const float u = std::clamp(s * lv.inv_s - 0.5f, 0.0f, lv.max_u);
+  const float v = std::clamp(t * lv.inv_t - 0.5f, 0.0f, lv.max_v);
   const int x0 = static_cast<int>(u), y0 = static_cast<int>(v);
   const float fx = u - static_cast<float>(x0), fy = v - static_cast<float>(y0);
   // Four BGRA texels; the alpha byte pads each texel to 4 bytes for aligned loads.
-  const uint8_t* r0 = img.ptr<uint8_t>(y0) + 4 * x0;
-  const uint8_t* r1 = r0 + img.step[0];
+  const uint8_t* r0 = lv.data + static_cast<size_t>(y0) * lv.step + 4 * static_cast<size_t>(x0);
+  const uint8_t* r1 = r0 + lv.step;
   const float w00 = (1 - fx) * (1 - fy), w01 = fx * (1 - fy), w10 = (1 - fx) * fy, w11 = fx * fy;
   // All four channels at once, alpha included, in a 4-float vector (the compiler alone blends
   // two channels in a vector and one apart).

@@ -83,8 +83,23 @@ class StaticScene {
                   const Eigen::Vector3d& origin, const Eigen::Vector3d& axis_s,
                   const Eigen::Vector3d& axis_t, const Eigen::Vector3d& normal);
 
+  // Each texture's levels as raw pointers and float bounds: the per-ray lookup then reads one
+  // flat record instead of going through std::vector and cv::Mat headers.
+  struct MipLevel {
+    const uint8_t* data;
+    size_t step;
+    float max_u, max_v;  // largest in-bounds texel coordinates
+    float inv_s, inv_t;  // texels per metre
+  };
+  struct Mip {
+    float texel;
+    int last;  // index of the coarsest level
+    std::array<MipLevel, 8> levels;
+  };
+
   RoomOptions options_;
   std::vector<Texture> textures_;
+  std::vector<Mip> mips_;
   std::vector<Box> boxes_;
   std::vector<Eigen::Vector3d> lights_;
   std::vector<cv::Mat> user_images_;

@@ -15,7 +15,8 @@
 namespace lfslam::sim {
 
 using Float4 = float __attribute__((vector_size(16)));
-using Int4 = int32_t __attribute__((vector_size(16)));  // also the lane masks of comparisons
+using Int4 = int32_t __attribute__((vector_size(16)));    // also the lane masks of comparisons
+using UInt4 = uint32_t __attribute__((vector_size(16)));  // wrapping multiplies, logical shifts
 
 /// A vector with all four lanes `v`.
 inline Float4 splat(float v) { return Float4{v, v, v, v}; }
@@ -35,6 +36,36 @@ inline Float4 bytesToFloat4(const uint8_t* bytes) {
                 static_cast<float>(bytes[2]), static_cast<float>(bytes[3])};
 #endif
 }
+
+/// Sensor noise for a span of pixels: three approximately standard normal values per pixel
+/// (lanes 0-2; lane 3 is junk). The span's start counter is hashed (lowbias32, a bijection, so
+/// distinct counters never share a stream) to seed four xorshift32 lanes; each pixel steps them
+/// and sums three 10-bit uniforms of each lane (Irwin-Hall, close to Gaussian), rescaled to unit
+/// variance. Shifts and xors only per pixel: SSE2 has no 32-bit multiply for a hash per pixel.
+class NoiseStream {
+ public:
+  explicit NoiseStream(uint32_t counter) {
+    UInt4 h = UInt4{counter, counter, counter, counter} + UInt4{0, 1, 2, 3};
+    h ^= h >> 16;
+    h *= 0x7feb352du;
+    h ^= h >> 15;
+    h *= 0x846ca68bu;
+    h ^= h >> 16;
+    state_ = h | 1u;  // xorshift must not start at 0
+  }
+  Float4 next() {
+    state_ ^= state_ << 13;
+    state_ ^= state_ >> 17;
+    state_ ^= state_ << 5;
+    const UInt4 sum = (state_ & 1023u) + ((state_ >> 10) & 1023u) + ((state_ >> 20) & 1023u);
+    // Mean 3 * 511.5, variance 3 * (1024^2 - 1) / 12. Through int: cvtdq2ps is signed.
+    return (__builtin_convertvector(__builtin_convertvector(sum, Int4), Float4) - 1534.5f) *
+           (1.0f / 511.99976f);
+  }
+
+ private:
+  UInt4 state_;
+};
 
 /// Stores the first three lanes as bytes, rounded and saturated as cv::saturate_cast<uchar>.
 inline void storeBgr(Float4 v, cv::Vec3b& out) {

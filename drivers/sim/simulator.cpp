@@ -238,8 +238,8 @@ ViewRender Simulator::renderWith(int index, int camera, const std::vector<Body>&
   const StaticView view(scene_, T_world_cam, 0.5 * (model.fx + model.fy));
   const float gain = static_cast<float>(gain_[static_cast<size_t>(camera)]);
   const float sigma = static_cast<float>(options_.array.noise_sigma);
-  const uint64_t noise_seed =
-      hash64(options_.seed, 0x401fe, static_cast<uint64_t>(index), static_cast<uint64_t>(camera));
+  const uint32_t noise_key = static_cast<uint32_t>(
+      hash64(options_.seed, 0x401fe, static_cast<uint64_t>(index), static_cast<uint64_t>(camera)));
 
   std::vector<Bounds> box_bounds;
   for (const Box& b : scene_.boxes()) box_bounds.push_back(boundsOf(b.corners(), T_cam_world));
@@ -288,6 +288,9 @@ ViewRender Simulator::renderWith(int index, int camera, const std::vector<Body>&
           // Rays are scaled to z = 1 in the camera, so the ray parameter is the z-depth.
           StaticHit hits[kTile];
           view.trace(ray + x0, x1 - x0, boxes.data(), static_cast<int>(boxes.size()), hits);
+          // One stream per span (a span is rendered by one thread); 4 counters per pixel keep
+          // the streams of a view distinct (W * H < 2^30).
+          NoiseStream noise(noise_key + 4 * static_cast<uint32_t>(y * W + x0));
           for (int x = x0; x < x1; ++x) {
             const StaticHit& hit = hits[x - x0];
             float t = hit.t;
@@ -313,15 +316,9 @@ ViewRender Simulator::renderWith(int index, int camera, const std::vector<Body>&
             if (simg)
               storeBgr(gain * Float4{hit.colour[0], hit.colour[1], hit.colour[2], 0}, simg[x]);
             if (img) {
-              float noise[3] = {0, 0, 0};
-              if (sigma > 0) {
-                const uint64_t pixel =
-                    static_cast<uint64_t>(y) * static_cast<uint64_t>(W) + static_cast<uint64_t>(x);
-                gaussian3FromBits(mix64(noise_seed + pixel), noise);
-              }
-              storeBgr(gain * Float4{c[0], c[1], c[2], 0} +
-                           sigma * Float4{noise[0], noise[1], noise[2], 0},
-                       img[x]);
+              Float4 v = gain * Float4{c[0], c[1], c[2], 0};
+              if (sigma > 0) v += sigma * noise.next();
+              storeBgr(v, img[x]);
             }
           }
         }
