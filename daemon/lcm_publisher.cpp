@@ -12,6 +12,20 @@
 namespace lfslam {
 namespace {
 
+// The message's BUFFER_* codes are BufferStatus's values.
+static_assert(static_cast<int>(BufferStatus::kSuccess) ==
+              lfslam::camera_frame_status_t::BUFFER_SUCCESS);
+static_assert(static_cast<int>(BufferStatus::kMissingPackets) ==
+              lfslam::camera_frame_status_t::BUFFER_MISSING_PACKETS);
+static_assert(static_cast<int>(BufferStatus::kTimeout) ==
+              lfslam::camera_frame_status_t::BUFFER_TIMEOUT);
+static_assert(static_cast<int>(BufferStatus::kSizeMismatch) ==
+              lfslam::camera_frame_status_t::BUFFER_SIZE_MISMATCH);
+static_assert(static_cast<int>(BufferStatus::kAborted) ==
+              lfslam::camera_frame_status_t::BUFFER_ABORTED);
+static_assert(static_cast<int>(BufferStatus::kOther) ==
+              lfslam::camera_frame_status_t::BUFFER_OTHER);
+
 bot_core::image_metadata_t meta(const std::string& key, const std::string& value) {
   bot_core::image_metadata_t m;
   m.key = key;
@@ -67,6 +81,7 @@ lfslam::snapshot_status_t toStatusMessage(const Snapshot& s) {
     c.camera_time_ns = f.camera_time_ns;
     c.host_time_ns = f.host_time_ns;
     c.problem = static_cast<int8_t>(f.problem);
+    c.buffer_status = static_cast<int8_t>(f.buffer_status);
     msg.cameras.push_back(c);
   }
   msg.ncameras = static_cast<int32_t>(msg.cameras.size());

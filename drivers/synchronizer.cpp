@@ -302,6 +302,7 @@ struct Synchronizer::Impl {
     slot.frame.camera_time_ns = held.raw.camera_time_ns;
     slot.frame.host_time_ns = held.raw.host_time_ns;
     slot.frame.problem = problem;
+    slot.frame.buffer_status = static_cast<uint8_t>(held.raw.status);
     slot.frame.image = std::move(held.raw.image);
     ++pending.filled;
     if (!cam.have_matched || seq > cam.newest_matched_seq) cam.newest_matched_seq = seq;

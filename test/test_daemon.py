@@ -159,6 +159,9 @@ with tempfile.TemporaryDirectory() as tmp:
     check([s.seq for s in statuses] == list(range(40)), "every snapshot published once, in order, despite faults")
     check(all(c.problem == 0 for s in statuses for c in s.cameras if c.camera in (0, 2, 4)),
           "cameras without faults stay clean")
+    bad = [c for s in statuses for c in s.cameras if c.problem == 3]
+    check(bad and all(c.camera == 3 and c.buffer_status == 1 for c in bad),
+          "bad-status frames carry the driver's status (missing packets)")
 
     # --- systemd: READY, STATUS, WATCHDOG on progress only, STOPPING on SIGTERM --------------
     sock_path = os.path.join(tmp, "notify.sock")

@@ -32,8 +32,10 @@ struct Frame {
   int64_t camera_time_ns = 0;  ///< Exposure time stamp on the camera's clock, ns.
   int64_t host_time_ns = 0;    ///< Host CLOCK_MONOTONIC (or virtual clock) at arrival, ns.
   FrameProblem problem = FrameProblem::kOk;  ///< kOk, or why this frame is not usable.
-  cv::Mat image;  ///< 8-bit pixels: CV_8UC1 (mono) or CV_8UC3 (BGR); may be empty
-                  ///< when the frame is missing.
+  uint8_t buffer_status = 0;  ///< The driver's status of the buffer (drivers' BufferStatus;
+                              ///< 0 = success), as delivered.
+  cv::Mat image;              ///< 8-bit pixels: CV_8UC1 (mono) or CV_8UC3 (BGR); may be empty
+                              ///< when the frame is missing.
 };
 
 /// The K frames of one trigger, in array order.
