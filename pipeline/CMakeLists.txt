@@ -1,2 +1,4 @@
 add_subdirectory(core)
 add_subdirectory(refocus)
+add_subdirectory(compute)
+add_subdirectory(depth)

@@ -41,3 +41,7 @@ endif()
 lfslam_test(test_ring_buffer lfslam_core)
 lfslam_test(test_synchronizer lfslam_drivers lfslam_fake)
 lfslam_test(test_fake_drivers lfslam_fake)
+
+# OpenCL: the compute layer and the ELAS-style descriptors (CPU reference vs kernel).
+lfslam_test(test_compute lfslam_compute)
+lfslam_test(test_descriptors lfslam_depth opencv_imgcodecs)
