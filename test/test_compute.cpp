@@ -6,30 +6,11 @@
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 
+#include "opencl_test_env.h"
 #include "pipeline/compute/compute_context.h"
 
 namespace lfslam {
 namespace {
-
-// PoCL caches kernels under $HOME by default; a fresh temp dir keeps the tests off the home
-// directory. Set before main(), i.e. before the ICD loader initialises PoCL.
-struct PoclCacheDir {
-  std::filesystem::path dir;
-  PoclCacheDir() {
-    std::string tmpl = (std::filesystem::temp_directory_path() / "lfslam_pocl_XXXXXX").string();
-    if (mkdtemp(tmpl.data()) != nullptr) {
-      dir = tmpl;
-      setenv("POCL_CACHE_DIR", tmpl.c_str(), 1);
-    }
-  }
-  ~PoclCacheDir() {
-    std::error_code ec;
-    if (!dir.empty()) std::filesystem::remove_all(dir, ec);
-  }
-} const kPoclCache;
-
-#define SKIP_WITHOUT_OPENCL() \
-  if (!hasOpenClPlatform()) GTEST_SKIP() << "no OpenCL platform on this machine"
 
 constexpr const char* kAddOne = R"(
 __kernel void add_one(__global int* data) { data[get_global_id(0)] += 1; }

@@ -7,30 +7,11 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "opencl_test_env.h"
 #include "pipeline/depth/descriptors.h"
 
 namespace lfslam {
 namespace {
-
-// A fresh PoCL kernel cache, set before main() so PoCL sees it when the ICD loader starts it:
-// the tests must not depend on a writable home directory.
-struct PoclCacheDir {
-  std::filesystem::path dir;
-  PoclCacheDir() {
-    std::string tmpl = (std::filesystem::temp_directory_path() / "lfslam_pocl_XXXXXX").string();
-    if (mkdtemp(tmpl.data()) != nullptr) {
-      dir = tmpl;
-      setenv("POCL_CACHE_DIR", tmpl.c_str(), 1);
-    }
-  }
-  ~PoclCacheDir() {
-    std::error_code ec;
-    if (!dir.empty()) std::filesystem::remove_all(dir, ec);
-  }
-} const kPoclCache;
-
-#define SKIP_WITHOUT_OPENCL() \
-  if (!hasOpenClPlatform()) GTEST_SKIP() << "no OpenCL platform on this machine"
 
 // Number of bytes where two descriptor images differ.
 int differingBytes(const cv::Mat& a, const cv::Mat& b) {
@@ -102,16 +83,16 @@ TEST(Descriptors, RejectsNonGrayInput) {
 
 TEST(DescriptorKernel, KernelCacheGoesToThePoclCacheDir) {
   SKIP_WITHOUT_OPENCL();
-  ASSERT_FALSE(kPoclCache.dir.empty());
-  ASSERT_STREQ(std::getenv("POCL_CACHE_DIR"), kPoclCache.dir.c_str());
+  ASSERT_FALSE(test_env::kPoclCache.dir.empty());
+  ASSERT_STREQ(std::getenv("POCL_CACHE_DIR"), test_env::kPoclCache.dir.c_str());
   const auto context = ComputeContext::create();
   DescriptorKernel kernel(*context);
   kernel.compute(horizontalRamp(8, 8, 0, 1));
   const bool is_pocl =
       context->deviceName().find("Portable Computing Language") != std::string::npos;
   if (is_pocl) {
-    EXPECT_FALSE(std::filesystem::is_empty(kPoclCache.dir))
-        << "PoCL cached nothing in " << kPoclCache.dir;
+    EXPECT_FALSE(std::filesystem::is_empty(test_env::kPoclCache.dir))
+        << "PoCL cached nothing in " << test_env::kPoclCache.dir;
   }
 }
 
