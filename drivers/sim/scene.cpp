@@ -388,17 +388,4 @@ void StaticView::trace(const cv::Vec2f* rays, int count, const int* boxes, int b
   }
 }
 
-bool StaticScene::isFree(const cv::Point2d& p, double margin) const {
-  if (p.x < margin || p.y < margin || p.x > options_.width - margin ||
-      p.y > options_.depth - margin)
-    return false;
-  for (const Box& b : boxes_) {
-    const Eigen::Vector3d l =
-        b.R_world_box.transpose() * (Eigen::Vector3d(p.x, p.y, b.centre.z()) - b.centre);
-    if (std::abs(l.x()) < b.half.x() + margin && std::abs(l.y()) < b.half.y() + margin)
-      return false;
-  }
-  return true;
-}
-
 }  // namespace lfslam::sim

@@ -71,8 +71,6 @@ class StaticScene {
 
   const std::vector<Box>& boxes() const { return boxes_; }
   const RoomOptions& options() const { return options_; }
-  /// True when a floor point is inside the room and outside all furniture by `margin`.
-  bool isFree(const cv::Point2d& p, double margin) const;
 
  private:
   friend class StaticView;
