@@ -40,8 +40,12 @@ FocalPlaneRefocus::FocalPlaneRefocus(const Calibration& calibration, int referen
       mx.at<float>(i) = ok ? static_cast<float>(px[static_cast<size_t>(i)].x) : -1e6f;
       my.at<float>(i) = ok ? static_cast<float>(px[static_cast<size_t>(i)].y) : -1e6f;
     }
+    // Which output pixels this view sees (the maps are fixed, so this is too).
+    const cv::Size raw = calibration.camera(k).resolution;
+    sees_.push_back((mx >= 0) & (my >= 0) & (mx <= raw.width - 1) & (my <= raw.height - 1));
     map_x_.push_back(mx);
     map_y_.push_back(my);
+    resolution_.push_back(raw);
   }
 }
 
@@ -59,18 +63,18 @@ cv::Mat FocalPlaneRefocus::refocus(const std::vector<cv::Mat>& images,
                                     : images[static_cast<size_t>(reference_)].type());
   const int channels = CV_MAT_CN(type);
   cv::Mat sum = cv::Mat::zeros(size, CV_32FC(channels)), count = cv::Mat::zeros(size, CV_32F);
-  cv::Mat warped, warped_f, valid;
+  cv::Mat warped, warped_f;
   for (size_t k = 0; k < images.size(); ++k) {
     if (!usable[k]) continue;
     if (images[k].type() != type)
       throw std::invalid_argument("refocus: views differ in pixel type");
+    if (images[k].size() != resolution_[k])
+      throw std::invalid_argument("refocus: camera " + std::to_string(k) +
+                                  "'s image size differs from its calibration");
     cv::remap(images[k], warped, map_x_[k], map_y_[k], cv::INTER_LINEAR, cv::BORDER_CONSTANT);
-    // Which output pixels this view sees: inside its image, with the bilinear footprint.
-    const cv::Mat inside = (map_x_[k] >= 0) & (map_y_[k] >= 0) & (map_x_[k] <= images[k].cols - 1) &
-                           (map_y_[k] <= images[k].rows - 1);
     warped.convertTo(warped_f, CV_32F);
-    cv::add(sum, warped_f, sum, inside);
-    cv::add(count, 1.0, count, inside);
+    cv::add(sum, warped_f, sum, sees_[k]);
+    cv::add(count, 1.0, count, sees_[k]);
   }
   cv::Mat denom;
   cv::max(count, 1.0, denom);

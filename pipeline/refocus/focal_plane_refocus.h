@@ -37,6 +37,8 @@ class FocalPlaneRefocus {
   int reference_;
   FocalPlaneRefocusOptions options_;
   std::vector<cv::Mat> map_x_, map_y_;  // per camera, CV_32FC1: raw pixel of each output pixel
+  std::vector<cv::Mat> sees_;           // per camera, CV_8UC1: output pixels inside its image
+  std::vector<cv::Size> resolution_;    // per camera: the raw image size the maps are for
 };
 
 }  // namespace lfslam
