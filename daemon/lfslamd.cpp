@@ -8,6 +8,7 @@
 #include <atomic>
 #include <chrono>
 #include <cinttypes>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <iostream>
@@ -377,6 +378,20 @@ class Daemon {
   std::atomic<bool> acquisition_done_{false}, worker_done_{false}, stalled_release_{false};
 };
 
+// A command-line number that must be finite and >= 0, parsed whole (no trailing text).
+double nonNegative(const std::string& option, const std::string& text) {
+  size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size() || !std::isfinite(v) || v < 0)
+    throw std::invalid_argument(option + ": expected a number >= 0, got '" + text + "'");
+  return v;
+}
+
 std::atomic<bool> g_stop{false};
 void onSignal(int) { g_stop = true; }
 
@@ -415,9 +430,12 @@ int main(int argc, char** argv) {
       } else if (a == "--config") {
         config = value("a file");
       } else if (a == "--duration") {
-        duration = std::stod(value("seconds"));
+        duration = nonNegative(a, value("seconds"));
       } else if (a == "--max-snapshots") {
-        max_snapshots = std::stoll(value("a count"));
+        const double n = nonNegative(a, value("a count"));
+        if (n != static_cast<double>(static_cast<long long>(n)))
+          throw std::invalid_argument(a + ": expected a whole number");
+        max_snapshots = static_cast<long long>(n);
       } else if (a == "-h" || a == "--help") {
         std::cout << kUsage;
         return 0;
@@ -428,8 +446,8 @@ int main(int argc, char** argv) {
     } catch (const ConfigError& e) {
       std::cerr << "lfslamd: " << e.what() << "\n";
       return 2;
-    } catch (const std::invalid_argument&) {
-      std::cerr << "lfslamd: " << a << ": not a number\n";
+    } catch (const std::invalid_argument& e) {
+      std::cerr << "lfslamd: " << e.what() << "\n";
       return 2;
     }
   }

@@ -96,6 +96,12 @@ with tempfile.TemporaryDirectory() as tmp:
     check(r.returncode == 2 and "pipeline.reference_camera" in r.stderr, "reference camera outside the array")
     r = run(["--config"])
     check(r.returncode == 2, "--config without a file")
+    good, _ = config(tmp)
+    for args, what in ((["--duration", "-5"], "--duration: expected a number >= 0"),
+                       (["--duration", "5x"], "--duration: expected a number >= 0"),
+                       (["--max-snapshots", "2.5"], "--max-snapshots: expected a whole number")):
+        r = run(["--config", good] + args)
+        check(r.returncode == 2 and what in r.stderr, "%s rejected: %s" % (" ".join(args), r.stderr.strip()))
 
     # --- the default config is complete and valid ----------------------------------------------
     r = run(["--print-default-config"])
