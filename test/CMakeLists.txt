@@ -45,3 +45,10 @@ lfslam_test(test_fake_drivers lfslam_fake)
 # OpenCL: the compute layer and the ELAS-style descriptors (CPU reference vs kernel).
 lfslam_test(test_compute lfslam_compute)
 lfslam_test(test_descriptors lfslam_depth opencv_imgcodecs)
+
+# The light-field core (issue 4).
+lfslam_test(test_array_geometry lfslam_depth)
+# [support+prior tests]
+# [dense tests]
+# [postprocess+refocus tests]
+# [frontend tests]

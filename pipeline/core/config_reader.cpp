@@ -192,10 +192,12 @@ template void ConfigReader::read<int>(const std::string&, int&);
 template void ConfigReader::read<int64_t>(const std::string&, int64_t&);
 template void ConfigReader::read<uint64_t>(const std::string&, uint64_t&);
 template void ConfigReader::read<double>(const std::string&, double&);
+template void ConfigReader::read<float>(const std::string&, float&);
 template void ConfigReader::read<std::string>(const std::string&, std::string&);
 template void ConfigReader::read<int>(const std::string&, int&, int, int);
 template void ConfigReader::read<int64_t>(const std::string&, int64_t&, int64_t, int64_t);
 template void ConfigReader::read<uint64_t>(const std::string&, uint64_t&, uint64_t, uint64_t);
 template void ConfigReader::read<double>(const std::string&, double&, double, double);
+template void ConfigReader::read<float>(const std::string&, float&, float, float);
 
 }  // namespace lfslam

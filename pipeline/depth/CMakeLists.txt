@@ -1,13 +1,29 @@
-# lfslam_depth: dense depth from the camera array; for now the ELAS-style pixel descriptors.
-# The OpenCL source is embedded at build time so the installed daemon needs no .cl files.
-add_custom_command(
-  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/descriptors_cl.h
-  COMMAND ${CMAKE_COMMAND} -DINPUT=${CMAKE_CURRENT_SOURCE_DIR}/descriptors.cl
-          -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/descriptors_cl.h -DSYMBOL=kDescriptorsCl
-          -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_cl.cmake
-  DEPENDS descriptors.cl embed_cl.cmake
-  COMMENT "Embedding descriptors.cl")
-add_library(lfslam_depth descriptors.cpp ${CMAKE_CURRENT_BINARY_DIR}/descriptors_cl.h)
+# lfslam_depth: static-background depth from the camera array: geometry, descriptors, support
+# points, Delaunay prior (CGAL), dense MAP matching, post-processing. OpenCL sources are embedded
+# at build time so the installed daemon needs no .cl files.
+function(lfslam_embed_cl source symbol)
+  get_filename_component(stem ${source} NAME_WE)
+  add_custom_command(
+    OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/${stem}_cl.h
+    COMMAND ${CMAKE_COMMAND} -DINPUT=${CMAKE_CURRENT_SOURCE_DIR}/${source}
+            -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/${stem}_cl.h -DSYMBOL=${symbol}
+            -P ${CMAKE_SOURCE_DIR}/pipeline/depth/embed_cl.cmake
+    DEPENDS ${source} ${CMAKE_SOURCE_DIR}/pipeline/depth/embed_cl.cmake
+    COMMENT "Embedding ${source}")
+endfunction()
+
+lfslam_embed_cl(descriptors.cl kDescriptorsCl)
+set(LFSLAM_DEPTH_SOURCES
+  array_geometry.cpp depth_options.cpp
+  descriptors.cpp ${CMAKE_CURRENT_BINARY_DIR}/descriptors_cl.h
+  # [support+prior sources]
+  # [dense sources]
+  # [postprocess sources]
+)
+# [dense embed]
+add_library(lfslam_depth ${LFSLAM_DEPTH_SOURCES})
 target_include_directories(lfslam_depth PUBLIC ${CMAKE_SOURCE_DIR}
   PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
-target_link_libraries(lfslam_depth PUBLIC lfslam_compute opencv_core)
+target_link_libraries(lfslam_depth PUBLIC lfslam_compute lfslam_core opencv_core opencv_imgproc
+  # [depth libs]
+)

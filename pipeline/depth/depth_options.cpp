@@ -1,0 +1,93 @@
+#include "pipeline/depth/depth_options.h"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "pipeline/core/config_reader.h"
+
+namespace lfslam {
+
+const char* toString(MatchCost cost) {
+  switch (cost) {
+    case MatchCost::kVariance:
+      return "variance";
+    case MatchCost::kMedian:
+      return "median";
+  }
+  return "?";
+}
+
+const char* toString(Sampling sampling) {
+  switch (sampling) {
+    case Sampling::kNearest:
+      return "nearest";
+    case Sampling::kBilinear:
+      return "bilinear";
+  }
+  return "?";
+}
+
+int DepthOptions::labelCount() const {
+  return static_cast<int>(std::floor((disp_max - disp_min) / disp_step + 1e-4f)) + 1;
+}
+
+void DepthOptions::validate() const {
+  auto fail = [](const std::string& key, const std::string& why) {
+    throw std::invalid_argument(key + ": " + why);
+  };
+  if (!(disp_min >= 0)) fail("disp_min", "must be >= 0");
+  if (!(disp_max > disp_min)) fail("disp_max", "must be larger than disp_min");
+  if (!(disp_step > 0)) fail("disp_step", "must be > 0");
+  if (labelCount() > 4096) fail("disp_step", "gives more than 4096 candidate disparities");
+  if (!(support_threshold > 0 && support_threshold <= 1)) fail("support_threshold", "must be in (0, 1]");
+  if (candidate_stepsize < 1) fail("candidate_stepsize", "must be >= 1");
+  if (grid_size < 1) fail("grid_size", "must be >= 1");
+  if (!(beta > 0)) fail("beta", "must be > 0");
+  if (!(gamma > 0)) fail("gamma", "must be > 0");
+  if (!(sigma > 0)) fail("sigma", "must be > 0");
+  if (!(sradius > 0)) fail("sradius", "must be > 0");
+  if (min_support_points < 3) fail("min_support_points", "must be >= 3 (a triangle)");
+}
+
+DepthOptions readDepthOptions(ConfigReader& cfg) {
+  DepthOptions o;
+  cfg.read("disp_min", o.disp_min, 0.0f, 10000.0f);
+  cfg.read("disp_max", o.disp_max, 0.0f, 10000.0f);
+  cfg.read("disp_step", o.disp_step, 0.001f, 100.0f);
+  cfg.read("support_threshold", o.support_threshold, 0.01f, 1.0f);
+  cfg.read("support_texture", o.support_texture, 0, 10000);
+  cfg.read("candidate_stepsize", o.candidate_stepsize, 1, 1000);
+  cfg.read("incon_window_size", o.incon_window_size, 0, 1000);
+  cfg.read("incon_threshold", o.incon_threshold, 0, 10000);
+  cfg.read("incon_min_support", o.incon_min_support, 0, 10000);
+  cfg.read("lr_threshold", o.lr_threshold, 0.0f, 10000.0f);
+  cfg.read("support_from_other_views", o.support_from_other_views);
+  cfg.read("min_support_points", o.min_support_points, 3, 1000000);
+  cfg.read("grid_size", o.grid_size, 1, 10000);
+  cfg.read("beta", o.beta, 1e-9f, 1e9f);
+  cfg.read("gamma", o.gamma, 1e-9f, 1e9f);
+  cfg.read("sigma", o.sigma, 1e-6f, 1000.0f);
+  cfg.read("sradius", o.sradius, 1e-6f, 1000.0f);
+  cfg.read("match_texture", o.match_texture, 0, 10000);
+  std::string cost = toString(o.cost), sampling = toString(o.sampling);
+  cfg.readChoice("cost", cost, {"variance", "median"});
+  o.cost = cost == "median" ? MatchCost::kMedian : MatchCost::kVariance;
+  cfg.readChoice("sampling", sampling, {"nearest", "bilinear"});
+  o.sampling = sampling == "bilinear" ? Sampling::kBilinear : Sampling::kNearest;
+  cfg.read("subpixel", o.subpixel);
+  cfg.read("speckle_size", o.speckle_size, 0, 100000000);
+  cfg.read("speckle_sim_threshold", o.speckle_sim_threshold, 0.0f, 10000.0f);
+  cfg.read("ipol_gap_width", o.ipol_gap_width, 0, 100000);
+  cfg.read("filter_adaptive_mean", o.filter_adaptive_mean);
+  cfg.read("filter_median", o.filter_median);
+  try {
+    o.validate();
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    cfg.fail(what.substr(0, what.find(':')), what.substr(what.find(':') + 2));
+  }
+  return o;
+}
+
+}  // namespace lfslam

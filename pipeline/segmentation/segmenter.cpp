@@ -1,0 +1,34 @@
+#include "pipeline/segmentation/segmenter.h"
+
+#include <stdexcept>
+
+#include <opencv2/imgproc.hpp>
+
+namespace lfslam {
+
+cv::Mat staticMask(const cv::Mat& probability, cv::Size size, const SegmentationOptions& options) {
+  if (probability.empty()) return cv::Mat(size, CV_8UC1, cv::Scalar(255));
+  if (probability.size() != size)
+    throw std::invalid_argument("segmentation: probability map is " +
+                                std::to_string(probability.cols) + "x" +
+                                std::to_string(probability.rows) + ", the image " +
+                                std::to_string(size.width) + "x" + std::to_string(size.height));
+  cv::Mat dynamic;
+  if (probability.type() == CV_8UC1) {
+    // 8-bit masks are probabilities scaled to 0..255 (mask files: 255 = dynamic).
+    cv::compare(probability, options.threshold * 255.0 - 1e-6, dynamic, cv::CMP_GE);
+  } else if (probability.type() == CV_32FC1) {
+    cv::compare(probability, options.threshold, dynamic, cv::CMP_GE);
+  } else {
+    throw std::invalid_argument("segmentation: probability map must be CV_32FC1 or CV_8UC1");
+  }
+  if (options.dilation_px > 0) {
+    const int d = 2 * options.dilation_px + 1;
+    cv::dilate(dynamic, dynamic, cv::getStructuringElement(cv::MORPH_ELLIPSE, {d, d}));
+  }
+  cv::Mat is_static;
+  cv::bitwise_not(dynamic, is_static);
+  return is_static;
+}
+
+}  // namespace lfslam
