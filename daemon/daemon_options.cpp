@@ -48,7 +48,9 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
     s.fail("deadline_periods", "must be greater than late_after_periods");
 
   ConfigReader p = cfg.child("pipeline");
-  p.readChoice("mode", o.pipeline.mode, {"focal_plane"});
+  p.readChoice("mode", o.pipeline.mode, {"see_through", "focal_plane"});
+  p.readChoice("backend", o.pipeline.backend, {"opencl", "cpu"});
+  p.read("device", o.pipeline.device);
   p.read("focal_depth_m", o.pipeline.focal_depth_m, 0.1, 1000.0);
   p.read("reference_camera", o.pipeline.reference_camera, -1, 63);
   int capacity = static_cast<int>(o.pipeline.queue_capacity);
@@ -60,6 +62,13 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
       overflow == "drop_oldest" ? OverflowPolicy::kDropOldest : OverflowPolicy::kDropNewest;
   p.read("stall_after", o.pipeline.stall_after, -1, 1 << 30);
 
+  ConfigReader seg = cfg.child("segmentation");
+  seg.readChoice("kind", o.segmentation.kind, {"ground_truth", "none"});
+  seg.read("threshold", o.segmentation.threshold, 0.001, 1.0);
+  seg.read("dilation_px", o.segmentation.dilation_px, 0, 200);
+  ConfigReader depth = cfg.child("depth");
+  o.depth = readDepthOptions(depth);
+
   ConfigReader l = cfg.child("lcm");
   l.read("url", o.lcm.url);
   if (o.lcm.url.find("://") == std::string::npos)
@@ -70,6 +79,8 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
   l.read("jpeg_quality", o.lcm.jpeg_quality, 1, 100);
   l.read("channel_prefix", o.lcm.channel_prefix);
   l.read("publish_reference", o.lcm.publish_reference);
+  l.read("publish_depth", o.lcm.publish_depth);
+  l.readChoice("depth_encoding", o.lcm.depth_encoding, {"gray16_mm", "float32"});
 
   ConfigReader r = cfg.child("run");
   r.read("duration_s", o.run.duration_s, 0.0, 1e9);
@@ -100,18 +111,55 @@ sync:
   deadline_periods: 2.0     # a snapshot waits at most this long for its frames
   timestamp_tolerance_ms: 2.0  # allowed camera time stamp deviation from the trigger
 pipeline:
-  mode: focal_plane         # focal_plane: equal-weight synthetic aperture at a focal plane
-  focal_depth_m: 3.0        # focal plane distance from the reference camera, m
+  mode: see_through         # see_through: static background behind the people (the paper);
+                            # focal_plane: equal-weight synthetic aperture at a focal plane
+  backend: opencl           # opencl (PoCL on the CPU, or a GPU) or cpu (the reference code)
+  device: auto              # OpenCL device: auto (a GPU if any), cpu, gpu or a name substring
+  focal_depth_m: 3.0        # focal plane of focal_plane mode, m from the reference camera
   reference_camera: -1      # -1: the centre camera
   queue_capacity: 4         # snapshots between acquisition and the pipeline
   overflow: drop_oldest     # drop_oldest or drop_newest when the pipeline falls behind
   stall_after: -1           # fault injection: hang the pipeline after N snapshots (-1: never)
+segmentation:
+  kind: ground_truth        # ground_truth: the simulator's person masks; none: nothing dynamic
+  threshold: 0.7            # dynamic probability >= threshold is dynamic
+  dilation_px: 0            # grow the dynamic regions by this radius, px
+depth:                      # static-background depth (docs/method.md; ELAS names)
+  disp_min: 0               # disparity range searched, px (generalized disparity,
+  disp_max: 150             #   S / depth with S = f * nearest baseline)
+  disp_step: 1              # spacing of the candidate disparities, px
+  support_threshold: 0.85   # support points: max. best/second-best cost ratio
+  support_texture: 10       # support points: min. descriptor texture
+  candidate_stepsize: 5     # support points: grid step, px
+  incon_window_size: 5      # consistency filter: window, grid cells
+  incon_threshold: 5        # consistency filter: max. disparity difference, px
+  incon_min_support: 5      # consistency filter: min. agreeing neighbours
+  lr_threshold: 2           # left-right check: max. disparity difference, px
+  support_from_other_views: true  # support points behind people, from the other views
+  min_support_points: 3     # fewer: a coarse plane-sweep prior instead of the triangulation
+  grid_size: 20             # prior: candidate grid cell, px
+  beta: 0.001               # prior: data-term weight
+  gamma: 3                  # prior: uniform part
+  sigma: 1                  # prior: Gaussian width, px
+  sradius: 3                # prior: candidates within max(ceil(sigma*sradius), 2) px
+  match_texture: 1          # dense: min. texture of a static reference pixel
+  cost: variance            # dense: variance (the paper) or median (robust) across static rays
+  sampling: nearest         # dense: nearest or bilinear descriptor reads
+  subpixel: true            # dense: parabola refinement
+  speckle_size: 200         # post: segments smaller than this (px) are removed
+  speckle_sim_threshold: 1  # post: max. disparity step inside a segment, px
+  ipol_gap_width: 30        # post: gaps up to this width (px) are interpolated
+  filter_adaptive_mean: true  # post: adaptive mean filter
+  filter_median: false      # post: 3x3 median filter
 lcm:
   url: "udpm://239.255.76.67:7667?ttl=0"  # or file:///path/run.lcmlog?mode=w, memq://
   image_encoding: jpeg      # jpeg or raw
   jpeg_quality: 90          # 1..100
-  channel_prefix: LFSLAM_   # channels: REFERENCE, REFOCUSED, SNAPSHOT, TIMINGS, HEALTH, TRIGGER
+  channel_prefix: LFSLAM_   # channels: REFERENCE, REFOCUSED, DEPTH, SNAPSHOT, TIMINGS, HEALTH,
+                            #   TRIGGER
   publish_reference: true   # also publish the undistorted reference image
+  publish_depth: true       # publish the static depth map on DEPTH
+  depth_encoding: gray16_mm # gray16_mm (LE_GRAY16, millimetres, 0 = unknown) or float32 (m)
 run:
   duration_s: 0             # stop after this much trigger time; 0: until SIGTERM/SIGINT
   max_snapshots: 0          # stop after this many triggers; 0: no limit

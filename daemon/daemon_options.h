@@ -8,6 +8,7 @@
 #include "drivers/fake/simulated_array.h"
 #include "pipeline/core/config_reader.h"
 #include "pipeline/core/ring_buffer.h"
+#include "pipeline/depth/depth_options.h"
 
 namespace lfslam {
 
@@ -39,13 +40,23 @@ struct SyncOptions {
 
 /// The processing pipeline.
 struct PipelineOptions {
-  std::string mode = "focal_plane";  ///< focal_plane: the classic synthetic-aperture average.
+  std::string mode = "see_through";  ///< see_through: static background (the paper);
+                                     ///< focal_plane: the classic synthetic-aperture average.
+  std::string backend = "opencl";    ///< opencl (PoCL on the CPU, or a GPU) or cpu.
+  std::string device = "auto";       ///< OpenCL device: auto, cpu, gpu or a name substring.
   double focal_depth_m = 3.0;        ///< Focal plane distance from the reference camera, m.
   int reference_camera = -1;         ///< -1: the centre camera.
   size_t queue_capacity = 4;         ///< Ring buffer between acquisition and the pipeline.
   OverflowPolicy overflow = OverflowPolicy::kDropOldest;  ///< What a full ring buffer drops.
   int stall_after =
       -1;  ///< Fault injection: the pipeline hangs after this many snapshots (-1: never).
+};
+
+/// Segmentation and the static masks.
+struct SegmentationConfig {
+  std::string kind = "ground_truth";  ///< ground_truth (the simulator's masks) or none.
+  double threshold = 0.7;             ///< Dynamic probability >= this is dynamic.
+  int dilation_px = 0;                ///< Dynamic regions grown by this radius, px.
 };
 
 /// LCM output.
@@ -56,7 +67,9 @@ struct LcmOptions {
   int jpeg_quality = 90;                  ///< 1..100.
   std::string channel_prefix =
       "LFSLAM_";  ///< Channels: <prefix>REFERENCE, REFOCUSED, SNAPSHOT, TIMINGS, HEALTH, TRIGGER.
-  bool publish_reference = true;  ///< Also publish the (undistorted) reference image.
+  bool publish_reference = true;             ///< Also publish the (undistorted) reference image.
+  bool publish_depth = true;                 ///< Publish the static depth map (<prefix>DEPTH).
+  std::string depth_encoding = "gray16_mm";  ///< gray16_mm (LE_GRAY16, mm) or float32 (m).
 };
 
 /// How long to run (simulation runs).
@@ -71,6 +84,8 @@ struct DaemonOptions {
   TriggerOptions trigger;
   SyncOptions sync;
   PipelineOptions pipeline;
+  SegmentationConfig segmentation;
+  DepthOptions depth;
   LcmOptions lcm;
   RunOptions run;
 };

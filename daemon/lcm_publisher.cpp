@@ -117,6 +117,39 @@ void LcmPublisher::publishImage(const std::string& name, const cv::Mat& image, c
                                         options_.jpeg_quality, s.seq, s.trigger_time_ns));
 }
 
+bot_core::image_t toDepthMessage(const cv::Mat& depth_m, int64_t utime, const std::string& encoding,
+                                 uint64_t seq, int64_t trigger_time_ns) {
+  CV_Assert(depth_m.type() == CV_32FC1);
+  bot_core::image_t msg{};
+  msg.utime = utime;
+  msg.width = depth_m.cols;
+  msg.height = depth_m.rows;
+  cv::Mat out;
+  if (encoding == "float32") {
+    out = depth_m.isContinuous() ? depth_m : depth_m.clone();
+    msg.pixelformat = bot_core::image_t::PIXEL_FORMAT_FLOAT_GRAY32;
+  } else {
+    // Millimetres, rounded; saturates at 65.535 m; 0 stays "unknown". x86 and ARM are
+    // little-endian, which LE_GRAY16 states.
+    depth_m.convertTo(out, CV_16UC1, 1000.0);
+    msg.pixelformat = bot_core::image_t::PIXEL_FORMAT_LE_GRAY16;
+  }
+  msg.row_stride = static_cast<int32_t>(out.cols * out.elemSize());
+  msg.data.assign(out.data, out.data + out.total() * out.elemSize());
+  msg.size = static_cast<int32_t>(msg.data.size());
+  msg.metadata = {meta("seq", std::to_string(seq)),
+                  meta("trigger_time_ns", std::to_string(trigger_time_ns)),
+                  meta("unit", encoding == "float32" ? "m" : "mm")};
+  msg.nmetadata = static_cast<int32_t>(msg.metadata.size());
+  return msg;
+}
+
+void LcmPublisher::publishDepth(const std::string& name, const cv::Mat& depth_m,
+                                const Snapshot& s) {
+  publish(channel(name), toDepthMessage(depth_m, s.trigger_time_ns / 1000, options_.depth_encoding,
+                                        s.seq, s.trigger_time_ns));
+}
+
 void LcmPublisher::publishTimings(const Snapshot& s,
                                   const std::vector<std::pair<std::string, double>>& stages,
                                   double total_ms, double latency_ms) {

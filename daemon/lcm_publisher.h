@@ -21,6 +21,10 @@ namespace lfslam {
 /// the metadata.
 bot_core::image_t toImageMessage(const cv::Mat& image, int64_t utime, const std::string& encoding,
                                  int jpeg_quality, uint64_t seq, int64_t trigger_time_ns);
+/// bot_core.image_t of a CV_32FC1 depth map in metres: "gray16_mm" (LE_GRAY16, mm, 0 =
+/// unknown) or "float32" (FLOAT_GRAY32, m); metadata seq, trigger_time_ns and unit.
+bot_core::image_t toDepthMessage(const cv::Mat& depth_m, int64_t utime, const std::string& encoding,
+                                 uint64_t seq, int64_t trigger_time_ns);
 /// lfslam.snapshot_status_t of a snapshot.
 lfslam::snapshot_status_t toStatusMessage(const Snapshot& snapshot);
 
@@ -31,6 +35,7 @@ class LcmPublisher {
   void publishTrigger(const TriggerEvent& event);
   void publishSnapshot(const Snapshot& snapshot);
   void publishImage(const std::string& channel, const cv::Mat& image, const Snapshot& snapshot);
+  void publishDepth(const std::string& channel, const cv::Mat& depth_m, const Snapshot& snapshot);
   void publishTimings(const Snapshot& snapshot,
                       const std::vector<std::pair<std::string, double>>& stages, double total_ms,
                       double latency_ms);

@@ -5,6 +5,7 @@
 #include <systemd/sd-daemon.h>
 #include <unistd.h>
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cinttypes>
@@ -24,7 +25,8 @@
 #include "drivers/synchronizer.h"
 #include "pipeline/core/clock.h"
 #include "pipeline/core/ring_buffer.h"
-#include "pipeline/refocus/focal_plane_refocus.h"
+#include "pipeline/frontend/light_field_frontend.h"
+#include "pipeline/segmentation/segmenter.h"
 
 namespace lfslam {
 namespace {
@@ -51,6 +53,7 @@ struct Counters {
   std::atomic<uint64_t> triggers{0};
   std::atomic<uint64_t> processed{0};
   std::atomic<uint64_t> errors{0};
+  std::array<std::atomic<uint64_t>, kFrontEndConditionCount> conditions{};  // snapshots with it
   std::mutex error_mutex;
   std::string last_error;
   void error(const std::string& text) {
@@ -84,8 +87,22 @@ class Daemon {
       throw ConfigError(
           config_name_ + ": pipeline.reference_camera: " + std::to_string(reference_) +
           " is not a camera of the array (" + std::to_string(calib.size()) + " cameras)");
-    refocus_ = std::make_unique<FocalPlaneRefocus>(
-        calib, reference_, FocalPlaneRefocusOptions{options_.pipeline.focal_depth_m});
+    FrontEndOptions fo;
+    fo.depth = options_.depth;
+    fo.mask_threshold = options_.segmentation.threshold;
+    fo.mask_dilation_px = options_.segmentation.dilation_px;
+    fo.backend =
+        options_.pipeline.backend == "cpu" ? ComputeBackend::kCpu : ComputeBackend::kOpenCl;
+    fo.compute.device = options_.pipeline.device;
+    fo.refocus = options_.pipeline.mode == "focal_plane" ? RefocusMode::kFocalPlane
+                                                         : RefocusMode::kSeeThrough;
+    fo.focal_depth_m = options_.pipeline.focal_depth_m;
+    frontend_ = std::make_unique<LightFieldFrontEnd>(ArrayGeometry(calib, reference_), fo);
+    SegmentationOptions so_seg;
+    so_seg.kind = options_.segmentation.kind;
+    segmenter_ = makeSegmenter(so_seg);
+    logLine(SD_INFO, "pipeline: " + options_.pipeline.mode + " on " + frontend_->backendName() +
+                         ", segmentation " + segmenter_->name());
     publisher_ = std::make_unique<LcmPublisher>(options_.lcm);
     ring_ = std::make_unique<RingBuffer<Snapshot>>(options_.pipeline.queue_capacity,
                                                    options_.pipeline.overflow);
@@ -205,30 +222,47 @@ class Daemon {
   void processOne(const Snapshot& s) {
     const int64_t popped_ns = monotonicNs();
     const auto t0 = Clock::now();
-    std::vector<cv::Mat> images;
-    std::vector<bool> usable;
+    // A frame with a problem is left out (empty): the stages count it as a missing view.
+    Snapshot usable_frames;
+    usable_frames.seq = s.seq;
+    FrontEndInput input;
     for (const Frame& f : s.frames) {
-      images.push_back(f.image);
-      usable.push_back(f.problem == FrameProblem::kOk && !f.image.empty());
+      const bool usable = f.problem == FrameProblem::kOk && !f.image.empty();
+      Frame copy = f;
+      if (!usable) copy.image = cv::Mat();
+      input.images.push_back(copy.image);
+      usable_frames.frames.push_back(std::move(copy));
     }
     const auto t1 = Clock::now();
-    cv::Mat reference;
-    if (usable[static_cast<size_t>(reference_)])
-      reference = refocus_->undistortReference(images[static_cast<size_t>(reference_)]);
+    input.dynamic_probability = segmenter_->dynamicProbability(usable_frames);
     const auto t2 = Clock::now();
-    const cv::Mat refocused = refocus_->refocus(images, usable);
+    const FrontEndOutput out = frontend_->process(input);
     const auto t3 = Clock::now();
-    if (options_.lcm.publish_reference && !reference.empty())
-      publisher_->publishImage("REFERENCE", reference, s);
-    publisher_->publishImage("REFOCUSED", refocused, s);
+    for (int i = 0; i < kFrontEndConditionCount; ++i)
+      if (out.conditions & (1u << i)) ++counters_.conditions[static_cast<size_t>(i)];
+    if (out.conditions & kReferenceMissing) {
+      // Nothing to show for this snapshot; counted above and in the health message.
+    } else {
+      if (options_.lcm.publish_reference) publisher_->publishImage("REFERENCE", out.reference, s);
+      publisher_->publishImage("REFOCUSED", out.refocused, s);
+      if (options_.lcm.publish_depth) publisher_->publishDepth("DEPTH", out.depth, s);
+    }
     const auto t4 = Clock::now();
     auto ms = [](auto a, auto b) {
       return std::chrono::duration<double, std::milli>(b - a).count();
     };
+    const FrontEndTimings& ft = out.timings;
     publisher_->publishTimings(s,
                                {{"gather", ms(t0, t1)},
-                                {"undistort", ms(t1, t2)},
-                                {"refocus", ms(t2, t3)},
+                                {"segmentation", ms(t1, t2)},
+                                {"undistort", ft.undistort},
+                                {"masks", ft.masks},
+                                {"descriptors", ft.descriptors},
+                                {"support", ft.support},
+                                {"prior", ft.prior},
+                                {"dense", ft.dense},
+                                {"postprocess", ft.postprocess},
+                                {"refocus", ft.refocus},
                                 {"publish", ms(t3, t4)}},
                                ms(t0, t4), (monotonicNs() - s.trigger_time_ns) / 1e6);
     // The skeleton's own cost per snapshot, stages excluded: waiting in the ring buffer,
@@ -236,6 +270,12 @@ class Daemon {
     overhead_.queue_ns += s.assembled_ns > 0 ? popped_ns - s.assembled_ns : 0;
     overhead_.gather_publish_ns += static_cast<int64_t>((ms(t0, t1) + ms(t3, t4)) * 1e6);
     overhead_.stage_ns += static_cast<int64_t>(ms(t1, t3) * 1e6);
+    for (size_t i = 0; i < stage_ms_.size(); ++i) {
+      const double v[] = {
+          ms(t1, t2), ft.undistort + ft.masks, ft.descriptors, ft.support + ft.prior,
+          ft.dense,   ft.postprocess,          ft.refocus};
+      stage_ms_[i] += v[i];
+    }
   }
 
   lfslam::health_t health(double uptime_s, double pipeline_hz, double trigger_hz,
@@ -262,6 +302,12 @@ class Daemon {
     h.pipeline_hz = pipeline_hz;
     h.trigger_hz = trigger_hz;
     h.errors = static_cast<int64_t>(counters_.errors);
+    for (int i = 0; i < kFrontEndConditionCount; ++i) {
+      h.condition.push_back(conditionName(i));
+      h.condition_count.push_back(
+          static_cast<int64_t>(counters_.conditions[static_cast<size_t>(i)]));
+    }
+    h.nconditions = static_cast<int32_t>(h.condition.size());
     std::lock_guard lock(counters_.error_mutex);
     h.last_error = counters_.last_error;
     return h;
@@ -340,6 +386,11 @@ class Daemon {
     std::printf("  frames after deadline %" PRId64 "\n", h.frames_after_deadline);
     std::printf("  dropped (ring buffer) %" PRId64 "\n", h.dropped_by_ring_buffer);
     std::printf("  processed           %" PRId64 "\n", h.processed);
+    for (int i = 0; i < h.nconditions; ++i)
+      if (h.condition_count[static_cast<size_t>(i)] > 0)
+        std::printf("    snapshots %-20s %" PRId64 "\n",
+                    h.condition[static_cast<size_t>(i)].c_str(),
+                    h.condition_count[static_cast<size_t>(i)]);
     std::printf("  errors              %" PRId64 "%s%s\n", h.errors,
                 h.last_error.empty() ? "" : ", last: ", h.last_error.c_str());
     std::printf("  lcm send failures   %" PRIu64 "\n", publisher_->failures());
@@ -353,13 +404,24 @@ class Daemon {
         " gather+publish %.2f ms\n",
         overhead_.stage_ns / n / 1e6, overhead_.sync_ns / n / 1e6, overhead_.queue_ns / n / 1e6,
         overhead_.gather_publish_ns / n / 1e6);
+    std::printf("  stages (mean ms)   ");
+    for (size_t i = 0; i < stage_ms_.size(); ++i)
+      std::printf(" %s %.1f%s", kStageNames[i], stage_ms_[i] / n,
+                  i + 1 < stage_ms_.size() ? "," : "");
+    std::printf(" (%s)\n", frontend_->backendName().c_str());
   }
 
   DaemonOptions options_;
   std::string config_name_;
   int reference_ = 0;
   std::unique_ptr<sim::Simulator> simulator_;
-  std::unique_ptr<FocalPlaneRefocus> refocus_;
+  std::unique_ptr<LightFieldFrontEnd> frontend_;
+  std::unique_ptr<Segmenter> segmenter_;
+  // Per-stage sums (worker thread only) for the summary, in kStageNames order.
+  static constexpr const char* kStageNames[7] = {"segmentation",  "undistort+masks", "descriptors",
+                                                 "support+prior", "dense",           "postprocess",
+                                                 "refocus"};
+  std::array<double, 7> stage_ms_{};
   std::unique_ptr<LcmPublisher> publisher_;
   std::unique_ptr<RingBuffer<Snapshot>> ring_;
   std::unique_ptr<Synchronizer> sync_;
@@ -373,7 +435,7 @@ class Daemon {
     int64_t sync_ns = 0;            // acquisition thread
     int64_t queue_ns = 0;           // worker: synchronizer emission to pop
     int64_t gather_publish_ns = 0;  // worker
-    int64_t stage_ns = 0;           // worker: undistort + refocus
+    int64_t stage_ns = 0;           // worker: segmentation + front-end
   } overhead_;
   std::atomic<bool> acquisition_done_{false}, worker_done_{false}, stalled_release_{false};
 };

@@ -26,7 +26,9 @@ struct RawFrame {
   int64_t camera_time_ns = 0;  ///< The camera's own clock, ns.
   int64_t host_time_ns = 0;    ///< Host CLOCK_MONOTONIC (or virtual clock) at arrival, ns.
   BufferStatus status = BufferStatus::kSuccess;
-  cv::Mat image;  ///< CV_8UC1 or CV_8UC3 (BGR).
+  cv::Mat image;       ///< CV_8UC1 or CV_8UC3 (BGR).
+  cv::Mat truth_mask;  ///< Simulated cameras only: CV_8UC1, 255 where a person is (the
+                       ///< ground-truth segmenter's input); empty from real cameras.
 };
 
 /// K cameras. Frames are delivered from the driver's threads (or synchronously from the

@@ -304,6 +304,7 @@ struct Synchronizer::Impl {
     slot.frame.problem = problem;
     slot.frame.buffer_status = static_cast<uint8_t>(held.raw.status);
     slot.frame.image = std::move(held.raw.image);
+    slot.frame.truth_mask = std::move(held.raw.truth_mask);
     ++pending.filled;
     if (!cam.have_matched || seq > cam.newest_matched_seq) cam.newest_matched_seq = seq;
     cam.have_matched = true;

@@ -17,6 +17,7 @@ lfslamd, gen = sys.argv[1], sys.argv[2]
 sys.path.insert(0, gen)
 from lfslam.health_t import health_t  # noqa: E402
 from lfslam.snapshot_status_t import snapshot_status_t  # noqa: E402
+from lfslam.stage_timings_t import stage_timings_t  # noqa: E402
 from bot_core.image_t import image_t  # noqa: E402
 
 passed, failed = 0, 0
@@ -74,6 +75,12 @@ with tempfile.TemporaryDirectory() as tmp:
         ("trigger: {rate_hz: -5}\n", "trigger.rate_hz", "must be in"),
         ("trigger: {rate_hz: fast}\n", "trigger.rate_hz", "expected a number"),
         ("pipeline: {mode: magic}\n", "pipeline.mode", "one of"),
+        ("pipeline: {backend: cuda}\n", "pipeline.backend", "one of"),
+        ("segmentation: {kind: magic}\n", "segmentation.kind", "one of"),
+        ("segmentation: {threshold: 2}\n", "segmentation.threshold", "must be in"),
+        ("depth: {disp_max: 100, disp_min: 120}\n", "depth.disp_max", "larger than disp_min"),
+        ("depth: {cost: mean}\n", "depth.cost", "one of"),
+        ("depth: {sigmaa: 1}\n", "depth.sigmaa", "unknown key"),
         ("lcm: {urll: x}\n", "lcm.urll", "unknown key"),
         ("driver: {kind: aravis}\n", "driver.kind", "one of"),
         ("sync: {late_after_periods: 3, deadline_periods: 2}\n", "sync.deadline_periods", "greater"),
@@ -120,8 +127,8 @@ with tempfile.TemporaryDirectory() as tmp:
     by_channel = {}
     for ch, data in events:
         by_channel.setdefault(ch, []).append(data)
-    for ch in ("LFSLAM_TRIGGER", "LFSLAM_SNAPSHOT", "LFSLAM_REFOCUSED", "LFSLAM_REFERENCE", "LFSLAM_TIMINGS",
-               "LFSLAM_HEALTH"):
+    for ch in ("LFSLAM_TRIGGER", "LFSLAM_SNAPSHOT", "LFSLAM_REFOCUSED", "LFSLAM_REFERENCE", "LFSLAM_DEPTH",
+               "LFSLAM_TIMINGS", "LFSLAM_HEALTH"):
         check(ch in by_channel, "channel %s published" % ch)
     statuses = [snapshot_status_t.decode(d) for d in by_channel.get("LFSLAM_SNAPSHOT", [])]
     check([s.seq for s in statuses] == list(range(25)), "snapshot statuses in order, once each")
@@ -137,6 +144,25 @@ with tempfile.TemporaryDirectory() as tmp:
     check(meta.get("seq", "x").isdigit() and int(meta["seq"]) < 25 and meta.get("trigger_time_ns", "x").isdigit(),
           "image metadata carries seq and time: %s" % meta)
     check(health.snapshots == 25 and health.state == "stopped", "the last health message has the final counts")
+    check(len(by_channel.get("LFSLAM_DEPTH", [])) == health.processed, "one depth map per processed snapshot")
+    conditions = dict(zip(health.condition, health.condition_count))
+    check("few_support_points" in conditions and "unseen_background" in conditions,
+          "health counts the front-end conditions: %s" % conditions)
+    if by_channel.get("LFSLAM_DEPTH"):
+        dm = image_t.decode(by_channel["LFSLAM_DEPTH"][-1])
+        dmeta = {m.key: bytes(m.value).decode() for m in dm.metadata}
+        check(dm.pixelformat == image_t.PIXEL_FORMAT_LE_GRAY16 and dm.width == 240 and dm.height == 180 and
+              dm.row_stride == 480 and dm.size == 240 * 180 * 2 and dmeta.get("unit") == "mm",
+              "depth is LE_GRAY16 millimetres, 240x180")
+        mm = struct.unpack("<%dH" % (240 * 180), bytes(dm.data))
+        valid = [v for v in mm if v > 0]
+        # The simulated room: everything between 0.5 m and 13 m.
+        check(len(valid) > 0.5 * len(mm) and 500 <= sorted(valid)[len(valid) // 2] <= 13000,
+              "depth map mostly valid with room-sized values (median %s mm)" %
+              (sorted(valid)[len(valid) // 2] if valid else None))
+    timings = [stage_timings_t.decode(d) for d in by_channel.get("LFSLAM_TIMINGS", [])]
+    check(timings and {"segmentation", "descriptors", "support", "prior", "dense", "refocus"} <= set(timings[0].stage),
+          "timings name every front-end stage")
 
     # --- raw images: RGB with the row stride of the image ------------------------------------
     path, log = config(tmp, url="file://%s?mode=w" % os.path.join(tmp, "raw.lcmlog"))

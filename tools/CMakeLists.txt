@@ -5,3 +5,21 @@ target_link_libraries(lfslam-sim PRIVATE lfslam_sim lfslam_dataset)
 # Benchmarks: programs that print figures (see docs/benchmarks.md); not tests.
 add_executable(bench_simulator bench/bench_simulator.cpp)
 target_link_libraries(bench_simulator PRIVATE lfslam_sim)
+add_executable(bench_frontend bench/bench_frontend.cpp)
+target_link_libraries(bench_frontend PRIVATE lfslam_frontend lfslam_sim opencv_calib3d
+  opencv_photo opencv_imgcodecs)
+
+# lfslam-refocus (the front-end on files) and the HCI real-light-field benchmark.
+if(TARGET lfslam_frontend)
+  add_executable(lfslam-refocus lfslam_refocus.cpp)
+  target_link_libraries(lfslam-refocus PRIVATE lfslam_frontend opencv_imgcodecs)
+  add_executable(bench_hci bench/bench_hci.cpp)
+  target_link_libraries(bench_hci PRIVATE lfslam_frontend opencv_imgcodecs opencv_calib3d
+                        opencv_photo)
+  target_compile_definitions(bench_hci PRIVATE LFSLAM_SHARED_DIR="${LFSLAM_SHARED_DIR}"
+                             LFSLAM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endif()
+add_executable(bench_refocus bench/bench_refocus.cpp)
+target_link_libraries(bench_refocus PRIVATE lfslam_refocus)
+add_executable(bench_dense_matcher bench/bench_dense_matcher.cpp)
+target_link_libraries(bench_dense_matcher PRIVATE lfslam_depth)

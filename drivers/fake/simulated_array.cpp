@@ -127,7 +127,7 @@ struct SimulatedArray::Impl {
       have_origin = true;
     }
     static const CameraFaults kNoFaults;
-    std::vector<cv::Mat> images;
+    std::vector<cv::Mat> images, masks;
     for (int k = 0; k < options.cameras; ++k) {
       const auto K = static_cast<size_t>(k);
       const CameraFaults& faults = K < options.faults.size() ? options.faults[K] : kNoFaults;
@@ -173,8 +173,10 @@ struct SimulatedArray::Impl {
               static_cast<int>(seq % static_cast<uint64_t>(simulator->snapshotCount()));
           GroundTruthSnapshot truth = simulator->render(index);
           for (Frame& rendered : truth.snapshot.frames) images.push_back(std::move(rendered.image));
+          masks = std::move(truth.masks);
         }
         f.frame.image = images[K];
+        f.frame.truth_mask = masks[K];
       } else if (options.tag_frames) {
         f.frame.image = tagImage(seq);
       }

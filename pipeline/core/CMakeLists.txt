@@ -2,6 +2,7 @@
 add_library(lfslam_core
   calibration.cpp
   config_reader.cpp
+  pfm.cpp
   snapshot.cpp
 )
 target_include_directories(lfslam_core PUBLIC ${CMAKE_SOURCE_DIR})

@@ -36,6 +36,7 @@ struct Frame {
                               ///< 0 = success), as delivered.
   cv::Mat image;              ///< 8-bit pixels: CV_8UC1 (mono) or CV_8UC3 (BGR); may be empty
                               ///< when the frame is missing.
+  cv::Mat truth_mask;         ///< Simulated cameras only: CV_8UC1, 255 = person (ground truth).
 };
 
 /// The K frames of one trigger, in array order.

@@ -17,13 +17,14 @@ cv::Matx33d inverseCameraMatrix(const CameraModel& m) {
 }  // namespace
 
 ArrayGeometry::ArrayGeometry(const Calibration& calibration, int reference_camera)
-    : ArrayGeometry(calibration,
-                    [&] {
-                      std::vector<int> all(static_cast<size_t>(calibration.size()));
-                      std::iota(all.begin(), all.end(), 0);
-                      return all;
-                    }(),
-                    reference_camera) {}
+    : ArrayGeometry(
+          calibration,
+          [&] {
+            std::vector<int> all(static_cast<size_t>(calibration.size()));
+            std::iota(all.begin(), all.end(), 0);
+            return all;
+          }(),
+          reference_camera) {}
 
 ArrayGeometry::ArrayGeometry(const Calibration& calibration, std::vector<int> cameras,
                              int reference_camera)
@@ -64,7 +65,8 @@ ArrayGeometry::ArrayGeometry(const Calibration& calibration, std::vector<int> ca
     }
   }
   scale_ = models_[static_cast<size_t>(reference_view_)].fx * unit_baseline_;
-  for (int k = 0; k < K; ++k) offsets_.push_back(centres[static_cast<size_t>(k)].x() / unit_baseline_);
+  for (int k = 0; k < K; ++k)
+    offsets_.push_back(centres[static_cast<size_t>(k)].x() / unit_baseline_);
 
   warps_.resize(static_cast<size_t>(K * K));
   for (int to = 0; to < K; ++to) {

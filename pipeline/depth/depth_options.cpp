@@ -40,7 +40,8 @@ void DepthOptions::validate() const {
   if (!(disp_max > disp_min)) fail("disp_max", "must be larger than disp_min");
   if (!(disp_step > 0)) fail("disp_step", "must be > 0");
   if (labelCount() > 4096) fail("disp_step", "gives more than 4096 candidate disparities");
-  if (!(support_threshold > 0 && support_threshold <= 1)) fail("support_threshold", "must be in (0, 1]");
+  if (!(support_threshold > 0 && support_threshold <= 1))
+    fail("support_threshold", "must be in (0, 1]");
   if (candidate_stepsize < 1) fail("candidate_stepsize", "must be >= 1");
   if (grid_size < 1) fail("grid_size", "must be >= 1");
   if (!(beta > 0)) fail("beta", "must be > 0");

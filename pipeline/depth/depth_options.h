@@ -28,39 +28,39 @@ const char* toString(Sampling sampling);
 
 struct DepthOptions {
   // Disparity range and resolution.
-  float disp_min = 0;     ///< Smallest disparity searched, px (generalized).
-  float disp_max = 150;   ///< Largest disparity searched, px.
-  float disp_step = 1;    ///< Spacing of the candidate disparities (labels), px.
+  float disp_min = 0;    ///< Smallest disparity searched, px (generalized).
+  float disp_max = 150;  ///< Largest disparity searched, px.
+  float disp_step = 1;   ///< Spacing of the candidate disparities (labels), px.
 
   // Support points (ELAS).
-  float support_threshold = 0.85f;  ///< Max. ratio best/second-best cost of a support match.
-  int support_texture = 10;         ///< Min. descriptor texture of a support candidate.
-  int candidate_stepsize = 5;       ///< Grid step of the support candidates, px.
-  int incon_window_size = 5;        ///< Half-size, in grid cells, of the consistency window.
-  int incon_threshold = 5;          ///< Max. disparity difference of agreeing neighbours, px.
-  int incon_min_support = 5;        ///< Min. agreeing neighbours to keep a support point.
-  float lr_threshold = 2;           ///< Max. disparity difference of the left-right check, px.
+  float support_threshold = 0.85f;       ///< Max. ratio best/second-best cost of a support match.
+  int support_texture = 10;              ///< Min. descriptor texture of a support candidate.
+  int candidate_stepsize = 5;            ///< Grid step of the support candidates, px.
+  int incon_window_size = 5;             ///< Half-size, in grid cells, of the consistency window.
+  int incon_threshold = 5;               ///< Max. disparity difference of agreeing neighbours, px.
+  int incon_min_support = 5;             ///< Min. agreeing neighbours to keep a support point.
+  float lr_threshold = 2;                ///< Max. disparity difference of the left-right check, px.
   bool support_from_other_views = true;  ///< Add support points behind the reference's people,
                                          ///< matched between the other views.
-  int min_support_points = 3;  ///< Fewer: the coarse plane-sweep prior is used instead.
+  int min_support_points = 3;            ///< Fewer: the coarse plane-sweep prior is used instead.
 
   // Prior (Delaunay triangulation, grid, uniform + Gaussian).
-  int grid_size = 20;    ///< Cell size of the candidate grid, px.
-  float beta = 0.001f;   ///< Weight of the data term against the prior.
-  float gamma = 3;       ///< Uniform part of the prior.
-  float sigma = 1;       ///< Width of the Gaussian part of the prior, px.
-  float sradius = 3;     ///< Candidates within max(ceil(sigma * sradius), 2) px of the plane.
+  int grid_size = 20;   ///< Cell size of the candidate grid, px.
+  float beta = 0.001f;  ///< Weight of the data term against the prior.
+  float gamma = 3;      ///< Uniform part of the prior.
+  float sigma = 1;      ///< Width of the Gaussian part of the prior, px.
+  float sradius = 3;    ///< Candidates within max(ceil(sigma * sradius), 2) px of the plane.
 
   // Dense matching.
-  int match_texture = 1;                  ///< Min. texture of a static reference pixel matched.
-  MatchCost cost = MatchCost::kVariance;  ///< Data term across the static rays.
+  int match_texture = 1;                   ///< Min. texture of a static reference pixel matched.
+  MatchCost cost = MatchCost::kVariance;   ///< Data term across the static rays.
   Sampling sampling = Sampling::kNearest;  ///< Descriptor reads at warped positions.
-  bool subpixel = true;                   ///< Parabola through the costs of d-1, d, d+1.
+  bool subpixel = true;                    ///< Parabola through the costs of d-1, d, d+1.
 
   // Post-processing.
-  int speckle_size = 200;           ///< Segments smaller than this (px) are removed.
-  float speckle_sim_threshold = 1;  ///< Max. disparity step inside a segment, px.
-  int ipol_gap_width = 30;          ///< Gaps up to this width (px) are interpolated.
+  int speckle_size = 200;            ///< Segments smaller than this (px) are removed.
+  float speckle_sim_threshold = 1;   ///< Max. disparity step inside a segment, px.
+  int ipol_gap_width = 30;           ///< Gaps up to this width (px) are interpolated.
   bool filter_adaptive_mean = true;  ///< ELAS' adaptive mean filter.
   bool filter_median = false;        ///< 3x3 median filter.
 

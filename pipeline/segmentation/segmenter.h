@@ -1,6 +1,6 @@
 // Person segmentation per view: the dynamic probability of every pixel, and the static masks
-// S^k the depth and refocus stages use. Backends: the simulator's ground truth, mask files of a
-// dataset (and, in its own issue, a DNN).
+// S^k the depth and refocus stages use. Backends: the simulator's ground truth and "none"
+// (nothing dynamic); mask files are read by lfslam-refocus; the DNN comes in its own issue.
 #pragma once
 
 #include <memory>
@@ -15,9 +15,9 @@ namespace lfslam {
 
 /// Options of the masks.
 struct SegmentationOptions {
-  std::string kind = "ground_truth";  ///< "ground_truth" (simulator), "mask_files" or "none".
-  double threshold = 0.7;  ///< Probability >= threshold is dynamic (the authors' 0.7).
-  int dilation_px = 0;     ///< Dynamic regions grown by this radius (ellipse), px.
+  std::string kind = "ground_truth";  ///< "ground_truth" (the simulator's masks) or "none".
+  double threshold = 0.7;             ///< Probability >= threshold is dynamic (the authors' 0.7).
+  int dilation_px = 0;                ///< Dynamic regions grown by this radius (ellipse), px.
 };
 
 /// Segments the K frames of a snapshot.
@@ -30,6 +30,9 @@ class Segmenter {
   /// For messages.
   virtual std::string name() const = 0;
 };
+
+/// The backend `options.kind` names; throws std::invalid_argument for an unknown one.
+std::unique_ptr<Segmenter> makeSegmenter(const SegmentationOptions& options);
 
 /// The static mask S^k of one probability map: CV_8UC1, 255 where probability < threshold
 /// after growing the dynamic regions by dilation_px; all static (255) for an empty map.

@@ -1,0 +1,309 @@
+#include "pipeline/frontend/light_field_frontend.h"
+
+#include <algorithm>
+#include <chrono>
+#include <stdexcept>
+#include <string>
+
+#include <opencv2/imgproc.hpp>
+
+#include "pipeline/depth/dense_matcher.h"
+#include "pipeline/depth/descriptors.h"
+#include "pipeline/depth/postprocess.h"
+#include "pipeline/refocus/see_through_refocus.h"
+
+namespace lfslam {
+namespace {
+
+constexpr const char* kConditionNames[kFrontEndConditionCount] = {
+    "reference_missing",     "too_few_views",     "views_missing", "few_support_points",
+    "reference_all_dynamic", "unseen_background", "no_valid_depth"};
+
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point& t) {
+  const Clock::time_point now = Clock::now();
+  const double ms = std::chrono::duration<double, std::milli>(now - t).count();
+  t = now;
+  return ms;
+}
+
+cv::Mat toGray(const cv::Mat& image) {
+  if (image.channels() == 1) return image;
+  cv::Mat gray;
+  cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
+  return gray;
+}
+
+// Per-channel gain that maps view k's colours onto the reference's, from static pixels seen by
+// both at the estimated disparity (sparse grid). Cameras differ in gain and exposure; averaging
+// their rays without this leaves seams and a colour bias in the see-through image.
+cv::Scalar relativeGain(const ArrayGeometry& geometry, int k, const cv::Mat& reference,
+                        const cv::Mat& view, const cv::Mat& ref_static, const cv::Mat& view_static,
+                        const cv::Mat& disparity) {
+  const int ref = geometry.referenceView();
+  const ViewWarp& w = geometry.warp(k, ref);
+  const int channels = reference.channels();
+  double sum_ref[3] = {0, 0, 0}, sum_view[3] = {0, 0, 0};
+  int count = 0;
+  for (int v = 2; v < reference.rows - 2; v += 4) {
+    for (int u = 2; u < reference.cols - 2; u += 4) {
+      const float d = disparity.at<float>(v, u);
+      if (!(d >= 0) || !ref_static.at<uchar>(v, u)) continue;
+      const cv::Point2f p = w.apply(static_cast<float>(u), static_cast<float>(v), d);
+      const int x = cvRound(p.x), y = cvRound(p.y);
+      if (x < 0 || y < 0 || x >= view.cols || y >= view.rows || !view_static.at<uchar>(y, x))
+        continue;
+      for (int c = 0; c < channels; ++c) {
+        sum_ref[c] += reference.ptr<uchar>(v)[u * channels + c];
+        sum_view[c] += view.ptr<uchar>(y)[x * channels + c];
+      }
+      ++count;
+    }
+  }
+  cv::Scalar gain = cv::Scalar::all(1);
+  if (count < 200) return gain;  // too little overlap to say
+  for (int c = 0; c < channels; ++c)
+    if (sum_view[c] > 0) gain[c] = std::clamp(sum_ref[c] / sum_view[c], 0.5, 2.0);
+  return gain;
+}
+
+}  // namespace
+
+const char* conditionName(int index) {
+  return index >= 0 && index < kFrontEndConditionCount ? kConditionNames[index] : "?";
+}
+
+std::string conditionNames(uint32_t conditions) {
+  std::string out;
+  for (int i = 0; i < kFrontEndConditionCount; ++i) {
+    if (!(conditions & (1u << i))) continue;
+    if (!out.empty()) out += ",";
+    out += kConditionNames[i];
+  }
+  return out;
+}
+
+struct LightFieldFrontEnd::Kernels {
+  explicit Kernels(ComputeContext& context)
+      : descriptors(context), dense(context), refocus(context) {}
+  DescriptorKernel descriptors;
+  DenseMatchKernel dense;
+  SeeThroughRefocusKernel refocus;
+};
+
+LightFieldFrontEnd::LightFieldFrontEnd(ArrayGeometry geometry, FrontEndOptions options)
+    : geometry_(std::move(geometry)), options_(std::move(options)) {
+  options_.depth.validate();
+  if (!(options_.mask_threshold > 0 && options_.mask_threshold <= 1))
+    throw std::invalid_argument("mask_threshold must be in (0, 1]");
+  if (options_.mask_dilation_px < 0) throw std::invalid_argument("mask_dilation_px must be >= 0");
+  if (!(options_.focal_depth_m > 0)) throw std::invalid_argument("focal_depth_m must be > 0");
+  if (options_.backend == ComputeBackend::kOpenCl) {
+    context_ = ComputeContext::create(options_.compute);
+    kernels_ = std::make_unique<Kernels>(*context_);
+  }
+  if (!geometry_.distortionFree()) {
+    map_x_.resize(static_cast<size_t>(geometry_.viewCount()));
+    map_y_.resize(map_x_.size());
+    for (int k = 0; k < geometry_.viewCount(); ++k) {
+      cv::Mat mx, my;
+      geometry_.undistortMaps(k, mx, my);
+      // Fixed-point maps: remap is about twice as fast with them.
+      cv::convertMaps(mx, my, map_x_[static_cast<size_t>(k)], map_y_[static_cast<size_t>(k)],
+                      CV_16SC2);
+    }
+  }
+}
+
+LightFieldFrontEnd::~LightFieldFrontEnd() = default;
+
+std::string LightFieldFrontEnd::backendName() const {
+  return context_ ? context_->deviceName() : std::string("cpu");
+}
+
+FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
+  const int K = geometry_.viewCount();
+  const int ref = geometry_.referenceView();
+  if (static_cast<int>(input.images.size()) != K)
+    throw std::invalid_argument("front-end: " + std::to_string(input.images.size()) +
+                                " images for " + std::to_string(K) + " views");
+  if (!input.dynamic_probability.empty() && static_cast<int>(input.dynamic_probability.size()) != K)
+    throw std::invalid_argument("front-end: " + std::to_string(input.dynamic_probability.size()) +
+                                " probability maps for " + std::to_string(K) + " views");
+  int type = -1, usable = 0;  // pixel type of the views; views present
+  for (int k = 0; k < K; ++k) {
+    const cv::Mat& image = input.images[static_cast<size_t>(k)];
+    if (image.empty()) continue;
+    if (image.size() != geometry_.size(k))
+      throw std::invalid_argument("front-end: view " + std::to_string(k) + " (camera " +
+                                  std::to_string(geometry_.camera(k)) + ") is " +
+                                  std::to_string(image.cols) + "x" + std::to_string(image.rows) +
+                                  ", its calibration " + std::to_string(geometry_.size(k).width) +
+                                  "x" + std::to_string(geometry_.size(k).height));
+    if (image.type() != CV_8UC1 && image.type() != CV_8UC3)
+      throw std::invalid_argument("front-end: view " + std::to_string(k) +
+                                  " is not 8-bit gray or BGR");
+    if (type >= 0 && image.type() != type)
+      throw std::invalid_argument("front-end: views differ in pixel type");
+    type = image.type();
+    ++usable;
+  }
+
+  FrontEndOutput out;
+  const cv::Size ref_size = geometry_.size(ref);
+  if (usable < K) out.conditions |= kViewsMissing;
+  if (input.images[static_cast<size_t>(ref)].empty()) {
+    out.conditions |= kReferenceMissing;
+    return out;
+  }
+  Clock::time_point t = Clock::now();
+
+  // Undistort into the pinhole geometry every later stage works in.
+  std::vector<cv::Mat> views(static_cast<size_t>(K));
+  for (int k = 0; k < K; ++k) {
+    const cv::Mat& raw = input.images[static_cast<size_t>(k)];
+    if (raw.empty()) continue;
+    if (map_x_.empty()) {
+      views[static_cast<size_t>(k)] = raw;
+    } else {
+      cv::remap(raw, views[static_cast<size_t>(k)], map_x_[static_cast<size_t>(k)],
+                map_y_[static_cast<size_t>(k)], cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+    }
+  }
+  out.reference = views[static_cast<size_t>(ref)];
+  out.timings.undistort = msSince(t);
+
+  // Static masks S^k; outside the raw image (undistortion border) and missing views: not static.
+  const SegmentationOptions seg{"", options_.mask_threshold, options_.mask_dilation_px};
+  out.static_masks.resize(static_cast<size_t>(K));
+  for (int k = 0; k < K; ++k) {
+    cv::Mat& mask = out.static_masks[static_cast<size_t>(k)];
+    if (views[static_cast<size_t>(k)].empty()) {
+      mask = cv::Mat::zeros(geometry_.size(k), CV_8UC1);
+      continue;
+    }
+    const cv::Mat prob = input.dynamic_probability.empty()
+                             ? cv::Mat()
+                             : input.dynamic_probability[static_cast<size_t>(k)];
+    const cv::Mat raw_mask = staticMask(prob, geometry_.size(k), seg);
+    if (map_x_.empty()) {
+      mask = raw_mask;
+    } else {
+      cv::remap(raw_mask, mask, map_x_[static_cast<size_t>(k)], map_y_[static_cast<size_t>(k)],
+                cv::INTER_NEAREST, cv::BORDER_CONSTANT, cv::Scalar(0));
+    }
+  }
+  if (cv::countNonZero(out.static_masks[static_cast<size_t>(ref)]) == 0)
+    out.conditions |= kReferenceAllDynamic;
+  out.timings.masks = msSince(t);
+
+  if (options_.refocus == RefocusMode::kFocalPlane) {
+    // The baseline: every usable view at one fronto-parallel plane, equal weights, no masks.
+    const float d = static_cast<float>(geometry_.disparityOf(options_.focal_depth_m));
+    cv::Mat sum = cv::Mat::zeros(ref_size, CV_32FC(CV_MAT_CN(type)));
+    cv::Mat count = cv::Mat::zeros(ref_size, CV_32FC1);
+    cv::Mat warped, inside, ones(geometry_.size(ref), CV_8UC1, cv::Scalar(255));
+    for (int k = 0; k < K; ++k) {
+      if (views[static_cast<size_t>(k)].empty()) continue;
+      const ViewWarp& w = geometry_.warp(k, ref);
+      const cv::Matx33f H(w.A(0, 0), w.A(0, 1), w.A(0, 2) + d * w.c[0], w.A(1, 0), w.A(1, 1),
+                          w.A(1, 2) + d * w.c[1], w.A(2, 0), w.A(2, 1), w.A(2, 2) + d * w.c[2]);
+      cv::warpPerspective(views[static_cast<size_t>(k)], warped, H, ref_size,
+                          cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT);
+      cv::warpPerspective(cv::Mat(geometry_.size(k), CV_8UC1, cv::Scalar(255)), inside, H, ref_size,
+                          cv::INTER_NEAREST | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT);
+      cv::Mat warped_f;
+      warped.convertTo(warped_f, CV_32F);
+      cv::add(sum, warped_f, sum, inside);
+      cv::add(count, 1.0, count, inside);
+    }
+    cv::Mat denom;
+    cv::max(count, 1.0, denom);
+    std::vector<cv::Mat> channels;
+    cv::split(sum, channels);
+    for (cv::Mat& c : channels) cv::divide(c, denom, c);
+    cv::merge(channels, sum);
+    sum.convertTo(out.refocused, type);
+    out.unseen = cv::Mat::zeros(ref_size, CV_8UC1);
+    out.disparity = cv::Mat(ref_size, CV_32FC1, cv::Scalar(d));
+    out.depth = cv::Mat(ref_size, CV_32FC1, cv::Scalar(options_.focal_depth_m));
+    out.timings.refocus = msSince(t);
+    return out;
+  }
+
+  if (usable < 2) {
+    // One view: no depth from it; the output is the reference with its people marked unseen.
+    out.conditions |= kTooFewViews | kNoValidDepth;
+    out.disparity = cv::Mat(ref_size, CV_32FC1, cv::Scalar(kInvalidDisparity));
+    out.depth = cv::Mat::zeros(ref_size, CV_32FC1);
+    cv::bitwise_not(out.static_masks[static_cast<size_t>(ref)], out.unseen);
+    out.refocused = out.reference.clone();
+    out.refocused.setTo(cv::Scalar::all(0), out.unseen);
+    if (cv::countNonZero(out.unseen) > 0) out.conditions |= kUnseenBackground;
+    return out;
+  }
+
+  std::vector<DescriptorImage> descriptors(static_cast<size_t>(K));
+  for (int k = 0; k < K; ++k) {
+    const cv::Mat& view = views[static_cast<size_t>(k)];
+    const cv::Mat gray = view.empty() ? cv::Mat::zeros(geometry_.size(k), CV_8UC1) : toGray(view);
+    descriptors[static_cast<size_t>(k)] =
+        kernels_ ? kernels_->descriptors.compute(gray) : computeDescriptorsCpu(gray);
+  }
+  out.timings.descriptors = msSince(t);
+
+  const DepthOptions& depth = options_.depth;
+  out.support = findSupportPoints(geometry_, descriptors, out.static_masks, depth);
+  out.timings.support = msSince(t);
+  out.prior = buildDisparityPrior(geometry_, out.support, descriptors, out.static_masks, depth);
+  if (out.prior.plane_sweep_fallback) out.conditions |= kFewSupportPoints;
+  out.timings.prior = msSince(t);
+
+  DenseDisparity dense =
+      kernels_ ? kernels_->dense.match(geometry_, descriptors, out.static_masks, out.prior, depth)
+               : matchDenseCpu(geometry_, descriptors, out.static_masks, out.prior, depth);
+  out.timings.dense = msSince(t);
+
+  out.disparity = std::move(dense.disparity);
+  postProcessDisparity(out.disparity, depth);
+  out.depth = cv::Mat::zeros(ref_size, CV_32FC1);
+  const float scale = static_cast<float>(geometry_.disparityScale());
+  int valid = 0;
+  for (int v = 0; v < ref_size.height; ++v) {
+    const float* d = out.disparity.ptr<float>(v);
+    float* z = out.depth.ptr<float>(v);
+    for (int u = 0; u < ref_size.width; ++u) {
+      if (d[u] > 0) {
+        z[u] = scale / d[u];
+        ++valid;
+      }
+    }
+  }
+  if (valid == 0) out.conditions |= kNoValidDepth;
+  out.timings.postprocess = msSince(t);
+
+  // Missing views take part as black images with all-zero masks: they contribute no ray.
+  for (int k = 0; k < K; ++k) {
+    cv::Mat& view = views[static_cast<size_t>(k)];
+    if (view.empty()) {
+      view = cv::Mat::zeros(geometry_.size(k), type);
+    } else if (k != ref && options_.photometric_compensation) {
+      const cv::Scalar gain = relativeGain(geometry_, k, out.reference, view,
+                                           out.static_masks[static_cast<size_t>(ref)],
+                                           out.static_masks[static_cast<size_t>(k)], out.disparity);
+      cv::Mat scaled;
+      cv::multiply(view, gain, scaled);
+      view = scaled;
+    }
+  }
+  SeeThroughImage refocused =
+      kernels_ ? kernels_->refocus.refocus(geometry_, views, out.static_masks, out.disparity)
+               : refocusSeeThroughCpu(geometry_, views, out.static_masks, out.disparity);
+  out.refocused = std::move(refocused.image);
+  out.unseen = std::move(refocused.unseen);
+  if (cv::countNonZero(out.unseen) > 0) out.conditions |= kUnseenBackground;
+  out.timings.refocus = msSince(t);
+  return out;
+}
+
+}  // namespace lfslam

@@ -1,0 +1,304 @@
+#include "pipeline/refocus/see_through_refocus.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include <opencv2/core/utility.hpp>
+
+#include "see_through_refocus_cl.h"
+
+namespace lfslam {
+namespace {
+
+// Checks the inputs against the geometry (std::invalid_argument on misuse); returns the number
+// of channels (1 or 3).
+int validateInputs(const ArrayGeometry& geometry, const std::vector<cv::Mat>& images,
+                   const std::vector<cv::Mat>& static_masks, const cv::Mat& disparity) {
+  const int view_count = geometry.viewCount();
+  const int ref = geometry.referenceView();
+  if (static_cast<int>(images.size()) != view_count ||
+      static_cast<int>(static_masks.size()) != view_count)
+    throw std::invalid_argument("see-through refocus: " + std::to_string(images.size()) +
+                                " images and " + std::to_string(static_masks.size()) +
+                                " masks for " + std::to_string(view_count) + " views");
+  if (images[static_cast<size_t>(ref)].empty())
+    throw std::invalid_argument("see-through refocus: the reference view's image is empty");
+  const int type = images[static_cast<size_t>(ref)].type();
+  if (type != CV_8UC3 && type != CV_8UC1)
+    throw std::invalid_argument("see-through refocus: images must be CV_8UC3 or CV_8UC1");
+  for (int k = 0; k < view_count; ++k) {
+    const cv::Mat& image = images[static_cast<size_t>(k)];
+    const cv::Mat& mask = static_masks[static_cast<size_t>(k)];
+    const std::string view = "see-through refocus: view " + std::to_string(k);
+    if (image.empty()) {  // A missing view: nothing of it may claim to be static.
+      if (!mask.empty() && (mask.type() != CV_8UC1 || cv::countNonZero(mask) != 0))
+        throw std::invalid_argument(view + " has no image but a mask with static pixels");
+      continue;
+    }
+    if (image.type() != type)
+      throw std::invalid_argument(view + "'s image type differs from the reference's");
+    if (image.size() != geometry.size(k))
+      throw std::invalid_argument(view + "'s image size differs from its calibration");
+    if (mask.type() != CV_8UC1 || mask.size() != image.size())
+      throw std::invalid_argument(view + "'s static mask must be CV_8UC1 of the image's size");
+  }
+  if (disparity.type() != CV_32FC1 || disparity.size() != geometry.size(ref))
+    throw std::invalid_argument(
+        "see-through refocus: the disparity must be CV_32FC1 of the reference's size");
+  return CV_MAT_CN(type);
+}
+
+// What the per-pixel loop needs of one view.
+struct ViewSource {
+  const cv::Mat* image = nullptr;
+  const cv::Mat* mask = nullptr;
+  const ViewWarp* warp = nullptr;
+  int width = 0, height = 0;  // 0 for a missing view: no position is inside.
+};
+
+template <int kChannels>
+void refocusRows(const std::vector<ViewSource>& views, int ref, const cv::Mat& disparity,
+                 const cv::Range& rows, SeeThroughImage& out) {
+  using Pixel = cv::Vec<uchar, kChannels>;
+  const ViewSource& reference = views[static_cast<size_t>(ref)];
+  for (int y = rows.start; y < rows.end; ++y) {
+    const Pixel* ref_row = reference.image->ptr<Pixel>(y);
+    const uchar* ref_mask = reference.mask->ptr<uchar>(y);
+    const float* disp_row = disparity.ptr<float>(y);
+    Pixel* out_row = out.image.ptr<Pixel>(y);
+    uchar* unseen_row = out.unseen.ptr<uchar>(y);
+    uchar* rays_row = out.rays.ptr<uchar>(y);
+    for (int x = 0; x < reference.width; ++x) {
+      if (ref_mask[x] != 0) {
+        out_row[x] = ref_row[x];
+        unseen_row[x] = 0;
+        rays_row[x] = 1;
+        continue;
+      }
+      const float d = disp_row[x];
+      const float u = static_cast<float>(x), v = static_cast<float>(y);
+      std::array<float, kChannels> sum{};
+      int rays = 0;
+      if (d >= 0) {
+        for (size_t k = 0; k < views.size(); ++k) {
+          if (static_cast<int>(k) == ref) continue;
+          const ViewSource& view = views[k];
+          if (!(view.warp->depthRatio(u, v, d) > 0)) continue;  // Behind view k.
+          const cv::Point2f p = view.warp->apply(u, v, d);
+          if (!(p.x >= 0 && p.y >= 0 && p.x <= static_cast<float>(view.width - 1) &&
+                p.y <= static_cast<float>(view.height - 1)))
+            continue;
+          // Non-negative, so truncation is floor (the kernel does the same).
+          const int mx = static_cast<int>(p.x + 0.5f), my = static_cast<int>(p.y + 0.5f);
+          if (view.mask->ptr<uchar>(my)[mx] == 0) continue;
+          const int x0 = static_cast<int>(p.x), y0 = static_cast<int>(p.y);
+          const int x1 = std::min(x0 + 1, view.width - 1), y1 = std::min(y0 + 1, view.height - 1);
+          const float fx = p.x - static_cast<float>(x0), fy = p.y - static_cast<float>(y0);
+          const Pixel* r0 = view.image->ptr<Pixel>(y0);
+          const Pixel* r1 = view.image->ptr<Pixel>(y1);
+          for (int c = 0; c < kChannels; ++c) {
+            const float p00 = r0[x0][c], p10 = r0[x1][c], p01 = r1[x0][c], p11 = r1[x1][c];
+            const float top = p00 + fx * (p10 - p00);
+            const float bottom = p01 + fx * (p11 - p01);
+            sum[static_cast<size_t>(c)] += top + fy * (bottom - top);
+          }
+          ++rays;
+        }
+      }
+      rays_row[x] = static_cast<uchar>(rays);
+      unseen_row[x] = rays == 0 ? 255 : 0;
+      for (int c = 0; c < kChannels; ++c) {
+        const float mean =
+            rays == 0 ? 0.0f : sum[static_cast<size_t>(c)] / static_cast<float>(rays);
+        out_row[x][c] = static_cast<uchar>(std::min(std::floor(mean + 0.5f), 255.0f));
+      }
+    }
+  }
+}
+
+SeeThroughImage allocateOutput(cv::Size size, int type) {
+  SeeThroughImage out;
+  out.image.create(size, type);
+  out.unseen.create(size, CV_8UC1);
+  out.rays.create(size, CV_8UC1);
+  return out;
+}
+
+}  // namespace
+
+SeeThroughImage refocusSeeThroughCpu(const ArrayGeometry& geometry,
+                                     const std::vector<cv::Mat>& images,
+                                     const std::vector<cv::Mat>& static_masks,
+                                     const cv::Mat& disparity) {
+  const int channels = validateInputs(geometry, images, static_masks, disparity);
+  const int ref = geometry.referenceView();
+  std::vector<ViewSource> views(images.size());
+  for (size_t k = 0; k < images.size(); ++k) {
+    views[k].warp = &geometry.warp(static_cast<int>(k), ref);
+    if (images[k].empty()) continue;
+    views[k].image = &images[k];
+    views[k].mask = &static_masks[k];
+    views[k].width = images[k].cols;
+    views[k].height = images[k].rows;
+  }
+  const cv::Mat& reference = images[static_cast<size_t>(ref)];
+  SeeThroughImage out = allocateOutput(reference.size(), reference.type());
+  cv::parallel_for_(cv::Range(0, reference.rows), [&](const cv::Range& rows) {
+    if (channels == 3)
+      refocusRows<3>(views, ref, disparity, rows, out);
+    else
+      refocusRows<1>(views, ref, disparity, rows, out);
+  });
+  return out;
+}
+
+SeeThroughRefocusKernel::SeeThroughRefocusKernel(ComputeContext& context) : context_(context) {
+  kernel_ = kernelFor(3);
+}
+
+cl::Kernel& SeeThroughRefocusKernel::kernelFor(int channels) {
+  cl::Kernel& kernel = channels == 3 ? kernel_ : gray_kernel_;
+  if (kernel() == nullptr) {
+    const std::string options =
+        "-cl-fp32-correctly-rounded-divide-sqrt -DCHANNELS=" + std::to_string(channels);
+    const cl::Program program =
+        context_.program("see_through_refocus.cl", kernels::kSeeThroughRefocusCl, options);
+    kernel = context_.kernel(program, "see_through");
+  }
+  return kernel;
+}
+
+const cl::Buffer& SeeThroughRefocusKernel::scratch(Scratch& s, size_t bytes) {
+  bytes = std::max<size_t>(bytes, 1);
+  if (s.bytes < bytes) {
+    s.buffer = context_.allocate(bytes);
+    s.bytes = bytes;
+  }
+  return s.buffer;
+}
+
+SeeThroughImage SeeThroughRefocusKernel::refocus(const ArrayGeometry& geometry,
+                                                 const std::vector<cv::Mat>& images,
+                                                 const std::vector<cv::Mat>& static_masks,
+                                                 const cv::Mat& disparity) {
+  const int channels = validateInputs(geometry, images, static_masks, disparity);
+  cl::Kernel& kernel = kernelFor(channels);
+  const int view_count = geometry.viewCount();
+  const int ref = geometry.referenceView();
+  const cv::Mat& reference = images[static_cast<size_t>(ref)];
+  const cv::Mat& ref_mask = static_masks[static_cast<size_t>(ref)];
+
+  // Static pixels are the reference's own; only the dynamic ones go to the device (the paper
+  // does the same: the cost scales with the dynamic content), as a list with their disparities.
+  SeeThroughImage out;
+  out.image = reference.clone();
+  out.unseen = cv::Mat::zeros(reference.size(), CV_8UC1);
+  out.rays = cv::Mat(reference.size(), CV_8UC1, cv::Scalar(1));
+  std::vector<cl_int> pixels;
+  std::vector<float> disparities;
+  pixels.reserve(reference.total() - static_cast<size_t>(cv::countNonZero(ref_mask)));
+  disparities.reserve(pixels.capacity());
+  for (int y = 0; y < reference.rows; ++y) {
+    const uchar* m = ref_mask.ptr<uchar>(y);
+    const float* d = disparity.ptr<float>(y);
+    for (int x = 0; x < reference.cols; ++x) {
+      if (m[x] != 0) continue;
+      pixels.push_back(y * reference.cols + x);
+      disparities.push_back(d[x]);
+    }
+  }
+  if (pixels.empty()) return out;
+
+  // Pack the other views: layout (image offset, mask offset, width, height) and the warps. The
+  // reference is never sampled (its dynamic pixels are what is refocused), so it is left out.
+  std::vector<cl_int4> layout(static_cast<size_t>(view_count));
+  std::vector<float> warps(static_cast<size_t>(view_count) * 12);
+  size_t image_bytes = 0, mask_bytes = 0;
+  for (int k = 0; k < view_count; ++k) {
+    const cv::Mat& image = k == ref ? cv::Mat() : images[static_cast<size_t>(k)];
+    layout[static_cast<size_t>(k)] = {{static_cast<cl_int>(image_bytes),
+                                       static_cast<cl_int>(mask_bytes), image.cols, image.rows}};
+    image_bytes += image.total() * image.elemSize();
+    mask_bytes += image.total();
+    if (image_bytes > static_cast<size_t>(INT32_MAX))
+      throw std::invalid_argument("see-through refocus: the views exceed 2 GiB together");
+    const ViewWarp& w = geometry.warp(k, ref);
+    float* dst = &warps[static_cast<size_t>(k) * 12];
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) dst[r * 3 + c] = w.A(r, c);
+      dst[9 + r] = w.c[r];
+    }
+  }
+
+  const size_t count = pixels.size();
+  const cl::Buffer& image_buf = scratch(images_, image_bytes);
+  const cl::Buffer& mask_buf = scratch(masks_, mask_bytes);
+  const cl::Buffer& layout_buf = scratch(layout_, layout.size() * sizeof(cl_int4));
+  const cl::Buffer& warp_buf = scratch(warps_, warps.size() * sizeof(float));
+  const cl::Buffer& pixel_buf = scratch(pixels_, count * sizeof(cl_int));
+  const cl::Buffer& disp_buf = scratch(disparities_, count * sizeof(float));
+  const cl::Buffer& colour_buf = scratch(colours_, count * static_cast<size_t>(channels));
+  const cl::Buffer& rays_buf = scratch(rays_, count);
+  cl::CommandQueue& queue = context_.queue();
+  auto check = [](cl_int err, const char* what) {
+    if (err != CL_SUCCESS)
+      throw ComputeError(std::string("see-through refocus: ") + what +
+                         " failed: " + clErrorName(err));
+  };
+  // Non-blocking writes: every source outlives the blocking reads at the end.
+  std::vector<cv::Mat> keep_alive;
+  keep_alive.reserve(images.size() * 2);
+  auto write = [&](const cl::Buffer& buffer, size_t offset, const void* data, size_t bytes) {
+    if (bytes > 0)
+      check(queue.enqueueWriteBuffer(buffer, CL_FALSE, offset, bytes, data),
+            "clEnqueueWriteBuffer");
+  };
+  auto writeMat = [&](const cl::Buffer& buffer, size_t offset, const cv::Mat& mat) {
+    const cv::Mat& src = mat.isContinuous() ? mat : keep_alive.emplace_back(mat.clone());
+    write(buffer, offset, src.ptr(), src.total() * src.elemSize());
+  };
+  for (int k = 0; k < view_count; ++k) {
+    const cl_int4& l = layout[static_cast<size_t>(k)];
+    if (l.s[2] == 0) continue;  // the reference or a missing view
+    writeMat(image_buf, static_cast<size_t>(l.s[0]), images[static_cast<size_t>(k)]);
+    writeMat(mask_buf, static_cast<size_t>(l.s[1]), static_masks[static_cast<size_t>(k)]);
+  }
+  write(layout_buf, 0, layout.data(), layout.size() * sizeof(cl_int4));
+  write(warp_buf, 0, warps.data(), warps.size() * sizeof(float));
+  write(pixel_buf, 0, pixels.data(), count * sizeof(cl_int));
+  write(disp_buf, 0, disparities.data(), count * sizeof(float));
+
+  setArgs(kernel, image_buf, mask_buf, layout_buf, warp_buf, static_cast<cl_int>(view_count),
+          static_cast<cl_int>(ref), static_cast<cl_int>(reference.cols), pixel_buf, disp_buf,
+          static_cast<cl_int>(count), colour_buf, rays_buf);
+  const size_t local = std::max<size_t>(
+      1,
+      std::min(kWorkGroup, kernel.getWorkGroupInfo<CL_KERNEL_WORK_GROUP_SIZE>(context_.device())));
+  const size_t global = (count + local - 1) / local * local;
+  check(queue.enqueueNDRangeKernel(kernel, cl::NullRange, cl::NDRange(global), cl::NDRange(local)),
+        "clEnqueueNDRangeKernel");
+  std::vector<uchar> colours(count * static_cast<size_t>(channels)), rays(count);
+  check(queue.enqueueReadBuffer(colour_buf, CL_FALSE, 0, colours.size(), colours.data()),
+        "clEnqueueReadBuffer");
+  check(queue.enqueueReadBuffer(rays_buf, CL_TRUE, 0, rays.size(), rays.data()),
+        "clEnqueueReadBuffer");  // In-order queue: the colours are read by now too.
+
+  // Scatter the results into the full-size outputs.
+  uchar* image = out.image.ptr();
+  uchar* unseen = out.unseen.ptr();
+  uchar* ray_count = out.rays.ptr();
+  for (size_t j = 0; j < count; ++j) {
+    const size_t i = static_cast<size_t>(pixels[j]);
+    ray_count[i] = rays[j];
+    unseen[i] = rays[j] == 0 ? 255 : 0;
+    for (int c = 0; c < channels; ++c)
+      image[i * static_cast<size_t>(channels) + static_cast<size_t>(c)] =
+          colours[j * static_cast<size_t>(channels) + static_cast<size_t>(c)];
+  }
+  return out;
+}
+
+}  // namespace lfslam

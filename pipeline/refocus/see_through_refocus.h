@@ -1,0 +1,75 @@
+// See-through refocus (the paper's equation 2): every dynamic pixel of the reference view becomes
+// the average of the rays of the other views that are static in their own view, at the static
+// background's disparity; static pixels keep their own value. CPU reference and OpenCL kernel.
+#pragma once
+
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "pipeline/compute/compute_context.h"
+#include "pipeline/depth/array_geometry.h"
+
+namespace lfslam {
+
+struct SeeThroughImage {
+  cv::Mat image;   ///< CV_8UC3 (or CV_8UC1 like the inputs), the reference pinhole geometry.
+  cv::Mat unseen;  ///< CV_8UC1, 255 where the reference pixel is dynamic and no view sees its
+                   ///< background (no static ray, or no valid disparity); those pixels are 0.
+  cv::Mat rays;    ///< CV_8UC1: the number of rays averaged (1 for static reference pixels).
+};
+
+/// CPU reference. `images[k]` are the views' pinhole images (all CV_8UC3 or all CV_8UC1),
+/// `static_masks[k]` CV_8UC1 255 = static (all-zero for a missing view), `disparity` the
+/// reference view's static-background disparity (CV_32FC1, < 0 invalid). Colour is sampled
+/// bilinearly; a ray counts when the nearest mask pixel is static and it lies inside the image.
+///
+/// Per reference pixel p = (u, v): a static reference pixel (mask != 0) keeps its value (rays 1).
+/// A dynamic one with d = disparity(p) >= 0 looks at every other view k at
+/// x_k = geometry.warp(k, ref).apply(u, v, d); the ray counts when the point is in front of view
+/// k (depthRatio > 0), x_k lies in [0, w_k - 1] x [0, h_k - 1] (so the 2x2 bilinear footprint is
+/// inside) and the mask pixel nearest to x_k is static. The output is the mean of the counted
+/// rays' bilinear samples, rounded half up; none counted (or d invalid): 0, unseen 255, rays 0.
+///
+/// A missing view may also be passed as an empty image, with an empty or all-zero mask; it then
+/// contributes no rays. Misuse throws std::invalid_argument: image or mask count != viewCount(),
+/// a size other than geometry.size(k), an empty reference, mixed or unsupported image types,
+/// a mask that is not CV_8UC1, a disparity that is not CV_32FC1 of the reference's size.
+SeeThroughImage refocusSeeThroughCpu(const ArrayGeometry& geometry,
+                                     const std::vector<cv::Mat>& images,
+                                     const std::vector<cv::Mat>& static_masks,
+                                     const cv::Mat& disparity);
+
+/// The OpenCL version; agrees with the CPU reference to +-1 grey level (rounding of the
+/// bilinear weights) and exactly in `unseen` and `rays`. Not thread-safe.
+/// The warp is evaluated with the CPU's float formula (no contraction, correctly rounded
+/// division), so the ray selection is the same bit for bit. Device buffers are kept between
+/// calls and grow as needed.
+class SeeThroughRefocusKernel {
+ public:
+  /// Builds the CV_8UC3 kernel now; the CV_8UC1 one on first use.
+  explicit SeeThroughRefocusKernel(ComputeContext& context);
+  /// Same inputs, outputs and errors as refocusSeeThroughCpu().
+  SeeThroughImage refocus(const ArrayGeometry& geometry, const std::vector<cv::Mat>& images,
+                          const std::vector<cv::Mat>& static_masks, const cv::Mat& disparity);
+
+ private:
+  /// A device buffer that is reused while it is large enough.
+  struct Scratch {
+    cl::Buffer buffer;
+    size_t bytes = 0;
+  };
+  const cl::Buffer& scratch(Scratch& s, size_t bytes);
+  cl::Kernel& kernelFor(int channels);
+  /// Work items per group, at most (the kernel's limit on the device may be lower); the global
+  /// size is rounded up to it. PoCL runs 64 per group about 1.5x slower than 256; larger groups
+  /// gained nothing measurable there.
+  static constexpr size_t kWorkGroup = 256;
+
+  ComputeContext& context_;
+  cl::Kernel kernel_;       ///< CV_8UC3.
+  cl::Kernel gray_kernel_;  ///< CV_8UC1, built on first use.
+  Scratch images_, masks_, layout_, warps_, pixels_, disparities_, colours_, rays_;
+};
+
+}  // namespace lfslam

@@ -1,0 +1,760 @@
+// Dense MAP disparity: synthetic light fields rendered exactly from textured planes (ray-plane
+// intersection per view pixel), priors built by hand; the CPU reference against the truth and
+// by hand, and the OpenCL kernel against the CPU reference.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "opencl_test_env.h"
+#include "pipeline/depth/dense_matcher.h"
+
+namespace lfslam {
+namespace {
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+// ---------------------------------------------------------------------------------------------
+// A small exact renderer: a textured background plane and an optional textured, dynamic
+// rectangle in front of it, seen by pinhole views without distortion.
+
+// A plane n . X = offset in camera 0's frame, textured by (X . axis_u, X . axis_v) * texels/m.
+struct Surface {
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
+  double offset = 3;
+  Eigen::Vector3d axis_u = Eigen::Vector3d::UnitX(), axis_v = Eigen::Vector3d::UnitY();
+  double texels_per_m = 60;
+  cv::Mat texture;  // CV_32FC1, sampled bilinearly, coordinates wrapped (periodic)
+  // Extent in texture coordinates (s, t) of a rectangle; unbounded when empty.
+  std::optional<cv::Rect2d> extent;
+};
+
+// Smoothed uniform noise, contrast-stretched, 512x512.
+cv::Mat noiseTexture(uint64_t seed) {
+  cv::Mat noise(512, 512, CV_32FC1);
+  cv::RNG rng(seed);
+  rng.fill(noise, cv::RNG::UNIFORM, 0.0, 255.0);
+  cv::Mat padded;  // blurred periodically, so that the wrapped texture has no seam
+  cv::copyMakeBorder(noise, padded, 8, 8, 8, 8, cv::BORDER_WRAP);
+  cv::GaussianBlur(padded, padded, cv::Size(0, 0), 1.0);
+  return (padded(cv::Rect(8, 8, 512, 512)) - 127.5) * 3.0 + 127.5;
+}
+
+float sampleTexture(const cv::Mat& tex, double s, double t) {
+  const double fs = std::floor(s), ft = std::floor(t);
+  const double as = s - fs, at = t - ft;
+  auto at_wrapped = [&](long x, long y) {
+    const int xi = static_cast<int>(((x % tex.cols) + tex.cols) % tex.cols);
+    const int yi = static_cast<int>(((y % tex.rows) + tex.rows) % tex.rows);
+    return static_cast<double>(tex.at<float>(yi, xi));
+  };
+  const long x = static_cast<long>(fs), y = static_cast<long>(ft);
+  const double top = at_wrapped(x, y) * (1 - as) + at_wrapped(x + 1, y) * as;
+  const double bottom = at_wrapped(x, y + 1) * (1 - as) + at_wrapped(x + 1, y + 1) * as;
+  return static_cast<float>(top * (1 - at) + bottom * at);
+}
+
+// Ray parameter t of origin + t dir on the surface (inside its extent), or nullopt.
+std::optional<double> hit(const Surface& s, const Eigen::Vector3d& origin,
+                          const Eigen::Vector3d& dir, double* value) {
+  const double denom = s.normal.dot(dir);
+  if (std::abs(denom) < 1e-12) return std::nullopt;
+  const double t = (s.offset - s.normal.dot(origin)) / denom;
+  if (!(t > 0)) return std::nullopt;
+  const Eigen::Vector3d X = origin + t * dir;
+  const double u = X.dot(s.axis_u) * s.texels_per_m, v = X.dot(s.axis_v) * s.texels_per_m;
+  if (s.extent && !s.extent->contains(cv::Point2d(u, v))) return std::nullopt;
+  if (value) *value = sampleTexture(s.texture, u, v);
+  return t;
+}
+
+struct Scene {
+  Surface background;
+  std::optional<Surface> occluder;  // dynamic in every view
+};
+
+struct LightField {
+  std::vector<cv::Mat> images, masks;
+  std::vector<DescriptorImage> descriptors;
+};
+
+LightField render(const Calibration& calib, const Scene& scene) {
+  LightField lf;
+  for (int k = 0; k < calib.size(); ++k) {
+    const CameraModel& m = calib.camera(k);
+    const Eigen::Isometry3d cam0_from_k = calib.transform(0, k);
+    const Eigen::Vector3d origin = cam0_from_k.translation();
+    cv::Mat image(m.resolution, CV_8UC1), mask(m.resolution, CV_8UC1);
+    for (int y = 0; y < image.rows; ++y) {
+      for (int x = 0; x < image.cols; ++x) {
+        const Eigen::Vector3d dir =
+            cam0_from_k.linear() * Eigen::Vector3d((x - m.cx) / m.fx, (y - m.cy) / m.fy, 1);
+        double value = 0, occluder_value = 0;
+        const auto t_bg = hit(scene.background, origin, dir, &value);
+        const auto t_occ =
+            scene.occluder ? hit(*scene.occluder, origin, dir, &occluder_value) : std::nullopt;
+        const bool occluded = t_occ && (!t_bg || *t_occ < *t_bg);
+        image.at<uchar>(y, x) = cv::saturate_cast<uchar>(occluded ? occluder_value : value);
+        mask.at<uchar>(y, x) = occluded ? 0 : 255;
+      }
+    }
+    lf.images.push_back(image);
+    lf.masks.push_back(mask);
+    lf.descriptors.push_back(computeDescriptorsCpu(image));
+  }
+  return lf;
+}
+
+// The true background disparity of every reference pixel.
+cv::Mat trueDisparity(const Calibration& calib, const ArrayGeometry& g, const Surface& plane) {
+  const int ref_cam = g.camera(g.referenceView());
+  const CameraModel& m = calib.camera(ref_cam);
+  const Eigen::Isometry3d cam0_from_ref = calib.transform(0, ref_cam);
+  cv::Mat d(m.resolution, CV_32FC1, cv::Scalar(kNaN));
+  for (int y = 0; y < d.rows; ++y) {
+    for (int x = 0; x < d.cols; ++x) {
+      // dir has z = 1 in the reference frame, so t is the reference's z-depth.
+      const Eigen::Vector3d dir =
+          cam0_from_ref.linear() * Eigen::Vector3d((x - m.cx) / m.fx, (y - m.cy) / m.fy, 1);
+      Surface unbounded = plane;
+      unbounded.extent.reset();
+      const auto t = hit(unbounded, cam0_from_ref.translation(), dir, nullptr);
+      if (t) d.at<float>(y, x) = static_cast<float>(g.disparityScale() / *t);
+    }
+  }
+  return d;
+}
+
+// The 5-camera rectified array of the tests: 320x240, f 300 px, 0.1 m apart (S = 30 px m).
+Calibration rectifiedArray(int K = 5) {
+  std::vector<CameraModel> cams(static_cast<size_t>(K));
+  std::vector<Eigen::Isometry3d> T(static_cast<size_t>(K), Eigen::Isometry3d::Identity());
+  for (int k = 0; k < K; ++k) {
+    CameraModel& c = cams[static_cast<size_t>(k)];
+    c.label = "cam" + std::to_string(k);
+    c.resolution = {320, 240};
+    c.fx = c.fy = 300;
+    c.cx = 159.5;
+    c.cy = 119.5;
+    T[static_cast<size_t>(k)].translation() = Eigen::Vector3d(-0.1 * k, 0, 0);
+  }
+  return Calibration(cams, T);
+}
+
+// 4 cameras of different sizes and intrinsics, slightly rotated: a generic calibrated array.
+Calibration irregularArray() {
+  const cv::Size sizes[4] = {{320, 240}, {300, 220}, {320, 240}, {288, 216}};
+  std::vector<CameraModel> cams(4);
+  std::vector<Eigen::Isometry3d> T(4, Eigen::Isometry3d::Identity());
+  for (int k = 0; k < 4; ++k) {
+    CameraModel& c = cams[static_cast<size_t>(k)];
+    c.label = "cam" + std::to_string(k);
+    c.resolution = sizes[k];
+    c.fx = 290 + 7 * k;
+    c.fy = 292 + 6 * k;
+    c.cx = sizes[k].width / 2.0 + k - 1.5;
+    c.cy = sizes[k].height / 2.0 - 0.5 * k;
+    T[static_cast<size_t>(k)].linear() =
+        (Eigen::AngleAxisd(0.01 * k, Eigen::Vector3d::UnitY()) *
+         Eigen::AngleAxisd(0.005 * k, Eigen::Vector3d::UnitX()))
+            .toRotationMatrix();
+    T[static_cast<size_t>(k)].translation() = Eigen::Vector3d(-0.09 * k, 0.002 * k, 0.001 * k);
+  }
+  return Calibration(cams, T);
+}
+
+Surface plane(double depth_m, uint64_t seed) {
+  Surface s;
+  s.offset = depth_m;
+  s.texture = noiseTexture(seed);
+  return s;
+}
+
+// A plane through (0, 0, depth) in camera 0's frame, tilted by the two angles (rad).
+Surface slantedPlane(double depth_m, double about_y, double about_x, uint64_t seed) {
+  Surface s;
+  const Eigen::Matrix3d R = (Eigen::AngleAxisd(about_y, Eigen::Vector3d::UnitY()) *
+                             Eigen::AngleAxisd(about_x, Eigen::Vector3d::UnitX()))
+                                .toRotationMatrix();
+  s.normal = R * Eigen::Vector3d::UnitZ();
+  s.axis_u = R * Eigen::Vector3d::UnitX();
+  s.axis_v = R * Eigen::Vector3d::UnitY();
+  s.offset = s.normal.dot(Eigen::Vector3d(0, 0, depth_m));
+  s.texture = noiseTexture(seed);
+  return s;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Priors by hand (layout of disparity_prior.h).
+
+// Every cell holds `labels` (ascending, at most kMaxGridCandidates).
+DisparityPrior gridPrior(cv::Size size, const DepthOptions& o, const cv::Mat& mean,
+                         const std::vector<int>& labels) {
+  DisparityPrior p;
+  p.mean = mean.clone();
+  p.grid_cols = (size.width + o.grid_size - 1) / o.grid_size;
+  p.grid_rows = (size.height + o.grid_size - 1) / o.grid_size;
+  p.grid = cv::Mat::zeros(p.grid_cols * p.grid_rows, 1 + kMaxGridCandidates, CV_16SC1);
+  for (int c = 0; c < p.grid.rows; ++c) {
+    p.grid.at<short>(c, 0) = static_cast<short>(labels.size());
+    for (size_t i = 0; i < labels.size(); ++i)
+      p.grid.at<short>(c, static_cast<int>(1 + i)) = static_cast<short>(labels[i]);
+  }
+  return p;
+}
+
+std::vector<int> allLabels(const DepthOptions& o) {
+  std::vector<int> labels(static_cast<size_t>(o.labelCount()));
+  for (size_t i = 0; i < labels.size(); ++i) labels[i] = static_cast<int>(i);
+  return labels;
+}
+
+// Per cell: the labels around the true disparities of the cell's corners (+-1) and a decoy.
+DisparityPrior cellPrior(const cv::Mat& truth, const DepthOptions& o, const cv::Mat& mean) {
+  DisparityPrior p = gridPrior(truth.size(), o, mean, {});
+  for (int cy = 0; cy < p.grid_rows; ++cy) {
+    for (int cx = 0; cx < p.grid_cols; ++cx) {
+      std::vector<int> labels = {o.labelCount() - 3};
+      for (const int y : {cy * o.grid_size, std::min((cy + 1) * o.grid_size, truth.rows) - 1}) {
+        for (const int x : {cx * o.grid_size, std::min((cx + 1) * o.grid_size, truth.cols) - 1}) {
+          const int l = static_cast<int>(std::lround((truth.at<float>(y, x) - o.disp_min) /
+                                                     o.disp_step));
+          for (int dl = -1; dl <= 1; ++dl) labels.push_back(std::clamp(l + dl, 0, o.labelCount() - 1));
+        }
+      }
+      std::sort(labels.begin(), labels.end());
+      labels.erase(std::unique(labels.begin(), labels.end()), labels.end());
+      short* row = p.grid.ptr<short>(cy * p.grid_cols + cx);
+      row[0] = static_cast<short>(labels.size());
+      for (size_t i = 0; i < labels.size(); ++i) row[1 + i] = static_cast<short>(labels[i]);
+    }
+  }
+  return p;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Statistics.
+
+// Median |disparity - truth| over the pixels where `where` is set and the disparity is valid;
+// the fraction of those pixels that are valid into *valid.
+double medianError(const cv::Mat& disparity, const cv::Mat& truth, const cv::Mat& where,
+                   double* valid = nullptr) {
+  std::vector<double> errors;
+  int considered = 0;
+  for (int y = 0; y < disparity.rows; ++y) {
+    for (int x = 0; x < disparity.cols; ++x) {
+      if (!where.empty() && where.at<uchar>(y, x) == 0) continue;
+      ++considered;
+      const float d = disparity.at<float>(y, x);
+      if (d == kInvalidDisparity) continue;
+      errors.push_back(std::abs(d - truth.at<float>(y, x)));
+    }
+  }
+  if (valid) *valid = considered ? static_cast<double>(errors.size()) / considered : 0;
+  if (errors.empty()) return std::numeric_limits<double>::infinity();
+  std::nth_element(errors.begin(), errors.begin() + static_cast<long>(errors.size() / 2),
+                   errors.end());
+  return errors[errors.size() / 2];
+}
+
+// Pixels at least `margin` px inside the image.
+cv::Mat interior(cv::Size size, int margin) {
+  cv::Mat m = cv::Mat::zeros(size, CV_8UC1);
+  m(cv::Rect(margin, margin, size.width - 2 * margin, size.height - 2 * margin)).setTo(255);
+  return m;
+}
+
+// Pixels whose disparity bits differ.
+int differingPixels(const cv::Mat& a, const cv::Mat& b) {
+  int n = 0;
+  for (size_t i = 0; i < a.total(); ++i) {
+    n += std::memcmp(a.ptr<float>() + i, b.ptr<float>() + i, sizeof(float)) != 0 ? 1 : 0;
+  }
+  return n;
+}
+
+DepthOptions testOptions() {
+  DepthOptions o;
+  o.disp_min = 0;
+  o.disp_max = 40;
+  o.disp_step = 1;
+  return o;
+}
+
+// ---------------------------------------------------------------------------------------------
+// CPU reference against the truth.
+
+TEST(DenseMatcher, PriorTableIsTheFormula) {
+  const DepthOptions o;  // sigma 1, gamma 3, beta 0.001
+  const std::vector<float> table = priorEnergyTable(o);
+  ASSERT_EQ(table.size(), 8u * kPriorTableStepsPerPx + 1);
+  EXPECT_NEAR(table[0], (std::log(3.0) - std::log(4.0)) / 0.001, 1e-3);
+  const double d = 1.5;  // entry 96
+  EXPECT_NEAR(table[96], (std::log(3.0) - std::log(3.0 + std::exp(-d * d / 2))) / 0.001, 1e-3);
+  EXPECT_TRUE(std::is_sorted(table.begin(), table.end())) << "a bonus shrinking with |delta|";
+  EXPECT_NEAR(table.back(), 0.0, 1e-6);
+}
+
+TEST(DenseMatcher, FrontoParallelPlaneGivesItsSubpixelDisparity) {
+  const Calibration calib = rectifiedArray();
+  const ArrayGeometry g(calib, 2);
+  const float truth_d = 10.37f;
+  const Scene scene{plane(g.disparityScale() / truth_d, 1), std::nullopt};
+  const LightField lf = render(calib, scene);
+  const cv::Mat truth = trueDisparity(calib, g, scene.background);
+  DepthOptions o = testOptions();
+  // An imperfect prior: 0.3 px off, with decoy grid candidates.
+  const DisparityPrior prior = gridPrior(truth.size(), o, truth + 0.3, {3, 10, 11, 25, 37});
+  const cv::Mat inner = interior(truth.size(), 4);
+  double valid = 0;
+
+  o.sampling = Sampling::kBilinear;
+  const DenseDisparity bilinear = matchDenseCpu(g, lf.descriptors, lf.masks, prior, o);
+  const double bilinear_error = medianError(bilinear.disparity, truth, inner, &valid);
+  EXPECT_LT(bilinear_error, 0.1);
+  EXPECT_GT(valid, 0.99);
+  EXPECT_EQ(bilinear.disparity.type(), CV_32FC1);
+  EXPECT_EQ(bilinear.rays.type(), CV_8UC1);
+  // All five rays near the centre (the outer views see every centre pixel at d ~ 10).
+  EXPECT_EQ(bilinear.rays.at<uchar>(120, 160), 5);
+
+  o.sampling = Sampling::kNearest;
+  const DenseDisparity nearest = matchDenseCpu(g, lf.descriptors, lf.masks, prior, o);
+  EXPECT_LT(medianError(nearest.disparity, truth, inner, &valid), 0.25);
+  EXPECT_GT(valid, 0.99);
+
+  o.subpixel = false;
+  const DenseDisparity integer = matchDenseCpu(g, lf.descriptors, lf.masks, prior, o);
+  // The nearest label (10) everywhere inside, so the error is the fractional part.
+  EXPECT_NEAR(medianError(integer.disparity, truth, inner), 0.37, 0.02);
+  std::printf("fronto-parallel median error: bilinear %.4f px\n", bilinear_error);
+}
+
+TEST(DenseMatcher, SlantedPlaneWithOtherLabelSpacing) {
+  const Calibration calib = rectifiedArray();
+  const ArrayGeometry g(calib, 2);
+  const Scene scene{slantedPlane(3.0, 0.5, 0.2, 2), std::nullopt};
+  const LightField lf = render(calib, scene);
+  const cv::Mat truth = trueDisparity(calib, g, scene.background);
+  double lo, hi;
+  cv::minMaxLoc(truth, &lo, &hi);
+  ASSERT_GT(hi - lo, 4.0) << "a real slant";
+  DepthOptions o = testOptions();
+  o.disp_min = 2;
+  o.disp_step = 0.5;  // labels l <-> 2 + 0.5 l
+  // The prior wobbles by up to 0.4 px around the truth, as an interpolated one does.
+  cv::Mat mean = truth.clone();
+  for (int y = 0; y < mean.rows; ++y)
+    for (int x = 0; x < mean.cols; ++x) mean.at<float>(y, x) += 0.4f * std::sin(x / 17.0f);
+  const DisparityPrior prior = cellPrior(truth, o, mean);
+  const cv::Mat inner = interior(truth.size(), 4);
+  for (const MatchCost cost : {MatchCost::kVariance, MatchCost::kMedian}) {
+    o.cost = cost;
+    o.sampling = Sampling::kBilinear;
+    double valid = 0;
+    const DenseDisparity out = matchDenseCpu(g, lf.descriptors, lf.masks, prior, o);
+    const double error = medianError(out.disparity, truth, inner, &valid);
+    EXPECT_LT(error, 0.1) << toString(cost);
+    EXPECT_GT(valid, 0.99) << toString(cost);
+    std::printf("slanted plane median error, %s bilinear: %.4f px\n", toString(cost), error);
+  }
+}
+
+// A nearer textured strip, dynamic in every view, covers the reference's centre: there the
+// background's disparity comes from the other views' static rays. The dynamic masks are grown
+// by 3 px, as the front-end does: a static pixel's descriptor reads up to 3 px around it, so
+// without it the rays next to the strip carry its gradients (and with only two clean rays left
+// some strip pixels then pick a wrong label).
+struct OccluderCase {
+  Calibration calib = rectifiedArray();
+  ArrayGeometry g{calib, 2};
+  Scene scene;
+  LightField lf;
+  cv::Mat truth;
+  OccluderCase() {
+    scene.background = plane(3.0, 3);  // d = 10
+    Surface strip = plane(1.5, 4);     // d = 20, the ref camera at x = 0.2 m
+    // 16 x 80 reference px: x in [0.2 - 8 * 1.5 / 300, ...], texels/m 60.
+    const double px_m = 1.5 / 300;
+    strip.extent = cv::Rect2d((0.2 - 8 * px_m) * 60, -40 * px_m * 60, 16 * px_m * 60,
+                              80 * px_m * 60);
+    scene.occluder = strip;
+    lf = render(calib, scene);
+    for (cv::Mat& m : lf.masks) cv::erode(m, m, cv::Mat::ones(7, 7, CV_8UC1));
+    truth = trueDisparity(calib, g, scene.background);
+  }
+};
+
+TEST(DenseMatcher, SeesThroughAnOccluderMaskedInAllViews) {
+  const OccluderCase c;
+  const cv::Mat dynamic_ref = c.lf.masks[2] == 0;
+  ASSERT_GT(cv::countNonZero(dynamic_ref), 1000);
+  DepthOptions o = testOptions();
+  // No plane: every label is a candidate, so only the data term decides.
+  const DisparityPrior prior =
+      gridPrior(c.truth.size(), o, cv::Mat(c.truth.size(), CV_32FC1, kNaN), allLabels(o));
+  for (const Sampling sampling : {Sampling::kNearest, Sampling::kBilinear}) {
+    o.sampling = sampling;
+    const DenseDisparity out = matchDenseCpu(c.g, c.lf.descriptors, c.lf.masks, prior, o);
+    double valid = 0;
+    EXPECT_LT(medianError(out.disparity, c.truth, dynamic_ref, &valid), 0.25)
+        << toString(sampling);
+    EXPECT_EQ(valid, 1.0) << "at least 2 views see the background behind every strip pixel";
+    int near_background = 0;
+    for (int y = 0; y < out.disparity.rows; ++y) {
+      for (int x = 0; x < out.disparity.cols; ++x) {
+        if (!dynamic_ref.at<uchar>(y, x)) continue;
+        near_background += std::abs(out.disparity.at<float>(y, x) - 10.0f) < 0.5f ? 1 : 0;
+        EXPECT_GE(out.rays.at<uchar>(y, x), 2);
+        EXPECT_LE(out.rays.at<uchar>(y, x), 4) << "the reference's own ray is dynamic";
+      }
+    }
+    EXPECT_EQ(near_background, cv::countNonZero(dynamic_ref)) << toString(sampling);
+  }
+  // Control: without the masks the strip's own disparity (20) wins there.
+  std::vector<cv::Mat> all_static;
+  for (const cv::Mat& m : c.lf.masks) all_static.push_back(cv::Mat(m.size(), CV_8UC1, 255));
+  o.sampling = Sampling::kNearest;
+  const DenseDisparity naive = matchDenseCpu(c.g, c.lf.descriptors, all_static, prior, o);
+  EXPECT_NEAR(naive.disparity.at<float>(120, 160), 20.0f, 0.5f);
+}
+
+// Three 16x4 views along x (ref = view 0, x_k = u - k d), every descriptor byte equal to one
+// value per pixel, so the costs of ref pixel (12, 1) are known by hand at labels 2 and 4:
+//   label 2: bytes 100, 100, 160 -> variance 16 * 2400 / 3 = 12800, median MAD 16 * 60 / 3 = 320
+//   label 4: bytes 100, 132, 164 -> variance 16 * 2048 / 3 = 10922.7, median MAD 16 * 64 / 3
+// so the variance picks 4 and the median (robust to the one outlier) picks 2.
+struct HandCase {
+  Calibration calib;
+  std::unique_ptr<ArrayGeometry> g;
+  std::vector<DescriptorImage> desc;
+  std::vector<cv::Mat> masks;
+  HandCase() {
+    std::vector<CameraModel> cams(3);
+    std::vector<Eigen::Isometry3d> T(3, Eigen::Isometry3d::Identity());
+    for (int k = 0; k < 3; ++k) {
+      cams[static_cast<size_t>(k)].resolution = {16, 4};
+      cams[static_cast<size_t>(k)].fx = cams[static_cast<size_t>(k)].fy = 10;
+      cams[static_cast<size_t>(k)].cx = 8;
+      cams[static_cast<size_t>(k)].cy = 2;
+      T[static_cast<size_t>(k)].translation() = Eigen::Vector3d(-0.1 * k, 0, 0);
+    }
+    calib = Calibration(cams, T);
+    g = std::make_unique<ArrayGeometry>(calib, 0);
+    for (int k = 0; k < 3; ++k) {
+      cv::Mat d(4, 16, CV_8UC(16));
+      for (int x = 0; x < 16; ++x) {
+        for (int y = 0; y < 4; ++y) d.at<cv::Vec<uchar, 16>>(y, x) = cv::Vec<uchar, 16>::all(x % 2 ? 0 : 255);
+      }
+      desc.push_back(d);
+      masks.push_back(cv::Mat(4, 16, CV_8UC1, 255));
+    }
+    set(0, 12, 100);
+    set(1, 10, 100);  // label 2
+    set(2, 8, 160);
+    set(1, 8, 132);  // label 4
+    set(2, 4, 164);
+  }
+  void set(int view, int x, uchar value) {
+    desc[static_cast<size_t>(view)].at<cv::Vec<uchar, 16>>(1, x) = cv::Vec<uchar, 16>::all(value);
+  }
+  DisparityPrior prior(const DepthOptions& o, float mu, std::vector<int> labels) const {
+    return gridPrior({16, 4}, o, cv::Mat(4, 16, CV_32FC1, mu), labels);
+  }
+};
+
+TEST(DenseMatcher, VarianceAndMedianCostsByHand) {
+  HandCase c;
+  ASSERT_FLOAT_EQ(c.g->warp(2, 0).apply(12, 1, 2).x, 8.0f);
+  DepthOptions o;
+  o.disp_max = 7;
+  o.subpixel = false;
+  const DisparityPrior prior = c.prior(o, kNaN, {2, 4});
+  o.cost = MatchCost::kVariance;
+  EXPECT_EQ(matchDenseCpu(*c.g, c.desc, c.masks, prior, o).disparity.at<float>(1, 12), 4.0f);
+  o.cost = MatchCost::kMedian;
+  const DenseDisparity median = matchDenseCpu(*c.g, c.desc, c.masks, prior, o);
+  EXPECT_EQ(median.disparity.at<float>(1, 12), 2.0f);
+  EXPECT_EQ(median.rays.at<uchar>(1, 12), 3);
+  // Without the third view's ray at label 2 the outlier is gone: both costs pick 2 (n = 2).
+  c.masks[2].at<uchar>(1, 8) = 0;
+  o.cost = MatchCost::kVariance;
+  const DenseDisparity two = matchDenseCpu(*c.g, c.desc, c.masks, prior, o);
+  EXPECT_EQ(two.disparity.at<float>(1, 12), 2.0f);
+  EXPECT_EQ(two.rays.at<uchar>(1, 12), 2);
+}
+
+TEST(DenseMatcher, TiesGoToTheSmallerLabelAndThePriorPulls) {
+  HandCase c;
+  for (auto& d : c.desc) d.reshape(1).setTo(100);  // zero variance at every label
+  DepthOptions o;
+  o.disp_max = 7;
+  o.subpixel = false;
+  EXPECT_EQ(matchDenseCpu(*c.g, c.desc, c.masks, c.prior(o, kNaN, {4, 2, 6}), o)
+                .disparity.at<float>(1, 12),
+            2.0f);
+  // With a plane at 5.3 px the window 3..7 (R = 3) joins and the label nearest mu wins.
+  EXPECT_EQ(matchDenseCpu(*c.g, c.desc, c.masks, c.prior(o, 5.3f, {2}), o)
+                .disparity.at<float>(1, 12),
+            5.0f);
+}
+
+TEST(DenseMatcher, TooFewRaysGivesThePrior) {
+  // K = 2: where the reference pixel is dynamic only one static ray is left.
+  const Calibration calib = rectifiedArray(2);
+  const ArrayGeometry g(calib, 0);
+  const Scene scene{plane(3.0, 5), std::nullopt};
+  LightField lf = render(calib, scene);
+  const cv::Rect dynamic(100, 60, 80, 80);
+  lf.masks[0](dynamic).setTo(0);
+  DepthOptions o = testOptions();
+  cv::Mat mean(240, 320, CV_32FC1, cv::Scalar(9.6f));
+  mean(cv::Rect(140, 60, 40, 80)).setTo(kNaN);  // right part of the dynamic region: no plane
+  const DisparityPrior prior = gridPrior(mean.size(), o, mean, {5, 10, 15});
+  const DenseDisparity out = matchDenseCpu(g, lf.descriptors, lf.masks, prior, o);
+  for (int y = dynamic.y; y < dynamic.y + dynamic.height; ++y) {
+    for (int x = dynamic.x; x < dynamic.x + dynamic.width; ++x) {
+      if (x < 140) {
+        ASSERT_EQ(out.disparity.at<float>(y, x), 9.6f) << x << "," << y;
+        ASSERT_EQ(out.rays.at<uchar>(y, x), 1);  // view 1 sees the pixel at x - 9.6
+      } else {
+        ASSERT_EQ(out.disparity.at<float>(y, x), kInvalidDisparity) << x << "," << y;
+        ASSERT_EQ(out.rays.at<uchar>(y, x), 0);
+      }
+    }
+  }
+  // Below, both rays: the data term finds d = 10.
+  const cv::Rect below(40, 160, 260, 70);
+  EXPECT_LT(medianError(out.disparity(below), cv::Mat(below.size(), CV_32FC1, 10.0f), {}), 0.25);
+  EXPECT_EQ(cv::countNonZero(out.rays(below) != 2), 0);
+}
+
+TEST(DenseMatcher, DegenerateContentNeverThrows) {
+  const Calibration calib = rectifiedArray();
+  const ArrayGeometry g(calib, 2);
+  const Scene scene{plane(3.0, 6), std::nullopt};
+  LightField lf = render(calib, scene);
+  DepthOptions o = testOptions();
+  cv::Mat mean(240, 320, CV_32FC1, cv::Scalar(10.0f));
+  mean(cv::Rect(0, 0, 160, 240)).setTo(kNaN);
+  const DisparityPrior prior = gridPrior(mean.size(), o, mean, {4, 10, 30});
+  const cv::Mat inner = interior(mean.size(), 4);
+  const cv::Mat truth(mean.size(), CV_32FC1, cv::Scalar(10.0f));
+
+  // A missing view: all-zero mask and no descriptors.
+  {
+    std::vector<DescriptorImage> desc = lf.descriptors;
+    std::vector<cv::Mat> masks = lf.masks;
+    desc[4] = DescriptorImage();
+    masks[4] = cv::Mat::zeros(240, 320, CV_8UC1);
+    const DenseDisparity out = matchDenseCpu(g, desc, masks, prior, o);
+    double valid = 0;
+    EXPECT_LT(medianError(out.disparity, truth, inner, &valid), 0.25);
+    EXPECT_GT(valid, 0.99);
+    double max_rays;
+    cv::minMaxLoc(out.rays, nullptr, &max_rays);
+    EXPECT_EQ(max_rays, 4);
+  }
+  // Everything dynamic: the prior where there is one, invalid elsewhere; no rays.
+  {
+    std::vector<cv::Mat> masks(5, cv::Mat::zeros(240, 320, CV_8UC1));
+    const DenseDisparity out = matchDenseCpu(g, lf.descriptors, masks, prior, o);
+    EXPECT_EQ(cv::countNonZero(out.rays), 0);
+    EXPECT_EQ(cv::countNonZero(out.disparity(cv::Rect(0, 0, 160, 240)) != kInvalidDisparity), 0);
+    EXPECT_EQ(cv::countNonZero(out.disparity(cv::Rect(160, 0, 160, 240)) != 10.0f), 0);
+  }
+  // No texture: flat images have flat descriptors; static pixels are invalid.
+  {
+    const DescriptorImage flat = computeDescriptorsCpu(cv::Mat(240, 320, CV_8UC1, 77));
+    const std::vector<DescriptorImage> desc(5, flat);
+    const DenseDisparity out = matchDenseCpu(g, desc, lf.masks, prior, o);
+    EXPECT_EQ(cv::countNonZero(out.disparity != kInvalidDisparity), 0);
+    EXPECT_EQ(cv::countNonZero(out.rays), 0);
+    // With the texture test off every candidate costs 0: the prior picks its plane (or the
+    // smallest grid label where there is none).
+    o.match_texture = 0;
+    o.subpixel = false;
+    const DenseDisparity untested = matchDenseCpu(g, desc, lf.masks, prior, o);
+    EXPECT_EQ(untested.disparity.at<float>(100, 200), 10.0f);
+    EXPECT_EQ(untested.disparity.at<float>(100, 100), 4.0f);
+  }
+  // An empty grid and a prior mean of NaN: nothing to try, all invalid.
+  {
+    DisparityPrior none;
+    none.mean = cv::Mat(240, 320, CV_32FC1, kNaN);
+    const DenseDisparity out = matchDenseCpu(g, lf.descriptors, lf.masks, none, o);
+    EXPECT_EQ(cv::countNonZero(out.disparity != kInvalidDisparity), 0);
+  }
+}
+
+TEST(DenseMatcher, RejectsInputsThatDoNotFit) {
+  const Calibration calib = rectifiedArray(2);
+  const ArrayGeometry g(calib, 0);
+  const LightField lf = render(calib, Scene{plane(3.0, 7), std::nullopt});
+  const DepthOptions o = testOptions();
+  const DisparityPrior prior =
+      gridPrior({320, 240}, o, cv::Mat(240, 320, CV_32FC1, kNaN), {1, 2});
+  auto run = [&](std::vector<DescriptorImage> d, std::vector<cv::Mat> m, DisparityPrior p,
+                 DepthOptions opt) { matchDenseCpu(g, d, m, p, opt); };
+  EXPECT_NO_THROW(run(lf.descriptors, lf.masks, prior, o));
+  EXPECT_THROW(run({lf.descriptors[0]}, lf.masks, prior, o), std::invalid_argument);
+  EXPECT_THROW(run(lf.descriptors, {lf.masks[0]}, prior, o), std::invalid_argument);
+  EXPECT_THROW(run(lf.descriptors, {lf.masks[0], lf.masks[1](cv::Rect(0, 0, 100, 100))}, prior, o),
+               std::invalid_argument);
+  EXPECT_THROW(run(lf.descriptors, {lf.masks[0], cv::Mat(240, 320, CV_32FC1)}, prior, o),
+               std::invalid_argument);
+  EXPECT_THROW(run({lf.descriptors[0], DescriptorImage()}, lf.masks, prior, o),
+               std::invalid_argument)
+      << "empty descriptors with static pixels";
+  EXPECT_THROW(run({lf.descriptors[0], cv::Mat(240, 320, CV_8UC1)}, lf.masks, prior, o),
+               std::invalid_argument);
+  DisparityPrior bad = prior;
+  bad.mean = cv::Mat(120, 160, CV_32FC1);
+  EXPECT_THROW(run(lf.descriptors, lf.masks, bad, o), std::invalid_argument);
+  bad = prior;
+  bad.grid_cols += 1;
+  EXPECT_THROW(run(lf.descriptors, lf.masks, bad, o), std::invalid_argument);
+  bad = prior;
+  bad.grid.convertTo(bad.grid, CV_32SC1);
+  EXPECT_THROW(run(lf.descriptors, lf.masks, bad, o), std::invalid_argument);
+  DepthOptions bad_options = o;
+  bad_options.disp_step = 0;
+  EXPECT_THROW(run(lf.descriptors, lf.masks, prior, bad_options), std::invalid_argument);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The OpenCL kernel against the CPU reference.
+
+std::unique_ptr<ComputeContext>& sharedContext() {
+  static std::unique_ptr<ComputeContext> context = ComputeContext::create();
+  return context;
+}
+
+// A generic array (sizes, intrinsics, rotations), a slanted background, a dynamic occluder and
+// a partial reference mask; the prior has a plane on part of the image and NaN elsewhere.
+struct GenericCase {
+  Calibration calib = irregularArray();
+  ArrayGeometry g{calib, 1};
+  Scene scene;
+  LightField lf;
+  DisparityPrior prior;
+  DepthOptions o = testOptions();
+  GenericCase() {
+    scene.background = slantedPlane(2.5, -0.4, 0.15, 8);
+    Surface strip = plane(1.4, 9);
+    strip.extent = cv::Rect2d(-6, -8, 9, 10);
+    scene.occluder = strip;
+    lf = render(calib, scene);
+    lf.masks[1](cv::Rect(30, 170, 60, 40)).setTo(0);  // a dynamic patch of static background
+    const cv::Mat truth = trueDisparity(calib, g, scene.background);
+    cv::Mat mean = truth + 0.35f;
+    mean(cv::Rect(200, 0, 100, 220)).setTo(kNaN);
+    prior = cellPrior(truth, o, mean);
+  }
+};
+
+void expectBitExact(const DenseDisparity& cl, const DenseDisparity& cpu, const char* what) {
+  ASSERT_EQ(cl.disparity.size(), cpu.disparity.size());
+  ASSERT_EQ(cl.disparity.type(), CV_32FC1);
+  ASSERT_EQ(cl.rays.type(), CV_8UC1);
+  EXPECT_EQ(differingPixels(cl.disparity, cpu.disparity), 0) << what;
+  EXPECT_EQ(cv::countNonZero(cl.rays != cpu.rays), 0) << what;
+}
+
+TEST(DenseMatchKernel, EqualsTheCpuBitForBitWithNearestSampling) {
+  SKIP_WITHOUT_OPENCL();
+  GenericCase c;
+  DenseMatchKernel kernel(*sharedContext());
+  for (const MatchCost cost : {MatchCost::kVariance, MatchCost::kMedian}) {
+    c.o.cost = cost;
+    c.o.sampling = Sampling::kNearest;
+    const DenseDisparity cpu = matchDenseCpu(c.g, c.lf.descriptors, c.lf.masks, c.prior, c.o);
+    const DenseDisparity cl = kernel.match(c.g, c.lf.descriptors, c.lf.masks, c.prior, c.o);
+    expectBitExact(cl, cpu, toString(cost));
+    // Sanity: most pixels got a disparity from the data term.
+    EXPECT_GT(cv::countNonZero(cpu.rays >= 2), static_cast<int>(cpu.rays.total() * 0.8));
+  }
+  // Again with other options on the same buffers (they are reused), and without sub-pixel.
+  c.o.cost = MatchCost::kVariance;
+  c.o.subpixel = false;
+  c.o.sigma = 2.5f;
+  c.o.disp_step = 0.5f;
+  c.prior = cellPrior(trueDisparity(c.calib, c.g, c.scene.background), c.o, c.prior.mean);
+  expectBitExact(kernel.match(c.g, c.lf.descriptors, c.lf.masks, c.prior, c.o),
+                 matchDenseCpu(c.g, c.lf.descriptors, c.lf.masks, c.prior, c.o), "step 0.5");
+}
+
+TEST(DenseMatchKernel, EqualsTheCpuWithBilinearSampling) {
+  SKIP_WITHOUT_OPENCL();
+  GenericCase c;
+  DenseMatchKernel kernel(*sharedContext());
+  c.o.sampling = Sampling::kBilinear;
+  for (const MatchCost cost : {MatchCost::kVariance, MatchCost::kMedian}) {
+    c.o.cost = cost;
+    const DenseDisparity cpu = matchDenseCpu(c.g, c.lf.descriptors, c.lf.masks, c.prior, c.o);
+    const DenseDisparity cl = kernel.match(c.g, c.lf.descriptors, c.lf.masks, c.prior, c.o);
+    // The same float operations in the same order: we expect equality; the stated tolerance is
+    // 1e-3 px at 99.9 % of the pixels (a device rounding differently may flip a near tie).
+    int off = 0;
+    for (size_t i = 0; i < cpu.disparity.total(); ++i) {
+      off += std::abs(cl.disparity.ptr<float>()[i] - cpu.disparity.ptr<float>()[i]) > 1e-3f;
+    }
+    EXPECT_LE(off, static_cast<int>(cpu.disparity.total() / 1000)) << toString(cost);
+    std::printf("bilinear %s on %s: %d pixels differ in their bits, %d by > 1e-3 px\n",
+                toString(cost), sharedContext()->deviceName().c_str(),
+                differingPixels(cl.disparity, cpu.disparity), off);
+  }
+}
+
+TEST(DenseMatchKernel, EqualsTheCpuOnDegenerateInput) {
+  SKIP_WITHOUT_OPENCL();
+  DenseMatchKernel kernel(*sharedContext());
+  // See-through strip; a missing view (empty descriptors); everything dynamic; no texture; K = 2.
+  const OccluderCase c;
+  DepthOptions o = testOptions();
+  cv::Mat mean = c.truth.clone();
+  mean(cv::Rect(0, 0, 100, 240)).setTo(kNaN);
+  const DisparityPrior prior = gridPrior(c.truth.size(), o, mean, {0, 9, 10, 11, 20, 40});
+  expectBitExact(kernel.match(c.g, c.lf.descriptors, c.lf.masks, prior, o),
+                 matchDenseCpu(c.g, c.lf.descriptors, c.lf.masks, prior, o), "occluder");
+
+  std::vector<DescriptorImage> desc = c.lf.descriptors;
+  std::vector<cv::Mat> masks = c.lf.masks;
+  desc[0] = DescriptorImage();
+  masks[0] = cv::Mat::zeros(240, 320, CV_8UC1);
+  expectBitExact(kernel.match(c.g, desc, masks, prior, o),
+                 matchDenseCpu(c.g, desc, masks, prior, o), "missing view");
+
+  const std::vector<cv::Mat> dynamic(5, cv::Mat::zeros(240, 320, CV_8UC1));
+  expectBitExact(kernel.match(c.g, c.lf.descriptors, dynamic, prior, o),
+                 matchDenseCpu(c.g, c.lf.descriptors, dynamic, prior, o), "all dynamic");
+
+  const std::vector<DescriptorImage> flat(
+      5, computeDescriptorsCpu(cv::Mat(240, 320, CV_8UC1, cv::Scalar(50))));
+  expectBitExact(kernel.match(c.g, flat, c.lf.masks, prior, o),
+                 matchDenseCpu(c.g, flat, c.lf.masks, prior, o), "no texture");
+
+  const Calibration pair = rectifiedArray(2);
+  const ArrayGeometry g2(pair, 0);
+  LightField lf2 = render(pair, Scene{plane(3.0, 5), std::nullopt});
+  lf2.masks[0](cv::Rect(100, 60, 80, 80)).setTo(0);
+  expectBitExact(kernel.match(g2, lf2.descriptors, lf2.masks, prior, o),
+                 matchDenseCpu(g2, lf2.descriptors, lf2.masks, prior, o), "K = 2");
+
+  DisparityPrior bad = prior;
+  bad.grid_rows = 0;
+  EXPECT_THROW(kernel.match(c.g, c.lf.descriptors, c.lf.masks, bad, o), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace lfslam

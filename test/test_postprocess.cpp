@@ -1,0 +1,213 @@
+// postProcessDisparity: speckles, gap interpolation, adaptive mean and median (ELAS-style).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include <opencv2/core.hpp>
+
+#include "pipeline/depth/dense_matcher.h"
+#include "pipeline/depth/postprocess.h"
+
+namespace lfslam {
+namespace {
+
+// Every stage off; each test switches on the one it checks.
+DepthOptions nothingOn() {
+  DepthOptions o;
+  o.speckle_size = 0;
+  o.ipol_gap_width = 0;
+  o.filter_adaptive_mean = false;
+  o.filter_median = false;
+  return o;
+}
+
+int countInvalid(const cv::Mat& d) {
+  int n = 0;
+  for (int i = 0; i < static_cast<int>(d.total()); ++i) n += d.at<float>(i) < 0;
+  return n;
+}
+
+TEST(PostProcess, RemovesSpecklesAndKeepsLargeSegments) {
+  cv::Mat d(100, 120, CV_32FC1, cv::Scalar(10.0f));
+  // A gentle ramp: steps of 0.05 px join the whole background into one segment.
+  for (int x = 0; x < d.cols; ++x) d.col(x) += 0.05f * static_cast<float>(x);
+  d(cv::Rect(20, 20, 5, 5)) = 40.0f;    // 25 px speckle: removed (< 200)
+  d(cv::Rect(60, 30, 20, 20)) = 30.0f;  // 400 px segment: kept
+  DepthOptions o = nothingOn();
+  o.speckle_size = 200;
+  o.speckle_sim_threshold = 1;
+  cv::Mat out = d.clone();
+  postProcessDisparity(out, o);
+  for (int y = 20; y < 25; ++y)
+    for (int x = 20; x < 25; ++x) EXPECT_EQ(out.at<float>(y, x), kInvalidDisparity);
+  EXPECT_EQ(countInvalid(out), 25);
+  EXPECT_EQ(out.at<float>(40, 70), 30.0f);
+  EXPECT_EQ(out.at<float>(90, 100), d.at<float>(90, 100));
+
+  // The same speckle made of noisy values is one segment too (steps <= threshold) ...
+  cv::Mat noisy = d.clone();
+  noisy(cv::Rect(20, 20, 5, 5)) = 40.0f;
+  noisy.at<float>(22, 22) = 40.9f;
+  postProcessDisparity(noisy, o);
+  EXPECT_EQ(countInvalid(noisy), 25);
+  // ... but a step above the threshold splits a region: two 150 px halves (300 px together).
+  cv::Mat split(100, 120, CV_32FC1, cv::Scalar(5.0f));
+  split(cv::Rect(50, 50, 10, 15)) = 20.0f;
+  split(cv::Rect(60, 50, 10, 15)) = 21.5f;
+  cv::Mat joined = split.clone();
+  postProcessDisparity(split, o);
+  EXPECT_EQ(countInvalid(split), 300);
+  o.speckle_sim_threshold = 1.5f;  // the same step now joins them into one 300 px segment
+  postProcessDisparity(joined, o);
+  EXPECT_EQ(countInvalid(joined), 0);
+}
+
+TEST(PostProcess, InterpolatesGapsLinearlyOrWithTheFarSide) {
+  DepthOptions o = nothingOn();
+  o.ipol_gap_width = 10;
+  cv::Mat d(3, 40, CV_32FC1, cv::Scalar(kInvalidDisparity));
+  // Row 0: similar ends 10 and 12 around a 9 px gap: linear.
+  d.at<float>(0, 0) = 10.0f;
+  d.at<float>(0, 10) = 12.0f;
+  // Row 1: a depth step 20 -> 8 around a 10 px gap: the far side (8) fills it.
+  d.at<float>(1, 5) = 20.0f;
+  d.at<float>(1, 16) = 8.0f;
+  // Row 2: an 11 px gap (> ipol_gap_width): stays invalid.
+  d.at<float>(2, 3) = 10.0f;
+  d.at<float>(2, 15) = 10.0f;
+  // Columns are 3 px long, so the column pass fills a pixel only between two valid rows; in the
+  // columns used here the middle row or an end row stays invalid, except where noted below.
+  cv::Mat out = d.clone();
+  postProcessDisparity(out, o);
+  for (int x = 1; x < 10; ++x)
+    EXPECT_NEAR(out.at<float>(0, x), 10.0f + 0.2f * static_cast<float>(x), 1e-5) << x;
+  for (int x = 6; x < 16; ++x) EXPECT_EQ(out.at<float>(1, x), 8.0f) << x;
+  for (int x = 4; x < 15; ++x) {
+    // Column x has row 1 valid (from the row pass) and row 0 valid for x < 10: row 2 has no
+    // valid end below it, so it stays invalid.
+    EXPECT_EQ(out.at<float>(2, x), kInvalidDisparity) << x;
+  }
+  // Outside any pair of valid ends (the borders): untouched.
+  EXPECT_EQ(out.at<float>(0, 39), kInvalidDisparity);
+  EXPECT_EQ(out.at<float>(1, 0), kInvalidDisparity);
+}
+
+TEST(PostProcess, ColumnPassFillsVerticalGaps) {
+  DepthOptions o = nothingOn();
+  o.ipol_gap_width = 5;
+  cv::Mat d(20, 3, CV_32FC1, cv::Scalar(kInvalidDisparity));
+  d.at<float>(2, 1) = 4.0f;
+  d.at<float>(7, 1) = 6.0f;   // 4 px gap, similar ends: linear
+  d.at<float>(12, 1) = 6.0f;  // 4 px gap, equal ends
+  cv::Mat out = d.clone();
+  postProcessDisparity(out, o);
+  for (int y = 3; y < 7; ++y)
+    EXPECT_NEAR(out.at<float>(y, 1), 4.0f + 0.4f * static_cast<float>(y - 2), 1e-5);
+  for (int y = 8; y < 12; ++y) EXPECT_EQ(out.at<float>(y, 1), 6.0f);
+  EXPECT_EQ(out.at<float>(15, 1), kInvalidDisparity);
+  EXPECT_EQ(out.at<float>(5, 0), kInvalidDisparity);
+}
+
+TEST(PostProcess, MedianRemovesASingleOutlierAndLeavesInvalidPixels) {
+  DepthOptions o = nothingOn();
+  o.filter_median = true;
+  cv::Mat d(9, 9, CV_32FC1, cv::Scalar(7.0f));
+  d.at<float>(4, 4) = 30.0f;
+  d.at<float>(1, 1) = kInvalidDisparity;
+  cv::Mat out = d.clone();
+  postProcessDisparity(out, o);
+  EXPECT_EQ(out.at<float>(4, 4), 7.0f);
+  EXPECT_EQ(out.at<float>(1, 1), kInvalidDisparity);
+  EXPECT_EQ(countInvalid(out), 1);
+  // A step edge survives the median.
+  cv::Mat step(9, 9, CV_32FC1, cv::Scalar(5.0f));
+  step.colRange(5, 9) = 15.0f;
+  cv::Mat step_out = step.clone();
+  postProcessDisparity(step_out, o);
+  EXPECT_EQ(cv::norm(step_out, step, cv::NORM_INF), 0.0);
+}
+
+TEST(PostProcess, AdaptiveMeanSmoothsNoiseButKeepsSteps) {
+  DepthOptions o = nothingOn();
+  o.filter_adaptive_mean = true;
+  cv::Mat d(40, 60, CV_32FC1);
+  cv::RNG rng(3);
+  for (int y = 0; y < d.rows; ++y)
+    for (int x = 0; x < d.cols; ++x)
+      d.at<float>(y, x) = (x < 30 ? 10.0f : 30.0f) + static_cast<float>(rng.gaussian(0.5));
+  d.at<float>(20, 10) = kInvalidDisparity;
+  cv::Mat out = d.clone();
+  postProcessDisparity(out, o);
+  auto noise = [](const cv::Mat& m, int x0, float truth) {
+    double sq = 0;
+    int n = 0;
+    for (int y = 5; y < 35; ++y)
+      for (int x = x0; x < x0 + 20; ++x)
+        if (m.at<float>(y, x) >= 0) sq += std::pow(m.at<float>(y, x) - truth, 2), ++n;
+    return std::sqrt(sq / n);
+  };
+  EXPECT_LT(noise(out, 5, 10.0f), 0.5 * noise(d, 5, 10.0f));
+  EXPECT_LT(noise(out, 35, 30.0f), 0.5 * noise(d, 35, 30.0f));
+  // Across the 20 px step neighbours have no weight: the pixels beside it keep their level.
+  for (int y = 0; y < d.rows; ++y) {
+    EXPECT_LT(out.at<float>(y, 29), 13.0f);
+    EXPECT_GT(out.at<float>(y, 30), 27.0f);
+  }
+  EXPECT_EQ(out.at<float>(20, 10), kInvalidDisparity);
+  EXPECT_EQ(countInvalid(out), 1);
+}
+
+TEST(PostProcess, InvalidStaysInvalidWhereNothingMayFillIt) {
+  DepthOptions o;  // The defaults: everything but the median on.
+  o.filter_median = true;
+  // A large valid block in the middle; all around it invalid up to the borders.
+  cv::Mat d(120, 160, CV_32FC1, cv::Scalar(kInvalidDisparity));
+  d(cv::Rect(40, 30, 80, 60)) = 12.0f;
+  d.at<float>(0, 0) = -7.0f;                                    // other negative: invalid too
+  d.at<float>(0, 1) = std::numeric_limits<float>::quiet_NaN();  // NaN: invalid
+  cv::Mat out = d.clone();
+  postProcessDisparity(out, o);
+  for (int y = 0; y < d.rows; ++y) {
+    for (int x = 0; x < d.cols; ++x) {
+      const bool inside = x >= 40 && x < 120 && y >= 30 && y < 90;
+      if (inside)
+        EXPECT_FLOAT_EQ(out.at<float>(y, x), 12.0f);
+      else
+        ASSERT_EQ(out.at<float>(y, x), kInvalidDisparity) << x << "," << y;
+    }
+  }
+}
+
+TEST(PostProcess, DegenerateInputDoesNotCrash) {
+  DepthOptions o;
+  o.filter_median = true;
+  cv::Mat empty;
+  EXPECT_NO_THROW(postProcessDisparity(empty, o));
+  EXPECT_TRUE(empty.empty());
+  cv::Mat invalid(50, 70, CV_32FC1, cv::Scalar(kInvalidDisparity));
+  postProcessDisparity(invalid, o);
+  EXPECT_EQ(countInvalid(invalid), 50 * 70);
+  cv::Mat one(1, 1, CV_32FC1, cv::Scalar(3.0f));
+  postProcessDisparity(one, o);  // a single pixel is a speckle
+  EXPECT_EQ(one.at<float>(0, 0), kInvalidDisparity);
+  cv::Mat wrong(10, 10, CV_8UC1, cv::Scalar(0));
+  EXPECT_THROW(postProcessDisparity(wrong, o), std::invalid_argument);
+}
+
+TEST(PostProcess, WorksInPlaceOnAView) {
+  DepthOptions o = nothingOn();
+  o.ipol_gap_width = 5;
+  cv::Mat big(10, 30, CV_32FC1, cv::Scalar(99.0f));
+  cv::Mat roi = big(cv::Rect(5, 2, 10, 3));
+  roi = kInvalidDisparity;
+  roi.col(0) = 4.0f;
+  roi.col(4) = 4.0f;
+  postProcessDisparity(roi, o);
+  EXPECT_EQ(big.at<float>(3, 7), 4.0f);                // filled inside the view
+  EXPECT_EQ(big.at<float>(3, 12), kInvalidDisparity);  // 5 px gap to the view's border: open
+  EXPECT_EQ(big.at<float>(0, 0), 99.0f);               // outside untouched
+}
+
+}  // namespace
+}  // namespace lfslam

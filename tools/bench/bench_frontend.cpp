@@ -1,0 +1,237 @@
+// The light-field front-end on the simulator's presets: quality against the ground truth
+// (PSNR of the see-through image inside the people, recovered share, static-depth error) and
+// speed per stage on OpenCL and the CPU, with OpenCV's StereoSGBM on one pair of the same
+// images timed in the same run, and the peak memory.
+//
+// usage: bench_frontend [--presets A,B,C] [--snapshots N] [--backends opencl,cpu]
+//                       [--config FILE (depth: keys)] [--dilation PX] [--write DIR]
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/photo.hpp>
+
+#include "drivers/sim/simulator.h"
+#include "pipeline/core/config_reader.h"
+#include "pipeline/frontend/light_field_frontend.h"
+
+namespace lfslam {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  for (std::string item; std::getline(ss, item, ',');)
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+double sumSquaredError(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask, int* count) {
+  double sse = 0;
+  int n = 0;
+  for (int v = 0; v < a.rows; ++v)
+    for (int u = 0; u < a.cols; ++u) {
+      if (!mask.at<uchar>(v, u)) continue;
+      const cv::Vec3b p = a.at<cv::Vec3b>(v, u), q = b.at<cv::Vec3b>(v, u);
+      for (int c = 0; c < 3; ++c) sse += (p[c] - q[c]) * (p[c] - q[c]) / 3.0;
+      ++n;
+    }
+  *count = n;
+  return sse;
+}
+
+double psnrOf(double sse, int n) {
+  return n > 0 ? 10 * std::log10(255.0 * 255.0 / std::max(sse / n, 1e-12)) : NAN;
+}
+
+double peakRssMiB() {
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  return ru.ru_maxrss / 1024.0;
+}
+
+struct Quality {
+  double sse_see = 0, sse_plane = 0, sse_inpaint = 0;
+  int n = 0;
+  long dynamic = 0, recovered = 0, depth_total = 0, depth_bad = 0;
+  std::vector<double> coverage;
+};
+
+}  // namespace
+}  // namespace lfslam
+
+int main(int argc, char** argv) {
+  using namespace lfslam;
+  std::vector<std::string> presets = {"A", "B", "C"}, backends = {"opencl", "cpu"};
+  int snapshots = 10, dilation = FrontEndOptions().mask_dilation_px;
+  std::string config, write_dir;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i], v = argv[i + 1];
+    if (a == "--presets")
+      presets = split(v);
+    else if (a == "--snapshots")
+      snapshots = std::max(1, std::stoi(v));
+    else if (a == "--backends")
+      backends = split(v);
+    else if (a == "--config")
+      config = v;
+    else if (a == "--write")
+      write_dir = v;
+    else if (a == "--dilation")
+      dilation = std::stoi(v);
+    else {
+      std::fprintf(stderr, "unknown option %s\n", a.c_str());
+      return 2;
+    }
+  }
+  DepthOptions depth;
+  if (!config.empty()) {
+    try {
+      ConfigReader cfg = ConfigReader::loadFile(config);
+      ConfigReader d = cfg.child("depth");
+      depth = readDepthOptions(d);
+      cfg.finish();
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "bench_frontend: %s\n", e.what());
+      return 2;
+    }
+  }
+  std::printf("# bench_frontend: %d snapshots per preset (the most crowded ones), 5 x 720x540\n",
+              snapshots);
+  for (const std::string& preset : presets) {
+    const sim::Simulator simulator(sim::presetOptions(preset));
+    const ArrayGeometry geometry(simulator.calibration(), simulator.referenceCamera());
+    const int ref = geometry.referenceView();
+    // The most crowded snapshots of the run: the hard cases.
+    std::vector<std::pair<double, int>> by_coverage;
+    for (int i = 0; i < simulator.snapshotCount(); i += 2)
+      by_coverage.emplace_back(simulator.coverage(i), i);
+    std::sort(by_coverage.rbegin(), by_coverage.rend());
+    by_coverage.resize(std::min<size_t>(by_coverage.size(), static_cast<size_t>(snapshots)));
+    cv::Mat mx, my;
+    geometry.undistortMaps(ref, mx, my);
+
+    for (const std::string& backend : backends) {
+      FrontEndOptions fo;
+      fo.depth = depth;
+      fo.mask_dilation_px = dilation;
+      fo.backend = backend == "cpu" ? ComputeBackend::kCpu : ComputeBackend::kOpenCl;
+      FrontEndOptions plane_options = fo;
+      plane_options.refocus = RefocusMode::kFocalPlane;
+      plane_options.backend = ComputeBackend::kCpu;
+      std::unique_ptr<LightFieldFrontEnd> frontend, plane;
+      try {
+        frontend = std::make_unique<LightFieldFrontEnd>(geometry, fo);
+        plane = std::make_unique<LightFieldFrontEnd>(geometry, plane_options);
+      } catch (const std::exception& e) {
+        std::printf("%s %s: skipped (%s)\n", preset.c_str(), backend.c_str(), e.what());
+        continue;
+      }
+      Quality q;
+      std::vector<double> t_stage[8], t_total, t_sgbm;
+      cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(0, 160, 5, 8 * 5 * 5, 32 * 5 * 5);
+      sgbm->setMode(cv::StereoSGBM::MODE_HH);
+      int written = 0;
+      for (const auto& [coverage, index] : by_coverage) {
+        const GroundTruthSnapshot truth = simulator.render(index);
+        FrontEndInput in;
+        for (const Frame& f : truth.snapshot.frames) in.images.push_back(f.image);
+        in.dynamic_probability = truth.masks;
+        const FrontEndOutput out = frontend->process(in);
+        const FrontEndTimings& t = out.timings;
+        const double stages[8] = {t.undistort, t.masks, t.descriptors, t.support,
+                                  t.prior,     t.dense, t.postprocess, t.refocus};
+        for (int s = 0; s < 8; ++s) t_stage[s].push_back(stages[s]);
+        t_total.push_back(t.total());
+        // StereoSGBM (HH, block 5, 160 disparities) on the reference and its right neighbour,
+        // undistorted (not rectified: timing only), in the same run.
+        {
+          cv::Mat l, r, disp;
+          cv::cvtColor(out.reference, l, cv::COLOR_BGR2GRAY);
+          cv::Mat rmx, rmy, right;
+          geometry.undistortMaps(ref + 1, rmx, rmy);
+          cv::remap(in.images[static_cast<size_t>(ref + 1)], right, rmx, rmy, cv::INTER_LINEAR);
+          cv::cvtColor(right, r, cv::COLOR_BGR2GRAY);
+          const auto t0 = Clock::now();
+          sgbm->compute(l, r, disp);
+          t_sgbm.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+        }
+        if (backend != backends.front()) continue;  // quality once per preset
+        cv::Mat background, background_depth, dynamic;
+        cv::remap(truth.background, background, mx, my, cv::INTER_LINEAR);
+        cv::remap(truth.background_depth, background_depth, mx, my, cv::INTER_NEAREST);
+        cv::remap(truth.masks[static_cast<size_t>(ref)], dynamic, mx, my, cv::INTER_NEAREST);
+        const cv::Mat seen = dynamic & ~out.unseen;
+        q.coverage.push_back(coverage);
+        q.dynamic += cv::countNonZero(dynamic);
+        q.recovered += cv::countNonZero(seen);
+        int n = 0;
+        q.sse_see += sumSquaredError(out.refocused, background, seen, &n);
+        q.n += n;
+        q.sse_plane += sumSquaredError(plane->process(in).refocused, background, seen, &n);
+        cv::Mat inpainted;
+        cv::inpaint(out.reference, dynamic, inpainted, 5, cv::INPAINT_TELEA);
+        q.sse_inpaint += sumSquaredError(inpainted, background, seen, &n);
+        for (int v = 0; v < seen.rows; ++v)
+          for (int u = 0; u < seen.cols; ++u) {
+            const float z = background_depth.at<float>(v, u);
+            if (!seen.at<uchar>(v, u) || !(z > 0)) continue;
+            ++q.depth_total;
+            const float e = out.depth.at<float>(v, u);
+            if (!(e > 0) || std::abs(e - z) > 0.05f * z) ++q.depth_bad;
+          }
+        if (!write_dir.empty() && written++ == 0) {
+          std::filesystem::create_directories(write_dir);
+          const std::string stem = write_dir + "/" + preset + "_";
+          cv::imwrite(stem + "reference.png", out.reference);
+          cv::imwrite(stem + "mask.png", dynamic);
+          cv::imwrite(stem + "refocused.png", out.refocused);
+          cv::imwrite(stem + "background.png", background);
+          cv::Mat d8;
+          out.disparity.convertTo(d8, CV_8U, 255.0 / std::max(1.0f, depth.disp_max * 0.6f));
+          cv::applyColorMap(d8, d8, cv::COLORMAP_TURBO);
+          d8.setTo(cv::Scalar::all(0), out.disparity < 0);
+          cv::imwrite(stem + "disparity.png", d8);
+        }
+      }
+      if (backend == backends.front()) {
+        std::printf(
+            "%s quality: coverage median %.1f %%, recovered %.1f %% of people pixels; PSNR "
+            "inside people: see-through %.1f dB, focal plane %.1f dB, inpaint %.1f dB; static "
+            "depth error > 5 %%: %.1f %% of %ld px\n",
+            preset.c_str(), 100 * median(q.coverage),
+            q.dynamic ? 100.0 * q.recovered / q.dynamic : 0.0, psnrOf(q.sse_see, q.n),
+            psnrOf(q.sse_plane, q.n), psnrOf(q.sse_inpaint, q.n),
+            q.depth_total ? 100.0 * q.depth_bad / q.depth_total : 0.0, q.depth_total);
+      }
+      std::printf(
+          "%s %s (%s): ms median: undistort %.1f masks %.1f descriptors %.1f support %.1f prior "
+          "%.1f dense %.1f post %.1f refocus %.1f | depth+refocus %.1f | StereoSGBM HH pair "
+          "%.1f | peak RSS %.0f MiB\n",
+          preset.c_str(), backend.c_str(), frontend->backendName().c_str(), median(t_stage[0]),
+          median(t_stage[1]), median(t_stage[2]), median(t_stage[3]), median(t_stage[4]),
+          median(t_stage[5]), median(t_stage[6]), median(t_stage[7]), median(t_total),
+          median(t_sgbm), peakRssMiB());
+      std::fflush(stdout);
+    }
+  }
+  return 0;
+}
