@@ -164,10 +164,9 @@ Calibration irregularArray() {
     c.fy = 292 + 6 * k;
     c.cx = sizes[k].width / 2.0 + k - 1.5;
     c.cy = sizes[k].height / 2.0 - 0.5 * k;
-    T[static_cast<size_t>(k)].linear() =
-        (Eigen::AngleAxisd(0.01 * k, Eigen::Vector3d::UnitY()) *
-         Eigen::AngleAxisd(0.005 * k, Eigen::Vector3d::UnitX()))
-            .toRotationMatrix();
+    T[static_cast<size_t>(k)].linear() = (Eigen::AngleAxisd(0.01 * k, Eigen::Vector3d::UnitY()) *
+                                          Eigen::AngleAxisd(0.005 * k, Eigen::Vector3d::UnitX()))
+                                             .toRotationMatrix();
     T[static_cast<size_t>(k)].translation() = Eigen::Vector3d(-0.09 * k, 0.002 * k, 0.001 * k);
   }
   return Calibration(cams, T);
@@ -227,9 +226,10 @@ DisparityPrior cellPrior(const cv::Mat& truth, const DepthOptions& o, const cv::
       std::vector<int> labels = {o.labelCount() - 3};
       for (const int y : {cy * o.grid_size, std::min((cy + 1) * o.grid_size, truth.rows) - 1}) {
         for (const int x : {cx * o.grid_size, std::min((cx + 1) * o.grid_size, truth.cols) - 1}) {
-          const int l = static_cast<int>(std::lround((truth.at<float>(y, x) - o.disp_min) /
-                                                     o.disp_step));
-          for (int dl = -1; dl <= 1; ++dl) labels.push_back(std::clamp(l + dl, 0, o.labelCount() - 1));
+          const int l =
+              static_cast<int>(std::lround((truth.at<float>(y, x) - o.disp_min) / o.disp_step));
+          for (int dl = -1; dl <= 1; ++dl)
+            labels.push_back(std::clamp(l + dl, 0, o.labelCount() - 1));
         }
       }
       std::sort(labels.begin(), labels.end());
@@ -386,8 +386,8 @@ struct OccluderCase {
     Surface strip = plane(1.5, 4);     // d = 20, the ref camera at x = 0.2 m
     // 16 x 80 reference px: x in [0.2 - 8 * 1.5 / 300, ...], texels/m 60.
     const double px_m = 1.5 / 300;
-    strip.extent = cv::Rect2d((0.2 - 8 * px_m) * 60, -40 * px_m * 60, 16 * px_m * 60,
-                              80 * px_m * 60);
+    strip.extent =
+        cv::Rect2d((0.2 - 8 * px_m) * 60, -40 * px_m * 60, 16 * px_m * 60, 80 * px_m * 60);
     scene.occluder = strip;
     lf = render(calib, scene);
     for (cv::Mat& m : lf.masks) cv::erode(m, m, cv::Mat::ones(7, 7, CV_8UC1));
@@ -407,8 +407,7 @@ TEST(DenseMatcher, SeesThroughAnOccluderMaskedInAllViews) {
     o.sampling = sampling;
     const DenseDisparity out = matchDenseCpu(c.g, c.lf.descriptors, c.lf.masks, prior, o);
     double valid = 0;
-    EXPECT_LT(medianError(out.disparity, c.truth, dynamic_ref, &valid), 0.25)
-        << toString(sampling);
+    EXPECT_LT(medianError(out.disparity, c.truth, dynamic_ref, &valid), 0.25) << toString(sampling);
     EXPECT_EQ(valid, 1.0) << "at least 2 views see the background behind every strip pixel";
     int near_background = 0;
     for (int y = 0; y < out.disparity.rows; ++y) {
@@ -454,7 +453,8 @@ struct HandCase {
     for (int k = 0; k < 3; ++k) {
       cv::Mat d(4, 16, CV_8UC(16));
       for (int x = 0; x < 16; ++x) {
-        for (int y = 0; y < 4; ++y) d.at<cv::Vec<uchar, 16>>(y, x) = cv::Vec<uchar, 16>::all(x % 2 ? 0 : 255);
+        for (int y = 0; y < 4; ++y)
+          d.at<cv::Vec<uchar, 16>>(y, x) = cv::Vec<uchar, 16>::all(x % 2 ? 0 : 255);
       }
       desc.push_back(d);
       masks.push_back(cv::Mat(4, 16, CV_8UC1, 255));
@@ -504,9 +504,9 @@ TEST(DenseMatcher, TiesGoToTheSmallerLabelAndThePriorPulls) {
                 .disparity.at<float>(1, 12),
             2.0f);
   // With a plane at 5.3 px the window 3..7 (R = 3) joins and the label nearest mu wins.
-  EXPECT_EQ(matchDenseCpu(*c.g, c.desc, c.masks, c.prior(o, 5.3f, {2}), o)
-                .disparity.at<float>(1, 12),
-            5.0f);
+  EXPECT_EQ(
+      matchDenseCpu(*c.g, c.desc, c.masks, c.prior(o, 5.3f, {2}), o).disparity.at<float>(1, 12),
+      5.0f);
 }
 
 TEST(DenseMatcher, TooFewRaysGivesThePrior) {
@@ -602,8 +602,7 @@ TEST(DenseMatcher, RejectsInputsThatDoNotFit) {
   const ArrayGeometry g(calib, 0);
   const LightField lf = render(calib, Scene{plane(3.0, 7), std::nullopt});
   const DepthOptions o = testOptions();
-  const DisparityPrior prior =
-      gridPrior({320, 240}, o, cv::Mat(240, 320, CV_32FC1, kNaN), {1, 2});
+  const DisparityPrior prior = gridPrior({320, 240}, o, cv::Mat(240, 320, CV_32FC1, kNaN), {1, 2});
   auto run = [&](std::vector<DescriptorImage> d, std::vector<cv::Mat> m, DisparityPrior p,
                  DepthOptions opt) { matchDenseCpu(g, d, m, p, opt); };
   EXPECT_NO_THROW(run(lf.descriptors, lf.masks, prior, o));

@@ -14,8 +14,8 @@
 #define TABLE_STEPS_PER_PX 64.0f
 
 // Whether view k's ray counts at disparity d; its position (x, y) and nearest pixel index.
-inline bool static_ray(__constant const float* w, int4 view, float bx, float by, float bz,
-                       float d, __global const uchar* masks, float* x, float* y, int* index) {
+inline bool static_ray(__constant const float* w, int4 view, float bx, float by, float bz, float d,
+                       __global const uchar* masks, float* x, float* y, int* index) {
   const float hx = bx + d * w[9];
   const float hy = by + d * w[10];
   const float hz = bz + d * w[11];
@@ -80,14 +80,14 @@ inline int sum_int16(int16 v) {
 // Rays sit in fixed slots (one per view, a flag for whether it counts) rather than being
 // compacted, so that the private arrays stay in registers; the sums still run in view order.
 inline float data_term(__global const uchar* descriptors, __global const uchar* masks,
-                       __constant const int4* views, __constant const float* warps,
-                       const float* bx, const float* by, const float* bz, float d, int* n) {
+                       __constant const int4* views, __constant const float* warps, const float* bx,
+                       const float* by, const float* bz, float d, int* n) {
   int count = 0;
   float x, y;
   int index;
 #if !BILINEAR && !COST_MEDIAN
   int16 s1 = 0, s2 = 0;
-  #pragma unroll
+#pragma unroll
   for (int k = 0; k < VIEWS; ++k) {
     if (!static_ray(warps + 12 * k, views[k], bx[k], by[k], bz[k], d, masks, &x, &y, &index)) {
       continue;
@@ -104,12 +104,12 @@ inline float data_term(__global const uchar* descriptors, __global const uchar* 
   bool valid[VIEWS];
 #if BILINEAR
   float16 f[VIEWS];
-#define SAMPLE_MAX ((float16)INFINITY)
+#define SAMPLE_MAX ((float16)256.0f)  // above any byte, finite for min / max
 #else
   uchar16 f[VIEWS];
 #define SAMPLE_MAX ((uchar16)255)
 #endif
-  #pragma unroll
+#pragma unroll
   for (int k = 0; k < VIEWS; ++k) {
     valid[k] = static_ray(warps + 12 * k, views[k], bx[k], by[k], bz[k], d, masks, &x, &y, &index);
 #if BILINEAR
@@ -122,18 +122,18 @@ inline float data_term(__global const uchar* descriptors, __global const uchar* 
   *n = count;
   if (count < 2) return 0.0f;
 #if COST_MEDIAN
-  // Lane-wise sort of all VIEWS slots; the slots that do not count hold the largest value, so
-  // sorted slot (count - 1) / 2 is the lower median of the rays that do.
 #if BILINEAR
   float16 s[VIEWS];
 #else
   uchar16 s[VIEWS];
 #endif
-  #pragma unroll
+  // A lane-wise sort of all VIEWS slots; the slots that do not count hold the largest value,
+  // so sorted slot (count - 1) / 2 is the lower median of the rays that do.
+#pragma unroll
   for (int k = 0; k < VIEWS; ++k) s[k] = f[k];
-  #pragma unroll
+#pragma unroll
   for (int i = 1; i < VIEWS; ++i) {
-    #pragma unroll
+#pragma unroll
     for (int j = i; j > 0; --j) {
       const __typeof__(s[0]) a = s[j - 1], b = s[j];
       s[j - 1] = min(a, b);
@@ -141,12 +141,13 @@ inline float data_term(__global const uchar* descriptors, __global const uchar* 
     }
   }
   __typeof__(s[0]) median = s[0];
-  #pragma unroll
+#pragma unroll
   for (int k = 1; k < VIEWS; ++k) median = k == (count - 1) / 2 ? s[k] : median;
 #endif
 #if !BILINEAR  // median, nearest: integer sums, one division
+  // max - min rather than abs_diff(), which PoCL 3 scalarises byte by byte (2x slower).
   int16 acc = 0;
-  #pragma unroll
+#pragma unroll
   for (int k = 0; k < VIEWS; ++k) {
     if (valid[k]) acc += convert_int16(max(f[k], median) - min(f[k], median));
   }
@@ -156,12 +157,12 @@ inline float data_term(__global const uchar* descriptors, __global const uchar* 
   float16 acc = 0.0f;
 #if !COST_MEDIAN
   float16 s1 = 0.0f;
-  #pragma unroll
+#pragma unroll
   for (int k = 0; k < VIEWS; ++k) {
     if (valid[k]) s1 += f[k];
   }
   const float16 mean = s1 / fn;
-  #pragma unroll
+#pragma unroll
   for (int k = 0; k < VIEWS; ++k) {
     if (valid[k]) {
       const float16 t = f[k] - mean;
@@ -169,7 +170,7 @@ inline float data_term(__global const uchar* descriptors, __global const uchar* 
     }
   }
 #else
-  #pragma unroll
+#pragma unroll
   for (int k = 0; k < VIEWS; ++k) {
     if (valid[k]) acc += fabs(f[k] - median);
   }
@@ -203,7 +204,7 @@ __kernel void match_dense(__global const uchar* descriptors, __global const ucha
   }
   const float fu = (float)u, fv = (float)v;
   float bx[VIEWS], by[VIEWS], bz[VIEWS];
-  #pragma unroll
+#pragma unroll
   for (int k = 0; k < VIEWS; ++k) {
     __constant const float* A = warps + 12 * k;
     bx[k] = A[0] * fu + A[1] * fv + A[2];
@@ -231,14 +232,14 @@ __kernel void match_dense(__global const uchar* descriptors, __global const ucha
   }
 
 // The energy of label L into E (rays into N; no data term when N < 2).
-#define ENERGY(L, E, N)                                                                        \
-  do {                                                                                         \
-    const float d_ = disp_min + (float)(L)*disp_step;                                          \
-    E = data_term(descriptors, masks, views, warps, bx, by, bz, d_, &N);                       \
-    if (N >= 2 && has_mu) {                                                                    \
-      const float q_ = round(fabs(d_ - mu) * TABLE_STEPS_PER_PX);                              \
-      E += table[q_ < (float)(table_size - 1) ? (int)q_ : table_size - 1];                     \
-    }                                                                                          \
+#define ENERGY(L, E, N)                                                    \
+  do {                                                                     \
+    const float d_ = disp_min + (float)(L)*disp_step;                      \
+    E = data_term(descriptors, masks, views, warps, bx, by, bz, d_, &N);   \
+    if (N >= 2 && has_mu) {                                                \
+      const float q_ = round(fabs(d_ - mu) * TABLE_STEPS_PER_PX);          \
+      E += table[q_ < (float)(table_size - 1) ? (int)q_ : table_size - 1]; \
+    }                                                                      \
   } while (0)
 
   // The best candidate so far, and its neighbours' energies when they were evaluated right
@@ -284,7 +285,7 @@ __kernel void match_dense(__global const uchar* descriptors, __global const ucha
     if (has_mu) {
       float x, y;
       int index;
-      #pragma unroll
+#pragma unroll
       for (int k = 0; k < VIEWS; ++k) {
         n += static_ray(warps + 12 * k, views[k], bx[k], by[k], bz[k], mu, masks, &x, &y, &index)
                  ? 1

@@ -36,8 +36,7 @@ void checkInputs(const ArrayGeometry& geometry, const std::vector<DescriptorImag
   }
   if (static_cast<int>(descriptors.size()) != K || static_cast<int>(static_masks.size()) != K) {
     fail(std::to_string(descriptors.size()) + " descriptor images and " +
-         std::to_string(static_masks.size()) + " static masks for " + std::to_string(K) +
-         " views");
+         std::to_string(static_masks.size()) + " static masks for " + std::to_string(K) + " views");
   }
   for (int k = 0; k < K; ++k) {
     const cv::Size size = geometry.size(k);
@@ -81,8 +80,8 @@ void windowLabels(float mu, float radius, const DepthOptions& o, int labels, int
   hi = -1;
   if (!std::isfinite(mu)) return;
   const float lo_f = std::max(std::ceil((mu - radius - o.disp_min) / o.disp_step), 0.0f);
-  const float hi_f =
-      std::min(std::floor((mu + radius - o.disp_min) / o.disp_step), static_cast<float>(labels - 1));
+  const float hi_f = std::min(std::floor((mu + radius - o.disp_min) / o.disp_step),
+                              static_cast<float>(labels - 1));
   if (lo_f <= hi_f) {
     lo = static_cast<int>(lo_f);
     hi = static_cast<int>(hi_f);
@@ -326,7 +325,8 @@ class CpuMatcher {
     float* disparity = out.disparity.ptr<float>(v);
     uchar* rays = out.rays.ptr<uchar>(v);
     const int grid_cols = prior_.grid_cols;
-    const int cell_row = prior_.grid_rows > 0 ? std::min(v / o_.grid_size, prior_.grid_rows - 1) : 0;
+    const int cell_row =
+        prior_.grid_rows > 0 ? std::min(v / o_.grid_size, prior_.grid_rows - 1) : 0;
     const float fv = static_cast<float>(v);
     float base[3 * kMaxDenseViews];
 
@@ -359,7 +359,8 @@ class CpuMatcher {
           const float d = o_.disp_min + static_cast<float>(l) * o_.disp_step;
           int count = 0;
           float value = dataTerm<kCost, kSampling>(views_, K_, base, d, count);
-          if (count >= 2 && has_mu) value += table_[static_cast<size_t>(priorIndex(d - mu, tableSize()))];
+          if (count >= 2 && has_mu)
+            value += table_[static_cast<size_t>(priorIndex(d - mu, tableSize()))];
           s.stamp[i] = id;
           s.energy[i] = value;
           s.rays[i] = count;
@@ -526,11 +527,11 @@ DenseDisparity DenseMatchKernel::match(const ArrayGeometry& geometry,
     for (int i = 0; i < 3; ++i) dst[9 + i] = w.c[i];
   }
   cl::Buffer& info_buf = reserve(views_, info.size() * sizeof(cl_int4));
-  checkCl(queue.enqueueWriteBuffer(info_buf, CL_FALSE, 0, info.size() * sizeof(cl_int4),
-                                   info.data()));
+  checkCl(
+      queue.enqueueWriteBuffer(info_buf, CL_FALSE, 0, info.size() * sizeof(cl_int4), info.data()));
   cl::Buffer& warp_buf = reserve(warps_, warps.size() * sizeof(float));
-  checkCl(queue.enqueueWriteBuffer(warp_buf, CL_FALSE, 0, warps.size() * sizeof(float),
-                                   warps.data()));
+  checkCl(
+      queue.enqueueWriteBuffer(warp_buf, CL_FALSE, 0, warps.size() * sizeof(float), warps.data()));
 
   const cv::Size size = geometry.size(ref);
   const size_t ref_pixels = static_cast<size_t>(size.area());
@@ -549,13 +550,13 @@ DenseDisparity DenseMatchKernel::match(const ArrayGeometry& geometry,
   cl::Buffer& rays_buf = reserve(rays_, ref_pixels);
 
   setArgs(kernel, desc_buf, mask_buf, info_buf, warp_buf, cl_int(ref), cl_int(size.width),
-          cl_int(size.height), mean_buf, grid_buf, cl_int(prior.grid_cols),
-          cl_int(prior.grid_rows), cl_int(options.grid_size), cl_float(options.disp_min),
-          cl_float(options.disp_step), cl_int(options.labelCount()),
-          cl_float(candidateRadius(options)), table_buf, cl_int(table_host_.size()),
-          cl_int(options.match_texture), cl_int(options.subpixel ? 1 : 0), disp_buf, rays_buf);
-  context_.enqueue(kernel, cl::NDRange(static_cast<size_t>(size.width),
-                                       static_cast<size_t>(size.height)));
+          cl_int(size.height), mean_buf, grid_buf, cl_int(prior.grid_cols), cl_int(prior.grid_rows),
+          cl_int(options.grid_size), cl_float(options.disp_min), cl_float(options.disp_step),
+          cl_int(options.labelCount()), cl_float(candidateRadius(options)), table_buf,
+          cl_int(table_host_.size()), cl_int(options.match_texture),
+          cl_int(options.subpixel ? 1 : 0), disp_buf, rays_buf);
+  context_.enqueue(kernel,
+                   cl::NDRange(static_cast<size_t>(size.width), static_cast<size_t>(size.height)));
   DenseDisparity out;
   out.disparity.create(size, CV_32FC1);
   out.rays.create(size, CV_8UC1);

@@ -62,15 +62,17 @@ std::vector<float> priorEnergyTable(const DepthOptions& options);
 /// (missing) may have empty descriptors. `prior` from buildDisparityPrior() with the same
 /// options and geometry (mean CV_32FC1 of the reference size, grid as in disparity_prior.h;
 /// cells beyond the grid take its last row / column). Throws std::invalid_argument for
-/// inputs that do not fit (counts, sizes, types, options), never for their content.
+/// inputs that do not fit (counts, sizes, types, options, K > kMaxDenseViews), never for their
+/// content.
 DenseDisparity matchDenseCpu(const ArrayGeometry& geometry,
                              const std::vector<DescriptorImage>& descriptors,
                              const std::vector<cv::Mat>& static_masks, const DisparityPrior& prior,
                              const DepthOptions& options);
 
-/// The OpenCL version; equal to matchDenseCpu on the same input (bit for bit with nearest
-/// sampling; see the test for bilinear). Builds one program per (K, cost, sampling) on first use;
-/// device buffers are kept and reused while the sizes fit. Not thread-safe.
+/// The OpenCL version; equal to matchDenseCpu on the same input: bit for bit with nearest
+/// sampling (integer costs); with bilinear too on PoCL, and the test allows a device that rounds
+/// otherwise 0.1 % of pixels beyond 1e-3 px. Builds one program per (K, cost, sampling) on first
+/// use; device buffers are kept and reused while the sizes fit. Not thread-safe.
 class DenseMatchKernel {
  public:
   explicit DenseMatchKernel(ComputeContext& context);

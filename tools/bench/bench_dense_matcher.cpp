@@ -99,7 +99,8 @@ DisparityPrior makePrior(const ArrayGeometry& g, const Plane& plane, const Depth
   cv::Mat truth(kHeight, kWidth, CV_32FC1);
   for (int y = 0; y < kHeight; ++y) {
     for (int x = 0; x < kWidth; ++x) {
-      truth.at<float>(y, x) = static_cast<float>(g.disparityScale() / rayHit(plane, ref, x, y, nullptr));
+      truth.at<float>(y, x) =
+          static_cast<float>(g.disparityScale() / rayHit(plane, ref, x, y, nullptr));
     }
   }
   DisparityPrior p;
@@ -118,9 +119,10 @@ DisparityPrior makePrior(const ArrayGeometry& g, const Plane& plane, const Depth
       std::vector<int> labels = {rng.uniform(0, o.labelCount()), rng.uniform(0, o.labelCount())};
       for (const int y : {cy * o.grid_size, std::min((cy + 1) * o.grid_size, kHeight) - 1}) {
         for (const int x : {cx * o.grid_size, std::min((cx + 1) * o.grid_size, kWidth) - 1}) {
-          const int l = static_cast<int>(std::lround((truth.at<float>(y, x) - o.disp_min) /
-                                                     o.disp_step));
-          for (int dl = -1; dl <= 1; ++dl) labels.push_back(std::clamp(l + dl, 0, o.labelCount() - 1));
+          const int l =
+              static_cast<int>(std::lround((truth.at<float>(y, x) - o.disp_min) / o.disp_step));
+          for (int dl = -1; dl <= 1; ++dl)
+            labels.push_back(std::clamp(l + dl, 0, o.labelCount() - 1));
         }
       }
       std::sort(labels.begin(), labels.end());
@@ -189,21 +191,22 @@ int main(int argc, char** argv) {
   } catch (const std::exception& e) {
     std::printf("no OpenCL: %s\n", e.what());
   }
-  std::printf("bench_dense_matcher: %d views %dx%d, disparity %.0f..%.0f step %.0f, plane %.1f..%.1f "
-              "px, %.1f grid labels per cell, %d threads (%u cores), N = %d\n",
-              kViews, kWidth, kHeight, o.disp_min, o.disp_max, o.disp_step, lo, hi,
-              cells / prior.grid.rows, cv::getNumThreads(), std::thread::hardware_concurrency(),
-              runs);
+  std::printf(
+      "bench_dense_matcher: %d views %dx%d, disparity %.0f..%.0f step %.0f, plane %.1f..%.1f "
+      "px, %.1f grid labels per cell, %d threads (%u cores), N = %d\n",
+      kViews, kWidth, kHeight, o.disp_min, o.disp_max, o.disp_step, lo, hi, cells / prior.grid.rows,
+      cv::getNumThreads(), std::thread::hardware_concurrency(), runs);
   if (context) std::printf("OpenCL device: %s\n", context->deviceName().c_str());
   std::printf("ms per call, wall (process CPU time, all threads)\n");
-  std::printf("%-9s %-8s %20s %20s %12s  %s\n", "sampling", "cost", "cpu reference",
-              "opencl", "cl 1st call", "cl == cpu");
+  std::printf("%-9s %-8s %20s %20s %12s  %s\n", "sampling", "cost", "cpu reference", "opencl",
+              "cl 1st call", "cl == cpu");
   for (const Sampling sampling : {Sampling::kNearest, Sampling::kBilinear}) {
     for (const MatchCost cost : {MatchCost::kVariance, MatchCost::kMedian}) {
       o.sampling = sampling;
       o.cost = cost;
       DenseDisparity cpu;
-      const Timing cpu_t = median(runs, [&] { cpu = matchDenseCpu(g, descriptors, masks, prior, o); });
+      const Timing cpu_t =
+          median(runs, [&] { cpu = matchDenseCpu(g, descriptors, masks, prior, o); });
       Timing cl_t, first_t;
       std::string equal = "-";
       if (kernel) {
