@@ -135,13 +135,30 @@ class EpipolarMatcher {
           cost = -1;
           break;
         }
-        const int x = cvRound((base[s][0] + d * w.c[0]) / z);
-        const int y = cvRound((base[s][1] + d * w.c[1]) / z);
+        const float fx = (base[s][0] + d * w.c[0]) / z, fy = (base[s][1] + d * w.c[1]) / z;
+        const int x = cvRound(fx);
+        const int y = cvRound(fy);
         if (!dst.isStatic(x, y)) {
           cost = -1;
           break;
         }
-        cost += sad16(source[s], dst.descriptorAt(x, y));
+        if (options_.sampling == Sampling::kBilinear) {
+          const int x0 = std::clamp(static_cast<int>(std::floor(fx)), 0, dst.width - 2);
+          const int y0 = std::clamp(static_cast<int>(std::floor(fy)), 0, dst.height - 2);
+          const float ax = std::clamp(fx - x0, 0.f, 1.f), ay = std::clamp(fy - y0, 0.f, 1.f);
+          const uchar* a = dst.descriptorAt(x0, y0);
+          const uchar* b = dst.descriptorAt(x0 + 1, y0);
+          const uchar* c = dst.descriptorAt(x0, y0 + 1);
+          const uchar* e = dst.descriptorAt(x0 + 1, y0 + 1);
+          float sum = 0;
+          for (int i = 0; i < kDescriptorBytes; ++i) {
+            const float val = (1 - ay) * ((1 - ax) * a[i] + ax * b[i]) + ay * ((1 - ax) * c[i] + ax * e[i]);
+            sum += std::abs(val - source[s][i]);
+          }
+          cost += static_cast<int>(std::lround(16 * sum));
+        } else {
+          cost += 16 * sad16(source[s], dst.descriptorAt(x, y));
+        }
       }
       costs_[static_cast<size_t>(l)] = cost;
       if (cost >= 0 && (best < 0 || cost < costs_[static_cast<size_t>(best)])) best = l;
@@ -149,7 +166,8 @@ class EpipolarMatcher {
     if (best < 0) return std::nullopt;
     int second = -1;
     for (int l = 0; l < labels; ++l) {
-      if (std::abs(l - best) <= 1 || costs_[static_cast<size_t>(l)] < 0) continue;
+      const int exclude = std::max(1, static_cast<int>(std::ceil(1.0f / options_.disp_step - 1e-4f)));
+      if (std::abs(l - best) <= exclude || costs_[static_cast<size_t>(l)] < 0) continue;
       if (second < 0 || costs_[static_cast<size_t>(l)] < costs_[static_cast<size_t>(second)])
         second = l;
     }
