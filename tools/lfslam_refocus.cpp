@@ -367,6 +367,19 @@ int run(int argc, char** argv) {
     }
   }
 
+  const fs::path dir(args.out);
+  fs::create_directories(dir, ec);
+  if (!fs::is_directory(dir))
+    throw UsageError("--out " + args.out + ": cannot create the folder" +
+                     (ec ? " (" + ec.message() + ")" : std::string()));
+  // A file of an earlier run that this one does not write (no depth, fewer views) must not stay.
+  for (const char* name :
+       {"disparity.pfm", "depth.pfm", "depth_mm.png", "disparity.png", "refocused.png",
+        "reference.png", "unseen.png", "support_points.png", "summary.txt"})
+    fs::remove(dir / name, ec);
+  for (int cam = 0; cam < calibration.size(); ++cam)
+    fs::remove(dir / ("static_mask_cam" + std::to_string(cam) + ".png"), ec);
+
   std::unique_ptr<LightFieldFrontEnd> frontend;
   try {
     frontend = std::make_unique<LightFieldFrontEnd>(*geometry, options);
@@ -377,9 +390,6 @@ int run(int argc, char** argv) {
   }
   const FrontEndOutput out = frontend->process(input);
 
-  const fs::path dir(args.out);
-  fs::create_directories(dir, ec);
-  if (!fs::is_directory(dir)) throw UsageError("--out " + args.out + ": cannot create the folder");
   const DepthOptions& depth = options.depth;
   const bool have_depth = !out.disparity.empty();
   if (have_depth) {
@@ -415,7 +425,9 @@ int run(int argc, char** argv) {
       "post %.1f refocus %.1f total %.1f",
       K, reference, frontend->backendName().c_str(), out.support.points.size(),
       out.support.from_reference, out.support.from_other_views, corners, out.support.candidates,
-      out.prior.plane_sweep_fallback ? "plane_sweep" : "delaunay",
+      out.prior.grid.empty()           ? "none"
+      : out.prior.plane_sweep_fallback ? "plane_sweep"
+                                       : "delaunay",
       100.0 * valid / std::max(1, ref_size.area()),
       out.unseen.empty() ? 0 : cv::countNonZero(out.unseen),
       out.conditions ? conditionNames(out.conditions).c_str() : "none", out.timings.undistort,

@@ -43,8 +43,10 @@ SeeThroughImage refocusSeeThroughCpu(const ArrayGeometry& geometry,
 /// The OpenCL version; agrees with the CPU reference to +-1 grey level (rounding of the
 /// bilinear weights) and exactly in `unseen` and `rays`. Not thread-safe.
 /// The warp is evaluated with the CPU's float formula (no contraction, correctly rounded
-/// division), so the ray selection is the same bit for bit. Device buffers are kept between
-/// calls and grow as needed.
+/// division), so the ray selection is the same bit for bit. Only the dynamic reference pixels go
+/// to the device, one work item each, with the other views packed into one image and one mask
+/// buffer; static pixels are copied on the host, so the cost scales with the dynamic content.
+/// Device buffers are kept between calls and grow as needed.
 class SeeThroughRefocusKernel {
  public:
   /// Builds the CV_8UC3 kernel now; the CV_8UC1 one on first use.

@@ -210,6 +210,53 @@ int main(int argc, char** argv) {
           cv::applyColorMap(d8, d8, cv::COLORMAP_TURBO);
           d8.setTo(cv::Scalar::all(0), out.disparity < 0);
           cv::imwrite(stem + "disparity.png", d8);
+          // Static-depth error inside the people: green within 5 %, red beyond, blue invalid.
+          cv::Mat err = out.reference.clone() / 3;
+          for (int v = 0; v < seen.rows; ++v)
+            for (int u = 0; u < seen.cols; ++u) {
+              const float z = background_depth.at<float>(v, u), e = out.depth.at<float>(v, u);
+              if (!seen.at<uchar>(v, u) || !(z > 0)) continue;
+              err.at<cv::Vec3b>(v, u) = !(e > 0)                         ? cv::Vec3b(255, 0, 0)
+                                        : std::abs(e - z) > 0.05f * z ? cv::Vec3b(0, 0, 255)
+                                                                      : cv::Vec3b(0, 200, 0);
+            }
+          cv::imwrite(stem + "depth_error.png", err);
+          cv::Mat sp = out.reference.clone();
+          for (const SupportPoint& p : out.support.points)
+            cv::circle(sp, {cvRound(p.u), cvRound(p.v)}, 2,
+                       p.source == SupportSource::kReference    ? cv::Scalar(0, 255, 0)
+                       : p.source == SupportSource::kOtherViews ? cv::Scalar(0, 0, 255)
+                                                                : cv::Scalar(255, 0, 0),
+                       cv::FILLED);
+          cv::imwrite(stem + "support.png", sp);
+          cv::Mat prior8;
+          out.prior.mean.convertTo(prior8, CV_8U, 255.0 / std::max(1.0f, depth.disp_max * 0.6f));
+          cv::applyColorMap(prior8, prior8, cv::COLORMAP_TURBO);
+          cv::imwrite(stem + "prior.png", prior8);
+          std::printf("support: %zu points, %d from the reference, %d from other views, %d "
+                      "inconsistent and %d duplicates removed\n",
+                      out.support.points.size(), out.support.from_reference,
+                      out.support.from_other_views, out.support.removed_inconsistent,
+                      out.support.removed_duplicate);
+          // One picture for the README: what goes in, what comes out, and the truth.
+          cv::Mat mask_bgr, panels[6];
+          cv::cvtColor(dynamic, mask_bgr, cv::COLOR_GRAY2BGR);
+          const cv::Mat sources[6] = {out.reference, mask_bgr,   d8,
+                                      out.refocused, background, inpainted};
+          const char* titles[6] = {"reference view",   "people (mask)",     "static disparity",
+                                   "lfslam see-through", "truth (no people)", "cv::inpaint"};
+          for (int p = 0; p < 6; ++p) {
+            cv::resize(sources[p], panels[p], {360, 270}, 0, 0, cv::INTER_AREA);
+            cv::putText(panels[p], titles[p], {8, 22}, cv::FONT_HERSHEY_SIMPLEX, 0.6,
+                        cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
+            cv::putText(panels[p], titles[p], {8, 22}, cv::FONT_HERSHEY_SIMPLEX, 0.6,
+                        cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+          }
+          cv::Mat top, bottom, sheet;
+          cv::hconcat(panels, 3, top);
+          cv::hconcat(panels + 3, 3, bottom);
+          cv::vconcat(top, bottom, sheet);
+          cv::imwrite(stem + "sheet.jpg", sheet, {cv::IMWRITE_JPEG_QUALITY, 88});
         }
       }
       if (backend == backends.front()) {

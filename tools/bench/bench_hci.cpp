@@ -219,7 +219,7 @@ cv::Mat sgbmHci(const LightField& lf, int* invalid) {
 // k * disparity px to the left, like the scene (I_k(x - k d) = I_40(x)).
 struct Person {
   double x, y;       // head centre in Cam040, px
-  double scale;      // 1: head 22 px wide, body 44 px wide, 130 px tall
+  double scale;      // 1: head 24 px wide, shoulders 56 px wide, 137 px tall
   double disparity;  // px per view step, larger than the scene's 2.69: in front of it
   cv::Vec3d colour;  // BGR base colour
   uint32_t seed;
@@ -233,12 +233,12 @@ const std::vector<Person> kPersons = {
 
 bool insidePerson(const Person& p, double x, double y) {
   const double lx = (x - p.x) / p.scale, ly = (y - p.y) / p.scale;
-  if ((lx / 11) * (lx / 11) + (ly / 13) * (ly / 13) <= 1) return true;  // head
-  if (std::abs(lx) <= 5 && ly >= 8 && ly <= 20) return true;            // neck
-  // Body: the points within 10 px of the rectangle [-12, 12] x [28, 100] (rounded corners).
-  const double dx = std::max(0.0, std::abs(lx) - 12);
-  const double dy = std::max({0.0, 28 - ly, ly - 100});
-  return dx * dx + dy * dy <= 100;
+  if ((lx / 12) * (lx / 12) + (ly / 15) * (ly / 15) <= 1) return true;  // head
+  if (std::abs(lx) <= 6 && ly >= 10 && ly <= 24) return true;           // neck
+  // Body: the points within 12 px of the rectangle [-16, 16] x [32, 110] (rounded shoulders).
+  const double dx = std::max(0.0, std::abs(lx) - 16);
+  const double dy = std::max({0.0, 32 - ly, ly - 110});
+  return dx * dx + dy * dy <= 144;
 }
 
 uint32_t hash3(uint32_t a, int32_t b, int32_t c) {
@@ -545,7 +545,8 @@ int run(int argc, char** argv) {
       for (int u = 0; u < true_d.cols; ++u)
         true_d.at<float>(v, u) = static_cast<float>(oursFromHci(g, lf.gt.at<float>(v, u)));
     const SeeThroughImage oracle = refocusSeeThroughCpu(g, input.images, see.static_masks, true_d);
-    s.oracle = psnrIn(oracle.image, truth, region);
+    // Over its own seen pixels: with the true disparity fewer rays may reach the background.
+    s.oracle = psnrIn(oracle.image, truth, seenOccluded(ref_mask, oracle.unseen));
     cv::Mat see_hci = toHci(g, see.disparity);
     fillInvalid(see_hci);
     s.under = scoreDepth(see_hci, lf.gt, ref_mask);
@@ -593,12 +594,13 @@ int run(int argc, char** argv) {
         kPersons.size(), occluded_px);
     std::printf(
         "| setup | seen %% | ours | equal-weight at true d | Telea inpaint | "
-        "see-through at true d | BadPix under / around persons %% | ms |\n");
-    std::printf("|---|---|---|---|---|---|---|---|\n");
+        "see-through at true d: seen %% | PSNR | BadPix under / around persons %% | ms |\n");
+    std::printf("|---|---|---|---|---|---|---|---|---|\n");
     for (const SeeRow& s : see_rows)
-      std::printf("| %s | %.1f | %.2f | %.2f | %.2f | %.2f | %.1f / %.1f | %.0f |\n",
-                  s.name.c_str(), s.seen, s.ours.psnr, s.equal.psnr, s.inpaint.psnr, s.oracle.psnr,
-                  s.under.badpix, s.around.badpix, s.ms);
+      std::printf("| %s | %.1f | %.2f | %.2f | %.2f | %.1f | %.2f | %.1f / %.1f | %.0f |\n",
+                  s.name.c_str(), s.seen, s.ours.psnr, s.equal.psnr, s.inpaint.psnr,
+                  100.0 * s.oracle.pixels / std::max(1, occluded_px), s.oracle.psnr, s.under.badpix,
+                  s.around.badpix, s.ms);
   }
   return 0;
 }
