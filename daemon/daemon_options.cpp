@@ -143,7 +143,7 @@ depth:                      # static-background depth (docs/method.md; ELAS name
   sigma: 1                  # prior: Gaussian width, px
   sradius: 3                # prior: candidates within max(ceil(sigma*sradius), 2) px
   match_texture: 1          # dense: min. texture of a static reference pixel
-  cost: variance            # dense: variance (the paper) or median (robust) across static rays
+  cost: median              # dense: median (robust, measured better) or variance (the paper)
   sampling: nearest         # dense: nearest or bilinear descriptor reads
   subpixel: true            # dense: parabola refinement
   speckle_size: 200         # post: segments smaller than this (px) are removed

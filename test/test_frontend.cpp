@@ -117,13 +117,13 @@ TEST(FrontEnd, PeopleDisappearAndTheirBackgroundGetsItsDepth) {
       " people %.1f dB; depth error > 5 %%: %.1f %% of %d px\n",
       100.0 * cv::countNonZero(scene.dynamic) / scene.dynamic.total(), 100 * recovered,
       psnr_see_through, psnr_plane, psnr_person, 100 * bad_share, total);
-  // Measured at this quarter size: recovered 84 %, 25.4 dB, depth error > 5 % on 40 % (the
+  // Measured at this quarter size: recovered 84 %, 26.1 dB, depth error > 5 % on 32 % (the
   // full-size figures are in docs/benchmarks.md); the bounds leave room for noise.
   EXPECT_GT(recovered, 0.75);
   EXPECT_GT(psnr_see_through, 22.0);
   EXPECT_GT(psnr_see_through, psnr_plane + 6.0);
   EXPECT_GT(psnr_see_through, psnr_person + 10.0);
-  EXPECT_LT(bad_share, 0.5);
+  EXPECT_LT(bad_share, 0.45);
 }
 
 TEST(FrontEnd, OpenClAndCpuAgree) {

@@ -22,9 +22,16 @@ enum class Sampling {
   kBilinear,  ///< Bilinear interpolation of the descriptor bytes (sub-pixel accurate).
 };
 
-/// Lower-case config names ("variance", "median"; "nearest", "bilinear").
+/// Which static rays the data term compares at an occlusion boundary (dense_matcher.h).
+enum class OcclusionHandling {
+  kAll,     ///< All static rays.
+  kHalves,  ///< The better of {reference + views left of it} and {reference + views right of it}.
+};
+
+/// Lower-case config names ("variance", "median"; "nearest", "bilinear"; "all", "halves").
 const char* toString(MatchCost cost);
 const char* toString(Sampling sampling);
+const char* toString(OcclusionHandling occlusion);
 
 struct DepthOptions {
   // Disparity range and resolution.
@@ -53,9 +60,11 @@ struct DepthOptions {
 
   // Dense matching.
   int match_texture = 1;                   ///< Min. texture of a static reference pixel matched.
-  MatchCost cost = MatchCost::kVariance;   ///< Data term across the static rays.
+  MatchCost cost = MatchCost::kMedian;  ///< Data term across the static rays (median: measured
+                                        ///< better than the variance, docs/method.md).
   Sampling sampling = Sampling::kNearest;  ///< Descriptor reads at warped positions.
   bool subpixel = true;                    ///< Parabola through the costs of d-1, d, d+1.
+  OcclusionHandling occlusion = OcclusionHandling::kHalves;  ///< Rays of the data term.
 
   // Post-processing.
   int speckle_size = 200;            ///< Segments smaller than this (px) are removed.

@@ -158,41 +158,46 @@ FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
   }
   Clock::time_point t = Clock::now();
 
-  // Undistort into the pinhole geometry every later stage works in.
+  // Undistort into the pinhole geometry every later stage works in; views in parallel (remap is
+  // single-threaded per call for images this small).
   std::vector<cv::Mat> views(static_cast<size_t>(K));
-  for (int k = 0; k < K; ++k) {
-    const cv::Mat& raw = input.images[static_cast<size_t>(k)];
-    if (raw.empty()) continue;
-    if (map_x_.empty()) {
-      views[static_cast<size_t>(k)] = raw;
-    } else {
-      cv::remap(raw, views[static_cast<size_t>(k)], map_x_[static_cast<size_t>(k)],
-                map_y_[static_cast<size_t>(k)], cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  cv::parallel_for_(cv::Range(0, K), [&](const cv::Range& range) {
+    for (int k = range.start; k < range.end; ++k) {
+      const cv::Mat& raw = input.images[static_cast<size_t>(k)];
+      if (raw.empty()) continue;
+      if (map_x_.empty()) {
+        views[static_cast<size_t>(k)] = raw;
+      } else {
+        cv::remap(raw, views[static_cast<size_t>(k)], map_x_[static_cast<size_t>(k)],
+                  map_y_[static_cast<size_t>(k)], cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+      }
     }
-  }
+  });
   out.reference = views[static_cast<size_t>(ref)];
   out.timings.undistort = msSince(t);
 
   // Static masks S^k; outside the raw image (undistortion border) and missing views: not static.
   const SegmentationOptions seg{"", options_.mask_threshold, options_.mask_dilation_px};
   out.static_masks.resize(static_cast<size_t>(K));
-  for (int k = 0; k < K; ++k) {
-    cv::Mat& mask = out.static_masks[static_cast<size_t>(k)];
-    if (views[static_cast<size_t>(k)].empty()) {
-      mask = cv::Mat::zeros(geometry_.size(k), CV_8UC1);
-      continue;
+  cv::parallel_for_(cv::Range(0, K), [&](const cv::Range& range) {
+    for (int k = range.start; k < range.end; ++k) {
+      cv::Mat& mask = out.static_masks[static_cast<size_t>(k)];
+      if (views[static_cast<size_t>(k)].empty()) {
+        mask = cv::Mat::zeros(geometry_.size(k), CV_8UC1);
+        continue;
+      }
+      const cv::Mat prob = input.dynamic_probability.empty()
+                               ? cv::Mat()
+                               : input.dynamic_probability[static_cast<size_t>(k)];
+      const cv::Mat raw_mask = staticMask(prob, geometry_.size(k), seg);
+      if (map_x_.empty()) {
+        mask = raw_mask;
+      } else {
+        cv::remap(raw_mask, mask, map_x_[static_cast<size_t>(k)], map_y_[static_cast<size_t>(k)],
+                  cv::INTER_NEAREST, cv::BORDER_CONSTANT, cv::Scalar(0));
+      }
     }
-    const cv::Mat prob = input.dynamic_probability.empty()
-                             ? cv::Mat()
-                             : input.dynamic_probability[static_cast<size_t>(k)];
-    const cv::Mat raw_mask = staticMask(prob, geometry_.size(k), seg);
-    if (map_x_.empty()) {
-      mask = raw_mask;
-    } else {
-      cv::remap(raw_mask, mask, map_x_[static_cast<size_t>(k)], map_y_[static_cast<size_t>(k)],
-                cv::INTER_NEAREST, cv::BORDER_CONSTANT, cv::Scalar(0));
-    }
-  }
+  });
   if (cv::countNonZero(out.static_masks[static_cast<size_t>(ref)]) == 0)
     out.conditions |= kReferenceAllDynamic;
   out.timings.masks = msSince(t);
@@ -244,11 +249,18 @@ FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
   }
 
   std::vector<DescriptorImage> descriptors(static_cast<size_t>(K));
-  for (int k = 0; k < K; ++k) {
+  auto describe = [&](int k) {
     const cv::Mat& view = views[static_cast<size_t>(k)];
     const cv::Mat gray = view.empty() ? cv::Mat::zeros(geometry_.size(k), CV_8UC1) : toGray(view);
     descriptors[static_cast<size_t>(k)] =
         kernels_ ? kernels_->descriptors.compute(gray) : computeDescriptorsCpu(gray);
+  };
+  if (kernels_) {
+    for (int k = 0; k < K; ++k) describe(k);  // one kernel instance: not thread-safe
+  } else {
+    cv::parallel_for_(cv::Range(0, K), [&](const cv::Range& range) {
+      for (int k = range.start; k < range.end; ++k) describe(k);
+    });
   }
   out.timings.descriptors = msSince(t);
 

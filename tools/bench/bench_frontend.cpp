@@ -24,6 +24,7 @@
 #include "drivers/sim/simulator.h"
 #include "pipeline/core/config_reader.h"
 #include "pipeline/frontend/light_field_frontend.h"
+#include "pipeline/refocus/see_through_refocus.h"
 
 namespace lfslam {
 namespace {
@@ -69,7 +70,7 @@ double peakRssMiB() {
 }
 
 struct Quality {
-  double sse_see = 0, sse_plane = 0, sse_inpaint = 0;
+  double sse_see = 0, sse_plane = 0, sse_inpaint = 0, sse_true = 0;
   int n = 0;
   long dynamic = 0, recovered = 0, depth_total = 0, depth_bad = 0;
   std::vector<double> coverage;
@@ -187,6 +188,23 @@ int main(int argc, char** argv) {
         q.sse_see += sumSquaredError(out.refocused, background, seen, &n);
         q.n += n;
         q.sse_plane += sumSquaredError(plane->process(in).refocused, background, seen, &n);
+        {
+          // The ceiling of the method here: the see-through refocus at the true static depth.
+          cv::Mat true_disparity(background_depth.size(), CV_32FC1);
+          for (int i = 0; i < static_cast<int>(true_disparity.total()); ++i) {
+            const float z = background_depth.at<float>(i);
+            true_disparity.at<float>(i) = z > 0 ? static_cast<float>(geometry.disparityOf(z)) : -1;
+          }
+          std::vector<cv::Mat> views(in.images.size());
+          for (size_t k = 0; k < views.size(); ++k) {
+            cv::Mat kx, ky;
+            geometry.undistortMaps(static_cast<int>(k), kx, ky);
+            cv::remap(in.images[k], views[k], kx, ky, cv::INTER_LINEAR);
+          }
+          const SeeThroughImage ideal =
+              refocusSeeThroughCpu(geometry, views, out.static_masks, true_disparity);
+          q.sse_true += sumSquaredError(ideal.image, background, seen & ~ideal.unseen, &n);
+        }
         cv::Mat inpainted;
         cv::inpaint(out.reference, dynamic, inpainted, 5, cv::INPAINT_TELEA);
         q.sse_inpaint += sumSquaredError(inpainted, background, seen, &n);
@@ -216,11 +234,15 @@ int main(int argc, char** argv) {
             for (int u = 0; u < seen.cols; ++u) {
               const float z = background_depth.at<float>(v, u), e = out.depth.at<float>(v, u);
               if (!seen.at<uchar>(v, u) || !(z > 0)) continue;
-              err.at<cv::Vec3b>(v, u) = !(e > 0)                         ? cv::Vec3b(255, 0, 0)
+              err.at<cv::Vec3b>(v, u) = !(e > 0)                      ? cv::Vec3b(255, 0, 0)
                                         : std::abs(e - z) > 0.05f * z ? cv::Vec3b(0, 0, 255)
                                                                       : cv::Vec3b(0, 200, 0);
             }
           cv::imwrite(stem + "depth_error.png", err);
+          cv::Mat colour_error;
+          cv::absdiff(out.refocused, background, colour_error);
+          colour_error.setTo(cv::Scalar::all(0), ~seen);
+          cv::imwrite(stem + "colour_error_x4.png", colour_error * 4);
           cv::Mat sp = out.reference.clone();
           for (const SupportPoint& p : out.support.points)
             cv::circle(sp, {cvRound(p.u), cvRound(p.v)}, 2,
@@ -233,17 +255,17 @@ int main(int argc, char** argv) {
           out.prior.mean.convertTo(prior8, CV_8U, 255.0 / std::max(1.0f, depth.disp_max * 0.6f));
           cv::applyColorMap(prior8, prior8, cv::COLORMAP_TURBO);
           cv::imwrite(stem + "prior.png", prior8);
-          std::printf("support: %zu points, %d from the reference, %d from other views, %d "
-                      "inconsistent and %d duplicates removed\n",
-                      out.support.points.size(), out.support.from_reference,
-                      out.support.from_other_views, out.support.removed_inconsistent,
-                      out.support.removed_duplicate);
+          std::printf(
+              "support: %zu points, %d from the reference, %d from other views, %d "
+              "inconsistent and %d duplicates removed\n",
+              out.support.points.size(), out.support.from_reference, out.support.from_other_views,
+              out.support.removed_inconsistent, out.support.removed_duplicate);
           // One picture for the README: what goes in, what comes out, and the truth.
           cv::Mat mask_bgr, panels[6];
           cv::cvtColor(dynamic, mask_bgr, cv::COLOR_GRAY2BGR);
           const cv::Mat sources[6] = {out.reference, mask_bgr,   d8,
                                       out.refocused, background, inpainted};
-          const char* titles[6] = {"reference view",   "people (mask)",     "static disparity",
+          const char* titles[6] = {"reference view",     "people (mask)",     "static disparity",
                                    "lfslam see-through", "truth (no people)", "cv::inpaint"};
           for (int p = 0; p < 6; ++p) {
             cv::resize(sources[p], panels[p], {360, 270}, 0, 0, cv::INTER_AREA);
@@ -262,11 +284,12 @@ int main(int argc, char** argv) {
       if (backend == backends.front()) {
         std::printf(
             "%s quality: coverage median %.1f %%, recovered %.1f %% of people pixels; PSNR "
-            "inside people: see-through %.1f dB, focal plane %.1f dB, inpaint %.1f dB; static "
+            "inside people: see-through %.1f dB (at the true depth %.1f dB), focal plane %.1f dB, "
+            "inpaint %.1f dB; static "
             "depth error > 5 %%: %.1f %% of %ld px\n",
             preset.c_str(), 100 * median(q.coverage),
             q.dynamic ? 100.0 * q.recovered / q.dynamic : 0.0, psnrOf(q.sse_see, q.n),
-            psnrOf(q.sse_plane, q.n), psnrOf(q.sse_inpaint, q.n),
+            psnrOf(q.sse_true, q.n), psnrOf(q.sse_plane, q.n), psnrOf(q.sse_inpaint, q.n),
             q.depth_total ? 100.0 * q.depth_bad / q.depth_total : 0.0, q.depth_total);
       }
       std::printf(
