@@ -80,7 +80,8 @@ std::optional<double> hit(const Surface& s, const Eigen::Vector3d& origin,
 
 struct Scene {
   Surface background;
-  std::optional<Surface> occluder;  // dynamic in every view
+  std::optional<Surface> occluder;  // dynamic in every view unless occluder_static
+  bool occluder_static = false;     // a static object of the scene: not masked
 };
 
 struct LightField {
@@ -105,7 +106,7 @@ LightField render(const Calibration& calib, const Scene& scene) {
             scene.occluder ? hit(*scene.occluder, origin, dir, &occluder_value) : std::nullopt;
         const bool occluded = t_occ && (!t_bg || *t_occ < *t_bg);
         image.at<uchar>(y, x) = cv::saturate_cast<uchar>(occluded ? occluder_value : value);
-        mask.at<uchar>(y, x) = occluded ? 0 : 255;
+        mask.at<uchar>(y, x) = occluded && !scene.occluder_static ? 0 : 255;
       }
     }
     lf.images.push_back(image);
@@ -358,15 +359,19 @@ TEST(DenseMatcher, SlantedPlaneWithOtherLabelSpacing) {
     for (int x = 0; x < mean.cols; ++x) mean.at<float>(y, x) += 0.4f * std::sin(x / 17.0f);
   const DisparityPrior prior = cellPrior(truth, o, mean);
   const cv::Mat inner = interior(truth.size(), 4);
-  for (const MatchCost cost : {MatchCost::kVariance, MatchCost::kMedian}) {
-    o.cost = cost;
-    o.sampling = Sampling::kBilinear;
-    double valid = 0;
-    const DenseDisparity out = matchDenseCpu(g, lf.descriptors, lf.masks, prior, o);
-    const double error = medianError(out.disparity, truth, inner, &valid);
-    EXPECT_LT(error, 0.1) << toString(cost);
-    EXPECT_GT(valid, 0.99) << toString(cost);
-    std::printf("slanted plane median error, %s bilinear: %.4f px\n", toString(cost), error);
+  for (const OcclusionHandling occlusion : {OcclusionHandling::kAll, OcclusionHandling::kHalves}) {
+    for (const MatchCost cost : {MatchCost::kVariance, MatchCost::kMedian}) {
+      o.occlusion = occlusion;
+      o.cost = cost;
+      o.sampling = Sampling::kBilinear;
+      double valid = 0;
+      const DenseDisparity out = matchDenseCpu(g, lf.descriptors, lf.masks, prior, o);
+      const double error = medianError(out.disparity, truth, inner, &valid);
+      EXPECT_LT(error, 0.1) << toString(cost) << " " << toString(occlusion);
+      EXPECT_GT(valid, 0.99) << toString(cost) << " " << toString(occlusion);
+      std::printf("slanted plane median error, %s bilinear, %s rays: %.4f px\n", toString(cost),
+                  toString(occlusion), error);
+    }
   }
 }
 
@@ -428,10 +433,109 @@ TEST(DenseMatcher, SeesThroughAnOccluderMaskedInAllViews) {
   EXPECT_NEAR(naive.disparity.at<float>(120, 160), 20.0f, 0.5f);
 }
 
+// A nearer textured box, static (not masked), in front of the textured plane, 5 views with the
+// reference in the middle: the background beside the box's left and right edges is hidden by it
+// in the views on one side (10.4 px per view step from the edge: the box is that much nearer), so
+// there all rays mix box and background while one half sees only the background.
+struct StaticOccluderCase {
+  Calibration calib = rectifiedArray();
+  ArrayGeometry g{calib, 2};
+  Scene scene;
+  LightField lf;
+  cv::Mat truth;  // the disparity of the surface the reference sees
+  cv::Mat band;   // background 4..20 px beside the box's left and right edges (the descriptors
+                  // of nearer pixels read the box in the reference too)
+  cv::Mat clear;  // background more than 24 px away from the box
+  StaticOccluderCase() {
+    scene.background = plane(30 / 9.6, 11);  // d = 9.6
+    Surface box = plane(1.5, 12);            // d = 20; 60 x 100 ref px around the centre
+    const double px_m = 1.5 / 300;
+    box.extent =
+        cv::Rect2d((0.2 - 30 * px_m) * 60, -50 * px_m * 60, 60 * px_m * 60, 100 * px_m * 60);
+    scene.occluder = box;
+    const cv::Mat on_box = render(calib, scene).masks[2] == 0;
+    scene.occluder_static = true;
+    lf = render(calib, scene);
+    truth = trueDisparity(calib, g, scene.background);
+    trueDisparity(calib, g, box).copyTo(truth, on_box);
+    band = cv::Mat::zeros(truth.size(), CV_8UC1);
+    for (int y = 0; y < truth.rows; ++y) {
+      const uchar* row = on_box.ptr<uchar>(y);
+      const uchar* first = std::find(row, row + truth.cols, 255);
+      if (first == row + truth.cols) continue;
+      const int x0 = static_cast<int>(first - row);
+      const int x1 = static_cast<int>(std::find(first, row + truth.cols, 0) - row) - 1;
+      for (int dx = 4; dx <= 20; ++dx) {
+        band.at<uchar>(y, x0 - dx) = 255;
+        band.at<uchar>(y, x1 + dx) = 255;
+      }
+    }
+    cv::Mat near_box;
+    cv::dilate(on_box, near_box, cv::Mat::ones(49, 49, CV_8UC1));
+    clear = interior(truth.size(), 24) & ~near_box;
+  }
+};
+
+// The fraction of the pixels of `where` whose disparity is within 0.5 px of the truth.
+double fractionRight(const cv::Mat& disparity, const cv::Mat& truth, const cv::Mat& where) {
+  int right = 0, considered = 0;
+  for (int y = 0; y < disparity.rows; ++y) {
+    for (int x = 0; x < disparity.cols; ++x) {
+      if (!where.at<uchar>(y, x)) continue;
+      ++considered;
+      const float d = disparity.at<float>(y, x);
+      right += d != kInvalidDisparity && std::abs(d - truth.at<float>(y, x)) < 0.5f ? 1 : 0;
+    }
+  }
+  return considered ? static_cast<double>(right) / considered : 0;
+}
+
+TEST(DenseMatcher, HalvesMatchTheBackgroundBesideAStaticOccluder) {
+  const StaticOccluderCase c;
+  ASSERT_EQ(cv::countNonZero(c.band), 2 * 17 * 100);
+  DepthOptions o = testOptions();
+  o.disp_step = 0.5f;
+  // No plane: every label of 4 .. 24 px is a candidate, so only the data term decides.
+  std::vector<int> labels;
+  for (int l = 8; l <= 48; ++l) labels.push_back(l);
+  const DisparityPrior prior =
+      gridPrior(c.truth.size(), o, cv::Mat(c.truth.size(), CV_32FC1, kNaN), labels);
+  for (const Sampling sampling : {Sampling::kNearest, Sampling::kBilinear}) {
+    for (const MatchCost cost : {MatchCost::kVariance, MatchCost::kMedian}) {
+      o.sampling = sampling;
+      o.cost = cost;
+      o.occlusion = OcclusionHandling::kAll;
+      const DenseDisparity all = matchDenseCpu(c.g, c.lf.descriptors, c.lf.masks, prior, o);
+      o.occlusion = OcclusionHandling::kHalves;
+      const DenseDisparity halves = matchDenseCpu(c.g, c.lf.descriptors, c.lf.masks, prior, o);
+      const double band_all = fractionRight(all.disparity, c.truth, c.band);
+      const double band_halves = fractionRight(halves.disparity, c.truth, c.band);
+      const double clear_all = fractionRight(all.disparity, c.truth, c.clear);
+      const double clear_halves = fractionRight(halves.disparity, c.truth, c.clear);
+      const double error_all = medianError(all.disparity, c.truth, c.clear);
+      const double error_halves = medianError(halves.disparity, c.truth, c.clear);
+      const std::string what = std::string(toString(sampling)) + " " + toString(cost);
+      // Measured: 0.66 .. 0.84 with all rays, 0.999 .. 1 with the halves.
+      EXPECT_LT(band_all, 0.9) << what << ": the case is hard for all rays";
+      EXPECT_GT(band_halves, 0.98) << what;
+      EXPECT_GT(band_halves - band_all, 0.15) << what;
+      // Away from the box (measured: >= 0.997 right, median error <= 0.05 px) both do well.
+      EXPECT_GT(clear_all, 0.99) << what;
+      EXPECT_GT(clear_halves, 0.99) << what;
+      EXPECT_LT(error_all, 0.06) << what;
+      EXPECT_LT(error_halves, 0.06) << what;
+      std::printf(
+          "static occluder, %s: right beside the edges %.3f all, %.3f halves; away from the box "
+          "%.4f all, %.4f halves, median error %.4f all, %.4f halves\n",
+          what.c_str(), band_all, band_halves, clear_all, clear_halves, error_all, error_halves);
+    }
+  }
+}
+
 // Three 16x4 views along x (ref = view 0, x_k = u - k d), every descriptor byte equal to one
 // value per pixel, so the costs of ref pixel (12, 1) are known by hand at labels 2 and 4:
-//   label 2: bytes 100, 100, 160 -> variance 16 * 2400 / 3 = 12800, median MAD 16 * 60 / 3 = 320
-//   label 4: bytes 100, 132, 164 -> variance 16 * 2048 / 3 = 10922.7, median MAD 16 * 64 / 3
+//   label 2: bytes 100, 100, 160 -> variance 16 * 2400 / 2 = 19200, median MAD 16 * 60 / 2 = 480
+//   label 4: bytes 100, 132, 164 -> variance 16 * 2048 / 2 = 16384, median MAD 16 * 64 / 2 = 512
 // so the variance picks 4 and the median (robust to the one outlier) picks 2.
 struct HandCase {
   Calibration calib;
@@ -492,6 +596,84 @@ TEST(DenseMatcher, VarianceAndMedianCostsByHand) {
   const DenseDisparity two = matchDenseCpu(*c.g, c.desc, c.masks, prior, o);
   EXPECT_EQ(two.disparity.at<float>(1, 12), 2.0f);
   EXPECT_EQ(two.rays.at<uchar>(1, 12), 2);
+}
+
+// Three 16x4 views along x, the reference in the middle (view 1), every descriptor byte equal
+// to one value per pixel; at ref pixel (8, 1), label 2 is the truth with view `occluded` seeing
+// an occluder (200), label 4 a decoy where all three are alike:
+//   label 2: bytes 100 (ref), 100, 200: variance over all 16 * 6666.7 / 2 = 53333, over the
+//            clean half 0; median MAD over all 16 * 100 / 2 = 800, over the clean half 0
+//   label 4: bytes 100 (ref), 116, 132: variance over all 16 * 512 / 2 = 4096, halves 16 * 128;
+//            median MAD over all 16 * 32 / 2 = 256, halves 16 * 16 / 1 = 256
+// so all rays pick the decoy and the halves the truth, for both costs.
+struct HalvesHandCase {
+  Calibration calib;
+  std::unique_ptr<ArrayGeometry> g;
+  std::vector<DescriptorImage> desc;
+  std::vector<cv::Mat> masks;
+  explicit HalvesHandCase(int occluded) {
+    std::vector<CameraModel> cams(3);
+    std::vector<Eigen::Isometry3d> T(3, Eigen::Isometry3d::Identity());
+    for (int k = 0; k < 3; ++k) {
+      cams[static_cast<size_t>(k)].resolution = {16, 4};
+      cams[static_cast<size_t>(k)].fx = cams[static_cast<size_t>(k)].fy = 10;
+      cams[static_cast<size_t>(k)].cx = 8;
+      cams[static_cast<size_t>(k)].cy = 2;
+      T[static_cast<size_t>(k)].translation() = Eigen::Vector3d(-0.1 * k, 0, 0);
+    }
+    calib = Calibration(cams, T);
+    g = std::make_unique<ArrayGeometry>(calib, 1);
+    for (int k = 0; k < 3; ++k) {
+      cv::Mat d(4, 16, CV_8UC(16));
+      for (int x = 0; x < 16; ++x) {
+        for (int y = 0; y < 4; ++y)
+          d.at<cv::Vec<uchar, 16>>(y, x) = cv::Vec<uchar, 16>::all(x % 2 ? 0 : 255);
+      }
+      desc.push_back(d);
+      masks.push_back(cv::Mat(4, 16, CV_8UC1, 255));
+    }
+    const int clean = 2 - occluded;
+    set(1, 0.0f, 100);  // the reference's own pixel
+    set(clean, 2, 100);
+    set(occluded, 2, 200);
+    set(clean, 4, 116);
+    set(occluded, 4, 132);
+  }
+  // Sets view k's pixel where ref pixel (8, 1) lands at disparity d.
+  void set(int view, float d, uchar value) {
+    const cv::Point2f x = g->warp(view, 1).apply(8, 1, d);
+    desc[static_cast<size_t>(view)].at<cv::Vec<uchar, 16>>(cvRound(x.y), cvRound(x.x)) =
+        cv::Vec<uchar, 16>::all(value);
+  }
+  float disparity(const DepthOptions& o) const {
+    const DisparityPrior prior = gridPrior({16, 4}, o, cv::Mat(4, 16, CV_32FC1, kNaN), {2, 4});
+    return matchDenseCpu(*g, desc, masks, prior, o).disparity.at<float>(1, 8);
+  }
+};
+
+TEST(DenseMatcher, HalvesKeepTheCleanSideByHand) {
+  DepthOptions o;
+  o.disp_max = 7;
+  o.subpixel = false;
+  for (const int occluded : {0, 2}) {  // the left and the right view
+    HalvesHandCase c(occluded);
+    ASSERT_EQ(c.g->warp(0, 1).apply(8, 1, 2).x, 10.0f) << "view 0 sees ref pixel u at u + d";
+    for (const MatchCost cost : {MatchCost::kVariance, MatchCost::kMedian}) {
+      o.cost = cost;
+      o.occlusion = OcclusionHandling::kAll;
+      EXPECT_EQ(c.disparity(o), 4.0f) << toString(cost) << " view " << occluded;
+      o.occlusion = OcclusionHandling::kHalves;
+      EXPECT_EQ(c.disparity(o), 2.0f) << toString(cost) << " view " << occluded;
+    }
+    // The reference pixel dynamic: one ray left on each side, so the halves use both, as all
+    // rays do; label 2 compares 100 with 200, label 4 116 with 132.
+    c.masks[1].at<uchar>(1, 8) = 0;
+    for (const OcclusionHandling occlusion :
+         {OcclusionHandling::kAll, OcclusionHandling::kHalves}) {
+      o.occlusion = occlusion;
+      EXPECT_EQ(c.disparity(o), 4.0f) << toString(occlusion);
+    }
+  }
 }
 
 TEST(DenseMatcher, TiesGoToTheSmallerLabelAndThePriorPulls) {
@@ -670,18 +852,39 @@ void expectBitExact(const DenseDisparity& cl, const DenseDisparity& cpu, const c
   EXPECT_EQ(cv::countNonZero(cl.rays != cpu.rays), 0) << what;
 }
 
+// Bilinear: the same float operations in the same order, so we expect equality; the stated
+// tolerance is 1e-3 px at 99.9 % of the pixels (a device rounding differently may flip a near
+// tie).
+void expectClose(const DenseDisparity& cl, const DenseDisparity& cpu, const std::string& what) {
+  ASSERT_EQ(cl.disparity.size(), cpu.disparity.size());
+  int off = 0;
+  for (size_t i = 0; i < cpu.disparity.total(); ++i) {
+    off += std::abs(cl.disparity.ptr<float>()[i] - cpu.disparity.ptr<float>()[i]) > 1e-3f;
+  }
+  EXPECT_LE(off, static_cast<int>(cpu.disparity.total() / 1000)) << what;
+  std::printf("%s on %s: %d pixels differ in their bits, %d by > 1e-3 px\n", what.c_str(),
+              sharedContext()->deviceName().c_str(), differingPixels(cl.disparity, cpu.disparity),
+              off);
+}
+
+constexpr OcclusionHandling kOcclusionModes[] = {OcclusionHandling::kAll,
+                                                 OcclusionHandling::kHalves};
+
 TEST(DenseMatchKernel, EqualsTheCpuBitForBitWithNearestSampling) {
   SKIP_WITHOUT_OPENCL();
   GenericCase c;
   DenseMatchKernel kernel(*sharedContext());
-  for (const MatchCost cost : {MatchCost::kVariance, MatchCost::kMedian}) {
-    c.o.cost = cost;
-    c.o.sampling = Sampling::kNearest;
-    const DenseDisparity cpu = matchDenseCpu(c.g, c.lf.descriptors, c.lf.masks, c.prior, c.o);
-    const DenseDisparity cl = kernel.match(c.g, c.lf.descriptors, c.lf.masks, c.prior, c.o);
-    expectBitExact(cl, cpu, toString(cost));
-    // Sanity: most pixels got a disparity from the data term.
-    EXPECT_GT(cv::countNonZero(cpu.rays >= 2), static_cast<int>(cpu.rays.total() * 0.8));
+  for (const OcclusionHandling occlusion : kOcclusionModes) {
+    for (const MatchCost cost : {MatchCost::kVariance, MatchCost::kMedian}) {
+      c.o.occlusion = occlusion;
+      c.o.cost = cost;
+      c.o.sampling = Sampling::kNearest;
+      const DenseDisparity cpu = matchDenseCpu(c.g, c.lf.descriptors, c.lf.masks, c.prior, c.o);
+      const DenseDisparity cl = kernel.match(c.g, c.lf.descriptors, c.lf.masks, c.prior, c.o);
+      expectBitExact(cl, cpu, (std::string(toString(cost)) + " " + toString(occlusion)).c_str());
+      // Sanity: most pixels got a disparity from the data term.
+      EXPECT_GT(cv::countNonZero(cpu.rays >= 2), static_cast<int>(cpu.rays.total() * 0.8));
+    }
   }
   // Again with other options on the same buffers (they are reused), and without sub-pixel.
   c.o.cost = MatchCost::kVariance;
@@ -698,20 +901,54 @@ TEST(DenseMatchKernel, EqualsTheCpuWithBilinearSampling) {
   GenericCase c;
   DenseMatchKernel kernel(*sharedContext());
   c.o.sampling = Sampling::kBilinear;
-  for (const MatchCost cost : {MatchCost::kVariance, MatchCost::kMedian}) {
-    c.o.cost = cost;
-    const DenseDisparity cpu = matchDenseCpu(c.g, c.lf.descriptors, c.lf.masks, c.prior, c.o);
-    const DenseDisparity cl = kernel.match(c.g, c.lf.descriptors, c.lf.masks, c.prior, c.o);
-    // The same float operations in the same order: we expect equality; the stated tolerance is
-    // 1e-3 px at 99.9 % of the pixels (a device rounding differently may flip a near tie).
-    int off = 0;
-    for (size_t i = 0; i < cpu.disparity.total(); ++i) {
-      off += std::abs(cl.disparity.ptr<float>()[i] - cpu.disparity.ptr<float>()[i]) > 1e-3f;
+  for (const OcclusionHandling occlusion : kOcclusionModes) {
+    for (const MatchCost cost : {MatchCost::kVariance, MatchCost::kMedian}) {
+      c.o.occlusion = occlusion;
+      c.o.cost = cost;
+      expectClose(kernel.match(c.g, c.lf.descriptors, c.lf.masks, c.prior, c.o),
+                  matchDenseCpu(c.g, c.lf.descriptors, c.lf.masks, c.prior, c.o),
+                  std::string("bilinear ") + toString(cost) + " " + toString(occlusion));
     }
-    EXPECT_LE(off, static_cast<int>(cpu.disparity.total() / 1000)) << toString(cost);
-    std::printf("bilinear %s on %s: %d pixels differ in their bits, %d by > 1e-3 px\n",
-                toString(cost), sharedContext()->deviceName().c_str(),
-                differingPixels(cl.disparity, cpu.disparity), off);
+  }
+}
+
+TEST(DenseMatchKernel, EqualsTheCpuBesideAStaticOccluder) {
+  SKIP_WITHOUT_OPENCL();
+  const StaticOccluderCase c;
+  DenseMatchKernel kernel(*sharedContext());
+  DepthOptions o = testOptions();
+  const DisparityPrior prior = cellPrior(c.truth, o, c.truth + 0.3f);
+  for (const OcclusionHandling occlusion : kOcclusionModes) {
+    for (const Sampling sampling : {Sampling::kNearest, Sampling::kBilinear}) {
+      for (const MatchCost cost : {MatchCost::kVariance, MatchCost::kMedian}) {
+        o.occlusion = occlusion;
+        o.sampling = sampling;
+        o.cost = cost;
+        const std::string what = std::string("static occluder, ") + toString(sampling) + " " +
+                                 toString(cost) + " " + toString(occlusion);
+        const DenseDisparity cpu = matchDenseCpu(c.g, c.lf.descriptors, c.lf.masks, prior, o);
+        const DenseDisparity cl = kernel.match(c.g, c.lf.descriptors, c.lf.masks, prior, o);
+        if (sampling == Sampling::kNearest) {
+          expectBitExact(cl, cpu, what.c_str());
+        } else {
+          expectClose(cl, cpu, what);
+        }
+      }
+    }
+  }
+  // The rule by hand, both sides, and its fallback (one ray on each side).
+  for (const int occluded : {0, 2}) {
+    HalvesHandCase h(occluded);
+    h.masks[1].at<uchar>(1, 9) = 0;
+    const DisparityPrior hand_prior =
+        gridPrior({16, 4}, o, cv::Mat(4, 16, CV_32FC1, kNaN), {1, 2, 3, 4, 5});
+    for (const MatchCost cost : {MatchCost::kVariance, MatchCost::kMedian}) {
+      o.cost = cost;
+      o.sampling = Sampling::kNearest;
+      o.occlusion = OcclusionHandling::kHalves;
+      expectBitExact(kernel.match(*h.g, h.desc, h.masks, hand_prior, o),
+                     matchDenseCpu(*h.g, h.desc, h.masks, hand_prior, o), "by hand");
+    }
   }
 }
 

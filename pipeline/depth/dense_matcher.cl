@@ -1,7 +1,8 @@
 // Dense MAP disparity, one work item per reference pixel; the definition is in dense_matcher.h
 // and every float expression repeats matchDenseCpu() operation for operation (no contraction;
 // the host adds -cl-fp32-correctly-rounded-divide-sqrt), so both agree bit for bit.
-// Build options: VIEWS (K), COST_MEDIAN (0: variance, 1: median), BILINEAR (0: nearest, 1).
+// Build options: VIEWS (K), COST_MEDIAN (0: variance, 1: median), BILINEAR (0: nearest, 1),
+// HALVES (0: all rays, 1: the halves) with LEFT_VIEWS, RIGHT_VIEWS (bit k: view k in that half).
 //
 // Buffers: descriptors and masks of all views packed, view k's pixel (x, y) at index
 // views[k].x + y * views[k].y + x (views[k] = (offset, width, height, 0)); warps[12 k ..] =
@@ -76,39 +77,142 @@ inline int sum_int16(int16 v) {
   return c.x + c.y;
 }
 
-// The data term at disparity d and the number of static rays *n (meaningless when *n < 2).
-// Rays sit in fixed slots (one per view, a flag for whether it counts) rather than being
-// compacted, so that the private arrays stay in registers; the sums still run in view order.
+// Bit k of a set of views: view k belongs to it.
+#define ALL_VIEWS (0xffffffffu >> (32 - VIEWS))
+#define MEMBER(set, k) ((((set) >> (k)) & 1u) != 0u)
+
+#if !BILINEAR && !COST_MEDIAN
+// The variance term from the per-byte sums of m >= 2 rays (exact in int, as on the CPU).
+inline float variance_of_sums(int16 s1, int16 s2, int m) {
+  return (float)sum_int16(m * s2 - s1 * s1) / (float)(m * (m - 1));
+}
+#else
+#if BILINEAR
+#define SAMPLE float16
+#define SAMPLE_MAX ((float16)256.0f)  // above any byte, finite for min / max
+#else
+#define SAMPLE uchar16
+#define SAMPLE_MAX ((uchar16)255)
+#endif
+
+// The data term of the m >= 2 rays that count (valid) among the views of `set` (a build
+// constant once inlined, so that the loops below keep to its slots).
+inline float subset_term(const SAMPLE* f, const bool* valid, uint set, int m) {
+#if COST_MEDIAN
+  // A lane-wise sort of the set's slots; the rays that do not count hold the largest value, so
+  // sorted slot (m - 1) / 2 is the lower median of those that do.
+  SAMPLE s[VIEWS];
+  int slots = 0;
+#pragma unroll
+  for (int k = 0; k < VIEWS; ++k) {
+    if (MEMBER(set, k)) {
+      s[slots] = valid[k] ? f[k] : SAMPLE_MAX;
+      ++slots;
+    }
+  }
+#pragma unroll
+  for (int i = 1; i < VIEWS; ++i) {
+#pragma unroll
+    for (int j = i; j > 0; --j) {
+      if (i < slots) {
+        const SAMPLE a = s[j - 1], b = s[j];
+        s[j - 1] = min(a, b);
+        s[j] = max(a, b);
+      }
+    }
+  }
+  SAMPLE median = s[0];
+#pragma unroll
+  for (int k = 1; k < VIEWS; ++k) median = k < slots && k == (m - 1) / 2 ? s[k] : median;
+#endif
+#if !BILINEAR  // median, nearest: integer sums, one division
+  // max - min rather than abs_diff(), which PoCL 3 scalarises byte by byte (2x slower).
+  int16 acc = 0;
+#pragma unroll
+  for (int k = 0; k < VIEWS; ++k) {
+    if (MEMBER(set, k) && valid[k]) acc += convert_int16(max(f[k], median) - min(f[k], median));
+  }
+  return (float)sum_int16(acc) / (float)(m - 1);
+#else
+  float16 acc = 0.0f;
+#if !COST_MEDIAN
+  float16 s1 = 0.0f;
+#pragma unroll
+  for (int k = 0; k < VIEWS; ++k) {
+    if (MEMBER(set, k) && valid[k]) s1 += f[k];
+  }
+  const float16 mean = s1 / (float)m;
+#pragma unroll
+  for (int k = 0; k < VIEWS; ++k) {
+    if (MEMBER(set, k) && valid[k]) {
+      const float16 t = f[k] - mean;
+      acc += t * t;
+    }
+  }
+#else
+#pragma unroll
+  for (int k = 0; k < VIEWS; ++k) {
+    if (MEMBER(set, k) && valid[k]) acc += fabs(f[k] - median);
+  }
+#endif
+  return sum_in_order(acc) / (float)(m - 1);
+#endif
+}
+#endif
+
+// The data term at disparity d and the number of static rays *n, all of them also with the
+// halves (meaningless when *n < 2). Rays sit in fixed slots (one per view, a flag for whether
+// it counts) rather than being compacted, so that the private arrays stay in registers; the
+// sums still run in view order.
 inline float data_term(__global const uchar* descriptors, __global const uchar* masks,
                        __constant const int4* views, __constant const float* warps, const float* bx,
                        const float* by, const float* bz, float d, int* n) {
-  int count = 0;
+  int count = 0, nl = 0, nr = 0;  // all rays, the left half's, the right half's
   float x, y;
   int index;
 #if !BILINEAR && !COST_MEDIAN
   int16 s1 = 0, s2 = 0;
+#if HALVES
+  int16 s1r = 0, s2r = 0;  // s1, s2 hold the left half
+#endif
 #pragma unroll
   for (int k = 0; k < VIEWS; ++k) {
     if (!static_ray(warps + 12 * k, views[k], bx[k], by[k], bz[k], d, masks, &x, &y, &index)) {
       continue;
     }
     const int16 f = convert_int16(vload16(index, descriptors));
+    ++count;
+#if HALVES
+    if (MEMBER(LEFT_VIEWS, k)) {
+      s1 += f;
+      s2 += f * f;
+      ++nl;
+    }
+    if (MEMBER(RIGHT_VIEWS, k)) {
+      s1r += f;
+      s2r += f * f;
+      ++nr;
+    }
+#else
     s1 += f;
     s2 += f * f;
-    ++count;
+#endif
   }
   *n = count;
   if (count < 2) return 0.0f;
-  return (float)sum_int16(count * s2 - s1 * s1) / (float)(count * count);
+#if HALVES
+  // One ray on each side and none at the reference: the halves are disjoint, their union all.
+  if (nl < 2 && nr < 2) return variance_of_sums(s1 + s1r, s2 + s2r, count);
+  float e = INFINITY;
+  if (nl >= 2) e = variance_of_sums(s1, s2, nl);
+  if (nr >= 2) e = fmin(e, variance_of_sums(s1r, s2r, nr));
+  return e;
+#else
+  return variance_of_sums(s1, s2, count);
+#endif
 #else
   bool valid[VIEWS];
-#if BILINEAR
-  float16 f[VIEWS];
-#define SAMPLE_MAX ((float16)256.0f)  // above any byte, finite for min / max
-#else
-  uchar16 f[VIEWS];
-#define SAMPLE_MAX ((uchar16)255)
-#endif
+  SAMPLE f[VIEWS];
 #pragma unroll
   for (int k = 0; k < VIEWS; ++k) {
     valid[k] = static_ray(warps + 12 * k, views[k], bx[k], by[k], bz[k], d, masks, &x, &y, &index);
@@ -118,66 +222,22 @@ inline float data_term(__global const uchar* descriptors, __global const uchar* 
     f[k] = valid[k] ? vload16(index, descriptors) : SAMPLE_MAX;
 #endif
     count += valid[k] ? 1 : 0;
+#if HALVES
+    nl += valid[k] && MEMBER(LEFT_VIEWS, k) ? 1 : 0;
+    nr += valid[k] && MEMBER(RIGHT_VIEWS, k) ? 1 : 0;
+#endif
   }
   *n = count;
   if (count < 2) return 0.0f;
-#if COST_MEDIAN
-#if BILINEAR
-  float16 s[VIEWS];
-#else
-  uchar16 s[VIEWS];
-#endif
-  // A lane-wise sort of all VIEWS slots; the slots that do not count hold the largest value,
-  // so sorted slot (count - 1) / 2 is the lower median of the rays that do.
-#pragma unroll
-  for (int k = 0; k < VIEWS; ++k) s[k] = f[k];
-#pragma unroll
-  for (int i = 1; i < VIEWS; ++i) {
-#pragma unroll
-    for (int j = i; j > 0; --j) {
-      const __typeof__(s[0]) a = s[j - 1], b = s[j];
-      s[j - 1] = min(a, b);
-      s[j] = max(a, b);
-    }
-  }
-  __typeof__(s[0]) median = s[0];
-#pragma unroll
-  for (int k = 1; k < VIEWS; ++k) median = k == (count - 1) / 2 ? s[k] : median;
-#endif
-#if !BILINEAR  // median, nearest: integer sums, one division
-  // max - min rather than abs_diff(), which PoCL 3 scalarises byte by byte (2x slower).
-  int16 acc = 0;
-#pragma unroll
-  for (int k = 0; k < VIEWS; ++k) {
-    if (valid[k]) acc += convert_int16(max(f[k], median) - min(f[k], median));
-  }
-  return (float)sum_int16(acc) / (float)count;
-#else
-  const float fn = (float)count;
-  float16 acc = 0.0f;
-#if !COST_MEDIAN
-  float16 s1 = 0.0f;
-#pragma unroll
-  for (int k = 0; k < VIEWS; ++k) {
-    if (valid[k]) s1 += f[k];
-  }
-  const float16 mean = s1 / fn;
-#pragma unroll
-  for (int k = 0; k < VIEWS; ++k) {
-    if (valid[k]) {
-      const float16 t = f[k] - mean;
-      acc += t * t;
-    }
-  }
-#else
-#pragma unroll
-  for (int k = 0; k < VIEWS; ++k) {
-    if (valid[k]) acc += fabs(f[k] - median);
+#if HALVES
+  if (nl >= 2 || nr >= 2) {
+    float e = INFINITY;
+    if (nl >= 2) e = subset_term(f, valid, LEFT_VIEWS, nl);
+    if (nr >= 2) e = fmin(e, subset_term(f, valid, RIGHT_VIEWS, nr));
+    return e;
   }
 #endif
-  return sum_in_order(acc) / fn;
-#endif
-#undef SAMPLE_MAX
+  return subset_term(f, valid, ALL_VIEWS, count);
 #endif
 }
 

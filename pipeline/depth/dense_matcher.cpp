@@ -5,6 +5,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 #include <opencv2/core/utility.hpp>
 
@@ -94,6 +95,17 @@ int priorIndex(float delta, int table_size) {
   return q < static_cast<float>(table_size - 1) ? static_cast<int>(q) : table_size - 1;
 }
 
+// The halves of the array (dense_matcher.h): bit 0 the left, bit 1 the right.
+constexpr unsigned kLeftHalf = 1u, kRightHalf = 2u;
+
+// The halves view k belongs to: by the sign of its offset along the array from the reference;
+// the reference (and a view beside it across the array) in both.
+unsigned halvesOf(const ArrayGeometry& geometry, int k) {
+  const double offset = geometry.offset(k) - geometry.offset(geometry.referenceView());
+  constexpr double kBeside = 1e-3;  // units of the unit baseline
+  return offset < -kBeside ? kLeftHalf : offset > kBeside ? kRightHalf : kLeftHalf | kRightHalf;
+}
+
 // One view as the CPU matcher reads it.
 struct View {
   const uchar* desc = nullptr;
@@ -103,6 +115,7 @@ struct View {
   int width = 0, height = 0;
   float max_x = 0, max_y = 0;  // (float)(width - 1), (float)(height - 1)
   cv::Vec3f c;                 // the warp's d-term from the reference
+  unsigned halves = 0;         // kLeftHalf | kRightHalf: the halves the view belongs to
 };
 
 // A static ray of a view at disparity d: its position and nearest pixel.
@@ -167,78 +180,137 @@ inline void sortLanes(T (*v)[kBytes], int n) {
   }
 }
 
-// The data term at disparity d and the number n of static rays; meaningless when n < 2.
-// Byte loops run over the 16 lanes so that they vectorize as the kernel's uchar16 / float16.
-template <MatchCost kCost, Sampling kSampling>
-float dataTerm(const View* views, int K, const float* base, float d, int& n) {
-  n = 0;
-  Ray r;
-  if constexpr (kSampling == Sampling::kNearest) {
-    if constexpr (kCost == MatchCost::kVariance) {
-      int s1[kBytes] = {}, s2[kBytes] = {};
-      for (int k = 0; k < K; ++k) {
-        if (!staticRay(views[k], base + 3 * k, d, r)) continue;
-        const uchar* f = descriptorAt(views[k], r.nx, r.ny);
-        for (int b = 0; b < kBytes; ++b) {
-          s1[b] += f[b];
-          s2[b] += f[b] * f[b];
-        }
-        ++n;
-      }
-      if (n < 2) return 0;
-      int total = 0;  // n^2 times the summed variances: exact in int up to 32 views
-      for (int b = 0; b < kBytes; ++b) total += n * s2[b] - s1[b] * s1[b];
-      return static_cast<float>(total) / static_cast<float>(n * n);
-    } else {
-      uchar f[kMaxDenseViews][kBytes], sorted[kMaxDenseViews][kBytes];
-      for (int k = 0; k < K; ++k) {
-        if (!staticRay(views[k], base + 3 * k, d, r)) continue;
-        std::copy_n(descriptorAt(views[k], r.nx, r.ny), kBytes, f[n]);
-        std::copy_n(f[n], kBytes, sorted[n]);
-        ++n;
-      }
-      if (n < 2) return 0;
-      sortLanes(sorted, n);
-      const uchar* median = sorted[(n - 1) / 2];
-      int total = 0;  // n times the summed mean absolute deviations
-      for (int i = 0; i < n; ++i) {
-        for (int b = 0; b < kBytes; ++b) total += std::abs(f[i][b] - median[b]);
-      }
-      return static_cast<float>(total) / static_cast<float>(n);
+// The variance term from the per-byte sums of m >= 2 rays: sum_b (m s2_b - s1_b^2) / (m (m - 1)),
+// exact in int up to 32 views (m s2_b - s1_b^2 <= 32^2 * 255^2 / 4 per byte).
+// The sums are those of two disjoint sets of rays (a and b), added here.
+inline float varianceOfSums(const int* s1a, const int* s2a, const int* s1b, const int* s2b, int m) {
+  int total = 0;
+  for (int b = 0; b < kBytes; ++b) {
+    const int s1 = s1a[b] + s1b[b];
+    total += m * (s2a[b] + s2b[b]) - s1 * s1;
+  }
+  return static_cast<float>(total) / static_cast<float>(m * (m - 1));
+}
+
+// The data term of the m >= 2 rays f[idx[0..m)] (in view order); see dense_matcher.h.
+template <MatchCost kCost, typename T>
+float subsetTerm(const T (*f)[kBytes], const int* idx, int m) {
+  if constexpr (std::is_same_v<T, uchar>) {  // nearest median: integer sums, one division
+    static_assert(kCost == MatchCost::kMedian, "nearest variance sums the rays directly");
+    uchar sorted[kMaxDenseViews][kBytes];
+    for (int i = 0; i < m; ++i) std::copy_n(f[idx[i]], kBytes, sorted[i]);
+    sortLanes(sorted, m);
+    const uchar* median = sorted[(m - 1) / 2];
+    int total = 0;  // the summed absolute deviations
+    for (int i = 0; i < m; ++i) {
+      for (int b = 0; b < kBytes; ++b) total += std::abs(f[idx[i]][b] - median[b]);
     }
+    return static_cast<float>(total) / static_cast<float>(m - 1);
   } else {
-    float f[kMaxDenseViews][kBytes];
-    for (int k = 0; k < K; ++k) {
-      if (staticRay(views[k], base + 3 * k, d, r)) bilinear(views[k], r.x, r.y, f[n++]);
-    }
-    if (n < 2) return 0;
-    const float fn = static_cast<float>(n);
     // Per byte, the rays in view order; then the bytes summed in order 0..15, as the kernel.
     float acc[kBytes] = {};
+    const float fm = static_cast<float>(m), denominator = static_cast<float>(m - 1);
     if constexpr (kCost == MatchCost::kVariance) {
       float mean[kBytes] = {};
-      for (int i = 0; i < n; ++i) {
-        for (int b = 0; b < kBytes; ++b) mean[b] += f[i][b];
+      for (int i = 0; i < m; ++i) {
+        for (int b = 0; b < kBytes; ++b) mean[b] += f[idx[i]][b];
       }
-      for (int b = 0; b < kBytes; ++b) mean[b] /= fn;
-      for (int i = 0; i < n; ++i) {
+      for (int b = 0; b < kBytes; ++b) mean[b] /= fm;
+      for (int i = 0; i < m; ++i) {
         for (int b = 0; b < kBytes; ++b) {
-          const float t = f[i][b] - mean[b];
+          const float t = f[idx[i]][b] - mean[b];
           acc[b] += t * t;
         }
       }
     } else {
       float sorted[kMaxDenseViews][kBytes];
-      std::copy_n(&f[0][0], n * kBytes, &sorted[0][0]);
-      sortLanes(sorted, n);
-      const float* median = sorted[(n - 1) / 2];
-      for (int i = 0; i < n; ++i) {
-        for (int b = 0; b < kBytes; ++b) acc[b] += std::fabs(f[i][b] - median[b]);
+      for (int i = 0; i < m; ++i) std::copy_n(f[idx[i]], kBytes, sorted[i]);
+      sortLanes(sorted, m);
+      const float* median = sorted[(m - 1) / 2];
+      for (int i = 0; i < m; ++i) {
+        for (int b = 0; b < kBytes; ++b) acc[b] += std::fabs(f[idx[i]][b] - median[b]);
       }
     }
     float total = 0;
     for (int b = 0; b < kBytes; ++b) total += acc[b];
-    return total / fn;
+    return total / denominator;
+  }
+}
+
+// The data term at disparity d and the number n of static rays (all of them, also with the
+// halves); meaningless when n < 2. Byte loops run over the 16 lanes so that they vectorize as
+// the kernel's uchar16 / float16.
+template <MatchCost kCost, Sampling kSampling, OcclusionHandling kOcclusion>
+float dataTerm(const View* views, int K, const float* base, float d, int& n) {
+  constexpr bool kHalves = kOcclusion == OcclusionHandling::kHalves;
+  n = 0;
+  Ray r;
+  if constexpr (kSampling == Sampling::kNearest && kCost == MatchCost::kVariance) {
+    // Per-byte sums of the rays and of their squares: of all rays, or with the halves of the
+    // views only in the left one (set 0), only in the right one (1) and in both (2).
+    constexpr int kSets = kHalves ? 3 : 1;
+    int s1[kSets][kBytes] = {}, s2[kSets][kBytes] = {}, m[kSets] = {};
+    for (int k = 0; k < K; ++k) {
+      if (!staticRay(views[k], base + 3 * k, d, r)) continue;
+      const uchar* f = descriptorAt(views[k], r.nx, r.ny);
+      auto add = [&](int set) {
+        for (int b = 0; b < kBytes; ++b) {
+          s1[set][b] += f[b];
+          s2[set][b] += f[b] * f[b];
+        }
+        ++m[set];
+      };
+      if constexpr (kHalves) {
+        const unsigned h = views[k].halves;  // kLeftHalf, kRightHalf or both: sets 0, 1, 2
+        h == kLeftHalf ? add(0) : h == kRightHalf ? add(1) : add(2);
+      } else {
+        add(0);
+      }
+      ++n;
+    }
+    if (n < 2) return 0;
+    if constexpr (!kHalves) {
+      constexpr int kZero[kBytes] = {};
+      return varianceOfSums(s1[0], s2[0], kZero, kZero, n);
+    } else {
+      // The halves: their own rays and the shared ones. With fewer than 2 rays in each, one ray
+      // is on each side and none at the reference: the halves are disjoint, their union all rays.
+      const int ml = m[0] + m[2], mr = m[1] + m[2];
+      if (ml < 2 && mr < 2) return varianceOfSums(s1[0], s2[0], s1[1], s2[1], n);
+      float e = std::numeric_limits<float>::infinity();
+      if (ml >= 2) e = varianceOfSums(s1[0], s2[0], s1[2], s2[2], ml);
+      if (mr >= 2) e = std::min(e, varianceOfSums(s1[1], s2[1], s1[2], s2[2], mr));
+      return e;
+    }
+  } else {
+    using Sample = std::conditional_t<kSampling == Sampling::kNearest, uchar, float>;
+    Sample f[kMaxDenseViews][kBytes];
+    int all[kMaxDenseViews], left[kMaxDenseViews], right[kMaxDenseViews];
+    int nl = 0, nr = 0;
+    for (int k = 0; k < K; ++k) {
+      if (!staticRay(views[k], base + 3 * k, d, r)) continue;
+      if constexpr (kSampling == Sampling::kNearest) {
+        std::copy_n(descriptorAt(views[k], r.nx, r.ny), kBytes, f[n]);
+      } else {
+        bilinear(views[k], r.x, r.y, f[n]);
+      }
+      if constexpr (kHalves) {
+        if (views[k].halves & kLeftHalf) left[nl++] = n;
+        if (views[k].halves & kRightHalf) right[nr++] = n;
+      }
+      all[n] = n;
+      ++n;
+    }
+    if (n < 2) return 0;
+    if constexpr (kHalves) {
+      if (nl >= 2 || nr >= 2) {
+        float e = std::numeric_limits<float>::infinity();
+        if (nl >= 2) e = subsetTerm<kCost>(f, left, nl);
+        if (nr >= 2) e = std::min(e, subsetTerm<kCost>(f, right, nr));
+        return e;
+      }
+    }
+    return subsetTerm<kCost>(f, all, n);
   }
 }
 
@@ -276,6 +348,7 @@ class CpuMatcher {
       w.max_y = static_cast<float>(w.height - 1);
       warps_[k] = geometry.warp(k, ref_);
       w.c = warps_[k].c;
+      w.halves = halvesOf(geometry, k);
     }
   }
 
@@ -283,16 +356,8 @@ class CpuMatcher {
     const View& ref = views_[ref_];
     out.disparity.create(ref.height, ref.width, CV_32FC1);
     out.rays.create(ref.height, ref.width, CV_8UC1);
-    switch (o_.cost) {
-      case MatchCost::kVariance:
-        o_.sampling == Sampling::kNearest ? rows<MatchCost::kVariance, Sampling::kNearest>(out)
-                                          : rows<MatchCost::kVariance, Sampling::kBilinear>(out);
-        break;
-      case MatchCost::kMedian:
-        o_.sampling == Sampling::kNearest ? rows<MatchCost::kMedian, Sampling::kNearest>(out)
-                                          : rows<MatchCost::kMedian, Sampling::kBilinear>(out);
-        break;
-    }
+    o_.occlusion == OcclusionHandling::kAll ? withCost<OcclusionHandling::kAll>(out)
+                                            : withCost<OcclusionHandling::kHalves>(out);
   }
 
  private:
@@ -308,15 +373,27 @@ class CpuMatcher {
           stamp(static_cast<size_t>(labels), -1) {}
   };
 
-  template <MatchCost kCost, Sampling kSampling>
+  template <OcclusionHandling kOcclusion>
+  void withCost(DenseDisparity& out) const {
+    constexpr MatchCost kVar = MatchCost::kVariance, kMed = MatchCost::kMedian;
+    constexpr Sampling kNear = Sampling::kNearest, kBil = Sampling::kBilinear;
+    if (o_.cost == kVar) {
+      o_.sampling == kNear ? rows<kVar, kNear, kOcclusion>(out) : rows<kVar, kBil, kOcclusion>(out);
+    } else {
+      o_.sampling == kNear ? rows<kMed, kNear, kOcclusion>(out) : rows<kMed, kBil, kOcclusion>(out);
+    }
+  }
+
+  template <MatchCost kCost, Sampling kSampling, OcclusionHandling kOcclusion>
   void rows(DenseDisparity& out) const {
     cv::parallel_for_(cv::Range(0, views_[ref_].height), [&](const cv::Range& range) {
       Scratch scratch(labels_);
-      for (int v = range.start; v < range.end; ++v) row<kCost, kSampling>(v, scratch, out);
+      for (int v = range.start; v < range.end; ++v)
+        row<kCost, kSampling, kOcclusion>(v, scratch, out);
     });
   }
 
-  template <MatchCost kCost, Sampling kSampling>
+  template <MatchCost kCost, Sampling kSampling, OcclusionHandling kOcclusion>
   void row(int v, Scratch& s, DenseDisparity& out) const {
     const View& ref = views_[ref_];
     const int width = ref.width;
@@ -358,7 +435,7 @@ class CpuMatcher {
         if (s.stamp[i] != id) {
           const float d = o_.disp_min + static_cast<float>(l) * o_.disp_step;
           int count = 0;
-          float value = dataTerm<kCost, kSampling>(views_, K_, base, d, count);
+          float value = dataTerm<kCost, kSampling, kOcclusion>(views_, K_, base, d, count);
           if (count >= 2 && has_mu)
             value += table_[static_cast<size_t>(priorIndex(d - mu, tableSize()))];
           s.stamp[i] = id;
@@ -471,12 +548,26 @@ cl::Buffer& DenseMatchKernel::reserve(DeviceBuffer& b, size_t bytes) {
   return b.buffer;
 }
 
-cl::Kernel& DenseMatchKernel::kernelFor(int views, MatchCost cost, Sampling sampling) {
-  const auto key = std::make_tuple(views, static_cast<int>(cost), static_cast<int>(sampling));
+cl::Kernel& DenseMatchKernel::kernelFor(const ArrayGeometry& geometry, const DepthOptions& o) {
+  const int K = geometry.viewCount();
+  // The halves as build constants (so the unrolled loops keep to their slots); 0 with kAll.
+  unsigned left = 0, right = 0;
+  if (o.occlusion == OcclusionHandling::kHalves) {
+    for (int k = 0; k < K; ++k) {
+      const unsigned halves = halvesOf(geometry, k);
+      left |= halves & kLeftHalf ? 1u << k : 0u;
+      right |= halves & kRightHalf ? 1u << k : 0u;
+    }
+  }
+  const KernelKey key{K, static_cast<int>(o.cost), static_cast<int>(o.sampling), left, right};
   if (auto it = kernels_.find(key); it != kernels_.end()) return it->second;
-  std::string build = "-DVIEWS=" + std::to_string(views) +
-                      " -DCOST_MEDIAN=" + std::to_string(cost == MatchCost::kMedian ? 1 : 0) +
-                      " -DBILINEAR=" + std::to_string(sampling == Sampling::kBilinear ? 1 : 0);
+  std::string build =
+      "-DVIEWS=" + std::to_string(K) +
+      " -DCOST_MEDIAN=" + std::to_string(o.cost == MatchCost::kMedian ? 1 : 0) +
+      " -DBILINEAR=" + std::to_string(o.sampling == Sampling::kBilinear ? 1 : 0) +
+      " -DHALVES=" + std::to_string(o.occlusion == OcclusionHandling::kHalves ? 1 : 0) +
+      " -DLEFT_VIEWS=" + std::to_string(left) + "u" + " -DRIGHT_VIEWS=" + std::to_string(right) +
+      "u";
   // Division as on the CPU (without it OpenCL allows 2.5 ulp); devices lacking it still work,
   // only not bit for bit.
   const cl_device_fp_config fp = context_.device().getInfo<CL_DEVICE_SINGLE_FP_CONFIG>();
@@ -491,7 +582,7 @@ DenseDisparity DenseMatchKernel::match(const ArrayGeometry& geometry,
                                        const DisparityPrior& prior, const DepthOptions& options) {
   checkInputs(geometry, descriptors, static_masks, prior, options);
   const int K = geometry.viewCount(), ref = geometry.referenceView();
-  cl::Kernel& kernel = kernelFor(K, options.cost, options.sampling);
+  cl::Kernel& kernel = kernelFor(geometry, options);
   cl::CommandQueue& queue = context_.queue();
   const FinishOnExit finish{queue};
 

@@ -10,10 +10,23 @@
 //  - rays: for every view k (the reference too), x_k = warp(k, ref).apply(u, v, d); the ray
 //    counts when z > 0, the nearest pixel of x_k (floor(x + 0.5)) lies in view k and is static
 //    there (static_masks[k] == 255).
-//  - data term, with n >= 2 static rays (else the candidate is skipped), over the 16 bytes:
-//    kVariance: sum_b sum_k (f_kb - mean_b)^2 / n; kMedian: sum_b sum_k |f_kb - med_b| / n with
-//    med_b the lower median. kNearest reads the nearest pixel (integer sums, one division:
+//  - data term, with n >= 2 static rays (else the candidate is skipped), over a set of m >= 2 of
+//    them and the 16 bytes: kVariance: sum_b sum_k (f_kb - mean_b)^2 / (m - 1); kMedian:
+//    sum_b sum_k |f_kb - med_b| / (m - 1) with med_b the lower median. Both divide by m - 1 (in
+//    both occlusion modes): by m, fewer rays give a smaller expected term, which favours the
+//    candidates and halves with fewer rays (per byte, Gaussian noise sigma: the variance
+//    0.67 sigma^2 at m = 3, 0.8 at m = 5; the deviation 0.56 and 0.66 sigma; by m - 1: sigma^2,
+//    and 0.85 and 0.83 sigma). kNearest reads the nearest pixel (integer sums, one division:
 //    exact); kBilinear interpolates the bytes (reads clamped to the image) in float.
+//  - the set (options.occlusion): kAll: all n static rays. kHalves (occlusion boundaries of
+//    static objects, where some views see the occluder and others the background; Kang,
+//    Szeliski & Chai, CVPR 2001): the left half is the reference and the views with
+//    offset(k) - offset(ref) < -1e-3 (ArrayGeometry::offset, units of the unit baseline), the
+//    right half the reference and those with > 1e-3; a view within 1e-3 of the reference (across
+//    the array) is in both. The data term (per candidate) is the smaller of the terms of the
+//    halves that have >= 2 static rays; when neither has (then exactly one static ray on each side
+//    and none at the reference), the term of all n. So a candidate has a data term exactly when n
+//    >= 2, in both modes, and `rays` counts all n static rays in both.
 //  - energy = data + P(d - mu), P from priorEnergyTable() (0 when mu is not finite); the lowest
 //    wins, ties to the smaller label. Sub-pixel: the parabola through E(l-1), E(l), E(l+1)
 //    (neighbours evaluated when they were no candidates; none when one has no data or the
@@ -71,8 +84,9 @@ DenseDisparity matchDenseCpu(const ArrayGeometry& geometry,
 
 /// The OpenCL version; equal to matchDenseCpu on the same input: bit for bit with nearest
 /// sampling (integer costs); with bilinear too on PoCL, and the test allows a device that rounds
-/// otherwise 0.1 % of pixels beyond 1e-3 px. Builds one program per (K, cost, sampling) on first
-/// use; device buffers are kept and reused while the sizes fit. Not thread-safe.
+/// otherwise 0.1 % of pixels beyond 1e-3 px. Builds one program per (K, cost, sampling, halves)
+/// on first use (the halves depend on the geometry's reference); device buffers are kept and
+/// reused while the sizes fit. Not thread-safe.
 class DenseMatchKernel {
  public:
   explicit DenseMatchKernel(ComputeContext& context);
@@ -88,10 +102,12 @@ class DenseMatchKernel {
     size_t bytes = 0;
   };
   cl::Buffer& reserve(DeviceBuffer& b, size_t bytes);
-  cl::Kernel& kernelFor(int views, MatchCost cost, Sampling sampling);
+  /// (K, cost, sampling, left half, right half): the views of each half as bits, 0 with kAll.
+  using KernelKey = std::tuple<int, int, int, unsigned, unsigned>;
+  cl::Kernel& kernelFor(const ArrayGeometry& geometry, const DepthOptions& options);
 
   ComputeContext& context_;
-  std::map<std::tuple<int, int, int>, cl::Kernel> kernels_;  ///< (K, cost, sampling).
+  std::map<KernelKey, cl::Kernel> kernels_;
   DeviceBuffer descriptors_, masks_, views_, warps_, mean_, grid_, table_, disparity_, rays_;
   std::vector<float> table_host_;  ///< The prior table now on the device (compared per call).
 };

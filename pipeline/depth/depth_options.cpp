@@ -28,6 +28,16 @@ const char* toString(Sampling sampling) {
   return "?";
 }
 
+const char* toString(OcclusionHandling occlusion) {
+  switch (occlusion) {
+    case OcclusionHandling::kAll:
+      return "all";
+    case OcclusionHandling::kHalves:
+      return "halves";
+  }
+  return "?";
+}
+
 int DepthOptions::labelCount() const {
   return static_cast<int>(std::floor((disp_max - disp_min) / disp_step + 1e-4f)) + 1;
 }
@@ -77,6 +87,9 @@ DepthOptions readDepthOptions(ConfigReader& cfg) {
   cfg.readChoice("sampling", sampling, {"nearest", "bilinear"});
   o.sampling = sampling == "bilinear" ? Sampling::kBilinear : Sampling::kNearest;
   cfg.read("subpixel", o.subpixel);
+  std::string occlusion = toString(o.occlusion);
+  cfg.readChoice("occlusion", occlusion, {"all", "halves"});
+  o.occlusion = occlusion == "all" ? OcclusionHandling::kAll : OcclusionHandling::kHalves;
   cfg.read("speckle_size", o.speckle_size, 0, 100000000);
   cfg.read("speckle_sim_threshold", o.speckle_sim_threshold, 0.0f, 10000.0f);
   cfg.read("ipol_gap_width", o.ipol_gap_width, 0, 100000);

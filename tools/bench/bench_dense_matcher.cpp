@@ -1,7 +1,8 @@
 // Prints how long the dense MAP matching takes per call (median of N) on the CPU reference and
-// the OpenCL kernel, for nearest / bilinear sampling and the variance / median costs, on 5
-// synthetic 720x540 views of a slanted textured plane (the light-field authors' rig: fx 890,
-// 0.165 m baseline), with a prior near the truth and a few grid candidates per cell.
+// the OpenCL kernel, for nearest / bilinear sampling, the variance / median costs and all rays /
+// the halves (occlusion), on 5 synthetic 720x540 views of a slanted textured plane (the
+// light-field authors' rig: fx 890, 0.165 m baseline), with a prior near the truth and a few grid
+// candidates per cell.
 //   bench_dense_matcher [N=5] [threads=0: OpenCV's default] [device=auto]
 #include <algorithm>
 #include <chrono>
@@ -198,27 +199,31 @@ int main(int argc, char** argv) {
       cv::getNumThreads(), std::thread::hardware_concurrency(), runs);
   if (context) std::printf("OpenCL device: %s\n", context->deviceName().c_str());
   std::printf("ms per call, wall (process CPU time, all threads)\n");
-  std::printf("%-9s %-8s %20s %20s %12s  %s\n", "sampling", "cost", "cpu reference", "opencl",
-              "cl 1st call", "cl == cpu");
+  std::printf("%-9s %-8s %-7s %20s %20s %12s  %s\n", "sampling", "cost", "rays", "cpu reference",
+              "opencl", "cl 1st call", "cl == cpu");
   for (const Sampling sampling : {Sampling::kNearest, Sampling::kBilinear}) {
     for (const MatchCost cost : {MatchCost::kVariance, MatchCost::kMedian}) {
-      o.sampling = sampling;
-      o.cost = cost;
-      DenseDisparity cpu;
-      const Timing cpu_t =
-          median(runs, [&] { cpu = matchDenseCpu(g, descriptors, masks, prior, o); });
-      Timing cl_t, first_t;
-      std::string equal = "-";
-      if (kernel) {
-        DenseDisparity cl;
-        first_t = median(1, [&] { cl = kernel->match(g, descriptors, masks, prior, o); });
-        cl_t = median(runs, [&] { cl = kernel->match(g, descriptors, masks, prior, o); });
-        const int differing = cv::countNonZero(cl.disparity != cpu.disparity);
-        equal = differing == 0 ? "bit for bit" : std::to_string(differing) + " px differ";
+      for (const OcclusionHandling occlusion :
+           {OcclusionHandling::kAll, OcclusionHandling::kHalves}) {
+        o.sampling = sampling;
+        o.cost = cost;
+        o.occlusion = occlusion;
+        DenseDisparity cpu;
+        const Timing cpu_t =
+            median(runs, [&] { cpu = matchDenseCpu(g, descriptors, masks, prior, o); });
+        Timing cl_t, first_t;
+        std::string equal = "-";
+        if (kernel) {
+          DenseDisparity cl;
+          first_t = median(1, [&] { cl = kernel->match(g, descriptors, masks, prior, o); });
+          cl_t = median(runs, [&] { cl = kernel->match(g, descriptors, masks, prior, o); });
+          const int differing = cv::countNonZero(cl.disparity != cpu.disparity);
+          equal = differing == 0 ? "bit for bit" : std::to_string(differing) + " px differ";
+        }
+        std::printf("%-9s %-8s %-7s %9.1f (%8.1f) %9.1f (%8.1f) %12.1f  %s\n", toString(sampling),
+                    toString(cost), toString(occlusion), cpu_t.wall, cpu_t.cpu, cl_t.wall, cl_t.cpu,
+                    first_t.wall, equal.c_str());
       }
-      std::printf("%-9s %-8s %9.1f (%8.1f) %9.1f (%8.1f) %12.1f  %s\n", toString(sampling),
-                  toString(cost), cpu_t.wall, cpu_t.cpu, cl_t.wall, cl_t.cpu, first_t.wall,
-                  equal.c_str());
     }
   }
   return 0;
