@@ -144,6 +144,8 @@ depth:                      # static-background depth (docs/method.md; ELAS name
   sradius: 3                # prior: candidates within max(ceil(sigma*sradius), 2) px
   match_texture: 1          # dense: min. texture of a static reference pixel
   cost: median              # dense: median (robust, measured better) or variance (the paper)
+  occlusion: halves         # dense: halves (better of left and right views, robust at static
+                            #   occlusions) or all rays
   sampling: nearest         # dense: nearest or bilinear descriptor reads
   subpixel: true            # dense: parabola refinement
   speckle_size: 200         # post: segments smaller than this (px) are removed
