@@ -1,4 +1,5 @@
 // ELAS-style descriptors: the CPU reference by hand, and the OpenCL kernel bit-identical to it.
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
@@ -74,6 +75,52 @@ TEST(Descriptors, VerticalRampFillsOnlyDv) {
   const uchar* inner = descriptorAt(d, 4, 8);
   for (int i = 0; i < 12; ++i) EXPECT_EQ(inner[i], 128) << "du byte " << i;
   for (int i = 12; i < 16; ++i) EXPECT_EQ(inner[i], 152) << "dv byte " << i;
+}
+
+// descriptors.h's definition read literally: every read clamped to the image.
+DescriptorImage descriptorsByDefinition(const cv::Mat& gray) {
+  const int w = gray.cols, h = gray.rows;
+  auto at = [&](int x, int y) {
+    return static_cast<int>(gray.at<uchar>(std::clamp(y, 0, h - 1), std::clamp(x, 0, w - 1)));
+  };
+  auto gradient = [&](int x, int y, bool horizontal) {
+    x = std::clamp(x, 0, w - 1), y = std::clamp(y, 0, h - 1);
+    const int d = horizontal ? (at(x + 1, y - 1) + 2 * at(x + 1, y) + at(x + 1, y + 1)) -
+                                   (at(x - 1, y - 1) + 2 * at(x - 1, y) + at(x - 1, y + 1))
+                             : (at(x - 1, y + 1) + 2 * at(x, y + 1) + at(x + 1, y + 1)) -
+                                   (at(x - 1, y - 1) + 2 * at(x, y - 1) + at(x + 1, y - 1));
+    return static_cast<uchar>(std::clamp(d + 128, 0, 255));
+  };
+  DescriptorImage out(gray.size(), CV_8UC(kDescriptorBytes));
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      uchar* d = out.ptr<uchar>(y) + x * kDescriptorBytes;
+      for (size_t i = 0; i < kDuPattern.size(); ++i)
+        d[i] = gradient(x + kDuPattern[i].dx, y + kDuPattern[i].dy, true);
+      for (size_t i = 0; i < kDvPattern.size(); ++i)
+        d[kDuPattern.size() + i] = gradient(x + kDvPattern[i].dx, y + kDvPattern[i].dy, false);
+    }
+  }
+  return out;
+}
+
+TEST(Descriptors, MatchTheDefinitionOnRandomImages) {
+  // Sizes around the 16-pixel blocks of the vectorised CPU code, and stripes of rows.
+  cv::RNG rng(20261213);
+  for (const cv::Size size : {cv::Size(1, 1), cv::Size(2, 3), cv::Size(15, 4), cv::Size(16, 16),
+                              cv::Size(17, 5), cv::Size(31, 2), cv::Size(32, 33), cv::Size(33, 1),
+                              cv::Size(47, 70), cv::Size(3, 40), cv::Size(720, 9)}) {
+    cv::Mat image(size, CV_8UC1);
+    rng.fill(image, cv::RNG::UNIFORM, 0, 256);
+    EXPECT_EQ(differingBytes(computeDescriptorsCpu(image), descriptorsByDefinition(image)), 0)
+        << size.width << "x" << size.height;
+  }
+  // A view into a larger image (rows not continuous), with saturating steps.
+  cv::Mat big(40, 60, CV_8UC1);
+  rng.fill(big, cv::RNG::UNIFORM, 0, 2);
+  big *= 255;
+  const cv::Mat roi = big(cv::Rect(3, 5, 37, 21));
+  EXPECT_EQ(differingBytes(computeDescriptorsCpu(roi), descriptorsByDefinition(roi.clone())), 0);
 }
 
 TEST(Descriptors, RejectsNonGrayInput) {

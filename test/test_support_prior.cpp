@@ -269,6 +269,67 @@ TEST(SupportPoints, OtherViewsSeeBehindTheOccluder) {
   EXPECT_LT(median(errors), 0.3);
 }
 
+// An image with the content of `m` in a view into a larger one: rows not continuous.
+cv::Mat inLargerImage(const cv::Mat& m) {
+  cv::Mat big = cv::Mat::zeros(m.rows + 3, m.cols + 5, m.type());
+  cv::Mat view = big(cv::Rect(2, 1, m.cols, m.rows));
+  m.copyTo(view);
+  return view;
+}
+
+void expectSamePoints(const SupportPointSet& a, const SupportPointSet& b, const char* what) {
+  EXPECT_EQ(a.candidates, b.candidates) << what;
+  EXPECT_EQ(a.removed_inconsistent, b.removed_inconsistent) << what;
+  EXPECT_EQ(a.removed_duplicate, b.removed_duplicate) << what;
+  ASSERT_EQ(a.points.size(), b.points.size()) << what;
+  for (size_t i = 0; i < a.points.size(); ++i) {
+    EXPECT_EQ(a.points[i].u, b.points[i].u) << what << " point " << i;
+    EXPECT_EQ(a.points[i].v, b.points[i].v) << what << " point " << i;
+    EXPECT_EQ(a.points[i].d, b.points[i].d) << what << " point " << i;
+    EXPECT_EQ(a.points[i].source, b.points[i].source) << what << " point " << i;
+  }
+}
+
+TEST(SupportPoints, SameResultForAnyInputLayout) {
+  // Continuous inputs take the vectorised scans where the CPU has them; views into larger
+  // images (and masks with 1 for static) take the portable ones: the same points, bit for bit.
+  const Scene s = occluderScene();
+  std::vector<DescriptorImage> descriptors;
+  std::vector<cv::Mat> masks;
+  for (size_t k = 0; k < s.descriptors.size(); ++k) {
+    descriptors.push_back(inLargerImage(s.descriptors[k]));
+    masks.push_back(inLargerImage(s.light_field.static_masks[k] / 255));
+    ASSERT_FALSE(descriptors.back().isContinuous());
+  }
+  DepthOptions nearest;
+  DepthOptions bilinear;
+  bilinear.sampling = Sampling::kBilinear;
+  for (const DepthOptions& o : {nearest, bilinear}) {
+    const SupportPointSet direct = support(s, o);
+    EXPECT_GT(direct.from_other_views, 0);
+    expectSamePoints(direct, findSupportPoints(s.geometry, descriptors, masks, o),
+                     toString(o.sampling));
+  }
+}
+
+TEST(SupportPoints, BilinearReadsAtSubPixelSteps) {
+  const double d_true = 17.4;
+  const Scene s = makeScene({synthetic::frontoParallel(30 / d_true, synthetic::noiseTexture(1))});
+  DepthOptions options;
+  options.sampling = Sampling::kBilinear;
+  options.disp_step = 0.25f;
+  const SupportPointSet set = support(s, options);
+  std::vector<double> errors;
+  for (const SupportPoint& p : set.points)
+    if (p.source == SupportSource::kReference) errors.push_back(std::abs(p.d - d_true));
+  ASSERT_GT(static_cast<int>(errors.size()), set.candidates * 8 / 10);
+  const double worst = *std::max_element(errors.begin(), errors.end());
+  std::printf("bilinear, step 0.25: %zu of %d candidates kept, median error %.3f, worst %.3f px\n",
+              errors.size(), set.candidates, median(errors), worst);
+  EXPECT_LT(median(errors), 0.1);
+  EXPECT_LT(worst, 0.25);
+}
+
 TEST(SupportPoints, NoOtherViewPointsWhenSwitchedOff) {
   const Scene s = occluderScene();
   DepthOptions options;

@@ -4,15 +4,27 @@
 #include <array>
 #include <atomic>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <limits>
+#include <new>
 #include <optional>
 #include <stdexcept>
 #include <string>
 #include <tuple>
+#include <utility>
 #include <vector>
 
 #include <opencv2/core/utility.hpp>
+#include <opencv2/imgproc.hpp>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#include <xmmintrin.h>
+#define LFSLAM_SUPPORT_SSE2 1
+#else
+#define LFSLAM_SUPPORT_SSE2 0
+#endif
 
 namespace lfslam {
 namespace {
@@ -31,24 +43,31 @@ struct ViewInput {
   const uchar* descriptors = nullptr;
   size_t row_bytes = 0;
   cv::Mat mask;
+  const uchar* mask_data = nullptr;
+  size_t mask_step = 0;
   int width = 0, height = 0;
   bool usable = false;
+  bool simd = false;  // The SSE2 scans apply: continuous aligned descriptors, sizes below 2^15.
 
   const uchar* descriptorAt(int x, int y) const {
     return descriptors + static_cast<size_t>(y) * row_bytes +
            static_cast<size_t>(x) * kDescriptorBytes;
   }
+  // Mask value at a pixel known to be inside.
+  bool staticInside(int x, int y) const {
+    return mask_data[static_cast<size_t>(y) * mask_step + static_cast<size_t>(x)] != 0;
+  }
   bool isStatic(int x, int y) const {
-    return x >= 0 && y >= 0 && x < width && y < height && mask.ptr<uchar>(y)[x] != 0;
+    return x >= 0 && y >= 0 && x < width && y < height && staticInside(x, y);
   }
   // The pixel and its four sample pixels are inside the image and static.
   bool staticPatch(int x, int y) const {
     if (x < kSampleReach || y < kSampleReach || x >= width - kSampleReach ||
         y >= height - kSampleReach)
       return false;
-    if (!isStatic(x, y)) return false;
+    if (!staticInside(x, y)) return false;
     for (const Offset& o : kSampleOffsets)
-      if (!isStatic(x + o.x, y + o.y)) return false;
+      if (!staticInside(x + o.x, y + o.y)) return false;
     return true;
   }
 };
@@ -59,7 +78,10 @@ std::vector<ViewInput> viewInputs(const ArrayGeometry& geometry,
   std::vector<ViewInput> views(static_cast<size_t>(geometry.viewCount()));
   for (size_t k = 0; k < views.size(); ++k) {
     ViewInput& v = views[k];
-    v.mask = static_masks[k];
+    // 0 or 255 (any non-zero value is static) and continuous, for the SSE2 scans.
+    cv::compare(static_masks[k], 0, v.mask, cv::CMP_NE);
+    v.mask_data = v.mask.data;
+    v.mask_step = v.mask.step[0];
     v.width = v.mask.cols;
     v.height = v.mask.rows;
     if (!descriptors[k].empty()) {
@@ -67,6 +89,9 @@ std::vector<ViewInput> viewInputs(const ArrayGeometry& geometry,
       v.row_bytes = descriptors[k].step[0];
     }
     v.usable = v.descriptors != nullptr && cv::countNonZero(v.mask) > 0;
+    v.simd = v.descriptors != nullptr && descriptors[k].isContinuous() &&
+             reinterpret_cast<uintptr_t>(v.descriptors) % 16 == 0 && v.width < (1 << 15) &&
+             v.height < (1 << 15);
   }
   return views;
 }
@@ -97,88 +122,250 @@ std::array<int, 2> sideNeighbours(const ArrayGeometry& geometry,
   return best;
 }
 
+// The four sample pixels of a candidate: A p of each (so a label costs only the d * c terms and
+// the divisions) and their descriptors in the source view.
+struct Samples {
+  alignas(16) float x[4];
+  alignas(16) float y[4];
+  alignas(16) float z[4];
+  std::array<const uchar*, 4> source;
+};
+
+// The bilinear read of descriptor bytes at (fx, fy) of `dst`, clamped to the image: the top-left
+// pixel and the weights towards the right and bottom neighbours.
+struct BilinearTap {
+  int x0, y0;
+  float ax, ay;
+};
+BilinearTap bilinearTap(const ViewInput& dst, float fx, float fy) {
+  const int x0 = std::clamp(static_cast<int>(std::floor(fx)), 0, dst.width - 2);
+  const int y0 = std::clamp(static_cast<int>(std::floor(fy)), 0, dst.height - 2);
+  return {x0, y0, std::clamp(fx - x0, 0.f, 1.f), std::clamp(fy - y0, 0.f, 1.f)};
+}
+
+#if LFSLAM_SUPPORT_SSE2
+// 16 descriptor bytes as four vectors of four floats (bytes 0-3, 4-7, 8-11, 12-15).
+inline void bytesToFloats(const uchar* p, __m128 out[4]) {
+  const __m128i zero = _mm_setzero_si128();
+  const __m128i bytes = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
+  const __m128i lo = _mm_unpacklo_epi8(bytes, zero), hi = _mm_unpackhi_epi8(bytes, zero);
+  out[0] = _mm_cvtepi32_ps(_mm_unpacklo_epi16(lo, zero));
+  out[1] = _mm_cvtepi32_ps(_mm_unpackhi_epi16(lo, zero));
+  out[2] = _mm_cvtepi32_ps(_mm_unpacklo_epi16(hi, zero));
+  out[3] = _mm_cvtepi32_ps(_mm_unpackhi_epi16(hi, zero));
+}
+#endif
+
+// Whether a pixel of another view can land on a dynamic pixel of the reference, the place where
+// its support point would be kept.
+class DynamicReach {
+ public:
+  DynamicReach(const ArrayGeometry& geometry, const ViewInput& reference,
+               const DepthOptions& options)
+      : geometry_(geometry), reference_(reference), options_(options) {
+    cv::integral(reference.mask == 0, dynamic_sum_, CV_32S);
+  }
+
+  // True when some label puts pixel (u, v) of `view` on a dynamic pixel inside the reference
+  // (rounded, as transferDisparity() and cvRound place it): only such candidates can give
+  // support behind the reference's people. mayLand() rejects most of the others first.
+  bool reaches(int view, int u, int v) const {
+    const int labels = options_.labelCount();
+    auto disparity = [&](int l) {
+      return options_.disp_min + static_cast<float>(l) * options_.disp_step;
+    };
+    if (!mayLand(view, u, v, disparity(0), disparity(labels - 1))) return false;
+    const Base b = base(view, u, v);
+    for (int l = 0; l < labels; ++l) {
+      const float d = disparity(l);
+      const float z = b.z + d * b.w->c[2];
+      if (!(z > 0)) continue;
+      const int x = cvRound((b.x + d * b.w->c[0]) / z), y = cvRound((b.y + d * b.w->c[1]) / z);
+      if (x >= 0 && y >= 0 && x < reference_.width && y < reference_.height &&
+          !reference_.staticInside(x, y))
+        return true;
+    }
+    return false;
+  }
+
+  // False only when no disparity in [d_lo, d_hi] can put pixel (u, v) of `view` on a dynamic
+  // reference pixel. With the point in front of the reference at both ends it is in front in
+  // between (the float depth ratio is monotonic in d), and each coordinate of the warp is
+  // monotonic in d, so every such disparity lands in the box of the two end points (2 px margin
+  // for rounding); no dynamic pixel in that box: false. Otherwise (or behind): true.
+  bool mayLand(int view, int u, int v, float d_lo, float d_hi) const {
+    const Base b = base(view, u, v);
+    const cv::Vec3f& c = b.w->c;
+    const float z0 = b.z + d_lo * c[2], z1 = b.z + d_hi * c[2];
+    if (!(z0 > 0 && z1 > 0)) return true;
+    const float x0 = (b.x + d_lo * c[0]) / z0, y0 = (b.y + d_lo * c[1]) / z0;
+    const float x1 = (b.x + d_hi * c[0]) / z1, y1 = (b.y + d_hi * c[1]) / z1;
+    if (!(std::isfinite(x0) && std::isfinite(y0) && std::isfinite(x1) && std::isfinite(y1)))
+      return true;
+    return dynamicInBox(std::min(x0, x1) - 2, std::min(y0, y1) - 2, std::max(x0, x1) + 2,
+                        std::max(y0, y1) + 2);
+  }
+
+ private:
+  // The d-independent part of ViewWarp::apply() into the reference, in its float operations.
+  struct Base {
+    const ViewWarp* w;
+    float x, y, z;
+  };
+  Base base(int view, int u, int v) const {
+    const ViewWarp& w = geometry_.warp(geometry_.referenceView(), view);
+    const float fu = static_cast<float>(u), fv = static_cast<float>(v);
+    return {&w, w.A(0, 0) * fu + w.A(0, 1) * fv + w.A(0, 2),
+            w.A(1, 0) * fu + w.A(1, 1) * fv + w.A(1, 2),
+            w.A(2, 0) * fu + w.A(2, 1) * fv + w.A(2, 2)};
+  }
+
+  // Any dynamic reference pixel in the box (inclusive, clipped to the image).
+  bool dynamicInBox(float x0, float y0, float x1, float y1) const {
+    const float right = static_cast<float>(reference_.width - 1);
+    const float bottom = static_cast<float>(reference_.height - 1);
+    if (x1 < 0 || y1 < 0 || x0 > right || y0 > bottom) return false;
+    const int c0 = static_cast<int>(std::floor(std::max(x0, 0.f)));
+    const int r0 = static_cast<int>(std::floor(std::max(y0, 0.f)));
+    const int c1 = static_cast<int>(std::ceil(std::min(x1, right)));
+    const int r1 = static_cast<int>(std::ceil(std::min(y1, bottom)));
+    const int sum = dynamic_sum_.at<int>(r1 + 1, c1 + 1) - dynamic_sum_.at<int>(r0, c1 + 1) -
+                    dynamic_sum_.at<int>(r1 + 1, c0) + dynamic_sum_.at<int>(r0, c0);
+    return sum != 0;
+  }
+
+  const ArrayGeometry& geometry_;
+  const ViewInput& reference_;
+  const DepthOptions& options_;
+  cv::Mat dynamic_sum_;  // Integral image of the reference's dynamic pixels (255 each).
+};
+
+// Allocator of 16-byte aligned storage (for aligned SSE2 loads and stores).
+template <typename T>
+struct AlignedAllocator {
+  using value_type = T;
+  AlignedAllocator() = default;
+  template <typename U>
+  AlignedAllocator(const AlignedAllocator<U>&) {}
+  T* allocate(size_t n) {
+    return static_cast<T*>(::operator new(n * sizeof(T), std::align_val_t(16)));
+  }
+  void deallocate(T* p, size_t) { ::operator delete(p, std::align_val_t(16)); }
+  bool operator==(const AlignedAllocator&) const { return true; }
+};
+
+// d * c of every label for the warps between each view and its side neighbours (both ways), each
+// product four times (for SSE2 lanes). Both scans add these products instead of multiplying on
+// the way, so that a compiler contracting a * b + c into a fused multiply-add cannot make them
+// differ.
+class LabelTerms {
+ public:
+  LabelTerms(const ArrayGeometry& geometry, const DepthOptions& options,
+             const std::vector<std::pair<int, std::array<int, 2>>>& neighbours)
+      : views_(geometry.viewCount()), labels_(options.labelCount()) {
+    slot_.assign(static_cast<size_t>(views_ * views_), -1);
+    int slots = 0;
+    for (const auto& [view, sides] : neighbours)
+      for (const int side : sides)
+        if (side >= 0)
+          for (const int pair : {side * views_ + view, view * views_ + side})
+            if (slot_[static_cast<size_t>(pair)] < 0) slot_[static_cast<size_t>(pair)] = slots++;
+    terms_.resize(static_cast<size_t>(slots) * static_cast<size_t>(labels_) * 12);
+    for (int to = 0; to < views_; ++to) {
+      for (int from = 0; from < views_; ++from) {
+        if (slot_[static_cast<size_t>(to * views_ + from)] < 0) continue;
+        const cv::Vec3f& c = geometry.warp(to, from).c;
+        float* t = &terms_[offset(to, from)];
+        for (int l = 0; l < labels_; ++l) {
+          const float d = options.disp_min + static_cast<float>(l) * options.disp_step;
+          for (int j = 0; j < 3; ++j, t += 4) std::fill(t, t + 4, d * c[j]);
+        }
+      }
+    }
+  }
+  // 12 floats per label: d * c[0] four times, then c[1], c[2]. Only for the pairs given.
+  const float* of(int to, int from) const { return &terms_[offset(to, from)]; }
+
+ private:
+  size_t offset(int to, int from) const {
+    return static_cast<size_t>(slot_[static_cast<size_t>(to * views_ + from)]) *
+           static_cast<size_t>(labels_) * 12;
+  }
+
+  int views_, labels_;
+  std::vector<int> slot_;  // Per (to, from): where its terms are, -1 for none.
+  std::vector<float, AlignedAllocator<float>> terms_;
+};
+
 // ELAS support matching of pixel (u, v) of view `from` (its patch static) along its epipolar line
 // in view `to`: SAD of the four sample descriptors against the warped ones (nearest pixel), over
 // every label; labels where a warped sample leaves the image or is dynamic in `to` are skipped.
-// The best must beat the best outside +-1 label of it by the ratio support_threshold; the result
-// is refined by a parabola through the costs of its neighbouring labels.
+// The best must beat the best more than 1 px of disparity away from it by the ratio
+// support_threshold; the result is refined by a parabola through the costs of its neighbouring
+// labels.
+//
+// The label scans have an SSE2 version (the four samples in the four lanes) that does the float
+// operations of the portable one in the same order, so both give the same costs bit for bit: the
+// positions add the same LabelTerms products and are rounded with the same rounding mode
+// (cvRound and cvtps2dq both round to nearest even), the SAD is psadbw, and the bilinear sums of
+// each sample are accumulated byte by byte in the same order (one lane per sample after a 4x4
+// transpose).
 class EpipolarMatcher {
  public:
+  // The cost of a label where a sample is behind the camera, outside or dynamic: above any cost
+  // (at most 4 * 16 * 16 * 255).
+  static constexpr int kSkipped = std::numeric_limits<int>::max();
+
   EpipolarMatcher(const ArrayGeometry& geometry, const std::vector<ViewInput>& views,
-                  const DepthOptions& options)
+                  const DepthOptions& options, const LabelTerms* terms)
       : geometry_(geometry),
         views_(views),
         options_(options),
-        costs_(static_cast<size_t>(options.labelCount())) {}
+        terms_(terms),
+        costs_(static_cast<size_t>(options.labelCount())),
+#if LFSLAM_SUPPORT_SSE2
+        index_(4 * costs_.size()),
+        fx_(options.sampling == Sampling::kBilinear ? 4 * costs_.size() : 0),
+        fy_(fx_.size()),
+        inside_(costs_.size()),
+#endif
+        // Labels within 1 px of disparity of the best are not its competitors (with sub-pixel
+        // steps nearest reads make them nearly equal to it).
+        exclude_(std::max(1, static_cast<int>(std::ceil(1.0f / options.disp_step - 1e-4f)))) {
+  }
 
   std::optional<float> match(int from, int to, int u, int v) {
     const ViewWarp& w = geometry_.warp(to, from);
     const ViewInput& src = views_[static_cast<size_t>(from)];
     const ViewInput& dst = views_[static_cast<size_t>(to)];
-    // A p of each sample, so each label costs only the d * c terms and the division.
-    std::array<cv::Vec3f, 4> base;
-    std::array<const uchar*, 4> source;
+    Samples samples;
     for (size_t s = 0; s < kSampleOffsets.size(); ++s) {
       const float x = static_cast<float>(u + kSampleOffsets[s].x);
       const float y = static_cast<float>(v + kSampleOffsets[s].y);
-      base[s] = w.A * cv::Vec3f(x, y, 1.f);
-      source[s] = src.descriptorAt(u + kSampleOffsets[s].x, v + kSampleOffsets[s].y);
+      const cv::Vec3f base = w.A * cv::Vec3f(x, y, 1.f);
+      samples.x[s] = base[0];
+      samples.y[s] = base[1];
+      samples.z[s] = base[2];
+      samples.source[s] = src.descriptorAt(u + kSampleOffsets[s].x, v + kSampleOffsets[s].y);
     }
+    if (options_.sampling == Sampling::kBilinear)
+      scanBilinear(to, from, dst, samples);
+    else
+      scanNearest(to, from, dst, samples);
     const int labels = static_cast<int>(costs_.size());
-    int best = -1;
-    for (int l = 0; l < labels; ++l) {
-      const float d = options_.disp_min + static_cast<float>(l) * options_.disp_step;
-      int cost = 0;
-      for (size_t s = 0; s < base.size() && cost >= 0; ++s) {
-        const float z = base[s][2] + d * w.c[2];
-        if (!(z > 0)) {
-          cost = -1;
-          break;
-        }
-        const float fx = (base[s][0] + d * w.c[0]) / z, fy = (base[s][1] + d * w.c[1]) / z;
-        const int x = cvRound(fx);
-        const int y = cvRound(fy);
-        if (!dst.isStatic(x, y)) {
-          cost = -1;
-          break;
-        }
-        if (options_.sampling == Sampling::kBilinear) {
-          const int x0 = std::clamp(static_cast<int>(std::floor(fx)), 0, dst.width - 2);
-          const int y0 = std::clamp(static_cast<int>(std::floor(fy)), 0, dst.height - 2);
-          const float ax = std::clamp(fx - x0, 0.f, 1.f), ay = std::clamp(fy - y0, 0.f, 1.f);
-          const uchar* a = dst.descriptorAt(x0, y0);
-          const uchar* b = dst.descriptorAt(x0 + 1, y0);
-          const uchar* c = dst.descriptorAt(x0, y0 + 1);
-          const uchar* e = dst.descriptorAt(x0 + 1, y0 + 1);
-          float sum = 0;
-          for (int i = 0; i < kDescriptorBytes; ++i) {
-            const float val = (1 - ay) * ((1 - ax) * a[i] + ax * b[i]) + ay * ((1 - ax) * c[i] + ax * e[i]);
-            sum += std::abs(val - source[s][i]);
-          }
-          cost += static_cast<int>(std::lround(16 * sum));
-        } else {
-          cost += 16 * sad16(source[s], dst.descriptorAt(x, y));
-        }
-      }
-      costs_[static_cast<size_t>(l)] = cost;
-      if (cost >= 0 && (best < 0 || cost < costs_[static_cast<size_t>(best)])) best = l;
-    }
+    const int best = firstLeast(0, labels, labels, labels);
     if (best < 0) return std::nullopt;
-    int second = -1;
-    for (int l = 0; l < labels; ++l) {
-      const int exclude = std::max(1, static_cast<int>(std::ceil(1.0f / options_.disp_step - 1e-4f)));
-      if (std::abs(l - best) <= exclude || costs_[static_cast<size_t>(l)] < 0) continue;
-      if (second < 0 || costs_[static_cast<size_t>(l)] < costs_[static_cast<size_t>(second)])
-        second = l;
-    }
+    // The best more than exclude_ labels away from it.
+    const int second =
+        firstLeast(0, std::max(0, best - exclude_), std::min(labels, best + exclude_ + 1), labels);
     if (second < 0) return std::nullopt;  // Nothing to compare with: not distinctive.
     const float best_cost = static_cast<float>(costs_[static_cast<size_t>(best)]);
     if (!(best_cost <
           options_.support_threshold * static_cast<float>(costs_[static_cast<size_t>(second)])))
       return std::nullopt;
     float offset = 0;
-    if (best > 0 && best + 1 < labels && costs_[static_cast<size_t>(best - 1)] >= 0 &&
-        costs_[static_cast<size_t>(best + 1)] >= 0) {
+    if (best > 0 && best + 1 < labels && costs_[static_cast<size_t>(best - 1)] != kSkipped &&
+        costs_[static_cast<size_t>(best + 1)] != kSkipped) {
       const float lo = static_cast<float>(costs_[static_cast<size_t>(best - 1)]);
       const float hi = static_cast<float>(costs_[static_cast<size_t>(best + 1)]);
       const float curvature = lo - 2 * best_cost + hi;
@@ -187,49 +374,308 @@ class EpipolarMatcher {
     return options_.disp_min + (static_cast<float>(best) + offset) * options_.disp_step;
   }
 
-  // match() with the left-right check: the pixel found in `to` is matched back into `from` and
-  // its disparity, transferred to `from`, must agree within lr_threshold.
-  std::optional<float> matchChecked(int from, int to, int u, int v) {
-    const std::optional<float> forward = match(from, to, u, v);
-    if (!forward) return std::nullopt;
+  // The left-right check of match()'s `forward` result: the pixel found in `to` is matched back
+  // into `from` and its disparity, transferred to `from`, must agree within lr_threshold.
+  bool backChecked(int from, int to, int u, int v, float forward) {
     const cv::Point2f p(static_cast<float>(u), static_cast<float>(v));
     cv::Point2f found;
-    const float d_to = geometry_.transferDisparity(to, from, p, *forward, &found);
-    if (!std::isfinite(d_to) || !std::isfinite(found.x) || !std::isfinite(found.y))
-      return std::nullopt;
+    const float d_to = geometry_.transferDisparity(to, from, p, forward, &found);
+    if (!std::isfinite(d_to) || !std::isfinite(found.x) || !std::isfinite(found.y)) return false;
     const int uj = cvRound(found.x), vj = cvRound(found.y);
-    if (!views_[static_cast<size_t>(to)].staticPatch(uj, vj)) return std::nullopt;
+    if (!views_[static_cast<size_t>(to)].staticPatch(uj, vj)) return false;
     const std::optional<float> backward = match(to, from, uj, vj);
-    if (!backward) return std::nullopt;
+    if (!backward) return false;
     const float d_back = geometry_.transferDisparity(
         from, to, {static_cast<float>(uj), static_cast<float>(vj)}, *backward, nullptr);
-    if (!(std::abs(d_back - *forward) <= options_.lr_threshold)) return std::nullopt;
-    return forward;
+    return std::abs(d_back - forward) <= options_.lr_threshold;
   }
 
-  // The disparity of (u, v) of `from` from its side neighbours: one that passes, or the mean of
-  // two that pass and agree within lr_threshold (two that disagree: none).
-  std::optional<float> matchNeighbours(int from, const std::array<int, 2>& neighbours, int u,
-                                       int v) {
-    std::array<float, 2> found{};
-    int count = 0;
-    for (const int to : neighbours) {
-      if (to < 0) continue;
-      if (const std::optional<float> d = matchChecked(from, to, u, v)) found[count++] = *d;
+  // The disparity of (u, v) of `from` from its side neighbours: the forward match() of a side
+  // that passes backChecked(), or the mean of two that pass and agree within lr_threshold (two
+  // that disagree: none).
+  //
+  // With `reach` (another view than the reference, whose point is only kept where it lands on a
+  // dynamic reference pixel) the left-right checks are skipped where they cannot change whether
+  // the point is kept: the final value is within lr_threshold of every side that passes, so a
+  // side whose forward value cannot land within lr_threshold (DynamicReach::mayLand()) rejects
+  // the point if it passes, and only matters if some other side can give a landing value. Such
+  // points are dropped here instead of by the caller, which gets the same result otherwise.
+  std::optional<float> matchNeighbours(int from, const std::array<int, 2>& neighbours, int u, int v,
+                                       const DynamicReach* reach = nullptr) {
+    std::array<std::optional<float>, 2> forward;
+    for (size_t i = 0; i < 2; ++i)
+      if (neighbours[i] >= 0) forward[i] = match(from, neighbours[i], u, v);
+    std::array<bool, 2> passed = {false, false};
+    if (reach) {
+      std::array<bool, 2> lands = {false, false};
+      for (size_t i = 0; i < 2; ++i)
+        lands[i] = forward[i] && reach->mayLand(from, u, v, *forward[i] - options_.lr_threshold,
+                                                *forward[i] + options_.lr_threshold);
+      // The sides that can give a landing value first: none passes, nothing to keep.
+      bool any_landing = false;
+      for (size_t i = 0; i < 2; ++i) {
+        if (!lands[i]) continue;
+        passed[i] = backChecked(from, neighbours[i], u, v, *forward[i]);
+        any_landing = any_landing || passed[i];
+      }
+      if (!any_landing) return std::nullopt;
+      for (size_t i = 0; i < 2; ++i)
+        if (forward[i] && !lands[i] && backChecked(from, neighbours[i], u, v, *forward[i]))
+          return std::nullopt;  // Passes, and the final value would not land.
+    } else {
+      for (size_t i = 0; i < 2; ++i)
+        passed[i] = forward[i] && backChecked(from, neighbours[i], u, v, *forward[i]);
     }
-    if (count == 0) return std::nullopt;
-    if (count == 2) {
-      if (!(std::abs(found[0] - found[1]) <= options_.lr_threshold)) return std::nullopt;
-      return 0.5f * (found[0] + found[1]);
+    if (passed[0] && passed[1]) {
+      if (!(std::abs(*forward[0] - *forward[1]) <= options_.lr_threshold)) return std::nullopt;
+      return 0.5f * (*forward[0] + *forward[1]);
     }
-    return found[0];
+    if (passed[0]) return forward[0];
+    if (passed[1]) return forward[1];
+    return std::nullopt;
   }
 
  private:
+  // The first label of least cost in [begin0, end0) then [begin1, end1), skipped labels aside
+  // (-1: none).
+  int firstLeast(int begin0, int end0, int begin1, int end1) const {
+    const int least = std::min(leastCost(begin0, end0), leastCost(begin1, end1));
+    if (least == kSkipped) return -1;
+    const int* costs = costs_.data();
+    const int* found = std::find(costs + begin0, costs + end0, least);
+    if (found == costs + end0) found = std::find(costs + begin1, costs + end1, least);
+    return static_cast<int>(found - costs);
+  }
+  int leastCost(int begin, int end) const {
+    const int* costs = costs_.data();
+    int least = kSkipped;
+    int l = begin;
+#if LFSLAM_SUPPORT_SSE2
+    if (end - l >= 4) {
+      __m128i m = _mm_set1_epi32(kSkipped);
+      for (; l + 4 <= end; l += 4) {
+        const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(costs + l));
+        const __m128i greater = _mm_cmpgt_epi32(m, v);
+        m = _mm_or_si128(_mm_and_si128(greater, v), _mm_andnot_si128(greater, m));
+      }
+      alignas(16) int lanes[4];
+      _mm_store_si128(reinterpret_cast<__m128i*>(lanes), m);
+      least = std::min(std::min(lanes[0], lanes[1]), std::min(lanes[2], lanes[3]));
+    }
+#endif
+    for (; l < end; ++l) least = std::min(least, costs[l]);
+    return least;
+  }
+
+#if LFSLAM_SUPPORT_SSE2
+  struct Warp4 {
+    __m128 bx, by, bz;     // A p of the four samples.
+    const float* dc;       // LabelTerms::of().
+    __m128i width_biased;  // width ^ INT_MIN, for 0 <= x < width as one signed compare.
+    __m128i height_biased;
+    __m128i width;  // For madd: y * width.
+  };
+  Warp4 warp4(int to, int from, const ViewInput& dst, const Samples& s) const {
+    const int biased_w = static_cast<int>(static_cast<unsigned>(dst.width) ^ 0x80000000u);
+    const int biased_h = static_cast<int>(static_cast<unsigned>(dst.height) ^ 0x80000000u);
+    return {_mm_load_ps(s.x),         _mm_load_ps(s.y),         _mm_load_ps(s.z),
+            terms_->of(to, from),     _mm_set1_epi32(biased_w), _mm_set1_epi32(biased_h),
+            _mm_set1_epi32(dst.width)};
+  }
+
+  // Pass 1 of the SSE2 scans, without branches: for every label the four samples' pixels in
+  // `dst` (float operations of the portable scan, rounded to nearest even as cvRound does) as
+  // indices y * width + x into index_, 0 for a sample behind the camera or outside so that reads
+  // stay inside the images; inside_ 0xFF where all four are in front and inside, else 0; with
+  // `unrounded` also the positions into fx_, fy_.
+  void positions(const Warp4& k, bool unrounded) {
+    const int labels = static_cast<int>(costs_.size());
+    const __m128i bias = _mm_set1_epi32(std::numeric_limits<int>::min());
+    int* index = index_.data();
+    uint8_t* inside = inside_.data();
+    float* fx = fx_.data();
+    float* fy = fy_.data();
+    for (int l = 0; l < labels; ++l) {
+      const float* dc = k.dc + 12 * static_cast<size_t>(l);
+      const __m128 z = _mm_add_ps(k.bz, _mm_load_ps(dc + 8));
+      const __m128 px = _mm_div_ps(_mm_add_ps(k.bx, _mm_load_ps(dc)), z);
+      const __m128 py = _mm_div_ps(_mm_add_ps(k.by, _mm_load_ps(dc + 4)), z);
+      const __m128i x = _mm_cvtps_epi32(px), y = _mm_cvtps_epi32(py);
+      const __m128i ok =
+          _mm_and_si128(_mm_and_si128(_mm_cmplt_epi32(_mm_xor_si128(x, bias), k.width_biased),
+                                      _mm_cmplt_epi32(_mm_xor_si128(y, bias), k.height_biased)),
+                        _mm_castps_si128(_mm_cmpgt_ps(z, _mm_setzero_ps())));
+      _mm_store_si128(reinterpret_cast<__m128i*>(index + 4 * static_cast<size_t>(l)),
+                      _mm_and_si128(ok, _mm_add_epi32(_mm_madd_epi16(y, k.width), x)));
+      inside[l] = static_cast<uint8_t>(-static_cast<int>(_mm_movemask_epi8(ok) == 0xFFFF));
+      if (unrounded) {
+        _mm_store_ps(fx + 4 * static_cast<size_t>(l), px);
+        _mm_store_ps(fy + 4 * static_cast<size_t>(l), py);
+      }
+    }
+  }
+  // 0xFF when label l's samples are in front, inside and static (the masks are 0 or 255).
+  unsigned validLabel(const ViewInput& dst, int l) const {
+    const int* p = &index_[4 * static_cast<size_t>(l)];
+    const uchar* m = dst.mask_data;
+    return inside_[static_cast<size_t>(l)] & m[p[0]] & m[p[1]] & m[p[2]] & m[p[3]];
+  }
+#endif
+
+  // The SAD costs of all labels into costs_ (kSkipped: a sample behind, outside or dynamic).
+  void scanNearest(int to, int from, const ViewInput& dst, const Samples& s) {
+#if LFSLAM_SUPPORT_SSE2
+    if (dst.simd) return scanNearestSse2(to, from, dst, s);
+#endif
+    const int labels = static_cast<int>(costs_.size());
+    const float* dc = terms_->of(to, from);
+    for (int l = 0; l < labels; ++l, dc += 12) {
+      int cost = 0;
+      for (size_t i = 0; i < 4 && cost != kSkipped; ++i) {
+        const float z = s.z[i] + dc[8];
+        if (!(z > 0)) {
+          cost = kSkipped;
+          break;
+        }
+        const int x = cvRound((s.x[i] + dc[0]) / z), y = cvRound((s.y[i] + dc[4]) / z);
+        if (!dst.isStatic(x, y)) {
+          cost = kSkipped;
+          break;
+        }
+        cost += 16 * sad16(s.source[i], dst.descriptorAt(x, y));
+      }
+      costs_[static_cast<size_t>(l)] = cost;
+    }
+  }
+
+  // scanNearest() with bilinear reads: the sample's cost is round(16 * sum |bilinear - source|)
+  // over its bytes (float), for labels whose nearest pixels pass the same checks.
+  void scanBilinear(int to, int from, const ViewInput& dst, const Samples& s) {
+#if LFSLAM_SUPPORT_SSE2
+    if (dst.simd) return scanBilinearSse2(to, from, dst, s);
+#endif
+    const int labels = static_cast<int>(costs_.size());
+    const float* dc = terms_->of(to, from);
+    for (int l = 0; l < labels; ++l, dc += 12) {
+      int cost = 0;
+      for (size_t i = 0; i < 4 && cost != kSkipped; ++i) {
+        const float z = s.z[i] + dc[8];
+        if (!(z > 0)) {
+          cost = kSkipped;
+          break;
+        }
+        const float fx = (s.x[i] + dc[0]) / z, fy = (s.y[i] + dc[4]) / z;
+        if (!dst.isStatic(cvRound(fx), cvRound(fy))) {
+          cost = kSkipped;
+          break;
+        }
+        const BilinearTap t = bilinearTap(dst, fx, fy);
+        const uchar* a = dst.descriptorAt(t.x0, t.y0);
+        const uchar* b = dst.descriptorAt(t.x0 + 1, t.y0);
+        const uchar* c = dst.descriptorAt(t.x0, t.y0 + 1);
+        const uchar* e = dst.descriptorAt(t.x0 + 1, t.y0 + 1);
+        float sum = 0;
+        for (int j = 0; j < kDescriptorBytes; ++j) {
+          const float value = (1 - t.ay) * ((1 - t.ax) * a[j] + t.ax * b[j]) +
+                              t.ay * ((1 - t.ax) * c[j] + t.ax * e[j]);
+          sum += std::abs(value - s.source[i][j]);
+        }
+        cost += static_cast<int>(std::lround(16 * sum));
+      }
+      costs_[static_cast<size_t>(l)] = cost;
+    }
+  }
+
+#if LFSLAM_SUPPORT_SSE2
+  // Two passes without branches, so that the labels' long dependency chains (division, then the
+  // reads) overlap: positions(), then the mask reads and SADs (psadbw).
+  void scanNearestSse2(int to, int from, const ViewInput& dst, const Samples& s) {
+    positions(warp4(to, from, dst, s), false);
+    __m128i source[4];
+    for (int i = 0; i < 4; ++i)
+      source[i] = _mm_loadu_si128(reinterpret_cast<const __m128i*>(s.source[i]));
+    auto sad = [&](int i, int pixel) {
+      const uchar* p = dst.descriptors + static_cast<size_t>(pixel) * kDescriptorBytes;
+      return _mm_sad_epu8(source[i], _mm_load_si128(reinterpret_cast<const __m128i*>(p)));
+    };
+    const int labels = static_cast<int>(costs_.size());
+    const int* index = index_.data();
+    int* costs = costs_.data();
+    for (int l = 0; l < labels; ++l, index += 4) {
+      const bool valid = validLabel(dst, l) != 0;
+      const __m128i sum = _mm_add_epi64(_mm_add_epi64(sad(0, index[0]), sad(1, index[1])),
+                                        _mm_add_epi64(sad(2, index[2]), sad(3, index[3])));
+      const int cost =
+          16 * (_mm_cvtsi128_si32(sum) + _mm_cvtsi128_si32(_mm_unpackhi_epi64(sum, sum)));
+      costs[l] = valid ? cost : kSkipped;
+    }
+  }
+
+  void scanBilinearSse2(int to, int from, const ViewInput& dst, const Samples& s) {
+    positions(warp4(to, from, dst, s), true);
+    __m128 source[4][4];
+    for (int i = 0; i < 4; ++i) bytesToFloats(s.source[i], source[i]);
+    const __m128 sign = _mm_set1_ps(-0.f);
+    alignas(16) float sums[4];
+    // Each sample's four taps as floats, kept while its top-left pixel stays (sub-pixel steps).
+    struct Taps {
+      const uchar* top_left = nullptr;
+      __m128 a[4], b[4], c[4], e[4];
+    };
+    Taps taps[4];
+    const int labels = static_cast<int>(costs_.size());
+    for (int l = 0; l < labels; ++l) {
+      int& cost = costs_[static_cast<size_t>(l)];
+      cost = kSkipped;
+      if (!validLabel(dst, l)) continue;
+      // terms[q][i]: |bilinear - source| of bytes 4q..4q+3 of sample i.
+      __m128 terms[4][4];
+      for (int i = 0; i < 4; ++i) {
+        const size_t at = 4 * static_cast<size_t>(l) + static_cast<size_t>(i);
+        const BilinearTap t = bilinearTap(dst, fx_[at], fy_[at]);
+        const __m128 wx1 = _mm_set1_ps(1 - t.ax), wx = _mm_set1_ps(t.ax);
+        const __m128 wy1 = _mm_set1_ps(1 - t.ay), wy = _mm_set1_ps(t.ay);
+        Taps& tap = taps[i];
+        const uchar* top_left = dst.descriptorAt(t.x0, t.y0);
+        if (top_left != tap.top_left) {
+          tap.top_left = top_left;
+          bytesToFloats(top_left, tap.a);
+          bytesToFloats(top_left + kDescriptorBytes, tap.b);
+          bytesToFloats(top_left + dst.row_bytes, tap.c);
+          bytesToFloats(top_left + dst.row_bytes + kDescriptorBytes, tap.e);
+        }
+        for (int q = 0; q < 4; ++q) {
+          const __m128 top = _mm_add_ps(_mm_mul_ps(wx1, tap.a[q]), _mm_mul_ps(wx, tap.b[q]));
+          const __m128 bottom = _mm_add_ps(_mm_mul_ps(wx1, tap.c[q]), _mm_mul_ps(wx, tap.e[q]));
+          const __m128 value = _mm_add_ps(_mm_mul_ps(wy1, top), _mm_mul_ps(wy, bottom));
+          terms[q][i] = _mm_andnot_ps(sign, _mm_sub_ps(value, source[i][q]));
+        }
+      }
+      // One lane per sample: add its bytes' terms in byte order, as the portable loop does.
+      __m128 sum = _mm_setzero_ps();
+      for (int q = 0; q < 4; ++q) {
+        _MM_TRANSPOSE4_PS(terms[q][0], terms[q][1], terms[q][2], terms[q][3]);
+        for (int j = 0; j < 4; ++j) sum = _mm_add_ps(sum, terms[q][j]);
+      }
+      _mm_store_ps(sums, sum);
+      cost = 0;
+      for (int i = 0; i < 4; ++i) cost += static_cast<int>(std::lround(16 * sums[i]));
+    }
+  }
+#endif
+
   const ArrayGeometry& geometry_;
   const std::vector<ViewInput>& views_;
   const DepthOptions& options_;
-  std::vector<int> costs_;
+  const LabelTerms* terms_;
+  std::vector<int> costs_;  // Per label, kSkipped where skipped.
+#if LFSLAM_SUPPORT_SSE2
+  // positions(): per label and sample.
+  std::vector<int, AlignedAllocator<int>> index_;
+  std::vector<float, AlignedAllocator<float>> fx_, fy_;
+  std::vector<uint8_t> inside_;  // Per label.
+#endif
+  int exclude_;
 };
 
 // Grid candidates of view `view` that are static with their samples and textured enough.
@@ -238,49 +684,12 @@ bool isCandidate(const ViewInput& view, int u, int v, const DepthOptions& option
          descriptorTexture(view.descriptorAt(u, v)) >= options.support_texture;
 }
 
-// True when some label puts pixel (u, v) of `view` on a dynamic pixel inside the reference: only
-// such candidates can give support behind the reference's people.
-bool reachesDynamicReference(const ArrayGeometry& geometry, const ViewInput& reference, int view,
-                             int u, int v, const DepthOptions& options) {
-  const ViewWarp& w = geometry.warp(geometry.referenceView(), view);
-  const int labels = options.labelCount();
-  for (int l = 0; l < labels; ++l) {
-    const float d = options.disp_min + static_cast<float>(l) * options.disp_step;
-    if (!(w.depthRatio(static_cast<float>(u), static_cast<float>(v), d) > 0)) continue;
-    const cv::Point2f p = w.apply(static_cast<float>(u), static_cast<float>(v), d);
-    const int x = cvRound(p.x), y = cvRound(p.y);
-    if (x >= 0 && y >= 0 && x < reference.width && y < reference.height &&
-        reference.mask.ptr<uchar>(y)[x] == 0)
-      return true;
-  }
-  return false;
-}
-
-// Runs `body(matcher, u, v, out)` over the candidate grid of a width x height view, rows in
-// parallel (one matcher per chunk of rows), and concatenates the rows' points in row order, so
-// the result does not depend on the threads.
-template <typename Body>
-std::vector<SupportPoint> overCandidateGrid(const ArrayGeometry& geometry,
-                                            const std::vector<ViewInput>& views,
-                                            const DepthOptions& options, int width, int height,
-                                            Body body) {
-  const int step = options.candidate_stepsize;
+// The candidate rows of a height-row view.
+std::vector<int> candidateRows(int height, const DepthOptions& options) {
   std::vector<int> rows;
-  for (int v = 0; v < height; v += step)
+  for (int v = 0; v < height; v += options.candidate_stepsize)
     if (v >= kSampleReach && v < height - kSampleReach) rows.push_back(v);
-  std::vector<std::vector<SupportPoint>> per_row(rows.size());
-  cv::parallel_for_(cv::Range(0, static_cast<int>(rows.size())), [&](const cv::Range& range) {
-    EpipolarMatcher matcher(geometry, views, options);
-    for (int r = range.start; r < range.end; ++r) {
-      for (int u = 0; u < width; u += step) {
-        if (u < kSampleReach || u >= width - kSampleReach) continue;
-        body(matcher, u, rows[static_cast<size_t>(r)], per_row[static_cast<size_t>(r)]);
-      }
-    }
-  });
-  std::vector<SupportPoint> all;
-  for (auto& row : per_row) all.insert(all.end(), row.begin(), row.end());
-  return all;
+  return rows;
 }
 
 // Corners and points along the image border with the disparity of the nearest support point, so
@@ -418,21 +827,33 @@ std::vector<SupportPoint> filterSupportPoints(std::vector<SupportPoint> points,
       h = static_cast<int>(i);
     }
     const long long window = options.incon_window_size;
-    for (const SupportPoint& p : kept) {
-      const Cell c = cellOf(p);
-      int support = 0;
-      for (long long v = std::max(min_v, c.v - window); v <= std::min(max_v, c.v + window); ++v) {
-        for (long long u = std::max(min_u, c.u - window); u <= std::min(max_u, c.u + window); ++u) {
-          for (int j = head[static_cast<size_t>((v - min_v) * cols + (u - min_u))]; j >= 0;
-               j = next[static_cast<size_t>(j)]) {
-            if (std::abs(kept[static_cast<size_t>(j)].d - p.d) <=
-                static_cast<float>(options.incon_threshold))
-              ++support;
+    // Points in parallel (each reads only the cell lists), kept in their order.
+    std::vector<uint8_t> is_consistent(kept.size(), 0);
+    cv::parallel_for_(
+        cv::Range(0, static_cast<int>(kept.size())),
+        [&](const cv::Range& range) {
+          for (int i = range.start; i < range.end; ++i) {
+            const SupportPoint& p = kept[static_cast<size_t>(i)];
+            const Cell c = cellOf(p);
+            int support = 0;
+            for (long long v = std::max(min_v, c.v - window); v <= std::min(max_v, c.v + window);
+                 ++v) {
+              for (long long u = std::max(min_u, c.u - window); u <= std::min(max_u, c.u + window);
+                   ++u) {
+                for (int j = head[static_cast<size_t>((v - min_v) * cols + (u - min_u))]; j >= 0;
+                     j = next[static_cast<size_t>(j)]) {
+                  if (std::abs(kept[static_cast<size_t>(j)].d - p.d) <=
+                      static_cast<float>(options.incon_threshold))
+                    ++support;
+                }
+              }
+            }
+            is_consistent[static_cast<size_t>(i)] = support >= options.incon_min_support;
           }
-        }
-      }
-      if (support >= options.incon_min_support) consistent.push_back(p);
-    }
+        },
+        8);
+    for (size_t i = 0; i < kept.size(); ++i)
+      if (is_consistent[i]) consistent.push_back(kept[i]);
   }
   if (counts) {
     counts->removed_duplicate += duplicates;
@@ -453,51 +874,79 @@ SupportPointSet findSupportPoints(const ArrayGeometry& geometry,
   const ViewInput& reference = views[static_cast<size_t>(ref)];
   SupportPointSet set;
 
-  std::vector<SupportPoint> points;
-  if (reference.usable) {
-    const std::array<int, 2> neighbours = sideNeighbours(geometry, views, ref, -1);
-    std::atomic<int> tried{0};
-    points = overCandidateGrid(
-        geometry, views, options, reference.width, reference.height,
-        [&](EpipolarMatcher& matcher, int u, int v, std::vector<SupportPoint>& out) {
-          if (!isCandidate(reference, u, v, options)) return;
-          ++tried;
-          if (const std::optional<float> d = matcher.matchNeighbours(ref, neighbours, u, v))
-            out.push_back(
-                {static_cast<float>(u), static_cast<float>(v), *d, SupportSource::kReference});
-        });
-    set.candidates = tried;
-  }
-  // Other views only help where the reference has dynamic pixels.
+  // The views whose grids are matched: the reference, then the other views, which only help
+  // where the reference has dynamic pixels.
+  struct Pass {
+    int view;
+    std::array<int, 2> neighbours;
+  };
+  std::vector<Pass> passes;
+  if (reference.usable) passes.push_back({ref, sideNeighbours(geometry, views, ref, -1)});
   const bool reference_has_dynamic =
       cv::countNonZero(reference.mask) < static_cast<int>(reference.mask.total());
   if (options.support_from_other_views && reference_has_dynamic) {
     for (int i = 0; i < geometry.viewCount(); ++i) {
-      const ViewInput& view = views[static_cast<size_t>(i)];
-      if (i == ref || !view.usable) continue;
+      if (i == ref || !views[static_cast<size_t>(i)].usable) continue;
       const std::array<int, 2> neighbours = sideNeighbours(geometry, views, i, ref);
-      if (neighbours[0] < 0 && neighbours[1] < 0) continue;
-      std::vector<SupportPoint> found = overCandidateGrid(
-          geometry, views, options, view.width, view.height,
-          [&](EpipolarMatcher& matcher, int u, int v, std::vector<SupportPoint>& out) {
-            if (!isCandidate(view, u, v, options) ||
-                !reachesDynamicReference(geometry, reference, i, u, v, options))
-              return;
-            const std::optional<float> d = matcher.matchNeighbours(i, neighbours, u, v);
-            if (!d) return;
-            cv::Point2f p;
-            const float d_ref = geometry.transferDisparity(
-                ref, i, {static_cast<float>(u), static_cast<float>(v)}, *d, &p);
-            if (!std::isfinite(d_ref) || !std::isfinite(p.x) || !std::isfinite(p.y)) return;
-            const int x = cvRound(p.x), y = cvRound(p.y);
-            if (x < 0 || y < 0 || x >= reference.width || y >= reference.height ||
-                reference.mask.ptr<uchar>(y)[x] != 0)
-              return;
-            out.push_back({p.x, p.y, d_ref, SupportSource::kOtherViews});
-          });
-      points.insert(points.end(), found.begin(), found.end());
+      if (neighbours[0] >= 0 || neighbours[1] >= 0) passes.push_back({i, neighbours});
     }
   }
+  std::optional<DynamicReach> reach;
+  if (!passes.empty() && passes.back().view != ref) reach.emplace(geometry, reference, options);
+
+  // All passes' candidate rows in one parallel loop (rows are independent, so there is no
+  // barrier per view); the rows' points are concatenated in pass and row order, so the result
+  // does not depend on the threads.
+  struct Row {
+    int pass, v;
+  };
+  std::vector<Row> rows;
+  for (size_t p = 0; p < passes.size(); ++p)
+    for (const int v : candidateRows(views[static_cast<size_t>(passes[p].view)].height, options))
+      rows.push_back({static_cast<int>(p), v});
+  std::vector<std::vector<SupportPoint>> per_row(rows.size());
+  std::vector<std::pair<int, std::array<int, 2>>> neighbours;
+  for (const Pass& pass : passes) neighbours.emplace_back(pass.view, pass.neighbours);
+  const LabelTerms terms(geometry, options, neighbours);
+  std::atomic<int> tried{0};
+  const int step = options.candidate_stepsize;
+  cv::parallel_for_(cv::Range(0, static_cast<int>(rows.size())), [&](const cv::Range& range) {
+    EpipolarMatcher matcher(geometry, views, options, &terms);
+    int tried_here = 0;
+    for (int r = range.start; r < range.end; ++r) {
+      const Pass& pass = passes[static_cast<size_t>(rows[static_cast<size_t>(r)].pass)];
+      const int i = pass.view, v = rows[static_cast<size_t>(r)].v;
+      const ViewInput& view = views[static_cast<size_t>(i)];
+      std::vector<SupportPoint>& out = per_row[static_cast<size_t>(r)];
+      for (int u = 0; u < view.width; u += step) {
+        if (u < kSampleReach || u >= view.width - kSampleReach || !isCandidate(view, u, v, options))
+          continue;
+        if (i == ref) {
+          ++tried_here;
+          if (const std::optional<float> d = matcher.matchNeighbours(ref, pass.neighbours, u, v))
+            out.push_back(
+                {static_cast<float>(u), static_cast<float>(v), *d, SupportSource::kReference});
+          continue;
+        }
+        if (!reach->reaches(i, u, v)) continue;
+        const std::optional<float> d = matcher.matchNeighbours(i, pass.neighbours, u, v, &*reach);
+        if (!d) continue;
+        cv::Point2f p;
+        const float d_ref = geometry.transferDisparity(
+            ref, i, {static_cast<float>(u), static_cast<float>(v)}, *d, &p);
+        if (!std::isfinite(d_ref) || !std::isfinite(p.x) || !std::isfinite(p.y)) continue;
+        const int x = cvRound(p.x), y = cvRound(p.y);
+        if (x < 0 || y < 0 || x >= reference.width || y >= reference.height ||
+            reference.staticInside(x, y))
+          continue;
+        out.push_back({p.x, p.y, d_ref, SupportSource::kOtherViews});
+      }
+    }
+    tried += tried_here;
+  });
+  set.candidates = tried;
+  std::vector<SupportPoint> points;
+  for (auto& row : per_row) points.insert(points.end(), row.begin(), row.end());
 
   set.points = filterSupportPoints(std::move(points), options, &set);
   for (const SupportPoint& p : set.points) {

@@ -68,17 +68,24 @@ void checkDepthInputs(const ArrayGeometry& geometry,
 ///     >= support_texture, matched against the nearest usable view on each side of the
 ///     reference by offset() (a view is unusable without descriptors or static pixels, so a
 ///     missing neighbour is replaced by the next one). Cost of a label: SAD of the 4 sample
-///     descriptors against those at the warped positions (nearest pixel); labels where a warped
-///     sample is outside or dynamic are skipped. Accepted when best < support_threshold * the
-///     best outside +-1 label, the found pixel matched back agrees within lr_threshold (after
-///     transferDisparity), refined by a parabola. Two sides: their mean if they agree within
-///     lr_threshold, else dropped; one side: its value.
+///     descriptors against those at the warped positions (nearest pixel; with sampling
+///     kBilinear, bilinear reads at the positions whose nearest pixels pass), times 16; labels
+///     where a warped sample is behind, outside or dynamic are skipped. Accepted when best <
+///     support_threshold * the best more than 1 px of disparity (and at least one label) away,
+///     the found pixel matched back agrees within lr_threshold (after transferDisparity),
+///     refined by a parabola. Two sides: their mean if they agree within lr_threshold, else
+///     dropped; one side: its value.
 ///  2. With support_from_other_views and a dynamic pixel in the reference: the same for the grid
 ///     of every other view against its side neighbours other than the reference, transferred to
-///     the reference and kept where they land on a dynamic reference pixel.
+///     the reference and kept where they land on a dynamic reference pixel. Only candidates
+///     that land on one at some label are matched, and left-right checks that cannot change
+///     whether a point lands are skipped (same result, less work).
 ///  3. filterSupportPoints(), then kCorner points: the four corners and border points every
 ///     10 candidate cells, with the disparity of the nearest kept point (none if nothing kept).
-/// Deterministic: the rows run in parallel but the result does not depend on the threads.
+/// Deterministic: the rows of all views run in one parallel loop but the result does not depend
+/// on the threads. On x86-64 the label scans use SSE2 (continuous 16-byte aligned descriptor
+/// images, sizes below 32768) and give bit for bit the results of the portable scans, which
+/// other inputs (views into larger images) take.
 SupportPointSet findSupportPoints(const ArrayGeometry& geometry,
                                   const std::vector<DescriptorImage>& descriptors,
                                   const std::vector<cv::Mat>& static_masks,
