@@ -72,7 +72,7 @@ double peakRssMiB() {
 struct Quality {
   double sse_see = 0, sse_plane = 0, sse_inpaint = 0, sse_true = 0;
   int n = 0;
-  long dynamic = 0, recovered = 0, depth_total = 0, depth_bad = 0;
+  long dynamic = 0, recovered = 0, recoverable = 0, depth_total = 0, depth_bad = 0;
   std::vector<double> coverage;
 };
 
@@ -204,6 +204,7 @@ int main(int argc, char** argv) {
           const SeeThroughImage ideal =
               refocusSeeThroughCpu(geometry, views, out.static_masks, true_disparity);
           q.sse_true += sumSquaredError(ideal.image, background, seen & ~ideal.unseen, &n);
+          q.recoverable += cv::countNonZero(dynamic & ~ideal.unseen);
         }
         cv::Mat inpainted;
         cv::inpaint(out.reference, dynamic, inpainted, 5, cv::INPAINT_TELEA);
@@ -283,12 +284,15 @@ int main(int argc, char** argv) {
       }
       if (backend == backends.front()) {
         std::printf(
-            "%s quality: coverage median %.1f %%, recovered %.1f %% of people pixels; PSNR "
+            "%s quality: coverage median %.1f %%, recovered %.1f %% of people pixels (%.1f %% at "
+            "the "
+            "true depth); PSNR "
             "inside people: see-through %.1f dB (at the true depth %.1f dB), focal plane %.1f dB, "
             "inpaint %.1f dB; static "
             "depth error > 5 %%: %.1f %% of %ld px\n",
             preset.c_str(), 100 * median(q.coverage),
-            q.dynamic ? 100.0 * q.recovered / q.dynamic : 0.0, psnrOf(q.sse_see, q.n),
+            q.dynamic ? 100.0 * q.recovered / q.dynamic : 0.0,
+            q.dynamic ? 100.0 * q.recoverable / q.dynamic : 0.0, psnrOf(q.sse_see, q.n),
             psnrOf(q.sse_true, q.n), psnrOf(q.sse_plane, q.n), psnrOf(q.sse_inpaint, q.n),
             q.depth_total ? 100.0 * q.depth_bad / q.depth_total : 0.0, q.depth_total);
       }
