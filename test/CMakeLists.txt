@@ -48,14 +48,10 @@ lfslam_test(test_descriptors lfslam_depth opencv_imgcodecs)
 
 # The light-field core (issue 4).
 lfslam_test(test_array_geometry lfslam_depth)
-# [support+prior tests]
 lfslam_test(test_support_prior lfslam_depth)
-# [dense tests]
 lfslam_test(test_dense_matcher lfslam_depth)
-# [postprocess+refocus tests]
 lfslam_test(test_postprocess lfslam_depth)
 lfslam_test(test_see_through_refocus lfslam_refocus)
-# [frontend tests]
 lfslam_test(test_frontend lfslam_frontend lfslam_sim)
 lfslam_test(test_segmentation lfslam_segmentation)
 lfslam_test(test_pfm lfslam_core)

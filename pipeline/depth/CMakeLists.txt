@@ -16,14 +16,10 @@ lfslam_embed_cl(descriptors.cl kDescriptorsCl)
 set(LFSLAM_DEPTH_SOURCES
   array_geometry.cpp depth_options.cpp
   descriptors.cpp ${CMAKE_CURRENT_BINARY_DIR}/descriptors_cl.h
-  # [support+prior sources]
   support_points.cpp disparity_prior.cpp
-  # [dense sources]
   dense_matcher.cpp ${CMAKE_CURRENT_BINARY_DIR}/dense_matcher_cl.h
-  # [postprocess sources]
   postprocess.cpp
 )
-# [dense embed]
 lfslam_embed_cl(dense_matcher.cl kDenseMatcherCl)
 # No fused multiply-add: the kernel repeats these float expressions bit for bit.
 set_source_files_properties(dense_matcher.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
@@ -32,6 +28,5 @@ add_library(lfslam_depth ${LFSLAM_DEPTH_SOURCES})
 target_include_directories(lfslam_depth PUBLIC ${CMAKE_SOURCE_DIR}
   PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(lfslam_depth PUBLIC lfslam_compute lfslam_core opencv_core opencv_imgproc
-  # [depth libs]
   PRIVATE CGAL::CGAL  # header-only; private keeps its -frounding-math off the users
 )

@@ -1,10 +1,8 @@
 # lfslam_refocus: synthetic-aperture refocusing: the focal-plane baseline and the see-through
 # refocus of the static background (CPU reference and OpenCL kernel).
 set(LFSLAM_REFOCUS_SOURCES focal_plane_refocus.cpp
-  # [see-through sources]
   see_through_refocus.cpp ${CMAKE_CURRENT_BINARY_DIR}/see_through_refocus_cl.h
 )
-# [see-through embed]
 lfslam_embed_cl(see_through_refocus.cl kSeeThroughRefocusCl)
 # No fused multiply-add: the kernel repeats ViewWarp::apply's float expression bit for bit.
 set_source_files_properties(see_through_refocus.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
