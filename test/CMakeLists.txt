@@ -55,3 +55,11 @@ lfslam_test(test_see_through_refocus lfslam_refocus)
 lfslam_test(test_frontend lfslam_frontend lfslam_sim)
 lfslam_test(test_segmentation lfslam_segmentation)
 lfslam_test(test_pfm lfslam_core)
+
+# lfslam-refocus on the real HCI light field, and its user errors.
+if(TARGET lfslam-refocus)
+  add_test(NAME LfslamRefocus.RealLightFieldAndUserErrors
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_lfslam_refocus.py
+            $<TARGET_FILE:lfslam-refocus> ${LFSLAM_SHARED_DIR}/data/hci_antinous_row4)
+  set_tests_properties(LfslamRefocus.RealLightFieldAndUserErrors PROPERTIES LABELS unit TIMEOUT 300)
+endif()
