@@ -270,12 +270,10 @@ class Daemon {
     overhead_.queue_ns += s.assembled_ns > 0 ? popped_ns - s.assembled_ns : 0;
     overhead_.gather_publish_ns += static_cast<int64_t>((ms(t0, t1) + ms(t3, t4)) * 1e6);
     overhead_.stage_ns += static_cast<int64_t>(ms(t1, t3) * 1e6);
-    for (size_t i = 0; i < stage_ms_.size(); ++i) {
-      const double v[] = {
-          ms(t1, t2), ft.undistort + ft.masks, ft.descriptors, ft.support + ft.prior,
-          ft.dense,   ft.postprocess,          ft.refocus};
-      stage_ms_[i] += v[i];
-    }
+    const std::array<double, 7> stage = {
+        ms(t1, t2), ft.undistort + ft.masks, ft.descriptors, ft.support + ft.prior,
+        ft.dense,   ft.postprocess,          ft.refocus};
+    for (size_t i = 0; i < stage_ms_.size(); ++i) stage_ms_[i] += stage[i];
   }
 
   lfslam::health_t health(double uptime_s, double pipeline_hz, double trigger_hz,

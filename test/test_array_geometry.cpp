@@ -78,6 +78,10 @@ TEST(ArrayGeometry, RejectsBadCameraLists) {
   EXPECT_EQ(sub.viewCount(), 2);
   EXPECT_EQ(sub.referenceView(), 1);
   EXPECT_EQ(sub.camera(0), 0);
+  const Calibration part = sub.subsetCalibration();
+  ASSERT_EQ(part.size(), 2);
+  EXPECT_EQ(part.camera(1).fx, calib.camera(2).fx);
+  EXPECT_TRUE(part.transform(1, 0).isApprox(calib.transform(2, 0), 1e-12));
 }
 
 }  // namespace

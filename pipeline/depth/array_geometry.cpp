@@ -68,6 +68,7 @@ ArrayGeometry::ArrayGeometry(const Calibration& calibration, std::vector<int> ca
   for (int k = 0; k < K; ++k)
     offsets_.push_back(centres[static_cast<size_t>(k)].x() / unit_baseline_);
 
+  for (int k = 0; k < K; ++k) T_view_view0_.push_back(calibration.transform(camera(k), camera(0)));
   warps_.resize(static_cast<size_t>(K * K));
   for (int to = 0; to < K; ++to) {
     for (int from = 0; from < K; ++from) {
@@ -103,6 +104,8 @@ void ArrayGeometry::undistortMaps(int view, cv::Mat& map_x, cv::Mat& map_y) cons
   const CameraModel& m = model(view);
   m.undistortMaps(m.cameraMatrix(), m.resolution, map_x, map_y);
 }
+
+Calibration ArrayGeometry::subsetCalibration() const { return Calibration(models_, T_view_view0_); }
 
 bool ArrayGeometry::distortionFree() const {
   return std::all_of(models_.begin(), models_.end(),

@@ -85,6 +85,8 @@ class ArrayGeometry {
   void undistortMaps(int view, cv::Mat& map_x, cv::Mat& map_y) const;
   /// True when no view has lens distortion (the raw images are already pinhole).
   bool distortionFree() const;
+  /// The calibration of just these views, view k as its camera k (for code that takes one).
+  Calibration subsetCalibration() const;
 
  private:
   std::vector<int> cameras_;
@@ -92,7 +94,8 @@ class ArrayGeometry {
   int reference_view_ = 0;
   double scale_ = 0, unit_baseline_ = 0;
   std::vector<double> offsets_;
-  std::vector<ViewWarp> warps_;  // to * K + from
+  std::vector<ViewWarp> warps_;                  // to * K + from
+  std::vector<Eigen::Isometry3d> T_view_view0_;  // view k's frame from view 0's
 };
 
 }  // namespace lfslam

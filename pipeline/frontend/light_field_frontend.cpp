@@ -10,6 +10,7 @@
 #include "pipeline/depth/dense_matcher.h"
 #include "pipeline/depth/descriptors.h"
 #include "pipeline/depth/postprocess.h"
+#include "pipeline/refocus/focal_plane_refocus.h"
 #include "pipeline/refocus/see_through_refocus.h"
 
 namespace lfslam {
@@ -98,7 +99,11 @@ LightFieldFrontEnd::LightFieldFrontEnd(ArrayGeometry geometry, FrontEndOptions o
     throw std::invalid_argument("mask_threshold must be in (0, 1]");
   if (options_.mask_dilation_px < 0) throw std::invalid_argument("mask_dilation_px must be >= 0");
   if (!(options_.focal_depth_m > 0)) throw std::invalid_argument("focal_depth_m must be > 0");
-  if (options_.backend == ComputeBackend::kOpenCl) {
+  if (options_.refocus == RefocusMode::kFocalPlane) {
+    focal_plane_ = std::make_unique<FocalPlaneRefocus>(
+        geometry_.subsetCalibration(), geometry_.referenceView(),
+        FocalPlaneRefocusOptions{options_.focal_depth_m});
+  } else if (options_.backend == ComputeBackend::kOpenCl) {
     context_ = ComputeContext::create(options_.compute);
     kernels_ = std::make_unique<Kernels>(*context_);
   }
@@ -202,35 +207,15 @@ FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
     out.conditions |= kReferenceAllDynamic;
   out.timings.masks = msSince(t);
 
-  if (options_.refocus == RefocusMode::kFocalPlane) {
+  if (focal_plane_) {
     // The baseline: every usable view at one fronto-parallel plane, equal weights, no masks.
-    const float d = static_cast<float>(geometry_.disparityOf(options_.focal_depth_m));
-    cv::Mat sum = cv::Mat::zeros(ref_size, CV_32FC(CV_MAT_CN(type)));
-    cv::Mat count = cv::Mat::zeros(ref_size, CV_32FC1);
-    cv::Mat warped, inside, ones(geometry_.size(ref), CV_8UC1, cv::Scalar(255));
-    for (int k = 0; k < K; ++k) {
-      if (views[static_cast<size_t>(k)].empty()) continue;
-      const ViewWarp& w = geometry_.warp(k, ref);
-      const cv::Matx33f H(w.A(0, 0), w.A(0, 1), w.A(0, 2) + d * w.c[0], w.A(1, 0), w.A(1, 1),
-                          w.A(1, 2) + d * w.c[1], w.A(2, 0), w.A(2, 1), w.A(2, 2) + d * w.c[2]);
-      cv::warpPerspective(views[static_cast<size_t>(k)], warped, H, ref_size,
-                          cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT);
-      cv::warpPerspective(cv::Mat(geometry_.size(k), CV_8UC1, cv::Scalar(255)), inside, H, ref_size,
-                          cv::INTER_NEAREST | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT);
-      cv::Mat warped_f;
-      warped.convertTo(warped_f, CV_32F);
-      cv::add(sum, warped_f, sum, inside);
-      cv::add(count, 1.0, count, inside);
-    }
-    cv::Mat denom;
-    cv::max(count, 1.0, denom);
-    std::vector<cv::Mat> channels;
-    cv::split(sum, channels);
-    for (cv::Mat& c : channels) cv::divide(c, denom, c);
-    cv::merge(channels, sum);
-    sum.convertTo(out.refocused, type);
+    std::vector<bool> present(static_cast<size_t>(K));
+    for (int k = 0; k < K; ++k)
+      present[static_cast<size_t>(k)] = !input.images[static_cast<size_t>(k)].empty();
+    out.refocused = focal_plane_->refocus(input.images, present);
     out.unseen = cv::Mat::zeros(ref_size, CV_8UC1);
-    out.disparity = cv::Mat(ref_size, CV_32FC1, cv::Scalar(d));
+    out.disparity =
+        cv::Mat(ref_size, CV_32FC1, cv::Scalar(geometry_.disparityOf(options_.focal_depth_m)));
     out.depth = cv::Mat(ref_size, CV_32FC1, cv::Scalar(options_.focal_depth_m));
     out.timings.refocus = msSince(t);
     return out;

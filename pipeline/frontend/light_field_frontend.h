@@ -16,6 +16,7 @@
 #include "pipeline/depth/depth_options.h"
 #include "pipeline/depth/disparity_prior.h"
 #include "pipeline/depth/support_points.h"
+#include "pipeline/refocus/focal_plane_refocus.h"
 #include "pipeline/segmentation/segmenter.h"
 
 namespace lfslam {
@@ -114,6 +115,7 @@ class LightFieldFrontEnd {
   FrontEndOptions options_;
   std::unique_ptr<ComputeContext> context_;
   std::unique_ptr<Kernels> kernels_;
+  std::unique_ptr<FocalPlaneRefocus> focal_plane_;  // kFocalPlane only
   std::vector<cv::Mat> map_x_, map_y_;  // undistortion per view (empty: distortion free)
 };
 
