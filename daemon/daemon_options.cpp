@@ -123,7 +123,7 @@ pipeline:
 segmentation:
   kind: ground_truth        # ground_truth: the simulator's person masks; none: nothing dynamic
   threshold: 0.7            # dynamic probability >= threshold is dynamic
-  dilation_px: 0            # grow the dynamic regions by this radius, px
+  dilation_px: 3            # grow the dynamic regions by this radius, px (docs/method.md)
 depth:                      # static-background depth (docs/method.md; ELAS names)
   disp_min: 0               # disparity range searched, px (generalized disparity,
   disp_max: 150             #   S / depth with S = f * nearest baseline)

@@ -9,6 +9,7 @@
 #include "pipeline/core/config_reader.h"
 #include "pipeline/core/ring_buffer.h"
 #include "pipeline/depth/depth_options.h"
+#include "pipeline/segmentation/segmenter.h"
 
 namespace lfslam {
 
@@ -52,13 +53,6 @@ struct PipelineOptions {
       -1;  ///< Fault injection: the pipeline hangs after this many snapshots (-1: never).
 };
 
-/// Segmentation and the static masks.
-struct SegmentationConfig {
-  std::string kind = "ground_truth";  ///< ground_truth (the simulator's masks) or none.
-  double threshold = 0.7;             ///< Dynamic probability >= this is dynamic.
-  int dilation_px = 0;                ///< Dynamic regions grown by this radius, px.
-};
-
 /// LCM output.
 struct LcmOptions {
   std::string url =
@@ -84,7 +78,8 @@ struct DaemonOptions {
   TriggerOptions trigger;
   SyncOptions sync;
   PipelineOptions pipeline;
-  SegmentationConfig segmentation;
+  /// Segmenter and static masks; the dilation defaults to the front-end's measured 3 px.
+  SegmentationOptions segmentation{"ground_truth", 0.7, 3};
   DepthOptions depth;
   LcmOptions lcm;
   RunOptions run;

@@ -98,9 +98,7 @@ class Daemon {
                                                          : RefocusMode::kSeeThrough;
     fo.focal_depth_m = options_.pipeline.focal_depth_m;
     frontend_ = std::make_unique<LightFieldFrontEnd>(ArrayGeometry(calib, reference_), fo);
-    SegmentationOptions so_seg;
-    so_seg.kind = options_.segmentation.kind;
-    segmenter_ = makeSegmenter(so_seg);
+    segmenter_ = makeSegmenter(options_.segmentation);
     logLine(SD_INFO, "pipeline: " + options_.pipeline.mode + " on " + frontend_->backendName() +
                          ", segmentation " + segmenter_->name());
     publisher_ = std::make_unique<LcmPublisher>(options_.lcm);
