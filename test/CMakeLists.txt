@@ -53,7 +53,9 @@ lfslam_test(test_dense_matcher lfslam_depth)
 lfslam_test(test_postprocess lfslam_depth)
 lfslam_test(test_see_through_refocus lfslam_refocus)
 lfslam_test(test_frontend lfslam_frontend lfslam_sim)
-lfslam_test(test_segmentation lfslam_segmentation)
+lfslam_test(test_segmentation lfslam_segmenters)
+lfslam_test(test_mask_file_segmenter lfslam_segmentation_mask_files lfslam_sim)
+lfslam_test(test_dnn_segmenter lfslam_segmenters lfslam_sim opencv_imgcodecs)
 lfslam_test(test_pfm lfslam_core)
 
 # lfslam-refocus on the real HCI light field, and its user errors.
@@ -62,4 +64,14 @@ if(TARGET lfslam-refocus)
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_lfslam_refocus.py
             $<TARGET_FILE:lfslam-refocus> ${LFSLAM_SHARED_DIR}/data/hci_antinous_row4)
   set_tests_properties(LfslamRefocus.RealLightFieldAndUserErrors PROPERTIES LABELS unit TIMEOUT 300)
+endif()
+
+# The ONNX segmentation model against MediaPipe's own runtime on fresh reference masks; needs
+# PyPI once for tools/model/setup-reference and skips (77) where it cannot be reached.
+if(TARGET test_dnn_segmenter)
+  add_test(NAME SegmentationFidelity.MediapipeRuntime
+    COMMAND bash ${CMAKE_SOURCE_DIR}/test/test_segmentation_fidelity.sh
+            $<TARGET_FILE:test_dnn_segmenter>)
+  set_tests_properties(SegmentationFidelity.MediapipeRuntime PROPERTIES
+    LABELS unit SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()

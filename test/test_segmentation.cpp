@@ -1,7 +1,7 @@
 // Static masks from dynamic probabilities, and the segmenter backends.
 #include <gtest/gtest.h>
 
-#include "pipeline/segmentation/segmenter.h"
+#include "pipeline/segmentation/segmenter_factory.h"
 
 namespace lfslam {
 namespace {

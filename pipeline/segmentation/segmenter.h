@@ -1,23 +1,34 @@
 // Person segmentation per view: the dynamic probability of every pixel, and the static masks
-// S^k the depth and refocus stages use. Backends: the simulator's ground truth and "none"
-// (nothing dynamic); mask files are read by lfslam-refocus; the DNN comes in its own issue.
+// S^k the depth and refocus stages use. Backends (segmenter_factory.h): the simulator's ground
+// truth and "none" (nothing dynamic), the person network (dnn/) and dataset masks (mask_files/).
 #pragma once
 
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
 
 #include "pipeline/core/snapshot.h"
+#include "pipeline/segmentation/dnn/dnn_options.h"
 
 namespace lfslam {
 
+/// A snapshot the segmenter cannot segment (e.g. no mask file for its time); what() names the
+/// file or time and camera. Thrown instead of guessing "all static", which would hide people.
+struct SegmentationError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 /// Options of the masks.
 struct SegmentationOptions {
-  std::string kind = "ground_truth";  ///< "ground_truth" (the simulator's masks) or "none".
+  std::string kind = "ground_truth";  ///< "ground_truth" (the simulator's masks), "dnn" (the
+                                      ///< person network), "mask_files" or "none".
   double threshold = 0.7;             ///< Probability >= threshold is dynamic (the authors' 0.7).
   int dilation_px = 0;                ///< Dynamic regions grown by this radius (ellipse), px.
+  DnnSegmenterOptions dnn;            ///< kind "dnn": the model and the person detector.
+  std::string mask_folder;            ///< kind "mask_files": a dataset folder with segmasks/.
 };
 
 /// Segments the K frames of a snapshot.
@@ -30,9 +41,6 @@ class Segmenter {
   /// For messages.
   virtual std::string name() const = 0;
 };
-
-/// The backend `options.kind` names; throws std::invalid_argument for an unknown one.
-std::unique_ptr<Segmenter> makeSegmenter(const SegmentationOptions& options);
 
 /// The static mask S^k of one probability map: CV_8UC1, 255 where probability < threshold
 /// after growing the dynamic regions by dilation_px; all static (255) for an empty map.

@@ -1,0 +1,56 @@
+#include "pipeline/segmentation/segmenter_factory.h"
+
+#include <stdexcept>
+
+#include "pipeline/segmentation/dnn/dnn_segmenter.h"
+#include "pipeline/segmentation/mask_files/mask_file_segmenter.h"
+
+namespace lfslam {
+namespace {
+
+// The simulator's exact person masks, carried by each frame (Frame::truth_mask).
+class GroundTruthSegmenter : public Segmenter {
+ public:
+  std::vector<cv::Mat> dynamicProbability(const Snapshot& snapshot) override {
+    std::vector<cv::Mat> out;
+    for (const Frame& f : snapshot.frames) {
+      if (f.image.empty()) {
+        out.emplace_back();
+        continue;
+      }
+      if (f.truth_mask.empty())
+        throw std::runtime_error("segmentation ground_truth: camera " + std::to_string(f.camera) +
+                                 " delivered no ground-truth mask (only the simulated array has "
+                                 "them; use segmentation.kind: none or a real segmenter)");
+      out.push_back(f.truth_mask);
+    }
+    return out;
+  }
+  std::string name() const override { return "ground_truth"; }
+};
+
+// Nothing is dynamic: the see-through stages degrade to multi-view stereo and plain images.
+class NoSegmenter : public Segmenter {
+ public:
+  std::vector<cv::Mat> dynamicProbability(const Snapshot& snapshot) override {
+    return std::vector<cv::Mat>(snapshot.frames.size());
+  }
+  std::string name() const override { return "none"; }
+};
+
+}  // namespace
+
+std::unique_ptr<Segmenter> makeSegmenter(const SegmentationOptions& options) {
+  if (options.kind == "ground_truth") return std::make_unique<GroundTruthSegmenter>();
+  if (options.kind == "none") return std::make_unique<NoSegmenter>();
+  if (options.kind == "dnn") return std::make_unique<DnnSegmenter>(options.dnn);
+  if (options.kind == "mask_files") {
+    if (options.mask_folder.empty())
+      throw std::invalid_argument("segmentation kind mask_files needs segmentation.mask_folder");
+    return std::make_unique<MaskFileSegmenter>(options.mask_folder);
+  }
+  throw std::invalid_argument("unknown segmentation kind \"" + options.kind +
+                              "\" (ground_truth, dnn, mask_files, none)");
+}
+
+}  // namespace lfslam

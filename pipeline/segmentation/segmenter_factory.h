@@ -1,0 +1,15 @@
+// The segmenter backends by name: one place that knows them all.
+#pragma once
+
+#include <memory>
+
+#include "pipeline/segmentation/segmenter.h"
+
+namespace lfslam {
+
+/// The backend `options.kind` names. Throws std::invalid_argument for an unknown kind or bad
+/// options, and SegmentationError (DatasetError for mask folders) when its model or files are
+/// unusable: at start-up, never mid-run.
+std::unique_ptr<Segmenter> makeSegmenter(const SegmentationOptions& options);
+
+}  // namespace lfslam
