@@ -38,6 +38,34 @@ TEST(ConfigReader, ReadsTypedValuesAndKeepsDefaults) {
   EXPECT_EQ(x, 7);
 }
 
+TEST(ConfigReader, SetOverridesAndCreatesKeys) {
+  ConfigReader cfg = ConfigReader::parse("a: 3\nsub: {x: 7, y: 1}\nlist: [1]\n", "t.yaml");
+  cfg.set("a", "4");
+  cfg.set("sub.x", "8");
+  cfg.set("new.deep.key", "text");
+  int a = 0, x = 0, y = 0;
+  std::string text;
+  std::vector<double> list;
+  cfg.read("a", a);
+  cfg.child("sub").read("x", x);
+  cfg.child("sub").read("y", y);
+  cfg.child("new").child("deep").read("key", text);
+  cfg.readList("list", list);
+  cfg.finish();
+  EXPECT_EQ(a, 4);
+  EXPECT_EQ(x, 8);
+  EXPECT_EQ(y, 1) << "siblings are kept";
+  EXPECT_EQ(text, "text");
+  // A typo in an override is an unknown key like any other.
+  ConfigReader typo = ConfigReader::parse("a: 3\n", "t.yaml");
+  typo.set("b", "1");
+  typo.read("a", a);
+  expectConfigError([&] { typo.finish(); }, {"t.yaml", "b", "unknown key"});
+  expectConfigError([&] { cfg.set("a.b", "1"); }, {"t.yaml", "--set a.b", "not a mapping"});
+  expectConfigError([&] { cfg.set("a..b", "1"); }, {"empty key"});
+  expectConfigError([&] { cfg.set("a", "[1, 2"); }, {"--set a", "not valid YAML"});
+}
+
 TEST(ConfigReader, RejectsUnknownKeysWithTheirPath) {
   ConfigReader cfg = ConfigReader::parse("a: 1\nsub:\n  x: 1\n  typo: 2\n", "t.yaml");
   int a = 0, x = 0;

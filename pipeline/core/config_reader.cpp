@@ -67,6 +67,36 @@ ConfigReader ConfigReader::parse(const std::string& text, const std::string& sou
   return ConfigReader(shared, root, "");
 }
 
+void ConfigReader::set(const std::string& dotted_key, const std::string& yaml_value) {
+  const std::string where = shared_->source + ": --set " + dotted_key + ": ";
+  YAML::Node value;
+  try {
+    value = YAML::Load(yaml_value);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(where + "the value is not valid YAML: " + e.msg);
+  }
+  std::vector<std::string> parts;
+  std::stringstream ss(dotted_key);
+  for (std::string part; std::getline(ss, part, '.');) {
+    if (part.empty()) throw ConfigError(where + "empty key in the path");
+    parts.push_back(part);
+  }
+  if (parts.empty()) throw ConfigError(where + "no key");
+  // yaml-cpp nodes are handles: assigning through operator[] on copies edits the document.
+  YAML::Node node = node_;
+  for (size_t i = 0; i + 1 < parts.size(); ++i) {
+    YAML::Node next = node[parts[i]];
+    if (!next.IsDefined() || next.IsNull()) {
+      node[parts[i]] = YAML::Node(YAML::NodeType::Map);
+      next = node[parts[i]];
+    } else if (!next.IsMap()) {
+      throw ConfigError(where + parts[i] + " is not a mapping");
+    }
+    node.reset(next);
+  }
+  node[parts.back()] = value;
+}
+
 std::string ConfigReader::pathOf(const std::string& key) const {
   return path_.empty() ? key : path_ + "." + key;
 }

@@ -27,6 +27,10 @@ class ConfigReader {
   /// Parses YAML text; `source` stands for the file name in messages.
   static ConfigReader parse(const std::string& text, const std::string& source);
 
+  /// Overrides `dotted_key` (e.g. "segmentation.kind") of the document with `yaml_value`
+  /// parsed as YAML, creating mappings on the way; for command-line switches. Throws
+  /// ConfigError when the value is not YAML or a part of the path is not a mapping.
+  void set(const std::string& dotted_key, const std::string& yaml_value);
   /// True when the mapping has `key`.
   bool has(const std::string& key) const;
   /// Reads `key` into `value` when present; `value` keeps its default otherwise.
