@@ -63,9 +63,28 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
   p.read("stall_after", o.pipeline.stall_after, -1, 1 << 30);
 
   ConfigReader seg = cfg.child("segmentation");
-  seg.readChoice("kind", o.segmentation.kind, {"ground_truth", "none"});
+  seg.readChoice("kind", o.segmentation.kind, {"ground_truth", "dnn", "mask_files", "none"});
   seg.read("threshold", o.segmentation.threshold, 0.001, 1.0);
   seg.read("dilation_px", o.segmentation.dilation_px, 0, 200);
+  seg.read("mask_folder", o.segmentation.mask_folder);
+  if (o.segmentation.kind == "mask_files" && o.segmentation.mask_folder.empty())
+    seg.fail("mask_folder", "kind mask_files needs a dataset folder with segmasks/");
+  ConfigReader dnn = seg.child("dnn");
+  DnnSegmenterOptions& net = o.segmentation.dnn;
+  dnn.read("model", net.model);
+  dnn.read("network_width", net.network_width, 32, 1024);
+  dnn.read("network_height", net.network_height, 32, 1024);
+  if (net.network_width % 16 != 0) dnn.fail("network_width", "must be a multiple of 16");
+  if (net.network_height % 16 != 0) dnn.fail("network_height", "must be a multiple of 16");
+  dnn.read("full_frame", net.full_frame);
+  dnn.readChoice("detector", net.detector, {"hog", "none"});
+  dnn.read("detector_scale", net.detector_scale, 0.1, 2.0);
+  dnn.read("detector_threshold", net.detector_threshold, -10.0, 10.0);
+  dnn.read("crop_margin", net.crop_margin, 0.0, 2.0);
+  dnn.read("max_crops_per_view", net.max_crops_per_view, 0, 64);
+  dnn.read("batch", net.batch);
+  if (!net.full_frame && net.detector == "none")
+    dnn.fail("full_frame", "false with detector none would segment nothing");
   ConfigReader depth = cfg.child("depth");
   o.depth = readDepthOptions(depth);
 
@@ -121,9 +140,23 @@ pipeline:
   overflow: drop_oldest     # drop_oldest or drop_newest when the pipeline falls behind
   stall_after: -1           # fault injection: hang the pipeline after N snapshots (-1: never)
 segmentation:
-  kind: ground_truth        # ground_truth: the simulator's person masks; none: nothing dynamic
+  kind: ground_truth        # ground_truth: the simulator's person masks; dnn: the person
+                            #   network (docs/segmentation.md); mask_files; none: nothing dynamic
   threshold: 0.7            # dynamic probability >= threshold is dynamic
   dilation_px: 3            # grow the dynamic regions by this radius, px (docs/method.md)
+  mask_folder: ""           # mask_files: a dataset folder with segmasks/camN/<sec>.<nsec>.bmp
+  dnn:
+    model: ""               # ONNX model; "": models/selfie_segmentation.onnx (tools/setup makes it)
+    network_width: 256      # network input, px (multiples of 16; the model's own is 256x256)
+    network_height: 256
+    full_frame: true        # the network on every whole frame: people near the array
+    detector: hog           # hog: OpenCV's people detector, the network on crops around its
+                            #   detections (people at a distance); none: whole frames only
+    detector_scale: 0.5     # HOG on the frame scaled by this: finds people taller than ~100/scale px
+    detector_threshold: 0.3 # HOG SVM margin a detection needs
+    crop_margin: 0.2        # crops are (1 + 2 x margin) x the person's box height
+    max_crops_per_view: 4   # strongest detections used per view
+    batch: true             # one network call per snapshot (false: one per input; same result)
 depth:                      # static-background depth (docs/method.md; ELAS names)
   disp_min: 0               # disparity range searched, px (generalized disparity,
   disp_max: 150             #   S / depth with S = f * nearest baseline)

@@ -26,7 +26,8 @@
 #include "pipeline/core/clock.h"
 #include "pipeline/core/ring_buffer.h"
 #include "pipeline/frontend/light_field_frontend.h"
-#include "pipeline/segmentation/segmenter.h"
+#include "pipeline/segmentation/dnn/dnn_segmenter.h"
+#include "pipeline/segmentation/segmenter_factory.h"
 
 namespace lfslam {
 namespace {
@@ -34,9 +35,13 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 constexpr const char* kUsage =
-    R"(usage: lfslamd --config FILE [--duration SECONDS] [--max-snapshots N]
-       lfslamd --check-config FILE      validate a config and exit (0: good, 2: bad)
+    R"(usage: lfslamd --config FILE [--set KEY=VALUE]... [--duration SECONDS] [--max-snapshots N]
+       lfslamd --check-config FILE [--set KEY=VALUE]...
+                                        validate a config and the files it names (the
+                                        segmentation model, mask folders) and exit (0: good,
+                                        2: bad)
        lfslamd --print-default-config   print a complete commented config
+  --set KEY=VALUE   override a key of the config file, e.g. --set segmentation.kind=dnn
 )";
 
 // Log lines: journald reads the <N> priority prefix when stderr is not a terminal.
@@ -99,8 +104,11 @@ class Daemon {
     fo.focal_depth_m = options_.pipeline.focal_depth_m;
     frontend_ = std::make_unique<LightFieldFrontEnd>(ArrayGeometry(calib, reference_), fo);
     segmenter_ = makeSegmenter(options_.segmentation);
+    std::string segmentation = segmenter_->name();
+    if (const auto* dnn = dynamic_cast<const DnnSegmenter*>(segmenter_.get()))
+      segmentation += " (" + dnn->modelPath() + ")";
     logLine(SD_INFO, "pipeline: " + options_.pipeline.mode + " on " + frontend_->backendName() +
-                         ", segmentation " + segmenter_->name());
+                         ", segmentation " + segmentation);
     publisher_ = std::make_unique<LcmPublisher>(options_.lcm);
     ring_ = std::make_unique<RingBuffer<Snapshot>>(options_.pipeline.queue_capacity,
                                                    options_.pipeline.overflow);
@@ -223,6 +231,8 @@ class Daemon {
     // A frame with a problem is left out (empty): the stages count it as a missing view.
     Snapshot usable_frames;
     usable_frames.seq = s.seq;
+    usable_frames.trigger_time_ns = s.trigger_time_ns;  // mask files are found by time
+    usable_frames.assembled_ns = s.assembled_ns;
     FrontEndInput input;
     for (const Frame& f : s.frames) {
       const bool usable = f.problem == FrameProblem::kOk && !f.image.empty();
@@ -453,8 +463,10 @@ double nonNegative(const std::string& option, const std::string& text) {
 std::atomic<bool> g_stop{false};
 void onSignal(int) { g_stop = true; }
 
-DaemonOptions loadConfig(const std::string& file) {
+DaemonOptions loadConfig(const std::string& file,
+                         const std::vector<std::pair<std::string, std::string>>& overrides) {
   ConfigReader cfg = ConfigReader::loadFile(file);
+  for (const auto& [key, value] : overrides) cfg.set(key, value);
   return readDaemonOptions(cfg);
 }
 
@@ -464,7 +476,8 @@ DaemonOptions loadConfig(const std::string& file) {
 int main(int argc, char** argv) {
   using namespace lfslam;
   g_tty = isatty(STDERR_FILENO);
-  std::string config;
+  std::string config, check_config;
+  std::vector<std::pair<std::string, std::string>> overrides;
   double duration = -1;
   long long max_snapshots = -1;
   for (int i = 1; i < argc; ++i) {
@@ -481,10 +494,13 @@ int main(int argc, char** argv) {
         std::cout << defaultDaemonConfig();
         return 0;
       } else if (a == "--check-config") {
-        const std::string file = value("a file");
-        loadConfig(file);
-        std::cout << "lfslamd: " << file << ": good\n";
-        return 0;
+        check_config = value("a file");
+      } else if (a == "--set") {
+        const std::string assignment = value("KEY=VALUE");
+        const size_t eq = assignment.find('=');
+        if (eq == std::string::npos || eq == 0)
+          throw std::invalid_argument("--set " + assignment + ": expected KEY=VALUE");
+        overrides.emplace_back(assignment.substr(0, eq), assignment.substr(eq + 1));
       } else if (a == "--config") {
         config = value("a file");
       } else if (a == "--duration") {
@@ -509,12 +525,24 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  if (!check_config.empty()) {
+    try {
+      const DaemonOptions options = loadConfig(check_config, overrides);
+      // The segmenter loads and runs its model once: a bad model fails here, not at start.
+      makeSegmenter(options.segmentation);
+      std::cout << "lfslamd: " << check_config << ": good\n";
+      return 0;
+    } catch (const std::exception& e) {
+      std::cerr << "lfslamd: " << e.what() << "\n";
+      return 2;
+    }
+  }
   if (config.empty()) {
     std::cerr << "lfslamd: --config FILE is required\n" << kUsage;
     return 2;
   }
   try {
-    DaemonOptions options = loadConfig(config);
+    DaemonOptions options = loadConfig(config, overrides);
     if (duration >= 0) options.run.duration_s = duration;
     if (max_snapshots >= 0) options.run.max_snapshots = max_snapshots;
     struct sigaction sa {};
@@ -524,6 +552,9 @@ int main(int argc, char** argv) {
     Daemon daemon(options, config);
     return daemon.run(g_stop);
   } catch (const ConfigError& e) {
+    std::cerr << "lfslamd: " << e.what() << "\n";
+    return 2;
+  } catch (const SegmentationError& e) {
     std::cerr << "lfslamd: " << e.what() << "\n";
     return 2;
   } catch (const std::exception& e) {

@@ -78,6 +78,10 @@ with tempfile.TemporaryDirectory() as tmp:
         ("pipeline: {backend: cuda}\n", "pipeline.backend", "one of"),
         ("segmentation: {kind: magic}\n", "segmentation.kind", "one of"),
         ("segmentation: {threshold: 2}\n", "segmentation.threshold", "must be in"),
+        ("segmentation: {kind: mask_files}\n", "segmentation.mask_folder", "needs a dataset"),
+        ("segmentation: {dnn: {detector: yolo}}\n", "segmentation.dnn.detector", "one of"),
+        ("segmentation: {dnn: {network_width: 250}}\n", "segmentation.dnn.network_width",
+         "multiple of 16"),
         ("depth: {disp_max: 100, disp_min: 120}\n", "depth.disp_max", "larger than disp_min"),
         ("depth: {cost: mean}\n", "depth.cost", "one of"),
         ("depth: {sigmaa: 1}\n", "depth.sigmaa", "unknown key"),
@@ -94,6 +98,24 @@ with tempfile.TemporaryDirectory() as tmp:
             check(r.returncode == 2, "%s exits 2 for %s (got %d)" % (args[0], key, r.returncode))
             check(path in r.stderr and key in r.stderr and reason in r.stderr,
                   "%s names file, key and reason: %s" % (key, r.stderr.strip()))
+    # A bad segmentation model fails --check-config (the unit's ExecStartPre) and the start,
+    # naming the file; --set overrides a key of the file.
+    good, _ = config(tmp)
+    garbage = os.path.join(tmp, "garbage.onnx")
+    with open(garbage, "w") as f:
+        f.write("not a model")
+    for model, reason in ((os.path.join(tmp, "none.onnx"), "no such file"),
+                          (garbage, "not an ONNX model")):
+        for args in (["--check-config", good], ["--config", good, "--max-snapshots", "2"]):
+            r = run(args + ["--set", "segmentation.kind=dnn", "--set", "segmentation.dnn.model=" + model])
+            check(r.returncode == 2 and model in r.stderr and reason in r.stderr,
+                  "%s with a bad model exits 2 naming it: %d %s" % (args[0], r.returncode, r.stderr.strip()))
+    r = run(["--check-config", good, "--set", "segmentation.kind=dnn"])
+    check(r.returncode == 0, "the converted default model passes --check-config: " + r.stderr)
+    r = run(["--check-config", good, "--set", "trigger.rate_hz=-1"])
+    check(r.returncode == 2 and "trigger.rate_hz" in r.stderr, "--set values are checked like the file's")
+    r = run(["--check-config", good, "--set", "novalue"])
+    check(r.returncode == 2 and "KEY=VALUE" in r.stderr, "--set without = is rejected")
     r = run(["--check-config", os.path.join(tmp, "missing.yaml")])
     check(r.returncode == 2 and "cannot open" in r.stderr, "missing config file")
     bad_sim, _ = config(tmp)
@@ -117,6 +139,17 @@ with tempfile.TemporaryDirectory() as tmp:
         f.write(r.stdout)
     r = run(["--check-config", default])
     check(r.returncode == 0, "--print-default-config output passes --check-config: " + r.stderr)
+
+    # --- the DNN segmenter in the daemon: a config switch, and the stage is timed --------------
+    path, log = config(tmp)
+    r = run(["--config", path, "--max-snapshots", "6", "--set", "segmentation.kind=dnn"])
+    check(r.returncode == 0, "run with segmentation dnn exits 0: " + r.stderr[-500:])
+    check("segmentation dnn (" in r.stderr and "selfie_segmentation" in r.stderr,
+          "the log names the segmenter and its model: " + r.stderr[-300:])
+    dnn_events = read_log(log)
+    check(any(ch == "LFSLAM_REFOCUSED" for ch, _ in dnn_events), "refocused images with the DNN masks")
+    check("segmentation " in r.stdout and "errors              0" in r.stdout,
+          "no errors with the DNN segmenter: " + r.stdout)
 
     # --- a run: every message type on the bus, all snapshots complete ------------------------
     path, log = config(tmp)
