@@ -5,6 +5,9 @@ target_link_libraries(lfslam-sim PRIVATE lfslam_sim lfslam_dataset)
 # Benchmarks: programs that print figures (see docs/benchmarks.md); not tests.
 add_executable(bench_simulator bench/bench_simulator.cpp)
 target_link_libraries(bench_simulator PRIVATE lfslam_sim)
+add_executable(bench_segmentation bench/bench_segmentation.cpp)
+target_link_libraries(bench_segmentation PRIVATE lfslam_segmentation_dnn lfslam_sim
+                      opencv_imgcodecs)
 add_executable(bench_frontend bench/bench_frontend.cpp)
 target_link_libraries(bench_frontend PRIVATE lfslam_frontend lfslam_sim opencv_calib3d
   opencv_photo opencv_imgcodecs)

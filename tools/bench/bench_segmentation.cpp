@@ -1,0 +1,202 @@
+// The DNN person segmenter on the simulator's presets: mask IoU against the ground truth per
+// preset (the pipeline's threshold), and the time per snapshot of 5 x 720x540 views, split into
+// detection and network.
+//
+// usage: bench_segmentation [--presets A,B,C] [--snapshots N] [--model FILE]
+//                           [--network WxH] [--detector hog|none] [--detector-scale S]
+//                           [--full-frame 0|1] [--batch 0|1] [--threshold P] [--write DIR]
+//                           [--distances 1.5,2,3,...]
+// --distances: instead of the presets, one person standing at each distance (m) in front of the
+// array (preset STATIC's room): what the segmenter finds at which distance.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "drivers/sim/simulator.h"
+#include "pipeline/segmentation/dnn/dnn_segmenter.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  for (std::string item; std::getline(ss, item, ',');)
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+double mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? NAN : s / static_cast<double>(v.size());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace lfslam;
+  std::vector<std::string> presets = {"A", "B", "C"};
+  int snapshots = 10;
+  double threshold = 0.7;
+  DnnSegmenterOptions options;
+  std::string write_dir;
+  std::vector<double> distances;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i], v = argv[i + 1];
+    if (a == "--presets") {
+      presets = split(v);
+    } else if (a == "--snapshots") {
+      snapshots = std::max(1, std::stoi(v));
+    } else if (a == "--model") {
+      options.model = v;
+    } else if (a == "--network") {
+      if (std::sscanf(v.c_str(), "%dx%d", &options.network_width, &options.network_height) != 2) {
+        std::fprintf(stderr, "--network wants WxH\n");
+        return 2;
+      }
+    } else if (a == "--detector") {
+      options.detector = v;
+    } else if (a == "--detector-scale") {
+      options.detector_scale = std::stod(v);
+    } else if (a == "--full-frame") {
+      options.full_frame = v != "0";
+    } else if (a == "--batch") {
+      options.batch = v != "0";
+    } else if (a == "--threshold") {
+      threshold = std::stod(v);
+    } else if (a == "--distances") {
+      for (const std::string& d : split(v)) distances.push_back(std::stod(d));
+    } else if (a == "--write") {
+      write_dir = v;
+    } else {
+      std::fprintf(stderr, "unknown option %s\n", a.c_str());
+      return 2;
+    }
+  }
+  std::unique_ptr<DnnSegmenter> segmenter;
+  try {
+    segmenter = std::make_unique<DnnSegmenter>(options);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_segmentation: %s\n", e.what());
+    return 2;
+  }
+  std::printf(
+      "# bench_segmentation: %s, network %dx%d, full_frame %d, detector %s (scale %.2f), "
+      "batch %d, threshold %.2f, %d threads\n",
+      segmenter->modelPath().c_str(), options.network_width, options.network_height,
+      options.full_frame, options.detector.c_str(), options.detector_scale, options.batch,
+      threshold, cv::getNumThreads());
+  if (!distances.empty()) {
+    std::printf("%-10s %10s %8s %8s %8s %8s\n", "distance_m", "height_px", "IoU", "recall",
+                "precis.", "crops");
+    for (double d : distances) {
+      sim::SimulatorOptions so = sim::presetOptions("STATIC");
+      sim::PersonScript person;
+      person.kind = "stand";
+      person.time = 0;
+      person.distance = d;
+      person.lateral = 0.2;
+      person.duration = 1000;
+      so.people = {person};
+      const sim::Simulator simulator(so);
+      const GroundTruthSnapshot truth = simulator.render(5);
+      const std::vector<cv::Mat> p = segmenter->dynamicProbability(truth.snapshot);
+      long inter = 0, uni = 0, truth_px = 0, found_px = 0;
+      for (size_t k = 0; k < p.size(); ++k) {
+        const cv::Mat found = p[k] >= threshold, is_person = truth.masks[k] > 127;
+        inter += cv::countNonZero(found & is_person);
+        uni += cv::countNonZero(found | is_person);
+        truth_px += cv::countNonZero(is_person);
+        found_px += cv::countNonZero(found);
+      }
+      const size_t ref = static_cast<size_t>(simulator.referenceCamera());
+      const cv::Rect body = cv::boundingRect(truth.masks[ref] > 127);
+      std::printf("%-10.1f %10d %8.3f %8.3f %8.3f %8d\n", d, body.height,
+                  uni ? double(inter) / uni : NAN, truth_px ? double(inter) / truth_px : NAN,
+                  found_px ? double(inter) / found_px : NAN, segmenter->lastStats().detections);
+      if (!write_dir.empty()) {
+        std::filesystem::create_directories(write_dir);
+        cv::Mat overlay = truth.snapshot.frames[ref].image.clone();
+        overlay.setTo(cv::Scalar(0, 0, 255), p[ref] >= threshold);
+        cv::imwrite(write_dir + "/distance_" + std::to_string(d) + ".png", overlay);
+      }
+    }
+    return 0;
+  }
+  std::printf(
+      "# %d snapshots per preset (the most crowded ones); IoU of the dynamic masks "
+      "against the ground truth, all views\n",
+      snapshots);
+  std::printf("%-6s %8s %8s %8s %8s %10s %10s %10s %10s %8s\n", "preset", "coverage", "IoU",
+              "recall", "precis.", "ms_total", "ms_median", "ms_detect", "ms_network", "crops");
+  for (const std::string& preset : presets) {
+    const sim::Simulator simulator(sim::presetOptions(preset));
+    std::vector<std::pair<double, int>> by_coverage;
+    for (int i = 0; i < simulator.snapshotCount(); i += 2)
+      by_coverage.emplace_back(simulator.coverage(i), i);
+    std::sort(by_coverage.rbegin(), by_coverage.rend());
+    by_coverage.resize(std::min<size_t>(by_coverage.size(), static_cast<size_t>(snapshots)));
+    long inter = 0, uni = 0, truth_px = 0, found_px = 0;
+    std::vector<double> total, detect, network, coverage;
+    double crops = 0;
+    int written = 0;
+    for (const auto& [cov, index] : by_coverage) {
+      const GroundTruthSnapshot truth = simulator.render(index);
+      const auto t0 = Clock::now();
+      const std::vector<cv::Mat> p = segmenter->dynamicProbability(truth.snapshot);
+      total.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+      detect.push_back(segmenter->lastStats().detector_ms);
+      network.push_back(segmenter->lastStats().network_ms);
+      crops += segmenter->lastStats().detections;
+      coverage.push_back(cov);
+      for (size_t k = 0; k < p.size(); ++k) {
+        const cv::Mat found = p[k] >= threshold, is_person = truth.masks[k] > 127;
+        inter += cv::countNonZero(found & is_person);
+        uni += cv::countNonZero(found | is_person);
+        truth_px += cv::countNonZero(is_person);
+        found_px += cv::countNonZero(found);
+      }
+      if (!write_dir.empty() && written < 3) {
+        std::filesystem::create_directories(write_dir);
+        const size_t ref = static_cast<size_t>(simulator.referenceCamera());
+        cv::Mat overlay = truth.snapshot.frames[ref].image.clone();
+        cv::Mat found = p[ref] >= threshold;
+        overlay.setTo(cv::Scalar(0, 0, 255), found);
+        std::vector<cv::Mat> contours_src = {truth.masks[ref] > 127};
+        std::vector<std::vector<cv::Point>> contours;
+        cv::findContours(contours_src[0], contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+        cv::drawContours(overlay, contours, -1, cv::Scalar(0, 255, 0), 2);
+        for (const cv::Rect& box : segmenter->detectPeople(truth.snapshot.frames[ref].image))
+          cv::rectangle(overlay, box, cv::Scalar(255, 0, 0), 2);
+        cv::Mat side;
+        cv::addWeighted(truth.snapshot.frames[ref].image, 0.5, overlay, 0.5, 0, side);
+        cv::imwrite(write_dir + "/" + preset + "_" + std::to_string(index) + ".png", side);
+        ++written;
+      }
+    }
+    std::printf("%-6s %8.3f %8.3f %8.3f %8.3f %10.1f %10.1f %10.1f %10.1f %8.1f\n", preset.c_str(),
+                mean(coverage), uni ? double(inter) / uni : NAN,
+                truth_px ? double(inter) / truth_px : NAN,
+                found_px ? double(inter) / found_px : NAN, mean(total), median(total), mean(detect),
+                mean(network), crops / std::max<size_t>(total.size(), 1));
+    std::fflush(stdout);
+  }
+  return 0;
+}
