@@ -67,6 +67,7 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
   seg.read("threshold", o.segmentation.threshold, 0.001, 1.0);
   seg.read("dilation_px", o.segmentation.dilation_px, 0, 200);
   seg.read("mask_folder", o.segmentation.mask_folder);
+  seg.readChoice("cross_view", o.segmentation.cross_view, {"auto", "on", "off"});
   if (o.segmentation.kind == "mask_files" && o.segmentation.mask_folder.empty())
     seg.fail("mask_folder", "kind mask_files needs a dataset folder with segmasks/");
   ConfigReader dnn = seg.child("dnn");
@@ -145,14 +146,17 @@ segmentation:
   threshold: 0.7            # dynamic probability >= threshold is dynamic
   dilation_px: 3            # grow the dynamic regions by this radius, px (docs/method.md)
   mask_folder: ""           # mask_files: a dataset folder with segmasks/camN/<sec>.<nsec>.bmp
+  cross_view: auto          # carry each view's people into the others: on, off, auto (on for
+                            #   dnn and mask_files, off for the simulator's exact masks)
   dnn:
-    model: ""               # ONNX model; "": models/selfie_segmentation.onnx (tools/setup makes it)
-    network_width: 256      # network input, px (multiples of 16; the model's own is 256x256)
-    network_height: 256
-    full_frame: true        # the network on every whole frame: people near the array
-    detector: hog           # hog: OpenCV's people detector, the network on crops around its
-                            #   detections (people at a distance); none: whole frames only
-    detector_scale: 0.5     # HOG on the frame scaled by this: finds people taller than ~100/scale px
+    model: ""               # ONNX model; "": models/selfie_segmentation_landscape.onnx (tools/setup
+                            #   makes it and the square selfie_segmentation.onnx, 256x256)
+    network_width: 256      # the model's input, px: 256x144 landscape, 256x256 square
+    network_height: 144
+    full_frame: true        # the network on every whole frame
+    detector: none          # hog: OpenCV's people detector too, and the network on crops around
+                            #   its detections (people far away on real images; ~60 ms a view)
+    detector_scale: 1.0     # HOG on the frame scaled by this: finds people taller than ~100/scale px
     detector_threshold: 0.3 # HOG SVM margin a detection needs
     crop_margin: 0.2        # crops are (1 + 2 x margin) x the person's box height
     max_crops_per_view: 4   # strongest detections used per view

@@ -79,7 +79,7 @@ struct DaemonOptions {
   SyncOptions sync;
   PipelineOptions pipeline;
   /// Segmenter and static masks; the dilation defaults to the front-end's measured 3 px.
-  SegmentationOptions segmentation{"ground_truth", 0.7, 3, {}, {}};
+  SegmentationOptions segmentation{"ground_truth", 0.7, 3, "auto", {}, {}};
   DepthOptions depth;
   LcmOptions lcm;
   RunOptions run;

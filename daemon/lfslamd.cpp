@@ -96,6 +96,7 @@ class Daemon {
     fo.depth = options_.depth;
     fo.mask_threshold = options_.segmentation.threshold;
     fo.mask_dilation_px = options_.segmentation.dilation_px;
+    fo.completion.enabled = crossViewCompletion(options_.segmentation);
     fo.backend =
         options_.pipeline.backend == "cpu" ? ComputeBackend::kCpu : ComputeBackend::kOpenCl;
     fo.compute.device = options_.pipeline.device;

@@ -47,7 +47,9 @@ post-processing, see-through refocus) on one snapshot of a calibrated camera arr
   --reference N      Calibration index of the reference camera (default: the camera of LIST
                      nearest to the array's centre).
   --config FILE      YAML with any of: backend (opencl|cpu), opencl_device (auto|cpu|gpu|name),
-                     mask_threshold, mask_dilation_px, refocus (see_through|focal_plane),
+                     mask_threshold, mask_dilation_px, cross_view (true: carry each view's
+                     people into the others, for masks of a per-view segmenter),
+                     refocus (see_through|focal_plane),
                      focal_depth_m, and a depth: section with the DepthOptions keys (disp_min,
                      disp_max, disp_step, sampling, beta, ...; docs/method.md).
   --backend B        opencl or cpu; overrides the config (default opencl).
@@ -230,6 +232,7 @@ FrontEndOptions readOptions(const std::string& file) {
   cfg.read("opencl_device", o.compute.device);
   cfg.read("mask_threshold", o.mask_threshold, 1e-6, 1.0);
   cfg.read("mask_dilation_px", o.mask_dilation_px, 0, 1000);
+  cfg.read("cross_view", o.completion.enabled);
   cfg.readChoice("refocus", refocus, {"see_through", "focal_plane"});
   o.refocus = refocus == "focal_plane" ? RefocusMode::kFocalPlane : RefocusMode::kSeeThrough;
   cfg.read("focal_depth_m", o.focal_depth_m, 1e-6, 1e6);

@@ -118,6 +118,14 @@ LightFieldFrontEnd::LightFieldFrontEnd(ArrayGeometry geometry, FrontEndOptions o
                       CV_16SC2);
     }
   }
+  for (int k = 0; k < geometry_.viewCount(); ++k) {
+    const cv::Mat all(geometry_.size(k), CV_8UC1, cv::Scalar(255));
+    cv::Mat inside = all;
+    if (!map_x_.empty())
+      cv::remap(all, inside, map_x_[static_cast<size_t>(k)], map_y_[static_cast<size_t>(k)],
+                cv::INTER_NEAREST, cv::BORDER_CONSTANT, cv::Scalar(0));
+    inside_.push_back(inside);
+  }
 }
 
 LightFieldFrontEnd::~LightFieldFrontEnd() = default;
@@ -181,28 +189,42 @@ FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
   out.reference = views[static_cast<size_t>(ref)];
   out.timings.undistort = msSince(t);
 
-  // Static masks S^k; outside the raw image (undistortion border) and missing views: not static.
+  // Static masks S^k: the people (thresholded, dilated) in the pinhole geometry, completed
+  // across the views; outside the raw image (undistortion border) and missing views: not static.
   const SegmentationOptions seg{"", options_.mask_threshold, options_.mask_dilation_px};
-  out.static_masks.resize(static_cast<size_t>(K));
+  std::vector<cv::Mat> dynamic(static_cast<size_t>(K)), grays(static_cast<size_t>(K));
   cv::parallel_for_(cv::Range(0, K), [&](const cv::Range& range) {
     for (int k = range.start; k < range.end; ++k) {
-      cv::Mat& mask = out.static_masks[static_cast<size_t>(k)];
-      if (views[static_cast<size_t>(k)].empty()) {
-        mask = cv::Mat::zeros(geometry_.size(k), CV_8UC1);
-        continue;
-      }
+      const cv::Mat& view = views[static_cast<size_t>(k)];
+      if (view.empty()) continue;
+      grays[static_cast<size_t>(k)] = toGray(view);
       const cv::Mat prob = input.dynamic_probability.empty()
                                ? cv::Mat()
                                : input.dynamic_probability[static_cast<size_t>(k)];
-      const cv::Mat raw_mask = staticMask(prob, geometry_.size(k), seg);
+      cv::Mat raw_dynamic;
+      cv::bitwise_not(staticMask(prob, geometry_.size(k), seg), raw_dynamic);
+      cv::Mat& mask = dynamic[static_cast<size_t>(k)];
       if (map_x_.empty()) {
-        mask = raw_mask;
+        mask = raw_dynamic;
       } else {
-        cv::remap(raw_mask, mask, map_x_[static_cast<size_t>(k)], map_y_[static_cast<size_t>(k)],
+        cv::remap(raw_dynamic, mask, map_x_[static_cast<size_t>(k)], map_y_[static_cast<size_t>(k)],
                   cv::INTER_NEAREST, cv::BORDER_CONSTANT, cv::Scalar(0));
       }
     }
   });
+  const DepthOptions& depth = options_.depth;
+  out.completion = completeDynamicMasks(geometry_, grays, depth.disp_min, depth.disp_max,
+                                        depth.disp_step, options_.completion, dynamic);
+  out.static_masks.resize(static_cast<size_t>(K));
+  for (int k = 0; k < K; ++k) {
+    cv::Mat& mask = out.static_masks[static_cast<size_t>(k)];
+    if (dynamic[static_cast<size_t>(k)].empty()) {
+      mask = cv::Mat::zeros(geometry_.size(k), CV_8UC1);
+    } else {
+      cv::bitwise_not(dynamic[static_cast<size_t>(k)], mask);
+      mask &= inside_[static_cast<size_t>(k)];
+    }
+  }
   if (cv::countNonZero(out.static_masks[static_cast<size_t>(ref)]) == 0)
     out.conditions |= kReferenceAllDynamic;
   out.timings.masks = msSince(t);
@@ -236,7 +258,8 @@ FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
   std::vector<DescriptorImage> descriptors(static_cast<size_t>(K));
   auto describe = [&](int k) {
     const cv::Mat& view = views[static_cast<size_t>(k)];
-    const cv::Mat gray = view.empty() ? cv::Mat::zeros(geometry_.size(k), CV_8UC1) : toGray(view);
+    const cv::Mat gray =
+        view.empty() ? cv::Mat::zeros(geometry_.size(k), CV_8UC1) : grays[static_cast<size_t>(k)];
     descriptors[static_cast<size_t>(k)] =
         kernels_ ? kernels_->descriptors.compute(gray) : computeDescriptorsCpu(gray);
   };
@@ -249,7 +272,6 @@ FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
   }
   out.timings.descriptors = msSince(t);
 
-  const DepthOptions& depth = options_.depth;
   out.support = findSupportPoints(geometry_, descriptors, out.static_masks, depth);
   out.timings.support = msSince(t);
   out.prior = buildDisparityPrior(geometry_, out.support, descriptors, out.static_masks, depth);

@@ -16,6 +16,7 @@
 #include "pipeline/depth/depth_options.h"
 #include "pipeline/depth/disparity_prior.h"
 #include "pipeline/depth/support_points.h"
+#include "pipeline/frontend/mask_completion.h"
 #include "pipeline/refocus/focal_plane_refocus.h"
 #include "pipeline/segmentation/segmenter.h"
 
@@ -44,6 +45,7 @@ struct FrontEndOptions {
   ComputeOptions compute;                            ///< OpenCL device choice.
   RefocusMode refocus = RefocusMode::kSeeThrough;    ///< Output image mode.
   double focal_depth_m = 3.0;                        ///< Focal plane of kFocalPlane, m.
+  MaskCompletionOptions completion;  ///< Every view's people carried into the other views.
 };
 
 /// Conditions of one snapshot, as bits: none stops the pipeline, all are reported.
@@ -89,6 +91,7 @@ struct FrontEndOutput {
   SupportPointSet support;               ///< The support points (reference pixel coordinates).
   DisparityPrior prior;                  ///< The prior used.
   uint32_t conditions = kConditionNone;  ///< FrontEndCondition bits.
+  MaskCompletionStats completion;        ///< What the cross-view mask completion added.
   FrontEndTimings timings;               ///< Per stage, ms.
 };
 
@@ -117,6 +120,7 @@ class LightFieldFrontEnd {
   std::unique_ptr<Kernels> kernels_;
   std::unique_ptr<FocalPlaneRefocus> focal_plane_;  // kFocalPlane only
   std::vector<cv::Mat> map_x_, map_y_;  // undistortion per view (empty: distortion free)
+  std::vector<cv::Mat> inside_;         // per view: 255 where the pinhole image has raw pixels
 };
 
 }  // namespace lfslam

@@ -6,6 +6,12 @@
 
 namespace lfslam {
 
+bool crossViewCompletion(const SegmentationOptions& options) {
+  if (options.cross_view == "on") return true;
+  if (options.cross_view == "off") return false;
+  return options.kind == "dnn" || options.kind == "mask_files";
+}
+
 cv::Mat staticMask(const cv::Mat& probability, cv::Size size, const SegmentationOptions& options) {
   if (probability.empty()) return cv::Mat(size, CV_8UC1, cv::Scalar(255));
   if (probability.size() != size)

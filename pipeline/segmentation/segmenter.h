@@ -27,9 +27,16 @@ struct SegmentationOptions {
                                       ///< person network), "mask_files" or "none".
   double threshold = 0.7;             ///< Probability >= threshold is dynamic (the authors' 0.7).
   int dilation_px = 0;                ///< Dynamic regions grown by this radius (ellipse), px.
+  std::string cross_view = "auto";    ///< Carry each view's people into the other views
+                                      ///< (frontend/mask_completion.h): "on", "off", or "auto"
+                                      ///< (on for dnn and mask_files, whose masks miss people
+                                      ///< in some views; off for the simulator's exact ones).
   DnnSegmenterOptions dnn;            ///< kind "dnn": the model and the person detector.
   std::string mask_folder;            ///< kind "mask_files": a dataset folder with segmasks/.
 };
+
+/// Whether `options` ask for the cross-view completion of the masks.
+bool crossViewCompletion(const SegmentationOptions& options);
 
 /// Segments the K frames of a snapshot.
 class Segmenter {

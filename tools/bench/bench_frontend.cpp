@@ -5,6 +5,9 @@
 //
 // usage: bench_frontend [--presets A,B,C] [--snapshots N] [--backends opencl,cpu]
 //                       [--config FILE (depth: keys)] [--dilation PX] [--write DIR]
+//                       [--segmentation truth|dnn] [--threshold P]
+// --segmentation dnn: the masks come from the DNN segmenter (its defaults) instead of the
+// simulator's ground truth; the quality figures are still against the true people and background.
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -25,6 +28,7 @@
 #include "pipeline/core/config_reader.h"
 #include "pipeline/frontend/light_field_frontend.h"
 #include "pipeline/refocus/see_through_refocus.h"
+#include "pipeline/segmentation/dnn/dnn_segmenter.h"
 
 namespace lfslam {
 namespace {
@@ -83,7 +87,8 @@ int main(int argc, char** argv) {
   using namespace lfslam;
   std::vector<std::string> presets = {"A", "B", "C"}, backends = {"opencl", "cpu"};
   int snapshots = 10, dilation = FrontEndOptions().mask_dilation_px;
-  std::string config, write_dir;
+  double threshold = FrontEndOptions().mask_threshold;
+  std::string config, write_dir, segmentation = "truth";
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i], v = argv[i + 1];
     if (a == "--presets")
@@ -98,6 +103,10 @@ int main(int argc, char** argv) {
       write_dir = v;
     else if (a == "--dilation")
       dilation = std::stoi(v);
+    else if (a == "--segmentation")
+      segmentation = v;
+    else if (a == "--threshold")
+      threshold = std::stod(v);
     else {
       std::fprintf(stderr, "unknown option %s\n", a.c_str());
       return 2;
@@ -115,8 +124,22 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  std::printf("# bench_frontend: %d snapshots per preset (the most crowded ones), 5 x 720x540\n",
-              snapshots);
+  std::unique_ptr<DnnSegmenter> segmenter;
+  if (segmentation == "dnn") {
+    try {
+      segmenter = std::make_unique<DnnSegmenter>(DnnSegmenterOptions{});
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "bench_frontend: %s\n", e.what());
+      return 2;
+    }
+  } else if (segmentation != "truth") {
+    std::fprintf(stderr, "bench_frontend: --segmentation truth or dnn\n");
+    return 2;
+  }
+  std::printf(
+      "# bench_frontend: %d snapshots per preset (the most crowded ones), 5 x 720x540, masks: "
+      "%s\n",
+      snapshots, segmenter ? ("dnn " + segmenter->modelPath()).c_str() : "ground truth");
   for (const std::string& preset : presets) {
     const sim::Simulator simulator(sim::presetOptions(preset));
     const ArrayGeometry geometry(simulator.calibration(), simulator.referenceCamera());
@@ -134,6 +157,9 @@ int main(int argc, char** argv) {
       FrontEndOptions fo;
       fo.depth = depth;
       fo.mask_dilation_px = dilation;
+      fo.mask_threshold = threshold;
+      // The simulator's masks are complete in every view; carrying them across only costs.
+      fo.completion.enabled = segmenter != nullptr;
       fo.backend = backend == "cpu" ? ComputeBackend::kCpu : ComputeBackend::kOpenCl;
       FrontEndOptions plane_options = fo;
       plane_options.refocus = RefocusMode::kFocalPlane;
@@ -155,7 +181,8 @@ int main(int argc, char** argv) {
         const GroundTruthSnapshot truth = simulator.render(index);
         FrontEndInput in;
         for (const Frame& f : truth.snapshot.frames) in.images.push_back(f.image);
-        in.dynamic_probability = truth.masks;
+        in.dynamic_probability =
+            segmenter ? segmenter->dynamicProbability(truth.snapshot) : truth.masks;
         const FrontEndOutput out = frontend->process(in);
         const FrontEndTimings& t = out.timings;
         const double stages[8] = {t.undistort, t.masks, t.descriptors, t.support,

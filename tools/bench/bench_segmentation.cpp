@@ -154,6 +154,7 @@ int main(int argc, char** argv) {
     std::sort(by_coverage.rbegin(), by_coverage.rend());
     by_coverage.resize(std::min<size_t>(by_coverage.size(), static_cast<size_t>(snapshots)));
     long inter = 0, uni = 0, truth_px = 0, found_px = 0;
+    std::vector<long> view_inter, view_uni;
     std::vector<double> total, detect, network, coverage;
     double crops = 0;
     int written = 0;
@@ -172,22 +173,32 @@ int main(int argc, char** argv) {
         uni += cv::countNonZero(found | is_person);
         truth_px += cv::countNonZero(is_person);
         found_px += cv::countNonZero(found);
+        view_inter.resize(p.size());
+        view_uni.resize(p.size());
+        view_inter[k] += cv::countNonZero(found & is_person);
+        view_uni[k] += cv::countNonZero(found | is_person);
       }
       if (!write_dir.empty() && written < 3) {
+        // Every view: found in red, the true people outlined in green, detections in blue.
         std::filesystem::create_directories(write_dir);
-        const size_t ref = static_cast<size_t>(simulator.referenceCamera());
-        cv::Mat overlay = truth.snapshot.frames[ref].image.clone();
-        cv::Mat found = p[ref] >= threshold;
-        overlay.setTo(cv::Scalar(0, 0, 255), found);
-        std::vector<cv::Mat> contours_src = {truth.masks[ref] > 127};
-        std::vector<std::vector<cv::Point>> contours;
-        cv::findContours(contours_src[0], contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
-        cv::drawContours(overlay, contours, -1, cv::Scalar(0, 255, 0), 2);
-        for (const cv::Rect& box : segmenter->detectPeople(truth.snapshot.frames[ref].image))
-          cv::rectangle(overlay, box, cv::Scalar(255, 0, 0), 2);
-        cv::Mat side;
-        cv::addWeighted(truth.snapshot.frames[ref].image, 0.5, overlay, 0.5, 0, side);
-        cv::imwrite(write_dir + "/" + preset + "_" + std::to_string(index) + ".png", side);
+        std::vector<cv::Mat> row;
+        for (size_t k = 0; k < p.size(); ++k) {
+          const cv::Mat& image = truth.snapshot.frames[k].image;
+          cv::Mat overlay = image.clone();
+          overlay.setTo(cv::Scalar(0, 0, 255), p[k] >= threshold);
+          cv::addWeighted(image, 0.5, overlay, 0.5, 0, overlay);
+          std::vector<std::vector<cv::Point>> contours;
+          cv::findContours(truth.masks[k] > 127, contours, cv::RETR_EXTERNAL,
+                           cv::CHAIN_APPROX_SIMPLE);
+          cv::drawContours(overlay, contours, -1, cv::Scalar(0, 255, 0), 3);
+          for (const cv::Rect& box : segmenter->detectPeople(image))
+            cv::rectangle(overlay, box, cv::Scalar(255, 0, 0), 3);
+          cv::resize(overlay, overlay, {}, 0.4, 0.4, cv::INTER_AREA);
+          row.push_back(overlay);
+        }
+        cv::Mat sheet;
+        cv::hconcat(row, sheet);
+        cv::imwrite(write_dir + "/" + preset + "_" + std::to_string(index) + ".png", sheet);
         ++written;
       }
     }
@@ -196,6 +207,10 @@ int main(int argc, char** argv) {
                 truth_px ? double(inter) / truth_px : NAN,
                 found_px ? double(inter) / found_px : NAN, mean(total), median(total), mean(detect),
                 mean(network), crops / std::max<size_t>(total.size(), 1));
+    std::printf("%-6s IoU per view:", "");
+    for (size_t k = 0; k < view_inter.size(); ++k)
+      std::printf(" %.3f", view_uni[k] ? double(view_inter[k]) / view_uni[k] : NAN);
+    std::printf("\n");
     std::fflush(stdout);
   }
   return 0;
