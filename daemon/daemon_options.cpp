@@ -1,5 +1,7 @@
 #include "daemon/daemon_options.h"
 
+#include <cstdio>
+
 namespace lfslam {
 
 DaemonOptions readDaemonOptions(ConfigReader& cfg) {
@@ -36,9 +38,47 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
   }
 
   ConfigReader t = cfg.child("trigger");
-  t.readChoice("source", o.trigger.source, {"fake"});
+  t.readChoice("source", o.trigger.source, {"fake", "gpio", "software", "free_run"});
+  if (o.trigger.source == "software" || o.trigger.source == "free_run")
+    t.fail("source", o.trigger.source +
+                         " (the master camera triggers itself) needs driver: aravis, which "
+                         "lfslamd does not have yet; use fake, or gpio with a wired line");
   t.read("rate_hz", o.trigger.rate_hz, 0.1, 500.0);
   t.read("realtime", o.trigger.realtime);
+  ConfigReader g = t.child("gpio");
+  GpioTriggerOptions& gpio = o.trigger.gpio;
+  g.read("chip", gpio.chip);
+  if (gpio.chip.empty())
+    g.fail("chip", "must name a chip: gpiochip0, a /dev path, a number or a label");
+  std::string line;
+  g.read("line", line);
+  // Digits: an offset on the chip; anything else: a line name.
+  const bool negative = line.size() > 1 && line[0] == '-' &&
+                        line.find_first_not_of("0123456789", 1) == std::string::npos;
+  if (negative) g.fail("line", "an offset must be >= 0, got " + line);
+  if (!line.empty() && line.find_first_not_of("0123456789") == std::string::npos) {
+    if (line.size() > 6) g.fail("line", "offset " + line + " is out of range");
+    gpio.line_offset = std::stoi(line);
+  } else {
+    gpio.line_name = line;
+  }
+  g.read("active_low", gpio.active_low);
+  g.read("pulse_width_us", gpio.pulse_width_us, 1, 1000000);
+  g.read("realtime_priority", gpio.realtime_priority, 0, 99);
+  if (o.trigger.source == "gpio") {
+    if (line.empty())
+      g.fail("line", "source gpio needs the line wired to the master camera: its offset or name");
+    const double period_us = 1e6 / o.trigger.rate_hz;
+    if (gpio.pulse_width_us >= period_us) {
+      char reason[96];
+      std::snprintf(reason, sizeof reason,
+                    "must be shorter than the trigger period (%.0f us at rate_hz %g)", period_us,
+                    o.trigger.rate_hz);
+      g.fail("pulse_width_us", reason);
+    }
+    if (!o.trigger.realtime)
+      t.fail("realtime", "false needs source fake: a GPIO line pulses in real time");
+  }
 
   ConfigReader s = cfg.child("sync");
   s.read("late_after_periods", o.sync.late_after_periods, 0.01, 100.0);
@@ -123,9 +163,19 @@ driver:
   # - {camera: 1, drop: 0.01, late: 0.01, late_ms: 80, bad_status: 0.01, skew: 0.01, skew_ms: 5,
   #    die_at_seq: -1, restart_at_seq: -1, restart_id_offset: 0}
 trigger:
-  source: fake              # fake: no hardware (the GPIO trigger comes with the camera issue)
+  source: fake              # fake: no hardware; gpio: a GPIO line wired to the master camera's
+                            #   trigger input (docs/trigger.md); software, free_run: the master
+                            #   camera triggers itself (they need driver: aravis, not there yet)
   rate_hz: 10               # pulses per second
   realtime: true            # true: pulses paced on the wall clock; false: as fast as possible
+                            #   (source fake only)
+  gpio:                     # source gpio (libgpiod)
+    chip: gpiochip0         # a chip name, /dev path, number or label (gpiodetect lists them)
+    line: ""                # the line: its offset (a number) or its name (gpioinfo lists them)
+    active_low: false       # true: a pulse drives the line low (an inverting driver stage)
+    pulse_width_us: 1000    # how long each pulse stays active, us; shorter than the period
+    realtime_priority: 50   # SCHED_FIFO priority of the pulse thread, 1..99 (within the unit's
+                            #   LimitRTPRIO); 0: normal scheduling
 sync:
   late_after_periods: 0.5   # a frame later than this (trigger periods) is late
   deadline_periods: 2.0     # a snapshot waits at most this long for its frames

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "drivers/fake/simulated_array.h"
+#include "drivers/gpio/gpio_trigger.h"
 #include "pipeline/core/config_reader.h"
 #include "pipeline/core/ring_buffer.h"
 #include "pipeline/depth/depth_options.h"
@@ -26,10 +27,11 @@ struct DriverOptions {
 
 /// The trigger.
 struct TriggerOptions {
-  std::string source = "fake";  ///< fake: no hardware.
+  std::string source = "fake";  ///< fake: no hardware; gpio: a GPIO line to the master camera.
   double rate_hz = 10;          ///< Pulses per second.
-  bool realtime = true;  ///< true: pace pulses on the wall clock; false: as fast as the pipeline
-                         ///< keeps up (virtual clock).
+  bool realtime = true;     ///< true: pace pulses on the wall clock; false: as fast as the pipeline
+                            ///< keeps up (virtual clock; source fake only).
+  GpioTriggerOptions gpio;  ///< source gpio: the chip, the line and the pulse.
 };
 
 /// Frame-to-trigger matching.

@@ -21,6 +21,7 @@
 #include "daemon/lcm_publisher.h"
 #include "drivers/fake/fake_trigger.h"
 #include "drivers/fake/simulated_array.h"
+#include "drivers/gpio/gpio_trigger.h"
 #include "drivers/sim/simulator.h"
 #include "drivers/synchronizer.h"
 #include "pipeline/core/clock.h"
@@ -131,16 +132,39 @@ class Daemon {
     ao.seed = options_.driver.seed;
     ao.faults = options_.driver.faults;
     array_ = std::make_unique<SimulatedArray>(simulator_.get(), ao);
-    FakeTriggerOptions to;
-    to.virtual_clock = true;
-    to.start_ns = monotonicNs();
-    trigger_ = std::make_unique<FakeTrigger>(to);
+    if (options_.trigger.source == "gpio") {
+      // Opens and holds the line now: a missing chip or a busy line fails the start.
+      auto gpio = std::make_unique<GpioTrigger>(options_.trigger.gpio);
+      gpio_ = gpio.get();
+      trigger_ = std::move(gpio);
+    } else {
+      FakeTriggerOptions to;
+      to.virtual_clock = true;
+      to.start_ns = monotonicNs();
+      auto fake = std::make_unique<FakeTrigger>(to);
+      fake_ = fake.get();
+      trigger_ = std::move(fake);
+    }
   }
 
   int run(std::atomic<bool>& stop_requested) {
     started_ = Clock::now();
     array_->start([this](RawFrame&& f) { sync_->onFrame(std::move(f)); });
-    trigger_->start(options_.trigger.rate_hz, [](const TriggerEvent&) {});
+    if (gpio_) {
+      // The pulse thread only queues; the cameras and the synchronizer run in acquire().
+      gpio_->start(options_.trigger.rate_hz,
+                   [this](const TriggerEvent& e) { trigger_events_.push(e); });
+      if (!gpio_->priorityWarning().empty()) logLine(SD_WARNING, gpio_->priorityWarning());
+      const std::string priority =
+          gpio_->realtime()
+              ? "SCHED_FIFO " + std::to_string(options_.trigger.gpio.realtime_priority)
+              : "normal priority";
+      char rate[32];
+      std::snprintf(rate, sizeof rate, " at %g Hz, ", options_.trigger.rate_hz);
+      logLine(SD_INFO, "trigger: " + gpio_->name() + rate + priority);
+    } else {
+      trigger_->start(options_.trigger.rate_hz, [](const TriggerEvent&) {});
+    }
     std::thread acquisition([&] { acquire(stop_requested); });
     std::thread worker([&] { process(); });
     superviseUntilDone(stop_requested);
@@ -152,7 +176,8 @@ class Daemon {
     publisher_->publishHealth(
         health(std::chrono::duration<double>(Clock::now() - started_).count(), 0, 0, "stopped"));
     printSummary();
-    return 0;
+    // A trigger line that failed is a hardware fault: exit non-zero so that systemd restarts.
+    return gpio_ && !gpio_->error().empty() ? 1 : 0;
   }
 
  private:
@@ -166,7 +191,18 @@ class Daemon {
     int64_t first_ns = 0;
     try {
       while (!stop_requested) {
-        const TriggerEvent e = trigger_->step();
+        TriggerEvent e;
+        if (fake_) {
+          e = fake_->step();
+        } else {
+          const std::optional<TriggerEvent> next =
+              trigger_events_.pop(std::chrono::milliseconds(100));
+          if (!next) {
+            if (!gpio_->error().empty()) throw std::runtime_error(gpio_->error());
+            continue;
+          }
+          e = *next;
+        }
         if (counters_.triggers == 0) first_ns = e.time_ns;
         if (max > 0 && static_cast<int64_t>(e.seq) >= max) break;
         if (duration > 0 && (e.time_ns - first_ns) >= duration * 1e9) break;
@@ -181,13 +217,13 @@ class Daemon {
         const int64_t t2 = monotonicNs();
         sync_->advanceTo(e.time_ns);
         overhead_.sync_ns += (t1 - t0) + (monotonicNs() - t2);
-        if (options_.trigger.realtime) {
+        if (fake_ && options_.trigger.realtime) {
           std::this_thread::sleep_until(
               wall_start + std::chrono::nanoseconds((e.time_ns - first_ns) + period_ns));
         }
       }
       // Let every frame in flight arrive, then emit what is still open.
-      const int64_t end = trigger_->now() +
+      const int64_t end = (fake_ ? fake_->now() : monotonicNs()) +
                           static_cast<int64_t>(options_.sync.deadline_periods * period_ns) +
                           period_ns;
       array_->drain(end);
@@ -401,6 +437,9 @@ class Daemon {
     std::printf("  errors              %" PRId64 "%s%s\n", h.errors,
                 h.last_error.empty() ? "" : ", last: ", h.last_error.c_str());
     std::printf("  lcm send failures   %" PRIu64 "\n", publisher_->failures());
+    std::printf("  trigger             %s, overruns %" PRIu64
+                ", pulses dropped (acquisition behind) %" PRIu64 "\n",
+                trigger_->name().c_str(), trigger_->overruns(), trigger_events_.stats().dropped);
     const double n = std::max<int64_t>(1, h.processed);
     const double wall_s = std::chrono::duration<double>(Clock::now() - started_).count();
     std::printf("  pipeline rate       %.1f snapshots/s over %.1f s%s\n", h.processed / wall_s,
@@ -433,7 +472,12 @@ class Daemon {
   std::unique_ptr<RingBuffer<Snapshot>> ring_;
   std::unique_ptr<Synchronizer> sync_;
   std::unique_ptr<SimulatedArray> array_;
-  std::unique_ptr<FakeTrigger> trigger_;
+  // Pulses waiting for the acquisition thread; full (acquisition far behind): the oldest go.
+  // Declared before the trigger, whose pulse thread pushes into it until it is destroyed.
+  RingBuffer<TriggerEvent> trigger_events_{64, OverflowPolicy::kDropOldest};
+  std::unique_ptr<Trigger> trigger_;
+  FakeTrigger* fake_ = nullptr;  // source fake: acquire() steps its virtual clock
+  GpioTrigger* gpio_ = nullptr;  // source gpio: its pulse thread feeds trigger_events_
   Counters counters_;
   Clock::time_point started_;
   // Accumulated per-snapshot costs for the summary; each written by one thread only and read

@@ -41,6 +41,10 @@ endif()
 lfslam_test(test_ring_buffer lfslam_core)
 lfslam_test(test_synchronizer lfslam_drivers lfslam_fake)
 lfslam_test(test_fake_drivers lfslam_fake)
+# The GPIO trigger: the pulse scheduler on a virtual clock, the trigger thread over a fake line,
+# libgpiod errors; the cases that need a /dev/gpiochip* skip without one.
+lfslam_test(test_pulse_scheduler lfslam_gpio)
+lfslam_test(test_gpio_trigger lfslam_gpio)
 
 # OpenCL: the compute layer and the ELAS-style descriptors (CPU reference vs kernel).
 lfslam_test(test_compute lfslam_compute)

@@ -88,6 +88,20 @@ with tempfile.TemporaryDirectory() as tmp:
         ("lcm: {urll: x}\n", "lcm.urll", "unknown key"),
         ("driver: {kind: aravis}\n", "driver.kind", "one of"),
         ("sync: {late_after_periods: 3, deadline_periods: 2}\n", "sync.deadline_periods", "greater"),
+        ("trigger: {source: software}\n", "trigger.source", "needs driver: aravis"),
+        ("trigger: {source: free_run}\n", "trigger.source", "needs driver: aravis"),
+        ("trigger: {source: gpio}\n", "trigger.gpio.line", "needs the line"),
+        ("trigger: {source: gpio, realtime: false, gpio: {line: 3}}\n", "trigger.realtime",
+         "needs source fake"),
+        ("trigger: {source: gpio, rate_hz: 400, gpio: {line: 3, pulse_width_us: 2500}}\n",
+         "trigger.gpio.pulse_width_us", "shorter than the trigger period"),
+        ("trigger: {gpio: {pulse_width_us: 0}}\n", "trigger.gpio.pulse_width_us", "must be in"),
+        ("trigger: {gpio: {realtime_priority: 100}}\n", "trigger.gpio.realtime_priority",
+         "must be in"),
+        ("trigger: {gpio: {line: -2}}\n", "trigger.gpio.line", "must be >= 0"),
+        ("trigger: {gpio: {chip: ''}}\n", "trigger.gpio.chip", "must name a chip"),
+        ("trigger: {gpio: {active_low: maybe}}\n", "trigger.gpio.active_low", "expected"),
+        ("trigger: {gpio: {pin: 3}}\n", "trigger.gpio.pin", "unknown key"),
     ]
     for i, (text, key, reason) in enumerate(bad_cases):
         path = os.path.join(tmp, "bad%d.yaml" % i)
@@ -114,6 +128,16 @@ with tempfile.TemporaryDirectory() as tmp:
     check(r.returncode == 0, "the converted default model passes --check-config: " + r.stderr)
     r = run(["--check-config", good, "--set", "trigger.rate_hz=-1"])
     check(r.returncode == 2 and "trigger.rate_hz" in r.stderr, "--set values are checked like the file's")
+    # source gpio: --check-config checks the config alone; the start opens the chip and fails
+    # naming it, the line and the reason.
+    gpio = ["--set", "trigger.source=gpio", "--set", "trigger.realtime=true",
+            "--set", "trigger.gpio.chip=lfslam-no-such-chip", "--set", "trigger.gpio.line=17"]
+    r = run(["--check-config", good] + gpio)
+    check(r.returncode == 0, "a gpio trigger config passes --check-config: " + r.stderr)
+    r = run(["--config", good, "--max-snapshots", "2"] + gpio)
+    check(r.returncode == 1 and "chip 'lfslam-no-such-chip', line 17" in r.stderr
+          and "no such chip" in r.stderr, "a missing GPIO chip fails the start naming it: %d %s"
+          % (r.returncode, r.stderr.strip()))
     r = run(["--check-config", good, "--set", "novalue"])
     check(r.returncode == 2 and "KEY=VALUE" in r.stderr, "--set without = is rejected")
     r = run(["--check-config", os.path.join(tmp, "missing.yaml")])
