@@ -51,7 +51,18 @@ with tempfile.TemporaryDirectory() as tmp:
               "disparities valid and in the scene's range (median %s)" %
               (valid[len(valid) // 2] if valid else None))
 
+    # --segment: the person network instead of mask files (the statue scene has nobody).
+    seg_out = os.path.join(tmp, "seg")
+    r = run(["--camchain", camchain, "--images"] + views[3:6] +
+            ["--cameras", "3,4,5", "--backend", "cpu", "--segment", "--out", seg_out])
+    check(r.returncode == 0, "--segment exits 0: " + r.stderr[-400:])
+    for name in ("probability_cam3.png", "probability_cam4.png", "probability_cam5.png",
+                 "refocused.png"):
+        check(os.path.isfile(os.path.join(seg_out, name)), "--segment writes " + name)
+
     bad = [
+        (["--camchain", camchain, "--images"] + views[3:6] +
+         ["--masks", "-", "-", "-", "--segment", "--out", out], "--segment"),
         (["--camchain", os.path.join(tmp, "nope.yaml"), "--images"] + views[3:6] + ["--out", out],
          "nope.yaml"),
         (["--camchain", camchain, "--images"] + views[3:5] + ["--cameras", "3,4,5", "--out", out],

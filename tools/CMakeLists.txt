@@ -15,7 +15,8 @@ target_link_libraries(bench_frontend PRIVATE lfslam_frontend lfslam_segmentation
 # lfslam-refocus (the front-end on files) and the HCI real-light-field benchmark.
 if(TARGET lfslam_frontend)
   add_executable(lfslam-refocus lfslam_refocus.cpp)
-  target_link_libraries(lfslam-refocus PRIVATE lfslam_frontend opencv_imgcodecs)
+  target_link_libraries(lfslam-refocus PRIVATE lfslam_frontend lfslam_segmentation_dnn
+                        opencv_imgcodecs)
   add_executable(bench_hci bench/bench_hci.cpp)
   target_link_libraries(bench_hci PRIVATE lfslam_frontend opencv_imgcodecs opencv_calib3d
                         opencv_photo)

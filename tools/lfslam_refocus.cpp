@@ -20,6 +20,7 @@
 #include "pipeline/core/config_reader.h"
 #include "pipeline/core/pfm.h"
 #include "pipeline/frontend/light_field_frontend.h"
+#include "pipeline/segmentation/dnn/dnn_segmenter.h"
 
 namespace {
 
@@ -28,7 +29,7 @@ using namespace lfslam;
 
 constexpr const char* kUsage = R"(usage:
   lfslam-refocus --camchain FILE (--images F0 F1 ... | --folder DIR)
-                 [--masks M0 M1 ... | --mask-folder DIR] [--cameras 0,2,4,6,8]
+                 [--masks M0 M1 ... | --mask-folder DIR | --segment] [--cameras 0,2,4,6,8]
                  [--reference N] [--config FILE] [--backend opencl|cpu] --out DIR
 
 Runs the light-field front-end (static masks, support points, Delaunay prior, dense matching,
@@ -43,6 +44,9 @@ post-processing, see-through refocus) on one snapshot of a calibrated camera arr
                      probability of "dynamic" scaled to 0..255 (dynamic where >= mask_threshold).
                      "-" = nothing dynamic in that view. Default: nothing dynamic anywhere.
   --mask-folder DIR  The mask files of DIR sorted by name, as for --masks.
+  --segment          Find the people with the person network (docs/segmentation.md; the model
+                     tools/setup writes) instead of mask files, and carry each view's people
+                     into the others (cross_view); writes probability_camK.png too.
   --cameras LIST     Calibration indices of the views to use, comma-separated (default: all).
   --reference N      Calibration index of the reference camera (default: the camera of LIST
                      nearest to the array's centre).
@@ -62,6 +66,7 @@ post-processing, see-through refocus) on one snapshot of a calibrated camera arr
                        refocused.png      the refocused reference view
                        reference.png      the reference view, undistorted
                        static_mask_camK.png  per view (calibration index K), 255 = static
+                       probability_camK.png  --segment: the network's person probability x 255
                        unseen.png         255 = dynamic pixels whose background no view sees
                        support_points.png the reference with the support points coloured by
                                           disparity (circles: reference, squares: other views)
@@ -78,7 +83,7 @@ struct Args {
   std::string camchain, folder, mask_folder, config, backend, out, cameras;
   std::vector<std::string> images, masks;
   std::optional<int> reference;
-  bool images_given = false, masks_given = false;
+  bool images_given = false, masks_given = false, segment = false;
 };
 
 Args parseArgs(int argc, char** argv) {
@@ -106,6 +111,8 @@ Args parseArgs(int argc, char** argv) {
       a.masks = list(i, opt), a.masks_given = true;
     else if (opt == "--mask-folder")
       a.mask_folder = value(i, opt);
+    else if (opt == "--segment")
+      a.segment = true;
     else if (opt == "--cameras")
       a.cameras = value(i, opt);
     else if (opt == "--config")
@@ -133,8 +140,8 @@ Args parseArgs(int argc, char** argv) {
   }
   if (a.camchain.empty()) throw UsageError("--camchain is required");
   if (a.images_given == !a.folder.empty()) throw UsageError("give one of --images and --folder");
-  if (a.masks_given && !a.mask_folder.empty())
-    throw UsageError("give --masks or --mask-folder, not both");
+  if (a.masks_given + !a.mask_folder.empty() + a.segment > 1)
+    throw UsageError("give one of --masks, --mask-folder and --segment");
   if (a.out.empty()) throw UsageError("--out is required");
   if (!a.backend.empty() && a.backend != "opencl" && a.backend != "cpu")
     throw UsageError("--backend must be opencl or cpu, got '" + a.backend + "'");
@@ -370,6 +377,16 @@ int run(int argc, char** argv) {
     }
   }
 
+  if (args.segment) {
+    try {
+      DnnSegmenter segmenter{DnnSegmenterOptions{}};
+      input.dynamic_probability = segmenter.probabilities(input.images);
+    } catch (const SegmentationError& e) {
+      throw UsageError(std::string("--segment: ") + e.what());
+    }
+    options.completion.enabled = true;
+  }
+
   const fs::path dir(args.out);
   fs::create_directories(dir, ec);
   if (!fs::is_directory(dir))
@@ -380,8 +397,10 @@ int run(int argc, char** argv) {
        {"disparity.pfm", "depth.pfm", "depth_mm.png", "disparity.png", "refocused.png",
         "reference.png", "unseen.png", "support_points.png", "summary.txt"})
     fs::remove(dir / name, ec);
-  for (int cam = 0; cam < calibration.size(); ++cam)
+  for (int cam = 0; cam < calibration.size(); ++cam) {
     fs::remove(dir / ("static_mask_cam" + std::to_string(cam) + ".png"), ec);
+    fs::remove(dir / ("probability_cam" + std::to_string(cam) + ".png"), ec);
+  }
 
   std::unique_ptr<LightFieldFrontEnd> frontend;
   try {
@@ -414,6 +433,13 @@ int run(int argc, char** argv) {
   for (size_t k = 0; k < out.static_masks.size(); ++k)
     writeImage(dir / ("static_mask_cam" + std::to_string(cameras[k]) + ".png"),
                out.static_masks[k]);
+  if (args.segment)
+    for (size_t k = 0; k < input.dynamic_probability.size(); ++k) {
+      if (input.dynamic_probability[k].empty()) continue;
+      cv::Mat p8;
+      input.dynamic_probability[k].convertTo(p8, CV_8U, 255.0);
+      writeImage(dir / ("probability_cam" + std::to_string(cameras[k]) + ".png"), p8);
+    }
 
   int valid = 0, corners = 0;
   if (have_depth) valid = cv::countNonZero(out.disparity >= 0);
