@@ -80,3 +80,14 @@ if(TARGET test_dnn_segmenter)
   set_tests_properties(SegmentationFidelity.MediapipeRuntime PROPERTIES
     LABELS unit SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()
+
+# The install tree and the Debian package of this build (cmake/Install.cmake, docs/deploy.md):
+# contents, unit verify and security score, dpkg -i into an overlay. Sanitizer builds do not ship.
+if(NOT LFSLAM_SANITIZE AND TARGET lfslamd)
+  add_test(NAME Package.InstallTreeUnitAndDebianPackage
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_package.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR}
+            ${CMAKE_INSTALL_PREFIX} ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_SYSCONFDIR}
+            ${CMAKE_INSTALL_FULL_DATADIR} ${CMAKE_INSTALL_FULL_INCLUDEDIR} ${CMAKE_INSTALL_FULL_DOCDIR}
+            ${LFSLAM_INSTALL_PYTHONDIR} ${CMAKE_CXX_COMPILER})
+  set_tests_properties(Package.InstallTreeUnitAndDebianPackage PROPERTIES LABELS unit TIMEOUT 300)
+endif()

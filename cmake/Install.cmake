@@ -1,0 +1,109 @@
+# Install rules (GNUInstallDirs) and the Debian package (CPack DEB); docs/deploy.md.
+# The daemon's default model directory ${CMAKE_INSTALL_FULL_DATADIR}/lfslam/models is compiled
+# in (pipeline/segmentation/dnn), so a tree installs and packages only with the prefix it was
+# configured with: the package is configured with CMAKE_INSTALL_PREFIX=/usr (tools/package).
+include(GNUInstallDirs)
+
+# Where python3 looks on Debian: /usr/lib/python3/dist-packages for packages (any 3.x), and
+# /usr/local/lib/python3.X/dist-packages for a local install. -DLFSLAM_INSTALL_PYTHONDIR= overrides.
+if(NOT DEFINED LFSLAM_INSTALL_PYTHONDIR)
+  if(CMAKE_INSTALL_PREFIX STREQUAL "/usr")
+    set(LFSLAM_INSTALL_PYTHONDIR lib/python3/dist-packages)
+  else()
+    find_package(Python3 COMPONENTS Interpreter REQUIRED)
+    set(LFSLAM_INSTALL_PYTHONDIR
+        lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/dist-packages)
+  endif()
+endif()
+
+install(TARGETS lfslamd RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+if(TARGET lfslam-refocus)
+  install(TARGETS lfslam-refocus RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()
+
+# The person-segmentation models: not in git, tools/setup fetches them into models/. Named one
+# by one so that a missing model fails the install instead of making a package without it.
+install(FILES ${PROJECT_SOURCE_DIR}/models/selfie_segmentation.onnx
+              ${PROJECT_SOURCE_DIR}/models/selfie_segmentation_landscape.onnx
+              ${PROJECT_SOURCE_DIR}/models/SOURCE.txt
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/lfslam/models)
+
+# The generated LCM types (lcmtypes/CMakeLists.txt): C++ headers under their own include
+# directory (bot_core/ would clash with libbot's) with a pkg-config file, the jar for lcm-spy
+# where Debian keeps jars, and the Python modules.
+get_filename_component(_lcm_gen_dir ${LFSLAM_LCMTYPES_JAR} DIRECTORY)
+install(DIRECTORY ${_lcm_gen_dir}/cpp/
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/lfslam-lcmtypes FILES_MATCHING PATTERN "*.hpp")
+file(CONFIGURE OUTPUT ${PROJECT_BINARY_DIR}/lfslam-lcmtypes.pc @ONLY CONTENT
+"prefix=@CMAKE_INSTALL_PREFIX@
+includedir=\${prefix}/@CMAKE_INSTALL_INCLUDEDIR@/lfslam-lcmtypes
+
+Name: lfslam-lcmtypes
+Description: lfslam's LCM message types (header-only C++ from lcm-gen)
+Version: @PROJECT_VERSION@
+Requires: lcm
+Cflags: -I\${includedir}
+")
+install(FILES ${PROJECT_BINARY_DIR}/lfslam-lcmtypes.pc
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/pkgconfig)
+install(FILES ${LFSLAM_LCMTYPES_JAR} DESTINATION ${CMAKE_INSTALL_DATADIR}/java)
+install(DIRECTORY ${LFSLAM_LCMTYPES_PYTHON}/
+        DESTINATION ${LFSLAM_INSTALL_PYTHONDIR} FILES_MATCHING PATTERN "*.py")
+
+# The service. deploy/lfslamd.service names the package's paths; another prefix gets its own.
+# lib/, not CMAKE_INSTALL_LIBDIR: systemd and udev never look in a multiarch directory.
+set(_deploy ${PROJECT_SOURCE_DIR}/deploy)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${_deploy}/lfslamd.service)
+file(READ ${_deploy}/lfslamd.service _unit)
+string(REPLACE "/usr/bin/" "${CMAKE_INSTALL_FULL_BINDIR}/" _unit "${_unit}")
+string(REPLACE "/etc/lfslam/" "${CMAKE_INSTALL_FULL_SYSCONFDIR}/lfslam/" _unit "${_unit}")
+string(REPLACE "/usr/share/doc/lfslam/" "${CMAKE_INSTALL_FULL_DOCDIR}/" _unit "${_unit}")
+file(CONFIGURE OUTPUT ${PROJECT_BINARY_DIR}/deploy/lfslamd.service CONTENT "${_unit}" @ONLY)
+install(FILES ${PROJECT_BINARY_DIR}/deploy/lfslamd.service DESTINATION lib/systemd/system)
+install(FILES ${_deploy}/sysusers.d/lfslam.conf DESTINATION lib/sysusers.d)
+install(FILES ${_deploy}/udev/70-lfslam.rules DESTINATION lib/udev/rules.d)
+# FULL_SYSCONFDIR is /etc for the prefix /usr (GNUInstallDirs), where ConfigurationDirectory= is.
+install(FILES ${_deploy}/lfslamd.yaml DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/lfslam)
+install(FILES ${PROJECT_SOURCE_DIR}/docs/deploy.md ${PROJECT_SOURCE_DIR}/docs/daemon.md
+        DESTINATION ${CMAKE_INSTALL_DOCDIR})
+
+# The Debian package: cpack -G DEB in a build configured with the prefix /usr (tools/package).
+set(CPACK_GENERATOR DEB)
+set(CPACK_PACKAGE_NAME lfslam)
+set(CPACK_PACKAGE_VERSION ${PROJECT_VERSION})
+set(CPACK_PACKAGE_CONTACT "lfslam maintainers <lfslam@localhost>")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY
+    "light-field SLAM front-end for a synchronized camera array (lfslamd)")
+string(CONCAT CPACK_DEBIAN_PACKAGE_DESCRIPTION
+  "lfslamd segments the people in every view of a linear camera array, estimates the depth of\n"
+  "the static background from all views at once and publishes the see-through image and the\n"
+  "static depth on LCM, as a systemd service. Also lfslam-refocus and the LCM types (C++,\n"
+  "Java, Python).")
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SECTION science)
+# What CPack installs must be what the binaries were compiled for (CPack's DEB default is /usr
+# whatever the build's prefix is, which would leave the daemon without its models).
+set(CPACK_PACKAGING_INSTALL_PREFIX ${CMAKE_INSTALL_PREFIX})
+set(CPACK_STRIP_FILES ON)
+# The shared libraries' packages, from dpkg-shlibdeps (dpkg-dev, which build-essential brings).
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+# An OpenCL driver is opened at run time, so shlibdeps cannot see it (PoCL, or the GPU's own);
+# systemd-sysusers creates the user in postinst.
+set(CPACK_DEBIAN_PACKAGE_DEPENDS
+    "pocl-opencl-icd | opencl-icd, systemd | systemd-standalone-sysusers | systemd-sysusers")
+set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "udev, liblcm-bin")
+set(CPACK_DEBIAN_PACKAGE_SUGGESTS "liblcm-dev, liblcm-java, python3")
+file(CONFIGURE OUTPUT ${PROJECT_BINARY_DIR}/deploy/debian/conffiles @ONLY
+     CONTENT "@CMAKE_INSTALL_FULL_SYSCONFDIR@/lfslam/lfslamd.yaml\n")
+set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA
+    ${PROJECT_BINARY_DIR}/deploy/debian/conffiles ${_deploy}/debian/postinst
+    ${_deploy}/debian/prerm ${_deploy}/debian/postrm)
+set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION ON)
+file(CONFIGURE OUTPUT ${PROJECT_BINARY_DIR}/CPackProjectConfig.cmake @ONLY CONTENT [[
+if(NOT CPACK_PACKAGING_INSTALL_PREFIX STREQUAL "/usr")
+  message(WARNING "lfslam: packaging for the prefix ${CPACK_PACKAGING_INSTALL_PREFIX}, not /usr: "
+                  "the robot's package comes from tools/package")
+endif()
+]])
+set(CPACK_PROJECT_CONFIG_FILE ${PROJECT_BINARY_DIR}/CPackProjectConfig.cmake)
+include(CPack)
