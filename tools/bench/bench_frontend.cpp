@@ -29,25 +29,12 @@
 #include "pipeline/frontend/light_field_frontend.h"
 #include "pipeline/refocus/see_through_refocus.h"
 #include "pipeline/segmentation/dnn/dnn_segmenter.h"
+#include "tools/bench/bench_util.h"
 
 namespace lfslam {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  for (std::string item; std::getline(ss, item, ',');)
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
-
-double median(std::vector<double> v) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
 
 double sumSquaredError(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask, int* count) {
   double sse = 0;
@@ -92,11 +79,11 @@ int main(int argc, char** argv) {
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i], v = argv[i + 1];
     if (a == "--presets")
-      presets = split(v);
+      presets = bench::split(v);
     else if (a == "--snapshots")
       snapshots = std::max(1, std::stoi(v));
     else if (a == "--backends")
-      backends = split(v);
+      backends = bench::split(v);
     else if (a == "--config")
       config = v;
     else if (a == "--write")
@@ -145,11 +132,8 @@ int main(int argc, char** argv) {
     const ArrayGeometry geometry(simulator.calibration(), simulator.referenceCamera());
     const int ref = geometry.referenceView();
     // The most crowded snapshots of the run: the hard cases.
-    std::vector<std::pair<double, int>> by_coverage;
-    for (int i = 0; i < simulator.snapshotCount(); i += 2)
-      by_coverage.emplace_back(simulator.coverage(i), i);
-    std::sort(by_coverage.rbegin(), by_coverage.rend());
-    by_coverage.resize(std::min<size_t>(by_coverage.size(), static_cast<size_t>(snapshots)));
+    const std::vector<std::pair<double, int>> by_coverage =
+        bench::mostCrowded(simulator, snapshots);
     cv::Mat mx, my;
     geometry.undistortMaps(ref, mx, my);
 
@@ -317,7 +301,7 @@ int main(int argc, char** argv) {
             "inside people: see-through %.1f dB (at the true depth %.1f dB), focal plane %.1f dB, "
             "inpaint %.1f dB; static "
             "depth error > 5 %%: %.1f %% of %ld px\n",
-            preset.c_str(), 100 * median(q.coverage),
+            preset.c_str(), 100 * bench::median(q.coverage),
             q.dynamic ? 100.0 * q.recovered / q.dynamic : 0.0,
             q.dynamic ? 100.0 * q.recoverable / q.dynamic : 0.0, psnrOf(q.sse_see, q.n),
             psnrOf(q.sse_true, q.n), psnrOf(q.sse_plane, q.n), psnrOf(q.sse_inpaint, q.n),
@@ -327,10 +311,11 @@ int main(int argc, char** argv) {
           "%s %s (%s): ms median: undistort %.1f masks %.1f descriptors %.1f support %.1f prior "
           "%.1f dense %.1f post %.1f refocus %.1f | depth+refocus %.1f | StereoSGBM HH pair "
           "%.1f | peak RSS %.0f MiB\n",
-          preset.c_str(), backend.c_str(), frontend->backendName().c_str(), median(t_stage[0]),
-          median(t_stage[1]), median(t_stage[2]), median(t_stage[3]), median(t_stage[4]),
-          median(t_stage[5]), median(t_stage[6]), median(t_stage[7]), median(t_total),
-          median(t_sgbm), peakRssMiB());
+          preset.c_str(), backend.c_str(), frontend->backendName().c_str(),
+          bench::median(t_stage[0]), bench::median(t_stage[1]), bench::median(t_stage[2]),
+          bench::median(t_stage[3]), bench::median(t_stage[4]), bench::median(t_stage[5]),
+          bench::median(t_stage[6]), bench::median(t_stage[7]), bench::median(t_total),
+          bench::median(t_sgbm), peakRssMiB());
       std::fflush(stdout);
     }
   }

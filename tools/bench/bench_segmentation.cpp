@@ -23,30 +23,32 @@
 
 #include "drivers/sim/simulator.h"
 #include "pipeline/segmentation/dnn/dnn_segmenter.h"
+#include "tools/bench/bench_util.h"
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  for (std::string item; std::getline(ss, item, ',');)
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
-
-double median(std::vector<double> v) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
 
 double mean(const std::vector<double>& v) {
   double s = 0;
   for (double x : v) s += x;
   return v.empty() ? NAN : s / static_cast<double>(v.size());
 }
+
+// Pixel counts of found people against the true ones, pooled over views and snapshots.
+struct MaskScore {
+  long inter = 0, uni = 0, truth = 0, found = 0;
+  void add(const cv::Mat& probability, const cv::Mat& truth_mask, double threshold) {
+    const cv::Mat is_found = probability >= threshold, is_person = truth_mask > 127;
+    inter += cv::countNonZero(is_found & is_person);
+    uni += cv::countNonZero(is_found | is_person);
+    truth += cv::countNonZero(is_person);
+    found += cv::countNonZero(is_found);
+  }
+  double iou() const { return uni ? double(inter) / uni : NAN; }
+  double recall() const { return truth ? double(inter) / truth : NAN; }
+  double precision() const { return found ? double(inter) / found : NAN; }
+};
 
 }  // namespace
 
@@ -61,7 +63,7 @@ int main(int argc, char** argv) {
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i], v = argv[i + 1];
     if (a == "--presets") {
-      presets = split(v);
+      presets = bench::split(v);
     } else if (a == "--snapshots") {
       snapshots = std::max(1, std::stoi(v));
     } else if (a == "--model") {
@@ -82,7 +84,7 @@ int main(int argc, char** argv) {
     } else if (a == "--threshold") {
       threshold = std::stod(v);
     } else if (a == "--distances") {
-      for (const std::string& d : split(v)) distances.push_back(std::stod(d));
+      for (const std::string& d : bench::split(v)) distances.push_back(std::stod(d));
     } else if (a == "--write") {
       write_dir = v;
     } else {
@@ -118,19 +120,12 @@ int main(int argc, char** argv) {
       const sim::Simulator simulator(so);
       const GroundTruthSnapshot truth = simulator.render(5);
       const std::vector<cv::Mat> p = segmenter->dynamicProbability(truth.snapshot);
-      long inter = 0, uni = 0, truth_px = 0, found_px = 0;
-      for (size_t k = 0; k < p.size(); ++k) {
-        const cv::Mat found = p[k] >= threshold, is_person = truth.masks[k] > 127;
-        inter += cv::countNonZero(found & is_person);
-        uni += cv::countNonZero(found | is_person);
-        truth_px += cv::countNonZero(is_person);
-        found_px += cv::countNonZero(found);
-      }
+      MaskScore score;
+      for (size_t k = 0; k < p.size(); ++k) score.add(p[k], truth.masks[k], threshold);
       const size_t ref = static_cast<size_t>(simulator.referenceCamera());
       const cv::Rect body = cv::boundingRect(truth.masks[ref] > 127);
-      std::printf("%-10.1f %10d %8.3f %8.3f %8.3f %8d\n", d, body.height,
-                  uni ? double(inter) / uni : NAN, truth_px ? double(inter) / truth_px : NAN,
-                  found_px ? double(inter) / found_px : NAN, segmenter->lastStats().detections);
+      std::printf("%-10.1f %10d %8.3f %8.3f %8.3f %8d\n", d, body.height, score.iou(),
+                  score.recall(), score.precision(), segmenter->lastStats().detections);
       if (!write_dir.empty()) {
         std::filesystem::create_directories(write_dir);
         cv::Mat overlay = truth.snapshot.frames[ref].image.clone();
@@ -148,13 +143,10 @@ int main(int argc, char** argv) {
               "recall", "precis.", "ms_total", "ms_median", "ms_detect", "ms_network", "crops");
   for (const std::string& preset : presets) {
     const sim::Simulator simulator(sim::presetOptions(preset));
-    std::vector<std::pair<double, int>> by_coverage;
-    for (int i = 0; i < simulator.snapshotCount(); i += 2)
-      by_coverage.emplace_back(simulator.coverage(i), i);
-    std::sort(by_coverage.rbegin(), by_coverage.rend());
-    by_coverage.resize(std::min<size_t>(by_coverage.size(), static_cast<size_t>(snapshots)));
-    long inter = 0, uni = 0, truth_px = 0, found_px = 0;
-    std::vector<long> view_inter, view_uni;
+    const std::vector<std::pair<double, int>> by_coverage =
+        bench::mostCrowded(simulator, snapshots);
+    MaskScore score;
+    std::vector<MaskScore> per_view;
     std::vector<double> total, detect, network, coverage;
     double crops = 0;
     int written = 0;
@@ -167,16 +159,10 @@ int main(int argc, char** argv) {
       network.push_back(segmenter->lastStats().network_ms);
       crops += segmenter->lastStats().detections;
       coverage.push_back(cov);
+      per_view.resize(p.size());
       for (size_t k = 0; k < p.size(); ++k) {
-        const cv::Mat found = p[k] >= threshold, is_person = truth.masks[k] > 127;
-        inter += cv::countNonZero(found & is_person);
-        uni += cv::countNonZero(found | is_person);
-        truth_px += cv::countNonZero(is_person);
-        found_px += cv::countNonZero(found);
-        view_inter.resize(p.size());
-        view_uni.resize(p.size());
-        view_inter[k] += cv::countNonZero(found & is_person);
-        view_uni[k] += cv::countNonZero(found | is_person);
+        score.add(p[k], truth.masks[k], threshold);
+        per_view[k].add(p[k], truth.masks[k], threshold);
       }
       if (!write_dir.empty() && written < 3) {
         // Every view: found in red, the true people outlined in green, detections in blue.
@@ -203,13 +189,11 @@ int main(int argc, char** argv) {
       }
     }
     std::printf("%-6s %8.3f %8.3f %8.3f %8.3f %10.1f %10.1f %10.1f %10.1f %8.1f\n", preset.c_str(),
-                mean(coverage), uni ? double(inter) / uni : NAN,
-                truth_px ? double(inter) / truth_px : NAN,
-                found_px ? double(inter) / found_px : NAN, mean(total), median(total), mean(detect),
-                mean(network), crops / std::max<size_t>(total.size(), 1));
+                mean(coverage), score.iou(), score.recall(), score.precision(), mean(total),
+                bench::median(total), mean(detect), mean(network),
+                crops / std::max<size_t>(total.size(), 1));
     std::printf("%-6s IoU per view:", "");
-    for (size_t k = 0; k < view_inter.size(); ++k)
-      std::printf(" %.3f", view_uni[k] ? double(view_inter[k]) / view_uni[k] : NAN);
+    for (const MaskScore& v : per_view) std::printf(" %.3f", v.iou());
     std::printf("\n");
     std::fflush(stdout);
   }
