@@ -191,7 +191,9 @@ FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
 
   // Static masks S^k: the people (thresholded, dilated) in the pinhole geometry, completed
   // across the views; outside the raw image (undistortion border) and missing views: not static.
-  const SegmentationOptions seg{"", options_.mask_threshold, options_.mask_dilation_px};
+  SegmentationOptions seg;
+  seg.threshold = options_.mask_threshold;
+  seg.dilation_px = options_.mask_dilation_px;
   std::vector<cv::Mat> dynamic(static_cast<size_t>(K)), grays(static_cast<size_t>(K));
   cv::parallel_for_(cv::Range(0, K), [&](const cv::Range& range) {
     for (int k = range.start; k < range.end; ++k) {
