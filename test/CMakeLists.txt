@@ -63,6 +63,15 @@ lfslam_test(test_mask_file_segmenter lfslam_segmentation_mask_files lfslam_sim)
 lfslam_test(test_dnn_segmenter lfslam_segmenters lfslam_sim opencv_imgcodecs)
 lfslam_test(test_pfm lfslam_core)
 
+# Trajectory evaluation (docs/evaluation.md): exact cases, then lfslam-eval against evo (PyPI,
+# tools/setup-evo; skips with 77 where PyPI cannot be reached).
+lfslam_test(test_evaluation lfslam_evaluation)
+add_test(NAME Evaluation.AgreesWithEvo
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_evaluation_evo.py
+          $<TARGET_FILE:lfslam-eval> ${CMAKE_CURRENT_SOURCE_DIR}/data/evaluation)
+set_tests_properties(Evaluation.AgreesWithEvo PROPERTIES LABELS unit SKIP_RETURN_CODE 77
+  TIMEOUT 600)
+
 # lfslam-refocus on the real HCI light field, and its user errors.
 if(TARGET lfslam-refocus)
   add_test(NAME LfslamRefocus.RealLightFieldAndUserErrors

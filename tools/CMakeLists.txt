@@ -1,6 +1,9 @@
 # Command-line tools over the libraries.
 add_executable(lfslam-sim lfslam_sim.cpp)
 target_link_libraries(lfslam-sim PRIVATE lfslam_sim lfslam_dataset)
+# lfslam-eval: an estimated trajectory against ground truth (docs/evaluation.md).
+add_executable(lfslam-eval lfslam_eval.cpp)
+target_link_libraries(lfslam-eval PRIVATE lfslam_evaluation opencv_imgproc opencv_imgcodecs)
 
 # Benchmarks: programs that print figures (see docs/benchmarks.md); not tests.
 add_executable(bench_simulator bench/bench_simulator.cpp)

@@ -1,0 +1,316 @@
+// lfslam-eval: an estimated trajectory against ground truth, both TUM files: ATE, evo's RPE per
+// metre and rpg_trajectory_evaluation's relative errors (docs/evaluation.md); optionally a
+// top-view plot and the figures as JSON.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "pipeline/evaluation/trajectory.h"
+
+namespace {
+
+using namespace lfslam::evaluation;
+
+constexpr const char* kUsage = R"(usage:
+  lfslam-eval --gt FILE --est FILE [--align se3|sim3|none] [--max-diff S] [--delta M]
+              [--plot OUT.png] [--json OUT.json]
+
+Compares an estimated trajectory with the ground truth; both are TUM files, one pose a line:
+"t tx ty tz qx qy qz qw" (seconds, metres, world-from-body quaternion), '#' starts a comment.
+
+  --gt FILE        Ground truth trajectory.
+  --est FILE       Estimated trajectory.
+  --align A        Alignment of the estimate onto the ground truth before the errors: se3
+                   (rotation and translation, the default), sim3 (and scale, for monocular
+                   estimates) or none.
+  --max-diff S     Largest stamp difference of an associated pair, seconds (default 0.02).
+  --delta M        Path length between the poses of an RPE pair, metres (default 1).
+  --plot OUT.png   Draws the x-y top view: the ground truth and the aligned estimate.
+  --json OUT.json  Writes every figure at full precision.
+Exit status: 0 done, 2 bad usage or input (the message names the file or option), 1 failure.
+)";
+
+// Bad usage or input: exit status 2.
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct Args {
+  std::string gt, est, plot, json;
+  EvaluationOptions options;
+};
+
+double positiveNumber(const std::string& text, const std::string& name) {
+  size_t used = 0;
+  double value = 0;
+  try {
+    value = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size() || !std::isfinite(value) || value <= 0)
+    throw UsageError(name + " '" + text + "' is not a positive number");
+  return value;
+}
+
+Args parseArgs(int argc, char** argv) {
+  Args a;
+  auto value = [&](int& i, const std::string& name) -> std::string {
+    if (i + 1 >= argc || std::string(argv[i + 1]).rfind("--", 0) == 0)
+      throw UsageError(name + " needs a value");
+    return argv[++i];
+  };
+  for (int i = 1; i < argc; ++i) {
+    const std::string opt = argv[i];
+    if (opt == "--gt") {
+      a.gt = value(i, opt);
+    } else if (opt == "--est") {
+      a.est = value(i, opt);
+    } else if (opt == "--align") {
+      const std::string v = value(i, opt);
+      if (v == "se3")
+        a.options.alignment = Alignment::kSe3;
+      else if (v == "sim3")
+        a.options.alignment = Alignment::kSim3;
+      else if (v == "none")
+        a.options.alignment = Alignment::kNone;
+      else
+        throw UsageError("--align '" + v + "': expected se3, sim3 or none");
+    } else if (opt == "--max-diff") {
+      a.options.association.max_diff_s = positiveNumber(value(i, opt), opt);
+    } else if (opt == "--delta") {
+      a.options.rpe.delta_m = positiveNumber(value(i, opt), opt);
+    } else if (opt == "--plot") {
+      a.plot = value(i, opt);
+    } else if (opt == "--json") {
+      a.json = value(i, opt);
+    } else {
+      throw UsageError("unknown option '" + opt + "'");
+    }
+  }
+  if (a.gt.empty()) throw UsageError("--gt FILE is required");
+  if (a.est.empty()) throw UsageError("--est FILE is required");
+  return a;
+}
+
+std::string number(double v, int precision) {
+  if (std::isnan(v)) return "n/a";
+  char buffer[64];
+  std::snprintf(buffer, sizeof(buffer), "%.*g", precision, v);
+  return buffer;
+}
+
+void printStats(std::ostream& out, const char* name, const ErrorStats& s, const char* unit) {
+  out << "  " << name << " (" << unit << ", " << s.count << "):"
+      << " rmse " << number(s.rmse, 6) << "  mean " << number(s.mean, 6) << "  median "
+      << number(s.median, 6) << "  std " << number(s.std, 6) << "  min " << number(s.min, 6)
+      << "  max " << number(s.max, 6) << "\n";
+}
+
+std::string json(double v) { return std::isfinite(v) ? number(v, 17) : "null"; }
+std::string json(const ErrorStats& s) {
+  return "{\"count\": " + std::to_string(s.count) + ", \"rmse\": " + json(s.rmse) +
+         ", \"mean\": " + json(s.mean) + ", \"median\": " + json(s.median) +
+         ", \"std\": " + json(s.std) + ", \"min\": " + json(s.min) + ", \"max\": " + json(s.max) +
+         "}";
+}
+
+std::string toJson(const Args& a, const Evaluation& e) {
+  std::ostringstream o;
+  o << "{\n  \"gt\": \"" << a.gt << "\",\n  \"est\": \"" << a.est << "\",\n";
+  o << "  \"align\": \"" << alignmentName(a.options.alignment) << "\",\n";
+  o << "  \"max_diff_s\": " << json(a.options.association.max_diff_s) << ",\n";
+  o << "  \"gt_poses\": " << e.gt_poses << ", \"est_poses\": " << e.est_poses
+    << ", \"matched\": " << e.association.gt.size() << ",\n";
+  o << "  \"gt_path_length_m\": " << json(e.gt_path_length_m)
+    << ", \"est_path_length_m\": " << json(e.est_path_length_m) << ",\n";
+  o << "  \"scale\": " << json(e.alignment.scale) << ",\n";
+  o << "  \"ate_m\": " << json(e.ate_m) << ",\n";
+  o << "  \"rpe\": {\"delta_m\": " << json(a.options.rpe.delta_m)
+    << ",\n    \"translation_m\": " << json(e.rpe.translation_m)
+    << ",\n    \"rotation_deg\": " << json(e.rpe.rotation_deg)
+    << ",\n    \"rotation_part\": " << json(e.rpe.rotation_part) << "},\n";
+  o << "  \"relative\": {\"median_rte_percent\": " << json(e.relative.median_rte_percent)
+    << ", \"median_rre_deg_per_m\": " << json(e.relative.median_rre_deg_per_m)
+    << ",\n    \"per_length\": [";
+  for (size_t k = 0; k < e.relative.per_length.size(); ++k) {
+    const SegmentErrors& s = e.relative.per_length[k];
+    o << (k ? ",\n      " : "\n      ") << "{\"length_m\": " << json(s.length_m)
+      << ", \"rte_percent\": " << json(s.rte_percent_stats)
+      << ", \"rre_deg_per_m\": " << json(s.rre_deg_per_m_stats) << "}";
+  }
+  o << "]}\n}\n";
+  return o.str();
+}
+
+// A round step (1, 2 or 5 times a power of ten) near `span / count`.
+double niceStep(double span, double count) {
+  const double raw = span / count;
+  const double power = std::pow(10.0, std::floor(std::log10(raw)));
+  for (double m : {1.0, 2.0, 5.0})
+    if (m * power >= raw) return m * power;
+  return 10 * power;
+}
+
+void drawPlot(const std::string& file, const Trajectory& gt, const Trajectory& est,
+              const std::string& title) {
+  constexpr int kWidth = 1000, kHeight = 800, kLeft = 90, kRight = 30, kTop = 50, kBottom = 60;
+  double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+  for (const Trajectory* t : {&gt, &est})
+    for (const StampedPose& p : *t) {
+      x0 = std::min(x0, p.position.x()), x1 = std::max(x1, p.position.x());
+      y0 = std::min(y0, p.position.y()), y1 = std::max(y1, p.position.y());
+    }
+  const double span = std::max({x1 - x0, y1 - y0, 1e-6});
+  const double pad = 0.05 * span;
+  x0 -= pad, x1 += pad, y0 -= pad, y1 += pad;
+  // One scale for both axes so that the top view is not distorted.
+  const double plot_w = kWidth - kLeft - kRight, plot_h = kHeight - kTop - kBottom;
+  const double scale = std::min(plot_w / (x1 - x0), plot_h / (y1 - y0));
+  const double cx = 0.5 * (x0 + x1), cy = 0.5 * (y0 + y1);
+  auto pixel = [&](double x, double y) {
+    return cv::Point2d(kLeft + plot_w / 2 + (x - cx) * scale, kTop + plot_h / 2 - (y - cy) * scale);
+  };
+  const double vx0 = cx - plot_w / 2 / scale, vx1 = cx + plot_w / 2 / scale;
+  const double vy0 = cy - plot_h / 2 / scale, vy1 = cy + plot_h / 2 / scale;
+
+  cv::Mat image(kHeight, kWidth, CV_8UC3, cv::Scalar(255, 255, 255));
+  const cv::Scalar grid(225, 225, 225), axis(0, 0, 0), text(40, 40, 40);
+  const auto font = cv::FONT_HERSHEY_SIMPLEX;
+  const double step = niceStep(std::max(vx1 - vx0, vy1 - vy0), 8);
+  char label[32];
+  for (double x = std::ceil(vx0 / step) * step; x <= vx1; x += step) {
+    const cv::Point2d p = pixel(x, vy0);
+    cv::line(image, {int(p.x), kTop}, {int(p.x), kHeight - kBottom}, grid, 1);
+    std::snprintf(label, sizeof(label), "%g", std::abs(x) < step / 2 ? 0.0 : x);
+    cv::putText(image, label, {int(p.x) - 15, kHeight - kBottom + 20}, font, 0.45, text, 1,
+                cv::LINE_AA);
+  }
+  for (double y = std::ceil(vy0 / step) * step; y <= vy1; y += step) {
+    const cv::Point2d p = pixel(vx0, y);
+    cv::line(image, {kLeft, int(p.y)}, {kWidth - kRight, int(p.y)}, grid, 1);
+    std::snprintf(label, sizeof(label), "%g", std::abs(y) < step / 2 ? 0.0 : y);
+    cv::putText(image, label, {kLeft - 50, int(p.y) + 5}, font, 0.45, text, 1, cv::LINE_AA);
+  }
+  cv::rectangle(image, {kLeft, kTop}, {kWidth - kRight, kHeight - kBottom}, axis, 1);
+  cv::putText(image, "x (m)", {kLeft + int(plot_w / 2) - 20, kHeight - 15}, font, 0.55, axis, 1,
+              cv::LINE_AA);
+  // Above the axis, clear of the tick labels.
+  cv::putText(image, "y (m)", {kLeft - 55, kTop - 8}, font, 0.55, axis, 1, cv::LINE_AA);
+  cv::putText(image, title, {kLeft + 20, 30}, font, 0.55, axis, 1, cv::LINE_AA);
+
+  const cv::Scalar gt_colour(60, 60, 60), est_colour(30, 90, 230);  // BGR: grey, orange-red
+  auto polyline = [&](const Trajectory& t, const cv::Scalar& colour, int thickness) {
+    for (size_t i = 1; i < t.size(); ++i)
+      cv::line(image, pixel(t[i - 1].position.x(), t[i - 1].position.y()),
+               pixel(t[i].position.x(), t[i].position.y()), colour, thickness, cv::LINE_AA);
+  };
+  polyline(gt, gt_colour, 2);
+  polyline(est, est_colour, 1);
+
+  // Legend, top left inside the plot.
+  const int lx = kLeft + 15, ly = kTop + 20;
+  cv::rectangle(image, {lx - 8, ly - 14}, {lx + 215, ly + 32}, cv::Scalar(255, 255, 255), -1);
+  cv::rectangle(image, {lx - 8, ly - 14}, {lx + 215, ly + 32}, grid, 1);
+  cv::line(image, {lx, ly - 4}, {lx + 30, ly - 4}, gt_colour, 2, cv::LINE_AA);
+  cv::putText(image, "ground truth", {lx + 40, ly}, font, 0.45, text, 1, cv::LINE_AA);
+  cv::line(image, {lx, ly + 18}, {lx + 30, ly + 18}, est_colour, 2, cv::LINE_AA);
+  cv::putText(image, "estimate (aligned)", {lx + 40, ly + 22}, font, 0.45, text, 1, cv::LINE_AA);
+
+  // Scale bar, bottom right inside the plot: about a fifth of the width.
+  const double bar_m = niceStep(plot_w / scale, 5);
+  const int bar_px = static_cast<int>(std::lround(bar_m * scale));
+  const int bx = kWidth - kRight - 20 - bar_px, by = kHeight - kBottom - 20;
+  cv::line(image, {bx, by}, {bx + bar_px, by}, axis, 3);
+  cv::line(image, {bx, by - 6}, {bx, by + 6}, axis, 1);
+  cv::line(image, {bx + bar_px, by - 6}, {bx + bar_px, by + 6}, axis, 1);
+  std::snprintf(label, sizeof(label), "%g m", bar_m);
+  cv::putText(image, label, {bx + bar_px / 2 - 20, by - 10}, font, 0.5, axis, 1, cv::LINE_AA);
+
+  bool written = false;
+  try {
+    written = cv::imwrite(file, image);
+  } catch (const cv::Exception&) {
+    written = false;
+  }
+  if (!written) throw UsageError(file + ": cannot write the plot (a .png path in a folder)");
+}
+
+int run(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i)
+    if (std::string(argv[i]) == "--help" || std::string(argv[i]) == "-h") {
+      std::cout << kUsage;
+      return 0;
+    }
+  const Args a = parseArgs(argc, argv);
+  Trajectory gt, est;
+  Evaluation e;
+  try {
+    gt = readTum(a.gt);
+    est = readTum(a.est);
+    e = evaluate(gt, est, a.options);
+  } catch (const TrajectoryError& error) {
+    throw UsageError(error.what());
+  }
+
+  std::ostream& out = std::cout;
+  out << "ground truth " << a.gt << ": " << e.gt_poses << " poses; estimate " << a.est << ": "
+      << e.est_poses << " poses; " << e.association.gt.size() << " associated (max diff "
+      << number(a.options.association.max_diff_s, 6) << " s)\n";
+  out << "path length: ground truth " << number(e.gt_path_length_m, 6) << " m, estimate "
+      << number(e.est_path_length_m, 6) << " m (aligned); alignment "
+      << alignmentName(a.options.alignment);
+  if (a.options.alignment == Alignment::kSim3) out << ", scale " << number(e.alignment.scale, 8);
+  out << "\n";
+  out << "ATE, translation:\n";
+  printStats(out, "ate", e.ate_m, "m");
+  out << "RPE over " << number(a.options.rpe.delta_m, 6)
+      << " m of path (evo_rpe --delta_unit m):\n";
+  printStats(out, "translation", e.rpe.translation_m, "m");
+  printStats(out, "rotation", e.rpe.rotation_deg, "deg");
+  out << "relative errors over sub-trajectories (rpg_trajectory_evaluation):\n";
+  for (const SegmentErrors& s : e.relative.per_length)
+    out << "  " << number(s.length_m, 6) << " m (" << s.rte_percent.size()
+        << " segments): RTE median " << number(s.rte_percent_stats.median, 6) << " %  mean "
+        << number(s.rte_percent_stats.mean, 6) << " %;  RRE median "
+        << number(s.rre_deg_per_m_stats.median, 6) << " deg/m  mean "
+        << number(s.rre_deg_per_m_stats.mean, 6) << " deg/m\n";
+  out << "  all lengths: RTE median " << number(e.relative.median_rte_percent, 6)
+      << " %;  RRE median " << number(e.relative.median_rre_deg_per_m, 6) << " deg/m\n";
+
+  if (!a.json.empty()) {
+    std::ofstream file(a.json);
+    file << toJson(a, e);
+    file.close();
+    if (!file) throw UsageError(a.json + ": cannot write the JSON figures");
+  }
+  if (!a.plot.empty()) {
+    const std::string title = "ATE rmse " + number(e.ate_m.rmse, 4) + " m (" +
+                              alignmentName(a.options.alignment) + "-aligned), " +
+                              std::to_string(e.association.gt.size()) + " poses";
+    drawPlot(a.plot, gt, transformed(est, e.alignment), title);
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const UsageError& error) {
+    std::cerr << "lfslam-eval: " << error.what() << "\n(lfslam-eval --help for the usage)\n";
+    return 2;
+  } catch (const std::exception& error) {
+    std::cerr << "lfslam-eval: " << error.what() << "\n";
+    return 1;
+  }
+}
