@@ -1,0 +1,404 @@
+#include "pipeline/tracking/rgbd_tracker.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace lfslam {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct MapPoint {
+  Eigen::Vector3d position;  // world, m
+  cv::Mat descriptor;        // 1 x 32 CV_8U
+};
+
+struct Keyframe {
+  Eigen::Isometry3d T_wc;
+  std::vector<cv::KeyPoint> keypoints;
+  cv::Mat descriptors;
+  std::vector<int> point_of;  // per keypoint: map point id, -1: none
+  int points = 0;             // keypoints with a map point
+};
+
+// One feature of the current image matched to a map point.
+struct Match {
+  int keypoint;
+  int point;
+};
+
+Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d m;
+  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return m;
+}
+
+}  // namespace
+
+const char* toString(TrackingState state) {
+  switch (state) {
+    case TrackingState::kTracking:
+      return "tracking";
+    case TrackingState::kRecovered:
+      return "recovered";
+    case TrackingState::kRelocalized:
+      return "relocalized";
+    case TrackingState::kLost:
+      return "lost";
+  }
+  return "?";
+}
+
+struct RgbdTracker::Impl {
+  cv::Matx33d K;
+  TrackerOptions o;
+  cv::Ptr<cv::ORB> orb, orb_low;
+  std::vector<MapPoint> points;
+  std::vector<Keyframe> keyframes;
+  bool started = false, lost = false;
+  Eigen::Isometry3d T_last = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d velocity = Eigen::Isometry3d::Identity();  // T_last_prev^-1 * T_last
+  int last_keyframe_tracked = 0;
+
+  // Current image.
+  std::vector<cv::KeyPoint> keypoints;
+  cv::Mat descriptors;
+  std::vector<double> depth_of;  // per keypoint, m; 0: none
+  std::vector<std::vector<int>> grid;
+  int grid_cols = 0, grid_rows = 0;
+  static constexpr int kCell = 16;
+
+  bool project(const Eigen::Isometry3d& T_cw, const Eigen::Vector3d& X, cv::Point2d* uv) const {
+    const Eigen::Vector3d p = T_cw * X;
+    if (p.z() <= 1e-6) return false;
+    *uv = {K(0, 0) * p.x() / p.z() + K(0, 2), K(1, 1) * p.y() / p.z() + K(1, 2)};
+    return true;
+  }
+
+  void detect(const cv::Mat& image, const cv::Mat& depth, const cv::Mat& mask) {
+    cv::Mat gray;
+    if (image.channels() == 3)
+      cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
+    else
+      gray = image;
+    // An empty Mat is "no mask" to detectAndCompute.
+    const cv::Mat& where = mask;
+    orb->detectAndCompute(gray, where, keypoints, descriptors);
+    if (static_cast<int>(keypoints.size()) < o.features / 2) {
+      // Little texture: ORB-SLAM2 lowers the FAST threshold for such cells; we do it per image.
+      orb_low->detectAndCompute(gray, where, keypoints, descriptors);
+    }
+    depth_of.assign(keypoints.size(), 0.0);
+    for (size_t i = 0; i < keypoints.size(); ++i) {
+      const int x = cvRound(keypoints[i].pt.x), y = cvRound(keypoints[i].pt.y);
+      if (x < 0 || y < 0 || x >= depth.cols || y >= depth.rows) continue;
+      const float z = depth.at<float>(y, x);
+      if (std::isfinite(z) && z >= o.min_depth_m && z <= o.max_depth_m) depth_of[i] = z;
+    }
+    grid_cols = (image.cols + kCell - 1) / kCell;
+    grid_rows = (image.rows + kCell - 1) / kCell;
+    grid.assign(static_cast<size_t>(grid_cols * grid_rows), {});
+    for (size_t i = 0; i < keypoints.size(); ++i) {
+      const int cx = std::clamp(static_cast<int>(keypoints[i].pt.x) / kCell, 0, grid_cols - 1);
+      const int cy = std::clamp(static_cast<int>(keypoints[i].pt.y) / kCell, 0, grid_rows - 1);
+      grid[static_cast<size_t>(cy * grid_cols + cx)].push_back(static_cast<int>(i));
+    }
+  }
+
+  Eigen::Vector3d backProject(int i, const Eigen::Isometry3d& T_wc) const {
+    const cv::Point2f& pt = keypoints[static_cast<size_t>(i)].pt;
+    const double z = depth_of[static_cast<size_t>(i)];
+    const Eigen::Vector3d p((pt.x - K(0, 2)) * z / K(0, 0), (pt.y - K(1, 2)) * z / K(1, 1), z);
+    return T_wc * p;
+  }
+
+  void addKeyframe(const Eigen::Isometry3d& T_wc, const std::vector<Match>& matches) {
+    Keyframe kf;
+    kf.T_wc = T_wc;
+    kf.keypoints = keypoints;
+    kf.descriptors = descriptors.clone();
+    kf.point_of.assign(keypoints.size(), -1);
+    for (const Match& m : matches) kf.point_of[static_cast<size_t>(m.keypoint)] = m.point;
+    for (size_t i = 0; i < keypoints.size(); ++i) {
+      if (kf.point_of[i] >= 0 || depth_of[i] <= 0) continue;
+      points.push_back(
+          {backProject(static_cast<int>(i), T_wc), descriptors.row(static_cast<int>(i)).clone()});
+      kf.point_of[i] = static_cast<int>(points.size()) - 1;
+    }
+    kf.points = static_cast<int>(
+        std::count_if(kf.point_of.begin(), kf.point_of.end(), [](int p) { return p >= 0; }));
+    last_keyframe_tracked = kf.points;
+    keyframes.push_back(std::move(kf));
+  }
+
+  // Map points of the last keyframes projected with the predicted pose, each matched to the
+  // best keypoint in its window (one map point per keypoint: the closer descriptor wins).
+  std::vector<Match> matchByProjection(const Eigen::Isometry3d& T_wc) const {
+    const Eigen::Isometry3d T_cw = T_wc.inverse();
+    std::vector<int> seen(points.size(), 0);
+    std::vector<int> best_point(keypoints.size(), -1), best_dist(keypoints.size(), 1 << 30);
+    const int first = std::max(0, static_cast<int>(keyframes.size()) - o.local_keyframes);
+    const double r = o.search_radius_px;
+    for (int k = static_cast<int>(keyframes.size()) - 1; k >= first; --k) {
+      for (int id : keyframes[static_cast<size_t>(k)].point_of) {
+        if (id < 0 || seen[static_cast<size_t>(id)]) continue;
+        seen[static_cast<size_t>(id)] = 1;
+        cv::Point2d uv;
+        if (!project(T_cw, points[static_cast<size_t>(id)].position, &uv)) continue;
+        if (uv.x < -r || uv.y < -r || uv.x >= grid_cols * kCell + r ||
+            uv.y >= grid_rows * kCell + r)
+          continue;
+        int best = 1 << 30, second = 1 << 30, best_kp = -1;
+        const int x0 = std::max(0, static_cast<int>((uv.x - r) / kCell));
+        const int x1 = std::min(grid_cols - 1, static_cast<int>((uv.x + r) / kCell));
+        const int y0 = std::max(0, static_cast<int>((uv.y - r) / kCell));
+        const int y1 = std::min(grid_rows - 1, static_cast<int>((uv.y + r) / kCell));
+        for (int cy = y0; cy <= y1; ++cy)
+          for (int cx = x0; cx <= x1; ++cx)
+            for (int i : grid[static_cast<size_t>(cy * grid_cols + cx)]) {
+              const cv::Point2f& pt = keypoints[static_cast<size_t>(i)].pt;
+              if (std::hypot(pt.x - uv.x, pt.y - uv.y) > r) continue;
+              const int d = static_cast<int>(cv::norm(points[static_cast<size_t>(id)].descriptor,
+                                                      descriptors.row(i), cv::NORM_HAMMING));
+              if (d < best) {
+                second = best;
+                best = d;
+                best_kp = i;
+              } else if (d < second) {
+                second = d;
+              }
+            }
+        if (best_kp < 0 || best > o.max_descriptor_distance ||
+            (second < (1 << 30) && best > o.ratio * second))
+          continue;
+        if (best < best_dist[static_cast<size_t>(best_kp)]) {
+          best_dist[static_cast<size_t>(best_kp)] = best;
+          best_point[static_cast<size_t>(best_kp)] = id;
+        }
+      }
+    }
+    std::vector<Match> matches;
+    for (size_t i = 0; i < keypoints.size(); ++i)
+      if (best_point[i] >= 0) matches.push_back({static_cast<int>(i), best_point[i]});
+    return matches;
+  }
+
+  // Descriptor matching against one keyframe, with the ratio test: no pose needed.
+  std::vector<Match> matchKeyframe(const Keyframe& kf) const {
+    std::vector<Match> matches;
+    if (descriptors.empty() || kf.descriptors.empty()) return matches;
+    cv::BFMatcher matcher(cv::NORM_HAMMING);
+    std::vector<std::vector<cv::DMatch>> knn;
+    matcher.knnMatch(descriptors, kf.descriptors, knn, 2);
+    for (const auto& m : knn) {
+      if (m.empty() || m[0].distance > o.max_descriptor_distance) continue;
+      if (m.size() > 1 && m[0].distance > o.ratio * m[1].distance) continue;
+      const int id = kf.point_of[static_cast<size_t>(m[0].trainIdx)];
+      if (id >= 0) matches.push_back({m[0].queryIdx, id});
+    }
+    return matches;
+  }
+
+  // PnP + RANSAC from scratch (or from `guess`); keeps the RANSAC inliers in `matches`.
+  bool ransacPose(std::vector<Match>& matches, Eigen::Isometry3d* T_wc, bool use_guess) const {
+    if (static_cast<int>(matches.size()) < o.min_inliers) return false;
+    std::vector<cv::Point3d> object;
+    std::vector<cv::Point2d> image;
+    for (const Match& m : matches) {
+      const Eigen::Vector3d& X = points[static_cast<size_t>(m.point)].position;
+      object.emplace_back(X.x(), X.y(), X.z());
+      image.push_back(keypoints[static_cast<size_t>(m.keypoint)].pt);
+    }
+    const Eigen::Isometry3d T_cw = T_wc->inverse();
+    cv::Mat R, rvec, tvec;
+    cv::eigen2cv(Eigen::Matrix3d(T_cw.rotation()), R);
+    cv::Rodrigues(R, rvec);
+    cv::eigen2cv(Eigen::Vector3d(T_cw.translation()), tvec);
+    std::vector<int> inliers;
+    if (!cv::solvePnPRansac(object, image, K, cv::noArray(), rvec, tvec, use_guess, 200,
+                            static_cast<float>(o.inlier_px), 0.999, inliers,
+                            cv::SOLVEPNP_ITERATIVE))
+      return false;
+    if (static_cast<int>(inliers.size()) < o.min_inliers) return false;
+    std::vector<Match> kept;
+    for (int i : inliers) kept.push_back(matches[static_cast<size_t>(i)]);
+    matches.swap(kept);
+    cv::Rodrigues(rvec, R);
+    Eigen::Matrix3d Re;
+    Eigen::Vector3d te;
+    cv::cv2eigen(R, Re);
+    cv::cv2eigen(tvec, te);
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = Re;
+    T.translation() = te;
+    *T_wc = T.inverse();
+    return true;
+  }
+
+  // Motion-only pose refinement as ORB-SLAM2's: four rounds of Gauss-Newton on SE(3) with a
+  // Huber kernel, each over the matches the previous round found consistent (all of them are
+  // re-classified every round, so an early outlier can come back). Returns the inliers
+  // (reprojection error below inlier_px) and keeps only them in `matches`.
+  int refinePose(std::vector<Match>& matches, Eigen::Isometry3d* T_wc) const {
+    Eigen::Isometry3d T_cw = T_wc->inverse();
+    const double delta = o.inlier_px;
+    const double fx = K(0, 0), fy = K(1, 1), cx = K(0, 2), cy = K(1, 2);
+    auto error = [&](const Match& m, const Eigen::Isometry3d& T, Eigen::Vector3d* p_out) {
+      const Eigen::Vector3d p = T * points[static_cast<size_t>(m.point)].position;
+      if (p_out) *p_out = p;
+      if (p.z() <= 1e-6) return Eigen::Vector2d(1e9, 1e9);
+      const cv::Point2f& pt = keypoints[static_cast<size_t>(m.keypoint)].pt;
+      return Eigen::Vector2d(fx * p.x() / p.z() + cx - pt.x, fy * p.y() / p.z() + cy - pt.y);
+    };
+    std::vector<char> active(matches.size(), 1);
+    for (int round = 0; round < 4; ++round) {
+      for (int iteration = 0; iteration < 10; ++iteration) {
+        Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+        Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
+        int used = 0;
+        for (size_t i = 0; i < matches.size(); ++i) {
+          if (!active[i]) continue;
+          Eigen::Vector3d p;
+          const Eigen::Vector2d e = error(matches[i], T_cw, &p);
+          if (p.z() <= 1e-6) continue;
+          const double norm = e.norm();
+          const double w = norm <= delta ? 1.0 : delta / norm;
+          Eigen::Matrix<double, 2, 3> Jp;
+          Jp << fx / p.z(), 0, -fx * p.x() / (p.z() * p.z()), 0, fy / p.z(),
+              -fy * p.y() / (p.z() * p.z());
+          Eigen::Matrix<double, 3, 6> dp;
+          dp << -skew(p), Eigen::Matrix3d::Identity();
+          const Eigen::Matrix<double, 2, 6> J = Jp * dp;
+          H += w * J.transpose() * J;
+          b += w * J.transpose() * e;
+          ++used;
+        }
+        if (used < 6) break;
+        const Eigen::Matrix<double, 6, 1> xi = H.ldlt().solve(-b);
+        if (!xi.allFinite()) break;
+        Eigen::Isometry3d step = Eigen::Isometry3d::Identity();
+        const double angle = xi.head<3>().norm();
+        if (angle > 1e-12) step.linear() = Eigen::AngleAxisd(angle, xi.head<3>() / angle).matrix();
+        step.translation() = xi.tail<3>();
+        T_cw = step * T_cw;
+        if (xi.norm() < 1e-8) break;
+      }
+      for (size_t i = 0; i < matches.size(); ++i)
+        active[i] = error(matches[i], T_cw, nullptr).norm() < o.inlier_px;
+    }
+    std::vector<Match> kept;
+    for (size_t i = 0; i < matches.size(); ++i)
+      if (active[i]) kept.push_back(matches[i]);
+    matches.swap(kept);
+    *T_wc = T_cw.inverse();
+    return static_cast<int>(matches.size());
+  }
+
+  bool needKeyframe(const Eigen::Isometry3d& T_wc, int inliers) const {
+    const Keyframe& last = keyframes.back();
+    const Eigen::Isometry3d rel = last.T_wc.inverse() * T_wc;
+    const double angle = Eigen::AngleAxisd(rel.rotation()).angle() * 180.0 / M_PI;
+    return inliers < o.keyframe_inlier_share * last_keyframe_tracked ||
+           rel.translation().norm() > o.keyframe_distance_m || angle > o.keyframe_angle_deg;
+  }
+};
+
+RgbdTracker::RgbdTracker(const cv::Matx33d& camera_matrix, const TrackerOptions& options)
+    : impl_(std::make_unique<Impl>()) {
+  const TrackerOptions& o = options;
+  if (o.features < 50 || o.levels < 1 || !(o.scale_factor > 1.0f) || o.fast_threshold < 1 ||
+      o.fast_min_threshold < 1 || !(o.min_depth_m > 0) || !(o.max_depth_m > o.min_depth_m) ||
+      !(o.search_radius_px > 0) || o.min_inliers < 6 || !(o.inlier_px > 0) ||
+      o.local_keyframes < 1 || !(camera_matrix(0, 0) > 0) || !(camera_matrix(1, 1) > 0))
+    throw std::invalid_argument("tracker: options or camera matrix out of range");
+  impl_->K = camera_matrix;
+  impl_->o = options;
+  impl_->orb = cv::ORB::create(o.features, o.scale_factor, o.levels, 31, 0, 2,
+                               cv::ORB::HARRIS_SCORE, 31, o.fast_threshold);
+  impl_->orb_low = cv::ORB::create(o.features, o.scale_factor, o.levels, 31, 0, 2,
+                                   cv::ORB::HARRIS_SCORE, 31, o.fast_min_threshold);
+}
+
+RgbdTracker::~RgbdTracker() = default;
+
+int RgbdTracker::keyframeCount() const { return static_cast<int>(impl_->keyframes.size()); }
+
+TrackingResult RgbdTracker::track(const cv::Mat& image, const cv::Mat& depth, const cv::Mat& mask) {
+  if (image.empty() || image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
+    throw std::invalid_argument("tracker: the image must be 8-bit gray or BGR");
+  if (depth.type() != CV_32FC1 || depth.size() != image.size())
+    throw std::invalid_argument("tracker: the depth must be CV_32FC1 of the image's size");
+  if (!mask.empty() && (mask.type() != CV_8UC1 || mask.size() != image.size()))
+    throw std::invalid_argument("tracker: the mask must be CV_8UC1 of the image's size");
+  const auto start = Clock::now();
+  Impl& s = *impl_;
+  TrackingResult r;
+  s.detect(image, depth, mask);
+  r.features = static_cast<int>(s.keypoints.size());
+
+  if (!s.started) {
+    s.addKeyframe(Eigen::Isometry3d::Identity(), {});
+    s.started = true;
+    r.state = TrackingState::kTracking;
+    r.new_keyframe = true;
+  } else {
+    Eigen::Isometry3d T = s.T_last * s.velocity;
+    std::vector<Match> matches;
+    bool ok = false;
+    if (!s.lost) {
+      matches = s.matchByProjection(T);
+      r.matches = static_cast<int>(matches.size());
+      // RANSAC from the motion model's prediction, then the robust refinement: refining the
+      // prediction alone drifted on the simulator's turns (0.13 m over a 1.6 m path instead of 0.01
+      // m).
+      if (static_cast<int>(matches.size()) >= s.o.min_inliers)
+        ok = s.ransacPose(matches, &T, true) && s.refinePose(matches, &T) >= s.o.min_inliers;
+      if (ok) {
+        r.state = TrackingState::kTracking;
+      } else {
+        // The prediction was off (a jolt) or the view changed: match the last keyframe.
+        T = s.T_last;
+        matches = s.matchKeyframe(s.keyframes.back());
+        ok = s.ransacPose(matches, &T, false) && s.refinePose(matches, &T) >= s.o.min_inliers;
+        if (ok) r.state = TrackingState::kRecovered;
+      }
+    } else {
+      // Relocalisation: every keyframe, the newest first.
+      for (int k = static_cast<int>(s.keyframes.size()) - 1; k >= 0 && !ok; --k) {
+        matches = s.matchKeyframe(s.keyframes[static_cast<size_t>(k)]);
+        T = s.keyframes[static_cast<size_t>(k)].T_wc;
+        ok = s.ransacPose(matches, &T, false) && s.refinePose(matches, &T) >= s.o.min_inliers;
+      }
+      if (ok) r.state = TrackingState::kRelocalized;
+    }
+    if (ok) {
+      // Pose found: the motion model and, where the view has moved on, a keyframe.
+      r.inliers = static_cast<int>(matches.size());
+      s.velocity = s.lost ? Eigen::Isometry3d::Identity() : s.T_last.inverse() * T;
+      s.T_last = T;
+      s.lost = false;
+      if (s.needKeyframe(T, r.inliers)) {
+        s.addKeyframe(T, matches);
+        r.new_keyframe = true;
+      }
+    } else {
+      r.state = TrackingState::kLost;
+      s.lost = true;
+      s.T_last = T = s.T_last * s.velocity;  // report the prediction
+      s.velocity = Eigen::Isometry3d::Identity();
+    }
+    r.T_world_camera = s.T_last;
+  }
+  r.map_points = static_cast<int>(s.points.size());
+  r.ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+  return r;
+}
+
+}  // namespace lfslam

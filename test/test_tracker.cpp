@@ -1,0 +1,103 @@
+// The RGB-D tracker on the simulator's static scene: drift over a short path, loss and recovery.
+#include "pipeline/tracking/rgbd_tracker.h"
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "drivers/sim/simulator.h"
+
+namespace lfslam {
+namespace {
+
+// The reference view of a simulated run without people, undistorted, with its true depth.
+class TrackerOnTheSimulator : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    sim::SimulatorOptions so = sim::presetOptions("STATIC");
+    simulator_ = new sim::Simulator(so);
+    const int ref = simulator_->referenceCamera();
+    const CameraModel& model = simulator_->calibration().camera(ref);
+    K_ = model.cameraMatrix();
+    model.undistortMaps(K_, model.resolution, map_x_, map_y_);
+  }
+  static void TearDownTestSuite() {
+    delete simulator_;
+    simulator_ = nullptr;
+  }
+  struct View {
+    cv::Mat image, depth;
+    Eigen::Isometry3d T_world_camera;
+  };
+  static View view(int index) {
+    const int ref = simulator_->referenceCamera();
+    const sim::ViewRender r = simulator_->renderView(index, ref, false, true);
+    View v;
+    cv::remap(r.image, v.image, map_x_, map_y_, cv::INTER_LINEAR);
+    cv::remap(r.depth, v.depth, map_x_, map_y_, cv::INTER_NEAREST);
+    v.T_world_camera = simulator_->cameraPose(index, ref);
+    return v;
+  }
+  static sim::Simulator* simulator_;
+  static cv::Matx33d K_;
+  static cv::Mat map_x_, map_y_;
+};
+sim::Simulator* TrackerOnTheSimulator::simulator_ = nullptr;
+cv::Matx33d TrackerOnTheSimulator::K_;
+cv::Mat TrackerOnTheSimulator::map_x_, TrackerOnTheSimulator::map_y_;
+
+TEST_F(TrackerOnTheSimulator, StaticSceneDriftsLittle) {
+  RgbdTracker tracker(K_);
+  const View first = view(0);
+  const Eigen::Isometry3d T_w0 = first.T_world_camera;
+  tracker.track(first.image, first.depth);
+  double worst = 0, path = 0;
+  Eigen::Vector3d previous = Eigen::Vector3d::Zero();
+  for (int i = 1; i <= 40; ++i) {
+    const View v = view(i);
+    const TrackingResult r = tracker.track(v.image, v.depth);
+    ASSERT_NE(r.state, TrackingState::kLost) << "snapshot " << i;
+    const Eigen::Isometry3d truth = T_w0.inverse() * v.T_world_camera;
+    worst = std::max(worst, (r.T_world_camera.translation() - truth.translation()).norm());
+    path += (truth.translation() - previous).norm();
+    previous = truth.translation();
+  }
+  std::printf("  path %.3f m, worst position error %.4f m, %d keyframes\n", path, worst,
+              tracker.keyframeCount());
+  EXPECT_GT(path, 0.3) << "the robot moved";
+  EXPECT_LT(worst, 0.02) << "near-zero drift on a static scene with exact depth";
+}
+
+TEST_F(TrackerOnTheSimulator, LossIsReportedAndRelocalisationRecovers) {
+  RgbdTracker tracker(K_);
+  for (int i = 0; i <= 10; ++i) {
+    const View v = view(i);
+    ASSERT_NE(tracker.track(v.image, v.depth).state, TrackingState::kLost) << i;
+  }
+  // The cameras go dark (a lens cap, a failed exposure): nothing to track.
+  const View dark_ref = view(11);
+  const cv::Mat dark = cv::Mat::zeros(dark_ref.image.size(), dark_ref.image.type());
+  for (int i = 0; i < 3; ++i)
+    EXPECT_EQ(tracker.track(dark, dark_ref.depth).state, TrackingState::kLost);
+  // Back near a keyframe's view: found again, at the right place.
+  const View back = view(12);
+  const TrackingResult r = tracker.track(back.image, back.depth);
+  EXPECT_EQ(r.state, TrackingState::kRelocalized);
+  const Eigen::Isometry3d truth = view(0).T_world_camera.inverse() * back.T_world_camera;
+  EXPECT_LT((r.T_world_camera.translation() - truth.translation()).norm(), 0.03);
+}
+
+TEST(Tracker, RejectsBadInput) {
+  RgbdTracker tracker(cv::Matx33d(300, 0, 160, 0, 300, 120, 0, 0, 1));
+  EXPECT_THROW(tracker.track(cv::Mat(), cv::Mat()), std::invalid_argument);
+  EXPECT_THROW(tracker.track(cv::Mat::zeros(240, 320, CV_8UC1), cv::Mat::zeros(240, 320, CV_16UC1)),
+               std::invalid_argument);
+  EXPECT_THROW(tracker.track(cv::Mat::zeros(240, 320, CV_8UC1), cv::Mat::zeros(10, 10, CV_32FC1)),
+               std::invalid_argument);
+  TrackerOptions o;
+  o.min_inliers = 2;
+  EXPECT_THROW(RgbdTracker(cv::Matx33d::eye(), o), std::invalid_argument);
+  EXPECT_STREQ(toString(TrackingState::kRelocalized), "relocalized");
+}
+
+}  // namespace
+}  // namespace lfslam

@@ -1,0 +1,115 @@
+// The RGB-D tracker under different inputs on a simulated sequence: the speed per snapshot and
+// the position error against the ground truth (reference camera, relative to the first
+// snapshot, no alignment), so that the front-ends can be compared on the same path.
+//   truth   the static scene without people and its exact depth (the ceiling)
+//   raw     the reference view with the people and the depth of the nearest surface (people
+//           included): what a tracker that sees everything gets
+//   masked  raw, with no features on the people (the true masks grown by 31 x 31, as DynaSLAM)
+//   lfslam  the light-field front-end: see-through image and static depth (true masks)
+//
+// usage: bench_tracker [--preset A] [--snapshots N] [--modes truth,raw,masked,lfslam]
+//                      [--verbose 1]
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+#include "drivers/sim/simulator.h"
+#include "pipeline/frontend/light_field_frontend.h"
+#include "pipeline/tracking/rgbd_tracker.h"
+#include "tools/bench/bench_util.h"
+
+int main(int argc, char** argv) {
+  using namespace lfslam;
+  std::string preset = "A";
+  int snapshots = 100;
+  std::vector<std::string> modes = {"truth", "raw", "masked", "lfslam"};
+  bool verbose = false;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i], v = argv[i + 1];
+    if (a == "--preset")
+      preset = v;
+    else if (a == "--snapshots")
+      snapshots = std::max(2, std::stoi(v));
+    else if (a == "--modes")
+      modes = bench::split(v);
+    else if (a == "--verbose")
+      verbose = v != "0";
+    else {
+      std::fprintf(stderr, "unknown option %s\n", a.c_str());
+      return 2;
+    }
+  }
+  const sim::Simulator simulator(sim::presetOptions(preset));
+  const int ref = simulator.referenceCamera();
+  const ArrayGeometry geometry(simulator.calibration(), ref);
+  const int ref_view = geometry.referenceView();
+  const CameraModel& model = simulator.calibration().camera(ref);
+  const cv::Matx33d K = model.cameraMatrix();
+  cv::Mat mx, my;
+  model.undistortMaps(K, model.resolution, mx, my);
+  snapshots = std::min(snapshots, simulator.snapshotCount());
+  std::printf("# bench_tracker: preset %s, %d snapshots at 10 Hz, 720x540, tracker defaults\n",
+              preset.c_str(), snapshots);
+  std::printf("%-8s %10s %10s %10s %8s %10s %10s\n", "mode", "rmse_m", "final_m", "path_m", "lost",
+              "ms_median", "keyframes");
+  std::unique_ptr<LightFieldFrontEnd> frontend;
+  const cv::Mat grow = cv::getStructuringElement(cv::MORPH_RECT, {31, 31});
+  for (const std::string& mode : modes) {
+    if (mode == "lfslam" && !frontend) {
+      FrontEndOptions fo;
+      fo.backend = ComputeBackend::kCpu;
+      frontend = std::make_unique<LightFieldFrontEnd>(geometry, fo);
+    }
+    RgbdTracker tracker(K);
+    const Eigen::Isometry3d T_w0 = simulator.cameraPose(0, ref);
+    double sse = 0, path = 0, final_error = 0;
+    int lost = 0;
+    std::vector<double> ms;
+    Eigen::Vector3d previous = Eigen::Vector3d::Zero();
+    for (int i = 0; i < snapshots; ++i) {
+      cv::Mat image, depth, mask;
+      if (mode == "lfslam") {
+        const GroundTruthSnapshot truth = simulator.render(i);
+        FrontEndInput in;
+        for (const Frame& f : truth.snapshot.frames) in.images.push_back(f.image);
+        in.dynamic_probability = truth.masks;
+        const FrontEndOutput out = frontend->process(in);
+        image = out.refocused;
+        depth = out.depth;
+        mask = out.unseen.empty() ? cv::Mat() : ~out.unseen;  // no features where nobody saw
+        (void)ref_view;
+      } else {
+        const sim::ViewRender r = simulator.renderView(i, ref, mode != "truth", true);
+        cv::remap(r.image, image, mx, my, cv::INTER_LINEAR);
+        cv::remap(r.depth, depth, mx, my, cv::INTER_NEAREST);
+        if (mode == "masked") {
+          cv::Mat people;
+          cv::remap(r.mask, people, mx, my, cv::INTER_NEAREST);
+          cv::dilate(people, people, grow);
+          mask = ~people;
+        }
+      }
+      const TrackingResult t = tracker.track(image, depth, mask);
+      ms.push_back(t.ms);
+      lost += t.state == TrackingState::kLost;
+      const Eigen::Isometry3d truth = T_w0.inverse() * simulator.cameraPose(i, ref);
+      const double e = (t.T_world_camera.translation() - truth.translation()).norm();
+      sse += e * e;
+      if (verbose)
+        std::printf("  %s %3d %-11s features %4d matches %4d inliers %4d kf %d error %.4f m\n",
+                    mode.c_str(), i, toString(t.state), t.features, t.matches, t.inliers,
+                    t.new_keyframe, e);
+      final_error = e;
+      path += (truth.translation() - previous).norm();
+      previous = truth.translation();
+    }
+    std::printf("%-8s %10.4f %10.4f %10.2f %8d %10.1f %10d\n", mode.c_str(),
+                std::sqrt(sse / snapshots), final_error, path, lost, bench::median(ms),
+                tracker.keyframeCount());
+    std::fflush(stdout);
+  }
+  return 0;
+}
