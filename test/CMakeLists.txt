@@ -59,6 +59,13 @@ lfslam_test(test_see_through_refocus lfslam_refocus)
 lfslam_test(test_frontend lfslam_frontend lfslam_sim)
 lfslam_test(test_mask_completion lfslam_frontend)
 lfslam_test(test_tracker lfslam_tracking lfslam_sim)
+if(TARGET lfslam-track)
+  add_test(NAME LfslamTrack.SimulatedDatasetToTrajectoryAndEvaluation
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_lfslam_track.py
+            $<TARGET_FILE:lfslam-sim> $<TARGET_FILE:lfslam-track> $<TARGET_FILE:lfslam-eval>)
+  set_tests_properties(LfslamTrack.SimulatedDatasetToTrajectoryAndEvaluation PROPERTIES
+    LABELS unit TIMEOUT 600)
+endif()
 lfslam_test(test_segmentation lfslam_segmenters)
 lfslam_test(test_mask_file_segmenter lfslam_segmentation_mask_files lfslam_sim)
 lfslam_test(test_dnn_segmenter lfslam_segmenters lfslam_sim opencv_imgcodecs)

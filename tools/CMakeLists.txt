@@ -8,6 +8,9 @@ target_link_libraries(lfslam-eval PRIVATE lfslam_evaluation opencv_imgproc openc
 # Benchmarks: programs that print figures (see docs/benchmarks.md); not tests.
 add_executable(bench_simulator bench/bench_simulator.cpp)
 target_link_libraries(bench_simulator PRIVATE lfslam_sim)
+add_executable(lfslam-track lfslam_track.cpp)
+target_link_libraries(lfslam-track PRIVATE lfslam_tracking lfslam_frontend lfslam_dataset
+                      lfslam_segmentation_dnn)
 add_executable(bench_tracker bench/bench_tracker.cpp)
 target_link_libraries(bench_tracker PRIVATE lfslam_tracking lfslam_frontend lfslam_sim)
 add_executable(bench_segmentation bench/bench_segmentation.cpp)

@@ -1,0 +1,65 @@
+#!/usr/bin/env python3
+"""lfslam-track end to end: a small simulated dataset (lfslam-sim), the tracker under the lfslam
+and raw front-ends, lfslam-eval's ATE against the dataset's ground truth, and user errors.
+Usage: test_lfslam_track.py LFSLAM_SIM LFSLAM_TRACK LFSLAM_EVAL"""
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+sim, track, evaluate = sys.argv[1:4]
+passed = failed = 0
+
+
+def check(cond, what):
+    global passed, failed
+    if cond:
+        passed += 1
+    else:
+        failed += 1
+        print("FAIL:", what)
+
+
+def run(args):
+    return subprocess.run(args, capture_output=True, text=True, timeout=600)
+
+
+with tempfile.TemporaryDirectory() as tmp:
+    config = os.path.join(tmp, "sim.yaml")
+    with open(config, "w") as f:
+        # Quarter size, so that the test takes seconds: preset B's path and people.
+        f.write("preset: B\narray: {width: 360, height: 270, fx: 445, fy: 445}\n"
+                "room: {texel: 0.008}\n")
+    data = os.path.join(tmp, "data")
+    r = run([sim, "simulate", "--config", config, "--snapshots", "30", "--out", data])
+    check(r.returncode == 0, "lfslam-sim simulate: " + r.stderr[-300:])
+    for front_end in ("lfslam", "raw"):
+        est = os.path.join(tmp, front_end + ".txt")
+        r = run([track, "--dataset", data, "--out", est, "--input", front_end])
+        check(r.returncode == 0, "lfslam-track --input %s exits 0: %s" % (front_end, r.stderr[-300:]))
+        check("lost" not in r.stdout, "no tracking loss with --input %s: %s" % (front_end, r.stdout))
+        lines = [l for l in open(est).read().splitlines() if l and not l.startswith("#")] \
+            if os.path.exists(est) else []
+        check(len(lines) == 30 and all(len(l.split()) == 8 for l in lines),
+              "one TUM pose per snapshot (%d)" % len(lines))
+        figures = os.path.join(tmp, front_end + ".json")
+        r = run([evaluate, "--gt", os.path.join(data, "groundtruth.txt"), "--est", est,
+                 "--json", figures])
+        check(r.returncode == 0, "lfslam-eval exits 0: " + r.stderr[-300:])
+        if os.path.exists(figures):
+            ate = json.load(open(figures))["ate_m"]["rmse"]
+            print("%s: ATE rmse %.4f m over 30 snapshots" % (front_end, ate))
+            check(ate < 0.05, "%s: ATE %.4f m below 5 cm on a short path" % (front_end, ate))
+
+    for args, needle in (([track, "--dataset", os.path.join(tmp, "none"), "--out",
+                           os.path.join(tmp, "x.txt")], "none"),
+                         ([track, "--dataset", data], "--out"),
+                         ([track, "--dataset", data, "--out", os.path.join(tmp, "x.txt"),
+                           "--input", "magic"], "--input")):
+        r = run(args)
+        check(r.returncode == 2 and needle in r.stderr,
+              "exit 2 naming %s: %d %s" % (needle, r.returncode, r.stderr.strip()[:200]))
+
+print("%d checks passed, %d failed" % (passed, failed))
+sys.exit(1 if failed else 0)
