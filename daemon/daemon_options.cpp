@@ -3,11 +3,58 @@
 #include <cstdio>
 
 namespace lfslam {
+namespace {
+
+// driver.aravis; `used`: driver.kind is aravis, so the cameras must be there.
+void readAravisOptions(ConfigReader a, bool used, AravisArrayOptions& o) {
+  for (ConfigReader& c : a.childList("cameras")) {
+    std::string id;
+    c.read("id", id);
+    if (id.empty()) c.fail("id", "must name the camera: serial, user id, IP address or fake:NAME");
+    o.cameras.push_back(id);
+  }
+  if (used && o.cameras.empty())
+    a.fail("cameras", "driver.kind aravis needs the cameras, in array order: - {id: ...}");
+  a.read("master", o.master, 0, 63);
+  if (used && o.master >= static_cast<int>(o.cameras.size()))
+    a.fail("master", std::to_string(o.master) + " is not an index of the " +
+                         std::to_string(o.cameras.size()) + " cameras");
+  std::string profile = "blackfly_s";
+  a.readChoice("profile", profile, {"aravis_fake", "blackfly_s", "raw"});
+  o.profile = parseAravisProfile(profile);
+  a.read("master_trigger", o.master_trigger);
+  const bool line = o.master_trigger.size() > 4 && o.master_trigger.rfind("Line", 0) == 0 &&
+                    o.master_trigger.find_first_not_of("0123456789", 4) == std::string::npos;
+  if (!line && o.master_trigger != "Software" && o.master_trigger != "free_run")
+    a.fail("master_trigger", "'" + o.master_trigger + "': must be LineN, Software or free_run");
+  a.read("master_output_line", o.master_output_line);
+  a.read("slave_trigger_line", o.slave_trigger_line);
+  std::string format = "Mono8";
+  a.readChoice("pixel_format", format, {"Mono8", "BayerRG8", "RGB8"});
+  o.pixel_format = parseAravisPixelFormat(format);
+  a.read("width", o.width, 0, 65535);
+  a.read("height", o.height, 0, 65535);
+  a.read("exposure_us", o.exposure_us, 1.0, 1e7);
+  a.read("gain_db", o.gain_db, 0.0, 60.0);
+  a.read("buffers", o.buffers, 2, 1024);
+  a.read("packet_size", o.packet_size, 0, 65535);
+  a.read("packet_delay_ns", o.packet_delay_ns, 0, 1000000000);
+  a.read("realtime_priority", o.realtime_priority, 0, 99);
+  for (ConfigReader& f : a.childList("features")) {
+    std::string name, value;
+    f.read("name", name);
+    f.read("value", value);
+    if (name.empty()) f.fail("name", "must name a GenICam feature");
+    o.features.emplace_back(name, value);
+  }
+}
+
+}  // namespace
 
 DaemonOptions readDaemonOptions(ConfigReader& cfg) {
   DaemonOptions o;
   ConfigReader d = cfg.child("driver");
-  d.readChoice("kind", o.driver.kind, {"sim"});
+  d.readChoice("kind", o.driver.kind, {"sim", "aravis"});
   d.read("sim_preset", o.driver.sim_preset);
   d.read("sim_config", o.driver.sim_config);
   d.read("seed", o.driver.seed);
@@ -36,13 +83,19 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
       o.driver.faults.resize(static_cast<size_t>(camera) + 1);
     o.driver.faults[static_cast<size_t>(camera)] = faults;
   }
+  readAravisOptions(d.child("aravis"), o.driver.kind == "aravis", o.driver.aravis);
 
   ConfigReader t = cfg.child("trigger");
   t.readChoice("source", o.trigger.source, {"fake", "gpio", "software", "free_run"});
   if (o.trigger.source == "software" || o.trigger.source == "free_run")
     t.fail("source", o.trigger.source +
-                         " (the master camera triggers itself) needs driver: aravis, which "
-                         "lfslamd does not have yet; use fake, or gpio with a wired line");
+                         " (the master camera triggers itself) needs driver: aravis and "
+                         "trigger times the synchronizer does not get yet; use fake, or gpio "
+                         "with a wired line");
+  if (o.driver.kind == "aravis" && o.trigger.source != "gpio")
+    t.fail("source", o.trigger.source +
+                         ": driver.kind aravis needs gpio (the host pulses the master camera's "
+                         "input line, driver.aravis.master_trigger)");
   t.read("rate_hz", o.trigger.rate_hz, 0.1, 500.0);
   t.read("realtime", o.trigger.realtime);
   ConfigReader g = t.child("gpio");
@@ -154,7 +207,8 @@ std::string defaultDaemonConfig() {
   return R"(# lfslamd configuration. Every key is shown with its default; keys left out keep it.
 # Unknown keys, wrong types and out-of-range values are rejected with the file, key and reason.
 driver:
-  kind: sim                 # sim: the simulated camera array (drivers/sim)
+  kind: sim                 # sim: the simulated camera array (drivers/sim); aravis: GenICam
+                            #   cameras on Aravis 0.8 (docs/aravis.md; needs trigger.source gpio)
   sim_preset: B             # simulator preset (A, B, C, LOOP, STATIC) when sim_config is empty
   sim_config: ""            # simulator config file (see drivers/sim/example.yaml)
   seed: 1                   # camera clocks and fault draws of the simulated array
@@ -162,10 +216,28 @@ driver:
   faults: []                # fault injection, per camera, e.g.
   # - {camera: 1, drop: 0.01, late: 0.01, late_ms: 80, bad_status: 0.01, skew: 0.01, skew_ms: 5,
   #    die_at_seq: -1, restart_at_seq: -1, restart_id_offset: 0}
+  aravis:                   # kind aravis (drivers/aravis)
+    cameras: []             # in array order: - {id: 192.168.1.11} (IP address: no broadcast),
+                            #   or a serial or user id (found by GigE discovery), or fake:NAME
+    master: 0               # index of the master camera (the one the trigger line drives)
+    profile: blackfly_s     # feature writes: blackfly_s, aravis_fake or raw (features only)
+    master_trigger: Line0   # blackfly_s master trigger input: LineN, Software or free_run
+    master_output_line: Line2  # blackfly_s: master output wired to the slaves
+    slave_trigger_line: Line3  # blackfly_s: the slaves' trigger input
+    pixel_format: Mono8     # Mono8, BayerRG8 (debayered to BGR) or RGB8
+    width: 0                # image size, px; 0: keep the camera's
+    height: 0
+    exposure_us: 5000       # fixed exposure, the same on every camera
+    gain_db: 0              # fixed gain, the same on every camera
+    buffers: 8              # stream buffers per camera
+    packet_size: 0          # GigE packet size, bytes; 0: negotiate
+    packet_delay_ns: 0      # GigE inter-packet delay (interleaves the cameras' streams)
+    realtime_priority: 0    # SCHED_FIFO priority of the stream threads; 0: normal
+    features: []            # extra writes to every camera, in order: - {name: X, value: "Y"}
 trigger:
   source: fake              # fake: no hardware; gpio: a GPIO line wired to the master camera's
                             #   trigger input (docs/trigger.md); software, free_run: the master
-                            #   camera triggers itself (they need driver: aravis, not there yet)
+                            #   camera triggers itself (not supported yet)
   rate_hz: 10               # pulses per second
   realtime: true            # true: pulses paced on the wall clock; false: as fast as possible
                             #   (source fake only)

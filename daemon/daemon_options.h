@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "drivers/aravis/aravis_array.h"
 #include "drivers/fake/simulated_array.h"
 #include "drivers/gpio/gpio_trigger.h"
 #include "pipeline/core/config_reader.h"
@@ -16,13 +17,14 @@ namespace lfslam {
 
 /// Where snapshots come from.
 struct DriverOptions {
-  std::string kind = "sim";      ///< sim: the simulated array (the only driver so far).
+  std::string kind = "sim";      ///< sim: the simulated array; aravis: GenICam cameras.
   std::string sim_preset = "B";  ///< Simulator preset when sim_config is empty.
   std::string
       sim_config;     ///< A simulator config file (drivers/sim/example.yaml); overrides the preset.
   uint64_t seed = 1;  ///< Camera clocks and fault draws of the simulated array.
   uint32_t first_frame_id = 65400;   ///< Raw id of each camera's first frame.
   std::vector<CameraFaults> faults;  ///< Per camera, for fault-injection runs.
+  AravisArrayOptions aravis;         ///< kind aravis: the cameras (frame_rate_hz: trigger.rate_hz).
 };
 
 /// The trigger.

@@ -5,6 +5,7 @@
 #include <systemd/sd-daemon.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <chrono>
@@ -16,9 +17,11 @@
 #include <memory>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "daemon/daemon_options.h"
 #include "daemon/lcm_publisher.h"
+#include "drivers/aravis/aravis_array.h"
 #include "drivers/fake/fake_trigger.h"
 #include "drivers/fake/simulated_array.h"
 #include "drivers/gpio/gpio_trigger.h"
@@ -126,12 +129,16 @@ class Daemon {
       publisher_->publishSnapshot(s);
       ring_->push(std::move(s));
     });
-    SimulatedArrayOptions ao;
-    ao.cameras = calib.size();
-    ao.first_frame_id = options_.driver.first_frame_id;
-    ao.seed = options_.driver.seed;
-    ao.faults = options_.driver.faults;
-    array_ = std::make_unique<SimulatedArray>(simulator_.get(), ao);
+    if (options_.driver.kind == "aravis") {
+      makeAravisArray(calib.size(), period_ns);
+    } else {
+      SimulatedArrayOptions ao;
+      ao.cameras = calib.size();
+      ao.first_frame_id = options_.driver.first_frame_id;
+      ao.seed = options_.driver.seed;
+      ao.faults = options_.driver.faults;
+      array_ = std::make_unique<SimulatedArray>(simulator_.get(), ao);
+    }
     if (options_.trigger.source == "gpio") {
       // Opens and holds the line now: a missing chip or a busy line fails the start.
       auto gpio = std::make_unique<GpioTrigger>(options_.trigger.gpio);
@@ -149,7 +156,7 @@ class Daemon {
 
   int run(std::atomic<bool>& stop_requested) {
     started_ = Clock::now();
-    array_->start([this](RawFrame&& f) { sync_->onFrame(std::move(f)); });
+    camerasArray().start([this](RawFrame&& f) { sync_->onFrame(std::move(f)); });
     if (gpio_) {
       // The pulse thread only queues; the cameras and the synchronizer run in acquire().
       gpio_->start(options_.trigger.rate_hz,
@@ -171,7 +178,8 @@ class Daemon {
     acquisition.join();
     worker.join();
     trigger_->stop();
-    array_->stop();
+    if (aravis_) camera_stats_ = aravis_->stats();  // Aravis' counters go with the streams
+    camerasArray().stop();
     // A last health message, so that a recording ends with the final counts.
     publisher_->publishHealth(
         health(std::chrono::duration<double>(Clock::now() - started_).count(), 0, 0, "stopped"));
@@ -181,6 +189,54 @@ class Daemon {
   }
 
  private:
+  // driver.kind aravis: opens and configures the cameras now, so that a missing camera or a
+  // feature it lacks fails the start. The calibration is still the simulator preset's.
+  void makeAravisArray(int calibrated, int64_t period_ns) {
+    AravisArrayOptions ao = options_.driver.aravis;
+    if (static_cast<int>(ao.cameras.size()) != calibrated)
+      throw ConfigError(config_name_ +
+                        ": driver.aravis.cameras: " + std::to_string(ao.cameras.size()) +
+                        " cameras, but the calibration has " + std::to_string(calibrated));
+    ao.frame_rate_hz = 1e9 / static_cast<double>(period_ns);
+    ao.on_camera_lost = [this, names = ao.cameras](int camera) {
+      const std::string text = "camera " + names[static_cast<size_t>(camera)] + ": control lost";
+      counters_.error(text);
+      logLine(SD_ERR, text);
+    };
+    aravis_ = std::make_unique<AravisCameraArray>(ao);
+    logLine(SD_INFO, "cameras: " + std::to_string(aravis_->size()) + " on Aravis, master " +
+                         aravis_->cameraName(ao.master));
+  }
+  // Reopens lost cameras from the supervising thread (which owns the array), backing off from 1 s
+  // to 30 s between failed attempts; the synchronizer re-learns a reopened camera's ids.
+  void reconnectLostCameras(Clock::time_point now) {
+    const std::vector<AravisCameraStats> stats = aravis_->stats();
+    retries_.resize(stats.size());
+    for (size_t i = 0; i < stats.size(); ++i) {
+      Retry& r = retries_[i];
+      const int camera = static_cast<int>(i);
+      if (!stats[i].control_lost && aravis_->device(camera) != nullptr) {
+        r = Retry{};
+        continue;
+      }
+      if (now < r.next) continue;
+      std::string error;
+      if (aravis_->reconnect(camera, &error)) {
+        sync_->rearm(camera);
+        logLine(SD_NOTICE, "camera " + aravis_->cameraName(camera) + ": reconnected");
+        r = Retry{};
+      } else {
+        logLine(SD_WARNING,
+                error + " (next attempt in " + std::to_string(r.backoff.count()) + " s)");
+        r.next = now + r.backoff;
+        r.backoff = std::min(r.backoff * 2, std::chrono::seconds(30));
+      }
+    }
+  }
+  CameraArray& camerasArray() {
+    return aravis_ ? static_cast<CameraArray&>(*aravis_) : static_cast<CameraArray&>(*array_);
+  }
+
   // Acquisition: step the trigger; the simulated cameras are wired to it; the synchronizer
   // assembles and emits snapshots into the ring buffer (which never blocks this thread).
   void acquire(std::atomic<bool>& stop_requested) {
@@ -213,7 +269,7 @@ class Daemon {
         const int64_t t0 = monotonicNs();
         sync_->onTrigger(e);
         const int64_t t1 = monotonicNs();
-        array_->onTrigger(e);
+        if (array_) array_->onTrigger(e);  // real cameras are wired to the trigger line
         const int64_t t2 = monotonicNs();
         sync_->advanceTo(e.time_ns);
         overhead_.sync_ns += (t1 - t0) + (monotonicNs() - t2);
@@ -226,7 +282,11 @@ class Daemon {
       const int64_t end = (fake_ ? fake_->now() : monotonicNs()) +
                           static_cast<int64_t>(options_.sync.deadline_periods * period_ns) +
                           period_ns;
-      array_->drain(end);
+      if (array_) {
+        array_->drain(end);
+      } else {
+        std::this_thread::sleep_for(std::chrono::nanoseconds(end - monotonicNs()));
+      }
       sync_->advanceTo(end);
       sync_->flush();
     } catch (const std::exception& e) {
@@ -369,6 +429,7 @@ class Daemon {
     while (!worker_done_) {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
       const auto now = Clock::now();
+      if (aravis_ && !stop_requested) reconnectLostCameras(now);
       const uint64_t processed = counters_.processed;
       if (!ready && processed > 0) {
         sd_notify(0, "READY=1");
@@ -440,6 +501,14 @@ class Daemon {
     std::printf("  trigger             %s, overruns %" PRIu64
                 ", pulses dropped (acquisition behind) %" PRIu64 "\n",
                 trigger_->name().c_str(), trigger_->overruns(), trigger_events_.stats().dropped);
+    for (size_t i = 0; i < camera_stats_.size(); ++i) {
+      const AravisCameraStats& c = camera_stats_[i];
+      std::printf("  camera %-12s frames %" PRIu64 " (bad %" PRIu64 "), id gaps %" PRIu64
+                  ", underruns %" PRIu64 ", missing packets %" PRIu64 ", resent %" PRIu64 "%s\n",
+                  aravis_->cameraName(static_cast<int>(i)).c_str(), c.frames, c.bad_frames,
+                  c.id_gaps, c.underruns, c.missing_packets, c.resent_packets,
+                  c.control_lost ? ", control lost" : "");
+    }
     const double n = std::max<int64_t>(1, h.processed);
     const double wall_s = std::chrono::duration<double>(Clock::now() - started_).count();
     std::printf("  pipeline rate       %.1f snapshots/s over %.1f s%s\n", h.processed / wall_s,
@@ -471,7 +540,7 @@ class Daemon {
   std::unique_ptr<LcmPublisher> publisher_;
   std::unique_ptr<RingBuffer<Snapshot>> ring_;
   std::unique_ptr<Synchronizer> sync_;
-  std::unique_ptr<SimulatedArray> array_;
+  std::unique_ptr<SimulatedArray> array_;  // driver.kind sim
   // Pulses waiting for the acquisition thread; full (acquisition far behind): the oldest go.
   // Declared before the trigger, whose pulse thread pushes into it until it is destroyed.
   RingBuffer<TriggerEvent> trigger_events_{64, OverflowPolicy::kDropOldest};
@@ -479,6 +548,14 @@ class Daemon {
   FakeTrigger* fake_ = nullptr;  // source fake: acquire() steps its virtual clock
   GpioTrigger* gpio_ = nullptr;  // source gpio: its pulse thread feeds trigger_events_
   Counters counters_;
+  // driver.kind aravis; after counters_, which its camera-lost callback uses until it is gone.
+  std::unique_ptr<AravisCameraArray> aravis_;
+  std::vector<AravisCameraStats> camera_stats_;  // at stop, for the summary
+  struct Retry {
+    Clock::time_point next{};         // no attempt before this
+    std::chrono::seconds backoff{1};  // wait after the next failed attempt
+  };
+  std::vector<Retry> retries_;  // per camera, supervising thread only
   Clock::time_point started_;
   // Accumulated per-snapshot costs for the summary; each written by one thread only and read
   // after both threads joined.

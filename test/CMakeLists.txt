@@ -41,6 +41,8 @@ endif()
 lfslam_test(test_ring_buffer lfslam_core)
 lfslam_test(test_synchronizer lfslam_drivers lfslam_fake)
 lfslam_test(test_fake_drivers lfslam_fake)
+# The Aravis array over Aravis' in-process fake cameras (no network), through the synchronizer.
+lfslam_test(test_aravis_array lfslam_aravis PkgConfig::ARAVIS)
 # The GPIO trigger: the pulse scheduler on a virtual clock, the trigger thread over a fake line,
 # libgpiod errors; the cases that need a /dev/gpiochip* skip without one.
 lfslam_test(test_pulse_scheduler lfslam_gpio)

@@ -1,0 +1,125 @@
+// The camera array on Aravis 0.8: K GenICam cameras (GigE Vision, USB3 Vision, or Aravis'
+// in-process fakes), one master that the trigger drives and slaves wired to its output line.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "drivers/camera_array.h"
+
+// Aravis' own typedef (G_DECLARE_DERIVABLE_TYPE), so that this header needs no glib.
+typedef struct _ArvDevice ArvDevice;
+
+namespace lfslam {
+
+/// Which feature writes configure the cameras (REFERENCE.md sections 3 and 4).
+enum class AravisProfile : uint8_t {
+  kAravisFake,  ///< Aravis' fake camera: ExposureTimeAbs, GainRaw, free-running at frame_rate_hz
+                ///< (the in-process fakes fire on the same wall-clock period boundaries).
+  kBlackflyS,   ///< FLIR Blackfly S: the master triggered by master_trigger, ExposureActive out
+                ///< on master_output_line; slaves on slave_trigger_line, TriggerOverlap ReadOut.
+  kRaw,         ///< Only `features`: the config carries every write.
+};
+
+/// The pixel format the cameras are set to. Frames are delivered as CV_8UC1 (Mono8) or
+/// CV_8UC3 BGR (the others).
+enum class AravisPixelFormat : uint8_t {
+  kMono8,     ///< 8-bit grey.
+  kBayerRG8,  ///< 8-bit RGGB mosaic, debayered to BGR on the host.
+  kRGB8,      ///< 8-bit RGB, reordered to BGR.
+};
+
+/// The array's cameras and how to configure them.
+struct AravisArrayOptions {
+  /// In array order: serial, user id, IP address or Aravis device id; "fake:NAME" is an
+  /// in-process fake camera with serial NAME (no network). Serials and user ids are looked up by
+  /// GigE discovery (broadcast): production configs should use addresses.
+  std::vector<std::string> cameras;
+  int master = 0;                                     ///< Index of the master camera.
+  AravisProfile profile = AravisProfile::kBlackflyS;  ///< Which feature writes to make.
+  std::string master_trigger =
+      "Line0";  ///< blackfly_s master: "LineN" (an input line driven by the
+                ///< host GPIO), "Software", or "free_run" (AcquisitionFrameRate).
+  std::string master_output_line = "Line2";  ///< blackfly_s: the master's line wired to the slaves.
+  std::string slave_trigger_line = "Line3";  ///< blackfly_s: the slaves' trigger input line.
+  AravisPixelFormat pixel_format = AravisPixelFormat::kMono8;  ///< Not written by the raw profile.
+  int width = 0;              ///< Image width, px; 0: leave the camera's.
+  int height = 0;             ///< Image height, px; 0: leave the camera's.
+  double exposure_us = 5000;  ///< Fixed exposure, the same on every camera, us.
+  double gain_db = 0;         ///< Fixed gain, the same on every camera, dB (the fake: GainRaw).
+  double frame_rate_hz = 10;  ///< aravis_fake, and blackfly_s with master_trigger free_run.
+  int buffers = 8;            ///< Stream buffers per camera.
+  int packet_size = 0;        ///< GigE: packet size, bytes; 0: negotiate the largest that passes.
+  int packet_delay_ns = 0;    ///< GigE: inter-packet delay, ns (interleaves the cameras' streams).
+  int realtime_priority = 0;  ///< SCHED_FIFO priority of the stream threads; 0: leave them.
+  /// Written to every camera after the profile, in order: feature and value as GenICam strings
+  /// (a command feature is executed; its value is ignored).
+  std::vector<std::pair<std::string, std::string>> features;
+  /// Opens camera `index` (tests, other transports); returns a new reference or null with
+  /// `error` set. Empty: "fake:NAME" makes an in-process fake, anything else arv_open_device().
+  std::function<ArvDevice*(int index, const std::string& id, std::string* error)> open_device;
+  /// Called once per loss (from an Aravis thread) when a camera's control channel is lost.
+  std::function<void(int camera)> on_camera_lost;
+};
+
+/// A camera's stream counters, for health.
+struct AravisCameraStats {
+  uint64_t frames = 0;           ///< Frames delivered to the consumer (any status).
+  uint64_t bad_frames = 0;       ///< Of those, with a status other than kSuccess.
+  uint64_t id_gaps = 0;          ///< Frame ids skipped between consecutive frames.
+  uint64_t last_frame_id = 0;    ///< The last frame id, unwrapped (64 bits, first one as sent).
+  uint64_t completed = 0;        ///< Aravis: buffers completed.
+  uint64_t failures = 0;         ///< Aravis: buffers failed.
+  uint64_t underruns = 0;        ///< Aravis: frames lost for want of a free buffer.
+  uint64_t missing_packets = 0;  ///< Aravis GigE: packets never received.
+  uint64_t resent_packets = 0;   ///< Aravis GigE: packets recovered by resend.
+  bool control_lost = false;     ///< The control channel was lost (cable, power, heartbeat).
+  uint64_t reconnects = 0;       ///< Successful reconnect() calls.
+};
+
+/// Opens and configures every camera in the constructor (throws std::runtime_error naming the
+/// camera, and the feature and value of a failed write); start() creates one stream per camera
+/// whose thread converts each buffer into a RawFrame (raw 16-bit GigE-style id, camera time
+/// stamp, host CLOCK_MONOTONIC arrival, status, image) and calls the consumer: from K threads at
+/// once. Slaves start before the master and stop after it.
+class AravisCameraArray : public CameraArray {
+ public:
+  explicit AravisCameraArray(AravisArrayOptions options);
+  ~AravisCameraArray() override;
+  int size() const override;
+  /// Throws std::runtime_error if a stream or acquisition cannot start.
+  void start(FrameCallback on_frame) override;
+  void stop() override;
+  std::string cameraName(int camera) const override;
+  /// Counters per camera; safe from any thread.
+  std::vector<AravisCameraStats> stats() const;
+  /// Executes TriggerSoftware on the master (master_trigger Software); false with `error` set.
+  bool triggerSoftware(std::string* error);
+  /// The camera's device (tests reach the fakes through it); owned by the array; null after a
+  /// failed reconnect().
+  ArvDevice* device(int camera) const;
+  /// Closes camera `camera` and opens and configures it again (after its control was lost),
+  /// restarting its stream if the array runs; the synchronizer re-learns its id offset. false
+  /// with `error` set when it cannot (the camera stays closed; call again later, backing off).
+  /// Not concurrent with start(), stop() or itself: call from the thread that owns the array.
+  bool reconnect(int camera, std::string* error);
+
+  /// A frame id in the GigE convention the synchronizer expects (16 bits, 65535 -> 1): GigE ids
+  /// pass unchanged, 64-bit ids (USB3, GigE Vision 2 extended ids) are folded onto it.
+  static uint32_t gigeFrameId(uint64_t id);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// "aravis_fake", "blackfly_s", "raw" -> the profile; throws std::invalid_argument otherwise.
+AravisProfile parseAravisProfile(const std::string& name);
+/// "Mono8", "BayerRG8", "RGB8" -> the format; throws std::invalid_argument otherwise.
+AravisPixelFormat parseAravisPixelFormat(const std::string& name);
+
+}  // namespace lfslam
