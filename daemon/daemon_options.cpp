@@ -195,6 +195,17 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
   l.read("publish_depth", o.lcm.publish_depth);
   l.readChoice("depth_encoding", o.lcm.depth_encoding, {"gray16_mm", "float32"});
 
+  ConfigReader tr = cfg.child("tracking");
+  tr.read("enabled", o.tracking.enabled);
+  tr.read("trajectory", o.tracking.trajectory);
+  tr.read("groundtruth", o.tracking.groundtruth);
+  if (!o.tracking.groundtruth.empty() && o.driver.kind != "sim")
+    tr.fail("groundtruth", "only the simulated array knows the true poses");
+  TrackerOptions& to = o.tracking.tracker;
+  tr.read("features", to.features, 100, 20000);
+  tr.read("min_inliers", to.min_inliers, 6, 10000);
+  tr.read("inlier_px", to.inlier_px, 0.1, 50.0);
+  tr.read("local_keyframes", to.local_keyframes, 1, 100);
   ConfigReader r = cfg.child("run");
   r.read("duration_s", o.run.duration_s, 0.0, 1e9);
   r.read("max_snapshots", o.run.max_snapshots, int64_t{0}, int64_t{1} << 40);
@@ -321,6 +332,14 @@ lcm:
   publish_reference: true   # also publish the undistorted reference image
   publish_depth: true       # publish the static depth map on DEPTH
   depth_encoding: gray16_mm # gray16_mm (LE_GRAY16, millimetres, 0 = unknown) or float32 (m)
+tracking:                   # the RGB-D tracker on the refocused image and depth (pipeline/tracking)
+  enabled: true             # publish POSE (bot_core.pose_t) for every processed snapshot
+  trajectory: ""            # TUM file of the poses ("": none); lfslam-eval compares two
+  groundtruth: ""           # simulated array only: TUM file of the true poses ("": none)
+  features: 1500            # ORB features per image
+  min_inliers: 25           # fewer pose inliers: tracking is lost (relocalisation follows)
+  inlier_px: 3.0            # reprojection error of an inlier, px
+  local_keyframes: 6        # keyframes whose points are matched by projection
 run:
   duration_s: 0             # stop after this much trigger time; 0: until SIGTERM/SIGINT
   max_snapshots: 0          # stop after this many triggers; 0: no limit

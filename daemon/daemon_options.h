@@ -12,6 +12,7 @@
 #include "pipeline/core/ring_buffer.h"
 #include "pipeline/depth/depth_options.h"
 #include "pipeline/segmentation/segmenter.h"
+#include "pipeline/tracking/rgbd_tracker.h"
 
 namespace lfslam {
 
@@ -70,6 +71,15 @@ struct LcmOptions {
   std::string depth_encoding = "gray16_mm";  ///< gray16_mm (LE_GRAY16, mm) or float32 (m).
 };
 
+/// The tracker on the refocused image and its depth (pipeline/tracking).
+struct TrackingOptions {
+  bool enabled = true;      ///< Track, and publish a pose per snapshot.
+  std::string trajectory;   ///< TUM file to write the poses to ("": none).
+  std::string groundtruth;  ///< Simulated array only: TUM file of the true reference poses of
+                            ///< the processed snapshots, for lfslam-eval ("": none).
+  TrackerOptions tracker;   ///< Features, matching and keyframe settings.
+};
+
 /// How long to run (simulation runs).
 struct RunOptions {
   double duration_s = 0;         ///< Stop after this much trigger time; 0: until a signal.
@@ -86,6 +96,7 @@ struct DaemonOptions {
   SegmentationOptions segmentation{"ground_truth", 0.7, 3, "auto", {}, {}};
   DepthOptions depth;
   LcmOptions lcm;
+  TrackingOptions tracking;
   RunOptions run;
 };
 

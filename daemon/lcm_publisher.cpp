@@ -5,6 +5,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "bot_core/pose_t.hpp"
 #include "lfslam/snapshot_status_t.hpp"
 #include "lfslam/stage_timings_t.hpp"
 #include "lfslam/trigger_t.hpp"
@@ -167,6 +168,23 @@ void LcmPublisher::publishTimings(const Snapshot& s,
 }
 
 void LcmPublisher::publishHealth(const lfslam::health_t& h) { publish(channel("HEALTH"), h); }
+
+void LcmPublisher::publishPose(const std::string& name, const Eigen::Isometry3d& T,
+                               const Eigen::Vector3d& velocity, const Snapshot& s) {
+  bot_core::pose_t msg{};
+  msg.utime = s.trigger_time_ns / 1000;
+  const Eigen::Vector3d p = T.translation();
+  const Eigen::Quaterniond q(T.rotation());
+  for (int i = 0; i < 3; ++i) {
+    msg.pos[i] = p[i];
+    msg.vel[i] = velocity[i];
+  }
+  msg.orientation[0] = q.w();
+  msg.orientation[1] = q.x();
+  msg.orientation[2] = q.y();
+  msg.orientation[3] = q.z();
+  publish(channel(name), msg);
+}
 
 uint64_t LcmPublisher::failures() const {
   std::lock_guard lock(mutex_);

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Geometry>
 #include <lcm/lcm-cpp.hpp>
 #include <opencv2/core.hpp>
 
@@ -40,6 +41,9 @@ class LcmPublisher {
                       const std::vector<std::pair<std::string, double>>& stages, double total_ms,
                       double latency_ms);
   void publishHealth(const lfslam::health_t& health);
+  /// bot_core.pose_t of the reference camera (camera to world), velocity from the last pose.
+  void publishPose(const std::string& channel, const Eigen::Isometry3d& T_world_camera,
+                   const Eigen::Vector3d& velocity, const Snapshot& snapshot);
   /// Messages that LCM failed to send.
   uint64_t failures() const;
   std::string channel(const std::string& name) const { return options_.channel_prefix + name; }

@@ -13,6 +13,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
+#include <iomanip>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -32,6 +34,7 @@
 #include "pipeline/frontend/light_field_frontend.h"
 #include "pipeline/segmentation/dnn/dnn_segmenter.h"
 #include "pipeline/segmentation/segmenter_factory.h"
+#include "pipeline/tracking/rgbd_tracker.h"
 
 namespace lfslam {
 namespace {
@@ -63,6 +66,7 @@ struct Counters {
   std::atomic<uint64_t> processed{0};
   std::atomic<uint64_t> errors{0};
   std::array<std::atomic<uint64_t>, kFrontEndConditionCount> conditions{};  // snapshots with it
+  std::array<std::atomic<uint64_t>, 4> tracking{};  // snapshots per TrackingState
   std::mutex error_mutex;
   std::string last_error;
   void error(const std::string& text) {
@@ -108,6 +112,13 @@ class Daemon {
                                                          : RefocusMode::kSeeThrough;
     fo.focal_depth_m = options_.pipeline.focal_depth_m;
     frontend_ = std::make_unique<LightFieldFrontEnd>(ArrayGeometry(calib, reference_), fo);
+    if (options_.tracking.enabled) {
+      // The front-end's images are pinhole with the reference camera's own matrix.
+      tracker_ = std::make_unique<RgbdTracker>(calib.camera(reference_).cameraMatrix(),
+                                               options_.tracking.tracker);
+      openTum(options_.tracking.trajectory, "tracking.trajectory", trajectory_);
+      openTum(options_.tracking.groundtruth, "tracking.groundtruth", groundtruth_);
+    }
     segmenter_ = makeSegmenter(options_.segmentation);
     std::string segmentation = segmenter_->name();
     if (const auto* dnn = dynamic_cast<const DnnSegmenter*>(segmenter_.get()))
@@ -353,6 +364,8 @@ class Daemon {
       if (options_.lcm.publish_depth) publisher_->publishDepth("DEPTH", out.depth, s);
     }
     const auto t4 = Clock::now();
+    if (tracker_ && !(out.conditions & kReferenceMissing)) track(out, s);
+    const auto t5 = Clock::now();
     auto ms = [](auto a, auto b) {
       return std::chrono::duration<double, std::milli>(b - a).count();
     };
@@ -368,17 +381,57 @@ class Daemon {
                                 {"dense", ft.dense},
                                 {"postprocess", ft.postprocess},
                                 {"refocus", ft.refocus},
-                                {"publish", ms(t3, t4)}},
-                               ms(t0, t4), (monotonicNs() - s.trigger_time_ns) / 1e6);
+                                {"publish", ms(t3, t4)},
+                                {"tracking", ms(t4, t5)}},
+                               ms(t0, t5), (monotonicNs() - s.trigger_time_ns) / 1e6);
     // The skeleton's own cost per snapshot, stages excluded: waiting in the ring buffer,
     // gathering, publishing (encode + send), and the synchronizer (timed in acquire()).
     overhead_.queue_ns += s.assembled_ns > 0 ? popped_ns - s.assembled_ns : 0;
     overhead_.gather_publish_ns += static_cast<int64_t>((ms(t0, t1) + ms(t3, t4)) * 1e6);
-    overhead_.stage_ns += static_cast<int64_t>(ms(t1, t3) * 1e6);
-    const std::array<double, 7> stage = {
+    overhead_.stage_ns += static_cast<int64_t>((ms(t1, t3) + ms(t4, t5)) * 1e6);
+    const std::array<double, 8> stage = {
         ms(t1, t2), ft.undistort + ft.masks, ft.descriptors, ft.support + ft.prior,
-        ft.dense,   ft.postprocess,          ft.refocus};
+        ft.dense,   ft.postprocess,          ft.refocus,     ms(t4, t5)};
     for (size_t i = 0; i < stage_ms_.size(); ++i) stage_ms_[i] += stage[i];
+  }
+
+  static void openTum(const std::string& path, const std::string& key, std::ofstream& file) {
+    if (path.empty()) return;
+    file.open(path);
+    if (!file) throw ConfigError(key + ": " + path + ": cannot write the file");
+    file << "# lfslamd: reference camera to world, t tx ty tz qx qy qz qw\n"
+         << std::fixed << std::setprecision(9);
+  }
+
+  static void writeTum(std::ofstream& file, int64_t time_ns, const Eigen::Isometry3d& T) {
+    if (!file.is_open()) return;
+    const Eigen::Vector3d p = T.translation();
+    const Eigen::Quaterniond q(T.rotation());
+    file << time_ns * 1e-9 << ' ' << p.x() << ' ' << p.y() << ' ' << p.z() << ' ' << q.x() << ' '
+         << q.y() << ' ' << q.z() << ' ' << q.w() << '\n';
+  }
+
+  // Worker thread: the pose of a snapshot, published and written; a lost one is counted and
+  // published too (the motion model's prediction), so listeners see every snapshot.
+  void track(const FrontEndOutput& out, const Snapshot& s) {
+    cv::Mat seen;
+    if (!out.unseen.empty()) cv::bitwise_not(out.unseen, seen);
+    const TrackingResult t = tracker_->track(out.refocused, out.depth, seen);
+    ++counters_.tracking[static_cast<size_t>(t.state)];
+    Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
+    if (last_pose_ns_ > 0 && s.trigger_time_ns > last_pose_ns_)
+      velocity = (t.T_world_camera.translation() - last_pose_.translation()) /
+                 ((s.trigger_time_ns - last_pose_ns_) * 1e-9);
+    last_pose_ = t.T_world_camera;
+    last_pose_ns_ = s.trigger_time_ns;
+    publisher_->publishPose("POSE", t.T_world_camera, velocity, s);
+    if (t.state == TrackingState::kLost) return;  // the file holds found poses only
+    writeTum(trajectory_, s.trigger_time_ns, t.T_world_camera);
+    if (groundtruth_.is_open() && simulator_) {
+      const int index =
+          static_cast<int>(s.seq % static_cast<uint64_t>(simulator_->snapshotCount()));
+      writeTum(groundtruth_, s.trigger_time_ns, simulator_->cameraPose(index, reference_));
+    }
   }
 
   lfslam::health_t health(double uptime_s, double pipeline_hz, double trigger_hz,
@@ -409,6 +462,14 @@ class Daemon {
       h.condition.push_back(conditionName(i));
       h.condition_count.push_back(
           static_cast<int64_t>(counters_.conditions[static_cast<size_t>(i)]));
+    }
+    if (tracker_) {
+      for (TrackingState t : {TrackingState::kTracking, TrackingState::kRecovered,
+                              TrackingState::kRelocalized, TrackingState::kLost}) {
+        h.condition.push_back(std::string("tracking_") + toString(t));
+        h.condition_count.push_back(
+            static_cast<int64_t>(counters_.tracking[static_cast<size_t>(t)]));
+      }
     }
     h.nconditions = static_cast<int32_t>(h.condition.size());
     std::lock_guard lock(counters_.error_mutex);
@@ -533,10 +594,14 @@ class Daemon {
   std::unique_ptr<LightFieldFrontEnd> frontend_;
   std::unique_ptr<Segmenter> segmenter_;
   // Per-stage sums (worker thread only) for the summary, in kStageNames order.
-  static constexpr const char* kStageNames[7] = {"segmentation",  "undistort+masks", "descriptors",
+  static constexpr const char* kStageNames[8] = {"segmentation",  "undistort+masks", "descriptors",
                                                  "support+prior", "dense",           "postprocess",
-                                                 "refocus"};
-  std::array<double, 7> stage_ms_{};
+                                                 "refocus",       "tracking"};
+  std::array<double, 8> stage_ms_{};
+  std::unique_ptr<RgbdTracker> tracker_;    // tracking.enabled
+  std::ofstream trajectory_, groundtruth_;  // TUM files (worker thread only)
+  Eigen::Isometry3d last_pose_ = Eigen::Isometry3d::Identity();
+  int64_t last_pose_ns_ = 0;
   std::unique_ptr<LcmPublisher> publisher_;
   std::unique_ptr<RingBuffer<Snapshot>> ring_;
   std::unique_ptr<Synchronizer> sync_;

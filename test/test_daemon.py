@@ -15,6 +15,7 @@ import time
 
 lfslamd, gen = sys.argv[1], sys.argv[2]
 sys.path.insert(0, gen)
+from bot_core.pose_t import pose_t  # noqa: E402
 from lfslam.health_t import health_t  # noqa: E402
 from lfslam.snapshot_status_t import snapshot_status_t  # noqa: E402
 from lfslam.stage_timings_t import stage_timings_t  # noqa: E402
@@ -165,6 +166,28 @@ with tempfile.TemporaryDirectory() as tmp:
     r = run(["--check-config", default])
     check(r.returncode == 0, "--print-default-config output passes --check-config: " + r.stderr)
 
+    # --- poses written as TUM files, with the simulator's truth beside them --------------------
+    path, log = config(tmp)
+    est, gt = os.path.join(tmp, "est.txt"), os.path.join(tmp, "gt.txt")
+    r = run(["--config", path, "--max-snapshots", "8", "--set", "tracking.trajectory=" + est,
+             "--set", "tracking.groundtruth=" + gt])
+    check(r.returncode == 0, "run with the trajectory files exits 0: " + r.stderr[-300:])
+    rows = [[l.split() for l in open(f) if l.strip() and not l.startswith("#")]
+            if os.path.exists(f) else [] for f in (est, gt)]
+    check(len(rows[0]) >= 2 and len(rows[0]) == len(rows[1]) and
+          all(len(x) == 8 for x in rows[0] + rows[1]) and
+          [x[0] for x in rows[0]] == [x[0] for x in rows[1]],
+          "TUM estimate and truth, one line each per tracked snapshot, same stamps (%d, %d)" %
+          (len(rows[0]), len(rows[1])))
+    r = run(["--check-config", path, "--set", "tracking.groundtruth=/x", "--set", "driver.kind=aravis",
+             "--set", "trigger.source=gpio", "--set", "trigger.gpio.line=1", "--set", "trigger.realtime=true",
+             "--set", "driver.aravis.cameras=[{id: fake:A}]"])
+    check(r.returncode == 2 and "tracking.groundtruth" in r.stderr,
+          "the true poses need the simulated array: " + r.stderr.strip()[-200:])
+    r = run(["--config", path, "--max-snapshots", "2", "--set",
+             "tracking.trajectory=" + os.path.join(tmp, "no", "dir", "t.txt")])
+    check(r.returncode == 2 and "tracking.trajectory" in r.stderr, "an unwritable trajectory file: " + r.stderr.strip()[-200:])
+
     # --- the DNN segmenter in the daemon: a config switch, and the stage is timed --------------
     path, log = config(tmp)
     r = run(["--config", path, "--max-snapshots", "6", "--set", "segmentation.kind=dnn"])
@@ -186,6 +209,7 @@ with tempfile.TemporaryDirectory() as tmp:
     for ch, data in events:
         by_channel.setdefault(ch, []).append(data)
     for ch in ("LFSLAM_TRIGGER", "LFSLAM_SNAPSHOT", "LFSLAM_REFOCUSED", "LFSLAM_REFERENCE", "LFSLAM_DEPTH",
+               "LFSLAM_POSE",
                "LFSLAM_TIMINGS", "LFSLAM_HEALTH"):
         check(ch in by_channel, "channel %s published" % ch)
     statuses = [snapshot_status_t.decode(d) for d in by_channel.get("LFSLAM_SNAPSHOT", [])]
@@ -203,6 +227,12 @@ with tempfile.TemporaryDirectory() as tmp:
           "image metadata carries seq and time: %s" % meta)
     check(health.snapshots == 25 and health.state == "stopped", "the last health message has the final counts")
     check(len(by_channel.get("LFSLAM_DEPTH", [])) == health.processed, "one depth map per processed snapshot")
+    check(len(by_channel.get("LFSLAM_POSE", [])) == health.processed, "one pose per processed snapshot")
+    if by_channel.get("LFSLAM_POSE"):
+        pose = pose_t.decode(by_channel["LFSLAM_POSE"][-1])
+        norm = sum(v * v for v in pose.orientation) ** 0.5
+        check(abs(norm - 1) < 1e-6 and all(abs(v) < 50 for v in pose.pos),
+              "the pose is a unit quaternion and a position in the room: %s %s" % (pose.pos, pose.orientation))
     conditions = dict(zip(health.condition, health.condition_count))
     check("few_support_points" in conditions and "unseen_background" in conditions,
           "health counts the front-end conditions: %s" % conditions)
