@@ -17,6 +17,8 @@ lfslam_test(test_calibration lfslam_core)
 
 lfslam_test(test_simulator lfslam_sim)
 lfslam_test(test_dataset lfslam_sim lfslam_dataset)
+# Inputs the fuzzers (fuzz/, docs/fuzzing.md) crashed a reader with, replayed after the fix.
+lfslam_test(test_fuzz_regressions lfslam_daemon lfslam_sim lfslam_dataset lfslam_segmentation_dnn)
 
 # LCM types: C++ round trips and bus providers, and the Python modules against libbot's layouts.
 lfslam_test(test_lcmtypes lfslam_lcmtypes)

@@ -1,8 +1,11 @@
 #include "drivers/dataset/dataset.h"
 
 #include <algorithm>
+#include <cctype>
+#include <charconv>
 #include <cinttypes>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <sstream>
 
@@ -17,6 +20,17 @@ namespace {
 const std::vector<int> kPngFast{cv::IMWRITE_PNG_COMPRESSION, 1};
 
 std::string camDir(int k) { return "cam" + std::to_string(k); }
+
+// ::isdigit on a char above 127 (negative) is undefined.
+bool allDigits(const std::string& s) {
+  return std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isdigit(c) != 0; });
+}
+
+// Decimal digits as int64; false when they do not fit (std::stoll would throw out_of_range).
+bool parseDigits(const std::string& digits, int64_t& value) {
+  const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), value);
+  return ec == std::errc() && end == digits.data() + digits.size();
+}
 
 cv::Mat depthToPng(const cv::Mat& depth_m) {
   cv::Mat out(depth_m.size(), CV_16U);
@@ -59,12 +73,18 @@ int64_t parseSeconds(const std::string& text) {
   const size_t dot = text.find('.');
   const std::string whole = text.substr(0, dot);
   std::string frac = dot == std::string::npos ? "" : text.substr(dot + 1);
-  if (whole.empty() || !std::all_of(whole.begin(), whole.end(), ::isdigit) ||
-      !std::all_of(frac.begin(), frac.end(), ::isdigit) || frac.size() > 9) {
+  if (whole.empty() || !allDigits(whole) || !allDigits(frac) || frac.size() > 9) {
     throw std::invalid_argument("not a time in seconds: '" + text + "'");
   }
   frac.resize(9, '0');
-  return std::stoll(whole) * 1000000000 + std::stoll(frac);
+  int64_t seconds = 0, nanos = 0;
+  parseDigits(frac, nanos);  // 9 digits always fit
+  // int64 nanoseconds end in 2262; the product must not overflow (found by fuzz_dataset_text).
+  if (!parseDigits(whole, seconds) ||
+      seconds > (std::numeric_limits<int64_t>::max() - nanos) / 1000000000) {
+    throw std::invalid_argument("time in seconds out of range (int64 nanoseconds): '" + text + "'");
+  }
+  return seconds * 1000000000 + nanos;
 }
 
 std::string nanosecondStem(int64_t ns) {
@@ -219,9 +239,10 @@ DatasetReader::DatasetReader(fs::path dir) : dir_(std::move(dir)) {
   for (const auto& e : fs::directory_iterator(cam0)) {
     if (e.path().extension() != ".png") continue;
     const std::string stem = e.path().stem().string();
-    if (stem.empty() || !std::all_of(stem.begin(), stem.end(), ::isdigit))
+    int64_t ns = 0;
+    if (stem.empty() || !allDigits(stem) || !parseDigits(stem, ns))
       throw DatasetError(e.path().string() + ": image names must be nanosecond time stamps");
-    timestamps_.push_back(std::stoll(stem));
+    timestamps_.push_back(ns);
   }
   std::sort(timestamps_.begin(), timestamps_.end());
   if (timestamps_.empty()) throw DatasetError(cam0.string() + ": no images");

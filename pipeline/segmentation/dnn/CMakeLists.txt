@@ -1,6 +1,7 @@
 # lfslam_segmentation_dnn: the person-segmentation network (OpenCV DNN) with the HOG detector.
 include(GNUInstallDirs)
-add_library(lfslam_segmentation_dnn dnn_options.cpp person_network.cpp dnn_segmenter.cpp)
+add_library(lfslam_segmentation_dnn dnn_options.cpp person_network.cpp dnn_segmenter.cpp
+            onnx_check.cpp)
 target_link_libraries(lfslam_segmentation_dnn PUBLIC lfslam_segmentation opencv_dnn
                       opencv_objdetect opencv_imgproc)
 target_compile_definitions(

@@ -2,10 +2,12 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <stdexcept>
 
 #include <opencv2/imgproc.hpp>
 
+#include "pipeline/segmentation/dnn/onnx_check.h"
 #include "pipeline/segmentation/segmenter.h"
 
 namespace lfslam {
@@ -53,8 +55,12 @@ PersonNetwork::PersonNetwork(const std::string& model_path, cv::Size input_size)
   if (!std::filesystem::is_regular_file(model_path, ec))
     throw SegmentationError(where +
                             "no such file (tools/setup converts it: tools/model/fetch-model)");
-  if (!std::ifstream(model_path, std::ios::binary))
-    throw SegmentationError(where + "cannot be read");
+  std::ifstream in(model_path, std::ios::binary);
+  if (!in) throw SegmentationError(where + "cannot be read");
+  // OpenCV 4.6 reads past a tensor whose data is shorter than its dims: refuse those first.
+  if (const std::string problem = onnxProblem({std::istreambuf_iterator<char>(in), {}});
+      !problem.empty())
+    throw SegmentationError(where + problem);
   try {
     net_ = cv::dnn::readNetFromONNX(model_path);
   } catch (const cv::Exception& e) {

@@ -1,0 +1,5 @@
+// libFuzzer target. Arbitrary bytes as a Kalibr camchain.yaml (Calibration::parseKalibr), and the
+// round trip of what it accepts.
+#include "fuzz/fuzz_target.h"
+
+LFSLAM_FUZZ_TARGET(feedCalibration)
