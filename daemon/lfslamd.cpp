@@ -416,7 +416,8 @@ class Daemon {
   void track(const FrontEndOutput& out, const Snapshot& s) {
     cv::Mat seen;
     if (!out.unseen.empty()) cv::bitwise_not(out.unseen, seen);
-    const TrackingResult t = tracker_->track(out.refocused, out.depth, seen);
+    const TrackingResult t =
+        tracker_->track(out.refocused, out.depth, seen, s.trigger_time_ns * 1e-9);
     ++counters_.tracking[static_cast<size_t>(t.state)];
     Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
     if (last_pose_ns_ > 0 && s.trigger_time_ns > last_pose_ns_)

@@ -67,6 +67,31 @@ TEST_F(TrackerOnTheSimulator, StaticSceneDriftsLittle) {
   EXPECT_LT(worst, 0.02) << "near-zero drift on a static scene with exact depth";
 }
 
+// Snapshots dropped upstream (the daemon's ring buffer): uneven steps. With their times the motion
+// model scales its prediction, so more of the local map is found by projection.
+TEST_F(TrackerOnTheSimulator, UnevenStepsWithTimesAreTracked) {
+  RgbdTracker timed(K_), untimed(K_);
+  const Eigen::Isometry3d T_w0 = view(0).T_world_camera;
+  double worst = 0;
+  long matched_timed = 0, matched_untimed = 0;
+  for (int i : {0, 1, 2, 6, 7, 13, 14, 15, 22, 23, 30}) {
+    const View v = view(i);
+    const TrackingResult r = timed.track(v.image, v.depth, {}, i * 0.1);
+    const TrackingResult u = untimed.track(v.image, v.depth);
+    ASSERT_NE(r.state, TrackingState::kLost) << "snapshot " << i;
+    matched_timed += r.matches;
+    matched_untimed += u.matches;
+    const Eigen::Isometry3d truth = T_w0.inverse() * v.T_world_camera;
+    worst = std::max(worst, (r.T_world_camera.translation() - truth.translation()).norm());
+  }
+  std::printf(
+      "  worst position error %.4f m; map points matched by projection: %ld with times, "
+      "%ld without\n",
+      worst, matched_timed, matched_untimed);
+  EXPECT_LT(worst, 0.03) << "steps of up to 0.7 s (28 cm)";
+  EXPECT_GT(matched_timed, matched_untimed);
+}
+
 TEST_F(TrackerOnTheSimulator, LossIsReportedAndRelocalisationRecovers) {
   RgbdTracker tracker(K_);
   for (int i = 0; i <= 10; ++i) {

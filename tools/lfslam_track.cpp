@@ -122,7 +122,7 @@ int main(int argc, char** argv) {
         cv::dilate(dynamic, dynamic, grow);
         mask = ~dynamic;
       }
-      const TrackingResult t = tracker.track(image, o.depth, mask);
+      const TrackingResult t = tracker.track(image, o.depth, mask, reader.timestampNs(i) * 1e-9);
       tracker_ms.push_back(t.ms);
       ++states[toString(t.state)];
       const Eigen::Quaterniond q(t.T_world_camera.rotation());

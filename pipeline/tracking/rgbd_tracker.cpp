@@ -64,7 +64,22 @@ struct RgbdTracker::Impl {
   std::vector<Keyframe> keyframes;
   bool started = false, lost = false;
   Eigen::Isometry3d T_last = Eigen::Isometry3d::Identity();
-  Eigen::Isometry3d velocity = Eigen::Isometry3d::Identity();  // T_last_prev^-1 * T_last
+  Eigen::Isometry3d velocity = Eigen::Isometry3d::Identity();     // T_last_prev^-1 * T_last
+  double last_time = std::numeric_limits<double>::quiet_NaN();    // s, of T_last
+  double velocity_dt = std::numeric_limits<double>::quiet_NaN();  // s, that velocity spans
+
+  // The motion over `dt` at the last velocity: its rotation angle and translation scaled by
+  // dt / velocity_dt (constant velocity); unscaled without times.
+  Eigen::Isometry3d motion(double time) const {
+    const double dt = time - last_time;
+    if (!(dt > 0) || !(velocity_dt > 0)) return velocity;
+    const double f = std::min(dt / velocity_dt, 10.0);  // a long gap: do not extrapolate far
+    const Eigen::AngleAxisd r(velocity.rotation());
+    Eigen::Isometry3d m = Eigen::Isometry3d::Identity();
+    m.linear() = Eigen::AngleAxisd(r.angle() * f, r.axis()).matrix();
+    m.translation() = velocity.translation() * f;
+    return m;
+  }
   int last_keyframe_tracked = 0;
 
   // Current image.
@@ -330,7 +345,8 @@ RgbdTracker::~RgbdTracker() = default;
 
 int RgbdTracker::keyframeCount() const { return static_cast<int>(impl_->keyframes.size()); }
 
-TrackingResult RgbdTracker::track(const cv::Mat& image, const cv::Mat& depth, const cv::Mat& mask) {
+TrackingResult RgbdTracker::track(const cv::Mat& image, const cv::Mat& depth, const cv::Mat& mask,
+                                  double time_s) {
   if (image.empty() || image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
     throw std::invalid_argument("tracker: the image must be 8-bit gray or BGR");
   if (depth.type() != CV_32FC1 || depth.size() != image.size())
@@ -349,7 +365,8 @@ TrackingResult RgbdTracker::track(const cv::Mat& image, const cv::Mat& depth, co
     r.state = TrackingState::kTracking;
     r.new_keyframe = true;
   } else {
-    Eigen::Isometry3d T = s.T_last * s.velocity;
+    const Eigen::Isometry3d predicted_motion = s.motion(time_s);
+    Eigen::Isometry3d T = s.T_last * predicted_motion;
     std::vector<Match> matches;
     bool ok = false;
     if (!s.lost) {
@@ -382,6 +399,7 @@ TrackingResult RgbdTracker::track(const cv::Mat& image, const cv::Mat& depth, co
       // Pose found: the motion model and, where the view has moved on, a keyframe.
       r.inliers = static_cast<int>(matches.size());
       s.velocity = s.lost ? Eigen::Isometry3d::Identity() : s.T_last.inverse() * T;
+      s.velocity_dt = s.lost ? std::numeric_limits<double>::quiet_NaN() : time_s - s.last_time;
       s.T_last = T;
       s.lost = false;
       if (s.needKeyframe(T, r.inliers)) {
@@ -391,11 +409,13 @@ TrackingResult RgbdTracker::track(const cv::Mat& image, const cv::Mat& depth, co
     } else {
       r.state = TrackingState::kLost;
       s.lost = true;
-      s.T_last = T = s.T_last * s.velocity;  // report the prediction
+      s.T_last = T = s.T_last * predicted_motion;  // report the prediction
       s.velocity = Eigen::Isometry3d::Identity();
+      s.velocity_dt = std::numeric_limits<double>::quiet_NaN();
     }
     r.T_world_camera = s.T_last;
   }
+  s.last_time = time_s;
   r.map_points = static_cast<int>(s.points.size());
   r.ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
   return r;

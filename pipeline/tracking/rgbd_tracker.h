@@ -5,6 +5,7 @@
 // keyframes when tracking is lost. The first snapshot's depth starts the map: no initialisation.
 #pragma once
 
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -67,7 +68,11 @@ class RgbdTracker {
   /// One snapshot: 8-bit image (gray or BGR) and CV_32FC1 z-depth in m (0 or NaN: unknown),
   /// the same size. The first call starts the map at the identity pose (world = first camera).
   /// `mask` (optional, CV_8UC1 of the image's size): features only where it is non-zero.
-  TrackingResult track(const cv::Mat& image, const cv::Mat& depth, const cv::Mat& mask = {});
+  /// `time_s` (optional): the snapshot's time; with it the motion model scales its prediction
+  /// to the time since the last snapshot (snapshots dropped upstream), without it assumes
+  /// evenly spaced snapshots.
+  TrackingResult track(const cv::Mat& image, const cv::Mat& depth, const cv::Mat& mask = {},
+                       double time_s = std::numeric_limits<double>::quiet_NaN());
 
   /// Keyframes so far.
   int keyframeCount() const;
