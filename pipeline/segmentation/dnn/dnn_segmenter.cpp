@@ -43,7 +43,8 @@ const DnnSegmenterOptions& validated(const DnnSegmenterOptions& o) {
 struct NetworkInput {
   int view = 0;
   cv::Rect region;
-  cv::Mat pixels;  // CV_8UC3 at the network size
+  cv::Mat pixels;     // CV_8UC3 at the network size
+  bool crop = false;  // around a detection (else the whole frame)
 };
 
 // The region of a crop around a detection: the box's centre, (1 + 2 margin) x its height, with
@@ -112,12 +113,12 @@ std::vector<cv::Mat> DnnSegmenter::probabilities(const std::vector<cv::Mat>& ima
     for (int v = range.start; v < range.end; ++v) {
       if (bgr[v].empty()) continue;
       if (options_.full_frame) {
-        NetworkInput whole{v, cv::Rect(0, 0, bgr[v].cols, bgr[v].rows), {}};
+        NetworkInput whole{v, cv::Rect(0, 0, bgr[v].cols, bgr[v].rows), {}, false};
         whole.pixels = networkInput(bgr[v], whole.region, network);
         per_view[v].push_back(std::move(whole));
       }
       for (const cv::Rect& box : detectPeople(bgr[v])) {
-        NetworkInput crop{v, cropRegion(box, network, options_.crop_margin), {}};
+        NetworkInput crop{v, cropRegion(box, network, options_.crop_margin), {}, true};
         crop.pixels = networkInput(bgr[v], crop.region, network);
         per_view[v].push_back(std::move(crop));
       }
@@ -128,12 +129,8 @@ std::vector<cv::Mat> DnnSegmenter::probabilities(const std::vector<cv::Mat>& ima
     for (auto& in : list) inputs.push_back(std::move(in));
   stats_.detector_ms = msSince(start);
   stats_.network_inputs = static_cast<int>(inputs.size());
-  stats_.detections =
-      static_cast<int>(inputs.size()) -
-      (options_.full_frame
-           ? static_cast<int>(
-                 std::count_if(bgr.begin(), bgr.end(), [](const cv::Mat& m) { return !m.empty(); }))
-           : 0);
+  stats_.detections = static_cast<int>(
+      std::count_if(inputs.begin(), inputs.end(), [](const NetworkInput& in) { return in.crop; }));
 
   start = Clock::now();
   std::vector<cv::Mat> pixels;
