@@ -13,6 +13,9 @@ import sys
 import tempfile
 import time
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from checks import check, finish  # noqa: E402
+
 lfslamd, gen = sys.argv[1], sys.argv[2]
 sys.path.insert(0, gen)
 from bot_core.pose_t import pose_t  # noqa: E402
@@ -20,18 +23,6 @@ from lfslam.health_t import health_t  # noqa: E402
 from lfslam.snapshot_status_t import snapshot_status_t  # noqa: E402
 from lfslam.stage_timings_t import stage_timings_t  # noqa: E402
 from bot_core.image_t import image_t  # noqa: E402
-
-passed, failed = 0, 0
-
-
-def check(cond, what):
-    global passed, failed
-    if cond:
-        passed += 1
-    else:
-        failed += 1
-        print("FAIL:", what)
-
 
 def read_log(path):
     data = open(path, "rb").read()
@@ -44,13 +35,11 @@ def read_log(path):
         pos += 28 + clen + dlen
     return events
 
-
 # A small, fast simulated array so that the test runs in seconds.
 SIM = """preset: B
 array: {width: 240, height: 180, fx: 297, fy: 297}
 room: {texel: 0.012}
 """
-
 
 def config(tmp, extra="", url=None, driver_extra=""):
     sim = os.path.join(tmp, "sim.yaml")
@@ -65,10 +54,8 @@ def config(tmp, extra="", url=None, driver_extra=""):
         f.write(extra)
     return path, log
 
-
 def run(args, env=None, timeout=120):
     return subprocess.run([lfslamd] + args, capture_output=True, text=True, timeout=timeout, env=env)
-
 
 with tempfile.TemporaryDirectory() as tmp:
     # --- configuration errors: message names file, key and reason; exit 2 --------------------
@@ -336,5 +323,4 @@ with tempfile.TemporaryDirectory() as tmp:
     check(proc.returncode == 0, "clean exit on SIGTERM (%s): %s" % (proc.returncode, err[-300:]))
     check(stop_s < 2.0, "stopped within 2 s of SIGTERM (%.2f s)" % stop_s)
 
-print("%d passed, %d failed" % (passed, failed))
-sys.exit(1 if failed else 0)
+finish()

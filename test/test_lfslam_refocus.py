@@ -9,22 +9,13 @@ import subprocess
 import sys
 import tempfile
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from checks import check, finish  # noqa: E402
+
 tool, data = sys.argv[1], sys.argv[2]
-passed, failed = 0, 0
-
-
-def check(cond, what):
-    global passed, failed
-    if cond:
-        passed += 1
-    else:
-        failed += 1
-        print("FAIL:", what)
-
 
 def run(args):
     return subprocess.run([tool] + args, capture_output=True, text=True, timeout=300)
-
 
 camchain = os.path.join(data, "camchain.yaml")
 views = [os.path.join(data, "input_Cam%03d.png" % c) for c in range(36, 45)]
@@ -84,5 +75,4 @@ with tempfile.TemporaryDirectory() as tmp:
         check(r.returncode == 2 and needle in r.stderr,
               "exit 2 naming %s (got %d: %s)" % (needle, r.returncode, r.stderr.strip()[-200:]))
 
-print("%d checks passed, %d failed" % (passed, failed))
-sys.exit(1 if failed else 0)
+finish()

@@ -8,22 +8,13 @@ import subprocess
 import sys
 import tempfile
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from checks import check, finish  # noqa: E402
+
 sim, track, evaluate = sys.argv[1:4]
-passed = failed = 0
-
-
-def check(cond, what):
-    global passed, failed
-    if cond:
-        passed += 1
-    else:
-        failed += 1
-        print("FAIL:", what)
-
 
 def run(args):
     return subprocess.run(args, capture_output=True, text=True, timeout=600)
-
 
 with tempfile.TemporaryDirectory() as tmp:
     config = os.path.join(tmp, "sim.yaml")
@@ -61,5 +52,4 @@ with tempfile.TemporaryDirectory() as tmp:
         check(r.returncode == 2 and needle in r.stderr,
               "exit 2 naming %s: %d %s" % (needle, r.returncode, r.stderr.strip()[:200]))
 
-print("%d checks passed, %d failed" % (passed, failed))
-sys.exit(1 if failed else 0)
+finish()
