@@ -109,6 +109,43 @@ void runSlowConsumer(OverflowPolicy policy) {
   }
 }
 
+// A replay's producer: pushWait() blocks while the buffer is full, so a slow consumer gets every
+// element in order and nothing is dropped; close() releases a waiting producer.
+TEST(RingBuffer, PushWaitBlocksInsteadOfDropping) {
+  RingBuffer<int> buffer(2, OverflowPolicy::kDropOldest);
+  constexpr int kCount = 50;
+  std::thread producer([&] {
+    for (int i = 0; i < kCount; ++i) EXPECT_TRUE(buffer.pushWait(i));
+    buffer.close();
+  });
+  std::vector<int> got;
+  while (auto v = buffer.pop(std::chrono::seconds(10))) {
+    got.push_back(*v);
+    if (got.size() % 10 == 0) std::this_thread::sleep_for(milliseconds(5));
+  }
+  producer.join();
+  ASSERT_EQ(got.size(), static_cast<size_t>(kCount));
+  for (int i = 0; i < kCount; ++i) EXPECT_EQ(got[static_cast<size_t>(i)], i);
+  const RingBufferStats s = buffer.stats();
+  EXPECT_EQ(s.dropped, 0u);
+  EXPECT_LE(s.max_depth, 2u);
+
+  RingBuffer<int> full(1, OverflowPolicy::kDropOldest);
+  EXPECT_TRUE(full.pushWait(1));
+  std::atomic<bool> returned{false}, result{true};
+  std::thread waiting([&] {
+    result = full.pushWait(2);
+    returned = true;
+  });
+  std::this_thread::sleep_for(milliseconds(30));
+  EXPECT_FALSE(returned);  // still waiting for room
+  full.close();
+  waiting.join();
+  EXPECT_FALSE(result);  // closed: not added, counted as dropped
+  EXPECT_EQ(full.stats().dropped, 1u);
+  EXPECT_EQ(full.pop(milliseconds(0)), 1);
+}
+
 TEST(RingBuffer, SlowConsumerDropOldest) { runSlowConsumer(OverflowPolicy::kDropOldest); }
 TEST(RingBuffer, SlowConsumerDropNewest) { runSlowConsumer(OverflowPolicy::kDropNewest); }
 

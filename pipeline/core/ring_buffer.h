@@ -28,7 +28,8 @@ struct RingBufferStats {
   size_t max_depth = 0;  ///< Most elements ever waiting.
 };
 
-/// Multi-producer, multi-consumer bounded buffer. push() never waits; pop() waits up to a timeout.
+/// Multi-producer, multi-consumer bounded buffer. push() never waits; pushWait() waits for room
+/// (a producer that must lose nothing, e.g. a replay); pop() waits up to a timeout.
 template <typename T>
 class RingBuffer {
  public:
@@ -59,6 +60,23 @@ class RingBuffer {
     return true;
   }
 
+  /// Adds `value`, waiting while the buffer is full: nothing is dropped. Returns false (and
+  /// counts `value` as dropped) when the buffer is or gets closed.
+  bool pushWait(T value) {
+    std::unique_lock lock(mutex_);
+    ++stats_.pushed;
+    space_.wait(lock, [&] { return items_.size() < capacity_ || closed_; });
+    if (closed_) {
+      ++stats_.dropped;
+      return false;
+    }
+    items_.push_back(std::move(value));
+    stats_.max_depth = std::max(stats_.max_depth, items_.size());
+    lock.unlock();
+    ready_.notify_one();
+    return true;
+  }
+
   /// The oldest element, waiting up to `timeout`; nothing on timeout or when closed and empty.
   /// A timeout of nanoseconds::max() waits without limit.
   std::optional<T> pop(std::chrono::nanoseconds timeout) {
@@ -74,16 +92,20 @@ class RingBuffer {
     T value = std::move(items_.front());
     items_.pop_front();
     ++stats_.popped;
+    lock.unlock();
+    space_.notify_one();
     return value;
   }
 
-  /// Wakes every waiting pop(); later pushes are dropped. Elements already in stay poppable.
+  /// Wakes every waiting pop() and pushWait(); later pushes are dropped. Elements already in
+  /// stay poppable.
   void close() {
     {
       std::lock_guard lock(mutex_);
       closed_ = true;
     }
     ready_.notify_all();
+    space_.notify_all();
   }
 
   RingBufferStats stats() const {
@@ -100,6 +122,7 @@ class RingBuffer {
   const OverflowPolicy policy_;
   mutable std::mutex mutex_;
   std::condition_variable ready_;
+  std::condition_variable space_;  // pushWait() waits on it
   std::deque<T> items_;
   RingBufferStats stats_;
   bool closed_ = false;
