@@ -1,7 +1,8 @@
 # lfslamd: the daemon (config, wiring, threads, LCM publishing, systemd notification).
-add_library(lfslam_daemon daemon_options.cpp lcm_publisher.cpp)
+add_library(lfslam_daemon daemon_options.cpp lcm_publisher.cpp raw_snapshot.cpp)
 target_link_libraries(lfslam_daemon PUBLIC lfslam_core lfslam_drivers lfslam_fake lfslam_gpio
-  lfslam_aravis lfslam_refocus lfslam_depth lfslam_segmenters lfslam_tracking lfslam_lcmtypes opencv_imgcodecs)
+  lfslam_aravis lfslam_refocus lfslam_depth lfslam_segmenters lfslam_tracking lfslam_lcmtypes
+  lfslam_dataset opencv_imgcodecs)
 add_executable(lfslamd lfslamd.cpp)
 target_link_libraries(lfslamd PRIVATE lfslam_daemon lfslam_frontend lfslam_sim PkgConfig::SYSTEMD
   Threads::Threads)

@@ -22,6 +22,8 @@ lfslam_test(test_fuzz_regressions lfslam_daemon lfslam_sim lfslam_dataset lfslam
 
 # LCM types: C++ round trips and bus providers, and the Python modules against libbot's layouts.
 lfslam_test(test_lcmtypes lfslam_lcmtypes)
+# lfslam.raw_snapshot_t (lcm.publish_raw, driver.kind replay): exact round trip, malformed input.
+lfslam_test(test_raw_snapshot lfslam_daemon)
 add_executable(lcm_sample_writer lcm_sample_writer.cpp)
 target_link_libraries(lcm_sample_writer PRIVATE lfslam_lcmtypes)
 find_package(Python3 COMPONENTS Interpreter REQUIRED)
