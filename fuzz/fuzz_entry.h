@@ -14,6 +14,7 @@
 #include <system_error>
 
 #include "daemon/daemon_options.h"
+#include "daemon/raw_snapshot.h"
 #include "drivers/dataset/dataset.h"
 #include "drivers/sim/sim_options.h"
 #include "pipeline/core/calibration.h"
@@ -88,6 +89,27 @@ inline bool feedPfm(const std::string& bytes) {
       throw std::logic_error("PFM round trip changed the image size");
     return true;
   } catch (const PfmError&) {
+    return false;
+  }
+}
+
+/// The data of an LCM event on the raw-snapshot channel (driver.kind replay); an accepted one is
+/// encoded again, and that must decode to the same frames and encode to the same bytes.
+inline bool feedRawSnapshot(const std::string& bytes) {
+  auto encode = [](const Snapshot& s) {
+    const lfslam::raw_snapshot_t msg = toRawSnapshotMessage(s);
+    std::string out(static_cast<size_t>(msg.getEncodedSize()), '\0');
+    msg.encode(out.data(), 0, static_cast<int>(out.size()));
+    return out;
+  };
+  try {
+    const Snapshot s = decodeRawSnapshot(bytes.data(), bytes.size());
+    const std::string again = encode(s);
+    const Snapshot t = decodeRawSnapshot(again.data(), again.size());
+    if (t.seq != s.seq || t.frames.size() != s.frames.size() || encode(t) != again)
+      throw std::logic_error("raw snapshot round trip changed the snapshot");
+    return true;
+  } catch (const RawSnapshotError&) {
     return false;
   }
 }

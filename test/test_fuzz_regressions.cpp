@@ -29,6 +29,7 @@ const Target kTargets[] = {
     {"pfm", lfslam::fuzz::feedPfm, true},
     {"model", lfslam::fuzz::feedModel, false},
     {"dataset_text", lfslam::fuzz::feedDatasetText, true},
+    {"raw_snapshot", lfslam::fuzz::feedRawSnapshot, true},
 };
 
 std::string readBytes(const fs::path& file) {
