@@ -49,12 +49,24 @@ void readAravisOptions(ConfigReader a, bool used, AravisArrayOptions& o) {
   }
 }
 
+// driver.replay; `used`: driver.kind is replay, so the source must be named. The source itself
+// is opened by lfslamd (--check-config too), which knows the calibration it must fit.
+void readReplayOptions(ConfigReader r, bool used, ReplayOptions& o) {
+  r.read("source", o.source);
+  if (used && o.source.empty())
+    r.fail("source",
+           "driver.kind replay needs the recording: an LCM log with raw snapshots "
+           "(lcm.publish_raw) or a dataset folder");
+  r.read("channel", o.channel);
+  r.readChoice("pace", o.pace, {"original", "fast"});
+}
+
 }  // namespace
 
 DaemonOptions readDaemonOptions(ConfigReader& cfg) {
   DaemonOptions o;
   ConfigReader d = cfg.child("driver");
-  d.readChoice("kind", o.driver.kind, {"sim", "aravis"});
+  d.readChoice("kind", o.driver.kind, {"sim", "aravis", "replay"});
   d.read("sim_preset", o.driver.sim_preset);
   d.read("sim_config", o.driver.sim_config);
   d.read("seed", o.driver.seed);
@@ -84,6 +96,7 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
     o.driver.faults[static_cast<size_t>(camera)] = faults;
   }
   readAravisOptions(d.child("aravis"), o.driver.kind == "aravis", o.driver.aravis);
+  readReplayOptions(d.child("replay"), o.driver.kind == "replay", o.driver.replay);
 
   ConfigReader t = cfg.child("trigger");
   t.readChoice("source", o.trigger.source, {"fake", "gpio", "software", "free_run"});
@@ -96,6 +109,8 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
     t.fail("source", o.trigger.source +
                          ": driver.kind aravis needs gpio (the host pulses the master camera's "
                          "input line, driver.aravis.master_trigger)");
+  if (o.driver.kind == "replay" && o.trigger.source != "fake")
+    t.fail("source", o.trigger.source + ": driver.kind replay has no trigger (use fake)");
   t.read("rate_hz", o.trigger.rate_hz, 0.1, 500.0);
   t.read("realtime", o.trigger.realtime);
   ConfigReader g = t.child("gpio");
@@ -194,6 +209,8 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
   l.read("publish_reference", o.lcm.publish_reference);
   l.read("publish_depth", o.lcm.publish_depth);
   l.readChoice("depth_encoding", o.lcm.depth_encoding, {"gray16_mm", "float32"});
+  l.read("publish_raw", o.lcm.publish_raw);
+  l.read("raw_channel", o.lcm.raw_channel);
 
   ConfigReader tr = cfg.child("tracking");
   tr.read("enabled", o.tracking.enabled);
@@ -219,7 +236,8 @@ std::string defaultDaemonConfig() {
 # Unknown keys, wrong types and out-of-range values are rejected with the file, key and reason.
 driver:
   kind: sim                 # sim: the simulated camera array (drivers/sim); aravis: GenICam
-                            #   cameras on Aravis 0.8 (docs/aravis.md; needs trigger.source gpio)
+                            #   cameras on Aravis 0.8 (docs/aravis.md; needs trigger.source gpio);
+                            #   replay: a recording (driver.replay, docs/daemon.md)
   sim_preset: B             # simulator preset (A, B, C, LOOP, STATIC) when sim_config is empty
   sim_config: ""            # simulator config file (see drivers/sim/example.yaml)
   seed: 1                   # camera clocks and fault draws of the simulated array
@@ -245,6 +263,13 @@ driver:
     packet_delay_ns: 0      # GigE inter-packet delay (interleaves the cameras' streams)
     realtime_priority: 0    # SCHED_FIFO priority of the stream threads; 0: normal
     features: []            # extra writes to every camera, in order: - {name: X, value: "Y"}
+  replay:                   # kind replay: snapshots from a recording, into the ring buffer as
+                            #   recorded (no trigger, cameras or synchronizer); exits 0 at its end
+    source: ""              # an LCM log with raw snapshots (lcm.publish_raw; lcm-logger) or a
+                            #   dataset folder (lfslam-sim's layout, drivers/dataset)
+    channel: ""             # the log's raw-snapshot channel; "": as lcm.raw_channel
+    pace: original          # original: the recorded trigger spacing; fast: as fast as the
+                            #   pipeline goes. Both wait for room in the ring buffer: nothing drops
 trigger:
   source: fake              # fake: no hardware; gpio: a GPIO line wired to the master camera's
                             #   trigger input (docs/trigger.md); software, free_run: the master
@@ -332,6 +357,9 @@ lcm:
   publish_reference: true   # also publish the undistorted reference image
   publish_depth: true       # publish the static depth map on DEPTH
   depth_encoding: gray16_mm # gray16_mm (LE_GRAY16, millimetres, 0 = unknown) or float32 (m)
+  publish_raw: false        # publish every snapshot's raw frames (lfslam.raw_snapshot_t), for
+                            #   recording and replay; 5 x 720x540 mono at 10 Hz: 19.4 MB/s
+  raw_channel: ""           # their channel; "": <prefix>RAW
 tracking:                   # the RGB-D tracker on the refocused image and depth (pipeline/tracking)
   enabled: true             # publish POSE (bot_core.pose_t) for every processed snapshot
   trajectory: ""            # TUM file of the poses ("": none); lfslam-eval compares two

@@ -16,9 +16,17 @@
 
 namespace lfslam {
 
+/// driver.kind replay: snapshots from a recording instead of the trigger and the cameras.
+struct ReplayOptions {
+  std::string source;             ///< An LCM log with raw snapshots, or a dataset folder.
+  std::string channel;            ///< The log's raw-snapshot channel; "": as lcm.raw_channel.
+  std::string pace = "original";  ///< original: the recorded trigger spacing; fast: no waits.
+};
+
 /// Where snapshots come from.
 struct DriverOptions {
-  std::string kind = "sim";      ///< sim: the simulated array; aravis: GenICam cameras.
+  std::string kind = "sim";      ///< sim: the simulated array; aravis: GenICam cameras; replay: a
+                                 ///< recording (driver.replay).
   std::string sim_preset = "B";  ///< Simulator preset when sim_config is empty.
   std::string
       sim_config;     ///< A simulator config file (drivers/sim/example.yaml); overrides the preset.
@@ -26,6 +34,7 @@ struct DriverOptions {
   uint32_t first_frame_id = 65400;   ///< Raw id of each camera's first frame.
   std::vector<CameraFaults> faults;  ///< Per camera, for fault-injection runs.
   AravisArrayOptions aravis;         ///< kind aravis: the cameras (frame_rate_hz: trigger.rate_hz).
+  ReplayOptions replay;              ///< kind replay: the recording and its pace.
 };
 
 /// The trigger.
@@ -69,7 +78,14 @@ struct LcmOptions {
   bool publish_reference = true;             ///< Also publish the (undistorted) reference image.
   bool publish_depth = true;                 ///< Publish the static depth map (<prefix>DEPTH).
   std::string depth_encoding = "gray16_mm";  ///< gray16_mm (LE_GRAY16, mm) or float32 (m).
+  bool publish_raw = false;  ///< Publish every snapshot's raw frames (lfslam.raw_snapshot_t).
+  std::string raw_channel;   ///< Their channel; "": <prefix>RAW.
 };
+
+/// The raw-snapshot channel of `lcm`: raw_channel, or <prefix>RAW.
+inline std::string rawChannel(const LcmOptions& lcm) {
+  return lcm.raw_channel.empty() ? lcm.channel_prefix + "RAW" : lcm.raw_channel;
+}
 
 /// The tracker on the refocused image and its depth (pipeline/tracking).
 struct TrackingOptions {

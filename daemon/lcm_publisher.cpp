@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "bot_core/pose_t.hpp"
+#include "daemon/raw_snapshot.h"
 #include "lfslam/snapshot_status_t.hpp"
 #include "lfslam/stage_timings_t.hpp"
 #include "lfslam/trigger_t.hpp"
@@ -111,6 +112,10 @@ void LcmPublisher::publishTrigger(const TriggerEvent& e) {
 
 void LcmPublisher::publishSnapshot(const Snapshot& s) {
   publish(channel("SNAPSHOT"), toStatusMessage(s));
+}
+
+void LcmPublisher::publishRaw(const Snapshot& s) {
+  publish(rawChannel(options_), toRawSnapshotMessage(s));
 }
 
 void LcmPublisher::publishImage(const std::string& name, const cv::Mat& image, const Snapshot& s) {

@@ -35,6 +35,8 @@ class LcmPublisher {
   explicit LcmPublisher(const LcmOptions& options);
   void publishTrigger(const TriggerEvent& event);
   void publishSnapshot(const Snapshot& snapshot);
+  /// lfslam.raw_snapshot_t of the snapshot (its uncompressed frames) on rawChannel().
+  void publishRaw(const Snapshot& snapshot);
   void publishImage(const std::string& channel, const cv::Mat& image, const Snapshot& snapshot);
   void publishDepth(const std::string& channel, const cv::Mat& depth_m, const Snapshot& snapshot);
   void publishTimings(const Snapshot& snapshot,

@@ -23,6 +23,7 @@
 
 #include "daemon/daemon_options.h"
 #include "daemon/lcm_publisher.h"
+#include "daemon/replay_source.h"
 #include "drivers/aravis/aravis_array.h"
 #include "drivers/fake/fake_trigger.h"
 #include "drivers/fake/simulated_array.h"
@@ -88,13 +89,62 @@ sim::SimulatorOptions simulatorOptions(const DriverOptions& d) {
   }
 }
 
+// driver.kind replay: why a recorded snapshot does not fit the calibration ("": it fits).
+std::string snapshotMismatch(const Snapshot& s, const Calibration& calib) {
+  if (static_cast<int>(s.frames.size()) != calib.size())
+    return std::to_string(s.frames.size()) + " cameras, but the calibration has " +
+           std::to_string(calib.size());
+  auto size = [](const cv::Mat& m) {
+    return std::to_string(m.cols) + "x" + std::to_string(m.rows);
+  };
+  for (const Frame& f : s.frames) {
+    const cv::Size want = calib.camera(f.camera).resolution;
+    if (!f.image.empty() && f.image.size() != want)
+      return "camera " + std::to_string(f.camera) + "'s image is " + size(f.image) +
+             ", but the calibration's is " + std::to_string(want.width) + "x" +
+             std::to_string(want.height);
+    if (!f.truth_mask.empty() && !f.image.empty() && f.truth_mask.size() != f.image.size())
+      return "camera " + std::to_string(f.camera) + "'s mask is " + size(f.truth_mask) +
+             ", its image " + size(f.image);
+  }
+  return "";
+}
+
+// Opens driver.replay.source and checks its first snapshot against the calibration (a dataset's
+// own, else the simulator config's); throws ConfigError naming the config, the file and why.
+std::unique_ptr<ReplaySource> openReplay(const DaemonOptions& o, const std::string& config_name,
+                                         const Calibration& sim_calibration) {
+  const ReplayOptions& r = o.driver.replay;
+  const std::string channel = r.channel.empty() ? rawChannel(o.lcm) : r.channel;
+  std::unique_ptr<ReplaySource> source;
+  try {
+    source = std::make_unique<ReplaySource>(r.source, channel);
+  } catch (const ReplayError& e) {
+    throw ConfigError(config_name + ": driver.replay.source: " + e.what());
+  }
+  const Calibration& calib = source->calibration() ? *source->calibration() : sim_calibration;
+  const std::string bad = snapshotMismatch(source->first(), calib);
+  if (!bad.empty())
+    throw ConfigError(
+        config_name + ": driver.replay.source: " + r.source + ": snapshot " +
+        std::to_string(source->first().seq) + " has " + bad +
+        (source->calibration() ? "" : " (the simulator config must be the recording's)"));
+  return source;
+}
+
 class Daemon {
  public:
   Daemon(DaemonOptions options, const std::string& config_name)
       : options_(std::move(options)), config_name_(config_name) {
     simulator_ = std::make_unique<sim::Simulator>(simulatorOptions(options_.driver));
-    const Calibration& calib = simulator_->calibration();
+    if (options_.driver.kind == "replay")
+      replay_ = openReplay(options_, config_name_, simulator_->calibration());
+    // A dataset replay has its own calibration; a log replay is the simulator config's.
+    const bool dataset = replay_ && replay_->calibration();
+    const Calibration& calib = dataset ? *replay_->calibration() : simulator_->calibration();
+    calib_ = &calib;
     reference_ = options_.pipeline.reference_camera >= 0 ? options_.pipeline.reference_camera
+                 : dataset                               ? replay_->reference()
                                                          : simulator_->referenceCamera();
     if (reference_ >= calib.size())
       throw ConfigError(
@@ -138,6 +188,7 @@ class Daemon {
     sync_ = std::make_unique<Synchronizer>(so, [this](Snapshot&& s) {
       s.assembled_ns = monotonicNs();
       publisher_->publishSnapshot(s);
+      if (options_.lcm.publish_raw) publisher_->publishRaw(s);
       ring_->push(std::move(s));
     });
     if (options_.driver.kind == "aravis") {
@@ -183,7 +234,9 @@ class Daemon {
     } else {
       trigger_->start(options_.trigger.rate_hz, [](const TriggerEvent&) {});
     }
-    std::thread acquisition([&] { acquire(stop_requested); });
+    if (replay_)
+      logLine(SD_INFO, "replay: " + replay_->describe() + ", pace " + options_.driver.replay.pace);
+    std::thread acquisition([&] { replay_ ? replayAll(stop_requested) : acquire(stop_requested); });
     std::thread worker([&] { process(); });
     superviseUntilDone(stop_requested);
     acquisition.join();
@@ -196,7 +249,7 @@ class Daemon {
         health(std::chrono::duration<double>(Clock::now() - started_).count(), 0, 0, "stopped"));
     printSummary();
     // A trigger line that failed is a hardware fault: exit non-zero so that systemd restarts.
-    return gpio_ && !gpio_->error().empty() ? 1 : 0;
+    return (gpio_ && !gpio_->error().empty()) || replay_failed_ ? 1 : 0;
   }
 
  private:
@@ -308,6 +361,72 @@ class Daemon {
     ring_->close();
   }
 
+  // driver.kind replay: the recording's snapshots into the ring buffer as they were recorded
+  // (no trigger, cameras or synchronizer), waiting for room so that nothing drops, and with
+  // pace original for the recorded spacing of their triggers. A snapshot that does not fit the
+  // calibration is counted and skipped, like a malformed event.
+  void replayAll(std::atomic<bool>& stop_requested) {
+    const int64_t max = options_.run.max_snapshots;
+    const double duration = options_.run.duration_s;
+    const bool paced = options_.driver.replay.pace == "original";
+    const auto wall_start = Clock::now();
+    int64_t first_ns = 0, replayed = 0;
+    try {
+      while (!stop_requested && (max <= 0 || replayed < max)) {
+        std::optional<Snapshot> s = replay_->next();
+        if (!s) break;
+        if (replayed == 0) first_ns = s->trigger_time_ns;
+        if (duration > 0 && (s->trigger_time_ns - first_ns) >= duration * 1e9) break;
+        const std::string bad = snapshotMismatch(*s, *calib_);
+        if (!bad.empty()) {
+          ++replay_mismatched_;
+          counters_.error("replay: snapshot " + std::to_string(s->seq) + " has " + bad);
+          continue;
+        }
+        const auto due = wall_start + std::chrono::nanoseconds(s->trigger_time_ns - first_ns);
+        while (paced && !stop_requested && Clock::now() < due)
+          std::this_thread::sleep_until(
+              std::min(due, Clock::now() + std::chrono::milliseconds(50)));
+        ++replayed;
+        {
+          std::lock_guard lock(replay_mutex_);
+          ++replay_counts_.snapshots;
+          if (s->complete()) ++replay_counts_.complete;
+          for (const Frame& f : s->frames)
+            ++replay_counts_.problems[static_cast<size_t>(f.problem)];
+        }
+        s->assembled_ns = monotonicNs();  // into the ring buffer now (the recorded time is gone)
+        publisher_->publishSnapshot(*s);
+        if (options_.lcm.publish_raw) publisher_->publishRaw(*s);
+        ring_->pushWait(std::move(*s));
+      }
+      const ReplayStats& rs = replay_->stats();
+      if (rs.malformed > 0) {
+        counters_.errors += rs.malformed - 1;
+        counters_.error("replay: " + rs.last_problem);
+        logLine(SD_WARNING, "replay: " + std::to_string(rs.malformed) +
+                                " malformed event(s) skipped; last: " + rs.last_problem);
+      }
+    } catch (const std::exception& e) {
+      counters_.error(std::string("replay: ") + e.what());
+      logLine(SD_ERR, std::string("replay failed: ") + e.what());
+      replay_failed_ = true;
+    }
+    acquisition_done_ = true;
+    ring_->close();
+  }
+
+  void printReplaySummary() {
+    const ReplayStats& rs = replay_->stats();
+    std::printf("  replay              %s: %" PRIu64 " snapshots, %" PRIu64
+                " events on other channels, malformed %" PRIu64
+                "%s, not fitting the calibration "
+                "%" PRIu64 "%s%s\n",
+                replay_->describe().c_str(), rs.snapshots, rs.other_events, rs.malformed,
+                rs.truncated ? " (truncated)" : "", static_cast<uint64_t>(replay_mismatched_),
+                rs.last_problem.empty() ? "" : "; last: ", rs.last_problem.c_str());
+  }
+
   // Pipeline worker: one snapshot at a time through the stages, then publish.
   void process() {
     while (true) {
@@ -330,6 +449,7 @@ class Daemon {
       }
       ++counters_.processed;
     }
+    ring_->close();  // a stalled worker left early: a waiting replay must not wait for it
     worker_done_ = true;
   }
 
@@ -437,7 +557,7 @@ class Daemon {
 
   lfslam::health_t health(double uptime_s, double pipeline_hz, double trigger_hz,
                           const std::string& state) {
-    const SynchronizerStats ss = sync_->stats();
+    const SynchronizerStats ss = replay_ ? replayCounts() : sync_->stats();
     const RingBufferStats rs = ring_->stats();
     lfslam::health_t h{};
     h.utime = monotonicNs() / 1000;
@@ -563,6 +683,7 @@ class Daemon {
     std::printf("  trigger             %s, overruns %" PRIu64
                 ", pulses dropped (acquisition behind) %" PRIu64 "\n",
                 trigger_->name().c_str(), trigger_->overruns(), trigger_events_.stats().dropped);
+    if (replay_) printReplaySummary();
     for (size_t i = 0; i < camera_stats_.size(); ++i) {
       const AravisCameraStats& c = camera_stats_[i];
       std::printf("  camera %-12s frames %" PRIu64 " (bad %" PRIu64 "), id gaps %" PRIu64
@@ -588,8 +709,21 @@ class Daemon {
     std::printf(" (%s)\n", frontend_->backendName().c_str());
   }
 
+  SynchronizerStats replayCounts() {
+    std::lock_guard lock(replay_mutex_);
+    return replay_counts_;
+  }
+
   DaemonOptions options_;
   std::string config_name_;
+  // driver.kind replay: the recording (acquisition thread), its snapshots' counts in the
+  // synchronizer's terms (for health), and the ones that did not fit the calibration.
+  std::unique_ptr<ReplaySource> replay_;
+  std::mutex replay_mutex_;
+  SynchronizerStats replay_counts_;
+  std::atomic<uint64_t> replay_mismatched_{0};
+  std::atomic<bool> replay_failed_{false};
+  const Calibration* calib_ = nullptr;  // the array's: the simulator's or a dataset's
   int reference_ = 0;
   std::unique_ptr<sim::Simulator> simulator_;
   std::unique_ptr<LightFieldFrontEnd> frontend_;
@@ -718,6 +852,10 @@ int main(int argc, char** argv) {
       const DaemonOptions options = loadConfig(check_config, overrides);
       // The segmenter loads and runs its model once: a bad model fails here, not at start.
       makeSegmenter(options.segmentation);
+      // A replay's recording opens and its first snapshot fits the calibration.
+      if (options.driver.kind == "replay")
+        openReplay(options, check_config,
+                   sim::Simulator(simulatorOptions(options.driver)).calibration());
       std::cout << "lfslamd: " << check_config << ": good\n";
       return 0;
     } catch (const std::exception& e) {

@@ -40,6 +40,12 @@ if(TARGET lfslamd)
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_daemon.py
             $<TARGET_FILE:lfslamd> ${LFSLAM_LCMTYPES_PYTHON})
   set_tests_properties(Daemon.EndToEndOnTheSimulatedArray PROPERTIES LABELS unit TIMEOUT 300)
+  # Record (lcm.publish_raw) and replay (driver.kind replay): the replay's outputs are the live
+  # run's, byte for byte; bad recordings fail with file and reason; truncated logs are counted.
+  add_test(NAME Daemon.RecordAndReplay
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_replay.py
+            $<TARGET_FILE:lfslamd> $<TARGET_FILE:lfslam-sim> ${LFSLAM_LCMTYPES_PYTHON})
+  set_tests_properties(Daemon.RecordAndReplay PROPERTIES LABELS unit TIMEOUT 300)
 endif()
 
 lfslam_test(test_ring_buffer lfslam_core)
