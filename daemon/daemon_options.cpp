@@ -109,8 +109,6 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
     t.fail("source", o.trigger.source +
                          ": driver.kind aravis needs gpio (the host pulses the master camera's "
                          "input line, driver.aravis.master_trigger)");
-  if (o.driver.kind == "replay" && o.trigger.source != "fake")
-    t.fail("source", o.trigger.source + ": driver.kind replay has no trigger (use fake)");
   t.read("rate_hz", o.trigger.rate_hz, 0.1, 500.0);
   t.read("realtime", o.trigger.realtime);
   ConfigReader g = t.child("gpio");

@@ -137,8 +137,12 @@ class Daemon {
   Daemon(DaemonOptions options, const std::string& config_name)
       : options_(std::move(options)), config_name_(config_name) {
     simulator_ = std::make_unique<sim::Simulator>(simulatorOptions(options_.driver));
-    if (options_.driver.kind == "replay")
+    if (options_.driver.kind == "replay") {
       replay_ = openReplay(options_, config_name_, simulator_->calibration());
+      // The recording's snapshots bypass the trigger: a robot's config replays as it is, without
+      // opening its trigger line.
+      options_.trigger.source = "fake";
+    }
     // A dataset replay has its own calibration; a log replay is the simulator config's.
     const bool dataset = replay_ && replay_->calibration();
     const Calibration& calib = dataset ? *replay_->calibration() : simulator_->calibration();

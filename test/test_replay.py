@@ -164,12 +164,18 @@ with tempfile.TemporaryDirectory() as tmp:
                   "%s: %s fails naming it (%s): %d %s" % (mode, named, reason, r.returncode, r.stderr.strip()[-300:]))
     r = run(["--check-config", cfg] + replay(live_log, os.path.join(tmp, "x.lcmlog"))[2:])
     check(r.returncode == 0, "--check-config accepts a good replay: " + r.stderr)
+    # A robot's config replays as it is: its GPIO trigger is not opened.
+    gpio = ["--set", "trigger.source=gpio", "--set", "trigger.gpio.chip=lfslam-no-such-chip",
+            "--set", "trigger.gpio.line=3", "--set", "trigger.realtime=true"]
+    r = run(replay(live_log, os.path.join(tmp, "gpio.lcmlog"), "--set", "driver.replay.pace=fast",
+                   "--max-snapshots", "1") + gpio)
+    check(r.returncode == 0 and "processed           1" in r.stdout,
+          "a replay with a gpio trigger config opens no line: %d %s" % (r.returncode, r.stderr[-300:]))
     for sets, key, reason in (
             (["driver.kind=replay"], "driver.replay.source", "needs the recording"),
             (["driver.kind=replay", "driver.replay.source=" + live_log, "driver.replay.pace=slow"],
              "driver.replay.pace", "one of"),
-            (["driver.kind=replay", "driver.replay.source=" + live_log, "trigger.source=gpio",
-              "trigger.gpio.line=3", "trigger.realtime=true"], "trigger.source", "has no trigger")):
+):
         a = ["--check-config", cfg]
         for s in sets:
             a += ["--set", s]
@@ -197,11 +203,13 @@ with tempfile.TemporaryDirectory() as tmp:
     health = health_t.decode(rep["LFSLAM_HEALTH"][-1]) if rep.get("LFSLAM_HEALTH") else None
     check(health is not None and health.errors == 1 and "truncated" in health.last_error,
           "health reports the truncated log: %s" % (health.last_error if health else None))
-    # Cut inside an event header, and an event whose header claims more than the file has (its
-    # data length, 4 bytes before the channel name LFSLAM_RAW).
+    # Cut inside an event header, an event whose header claims more than the file has (its data
+    # length, 4 bytes before the channel name LFSLAM_RAW), and one with a channel length of 0.
     for name, body, what in (("cut-header", data[:raw_at[2] - 30], "inside an event header"),
                              ("bad-length", data[:raw_at[1] - 14] + b"\x7f\xff\xff\xff" + data[raw_at[1] - 10:],
-                              "the log ends inside an event")):
+                              "the log ends inside an event"),
+                             ("bad-channel-length", data[:raw_at[1] - 18] + b"\0\0\0\0" + data[raw_at[1] - 14:],
+                              "impossible lengths")):
         path = os.path.join(tmp, name + ".lcmlog")
         with open(path, "wb") as f:
             f.write(body)
