@@ -1,5 +1,6 @@
 #include "daemon/replay_source.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -101,8 +102,15 @@ void ReplaySource::malformed(const std::string& why) {
 
 std::optional<Snapshot> ReplaySource::readLog() {
   FILE* f = log_->file.getFilePtr();
+  // A log still being written grows: its size is looked up again before an end is believed.
+  auto grown = [&] {
+    std::error_code ec;
+    const auto now = fs::file_size(source_, ec);
+    if (!ec) log_->size = std::max(log_->size, static_cast<int64_t>(now));
+  };
   while (true) {
     const int64_t pos = ftello(f);
+    if (pos >= 0 && pos >= log_->size) grown();
     if (pos < 0 || pos >= log_->size) return std::nullopt;
     const std::string at =
         source_ + ": byte " + std::to_string(pos) + " of " + std::to_string(log_->size) + ": ";
@@ -132,6 +140,7 @@ std::optional<Snapshot> ReplaySource::readLog() {
       return std::nullopt;
     }
     const int64_t end = pos + static_cast<int64_t>(kLogHeader) + channel_len + data_len;
+    if (end > log_->size) grown();
     if (end > log_->size) {
       stats_.truncated = true;
       malformed(at + "the log ends inside an event (truncated: it needs " +
