@@ -42,6 +42,7 @@ endif()
 
 lfslam_test(test_ring_buffer lfslam_core)
 lfslam_test(test_synchronizer lfslam_drivers lfslam_fake)
+lfslam_test(test_free_run_trigger lfslam_drivers)
 lfslam_test(test_fake_drivers lfslam_fake)
 # The Aravis array over Aravis' in-process fake cameras (no network), through the synchronizer.
 lfslam_test(test_aravis_array lfslam_aravis PkgConfig::ARAVIS)
