@@ -1,5 +1,5 @@
 # lfslamd: the daemon (config, wiring, threads, LCM publishing, systemd notification).
-add_library(lfslam_daemon daemon_options.cpp lcm_publisher.cpp)
+add_library(lfslam_daemon daemon_options.cpp lcm_publisher.cpp camera_monitor.cpp)
 target_link_libraries(lfslam_daemon PUBLIC lfslam_core lfslam_drivers lfslam_fake lfslam_gpio
   lfslam_aravis lfslam_refocus lfslam_depth lfslam_segmenters lfslam_tracking lfslam_lcmtypes opencv_imgcodecs)
 add_executable(lfslamd lfslamd.cpp)

@@ -1,5 +1,7 @@
 #include "daemon/daemon_options.h"
 
+#include "pipeline/core/calibration.h"
+
 #include <cstdio>
 
 namespace lfslam {
@@ -84,20 +86,61 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
     o.driver.faults[static_cast<size_t>(camera)] = faults;
   }
   readAravisOptions(d.child("aravis"), o.driver.kind == "aravis", o.driver.aravis);
+  d.read("calibration", o.driver.calibration);
+  if (o.driver.kind == "sim" && !o.driver.calibration.empty())
+    d.fail("calibration",
+           "the simulated array renders with its own calibration; this key is for "
+           "driver.kind aravis");
+  if (o.driver.kind == "aravis") {
+    if (o.driver.calibration.empty())
+      d.fail("calibration",
+             "driver.kind aravis needs the array's Kalibr camchain.yaml "
+             "(docs/calibration.md)");
+    Calibration calib;
+    try {
+      calib = Calibration::loadKalibr(o.driver.calibration);
+    } catch (const std::exception& e) {
+      d.fail("calibration", e.what());
+    }
+    if (calib.size() != static_cast<int>(o.driver.aravis.cameras.size()))
+      d.fail("calibration", o.driver.calibration + " has " + std::to_string(calib.size()) +
+                                " cameras, driver.aravis.cameras " +
+                                std::to_string(o.driver.aravis.cameras.size()));
+    const AravisArrayOptions& a = o.driver.aravis;
+    for (int k = 0; k < calib.size(); ++k) {
+      const cv::Size size = calib.camera(k).resolution;
+      if ((a.width > 0 && a.width != size.width) || (a.height > 0 && a.height != size.height))
+        d.fail("calibration", o.driver.calibration + ": camera " + std::to_string(k) + " is " +
+                                  std::to_string(size.width) + "x" + std::to_string(size.height) +
+                                  ", driver.aravis.width/height " + std::to_string(a.width) + "x" +
+                                  std::to_string(a.height));
+    }
+  }
 
   ConfigReader t = cfg.child("trigger");
   t.readChoice("source", o.trigger.source, {"fake", "gpio", "software", "free_run"});
-  if (o.trigger.source == "software" || o.trigger.source == "free_run")
-    t.fail("source", o.trigger.source +
-                         " (the master camera triggers itself) needs driver: aravis and "
-                         "trigger times the synchronizer does not get yet; use fake, or gpio "
-                         "with a wired line");
-  if (o.driver.kind == "aravis" && o.trigger.source != "gpio")
-    t.fail("source", o.trigger.source +
-                         ": driver.kind aravis needs gpio (the host pulses the master camera's "
-                         "input line, driver.aravis.master_trigger)");
+  if (o.trigger.source != "fake" && o.trigger.source != "gpio" && o.driver.kind != "aravis")
+    t.fail("source",
+           o.trigger.source + " (the master camera triggers itself) needs driver: aravis");
+  if (o.driver.kind == "aravis") {
+    // The camera side of the trigger must match the host side, or nothing (or too much) fires.
+    const std::string& mt = o.driver.aravis.master_trigger;
+    const bool line = mt.rfind("Line", 0) == 0;
+    if (o.trigger.source == "fake")
+      t.fail("source", "fake: driver.kind aravis needs gpio, software or free_run");
+    if ((o.trigger.source == "gpio" && !line) ||
+        (o.trigger.source == "software" && mt != "Software") ||
+        (o.trigger.source == "free_run" && mt != "free_run"))
+      t.fail("source", o.trigger.source + " does not match driver.aravis.master_trigger '" + mt +
+                           "' (gpio: LineN, software: Software, free_run: free_run)");
+  }
   t.read("rate_hz", o.trigger.rate_hz, 0.1, 500.0);
   t.read("realtime", o.trigger.realtime);
+  ConfigReader fr = t.child("free_run");
+  double margin_ms = o.trigger.free_run.margin_ns / 1e6;
+  fr.read("margin_ms", margin_ms, 0.0, 1000.0);
+  o.trigger.free_run.margin_ns = static_cast<int64_t>(margin_ms * 1e6);
+  fr.read("clock_window", o.trigger.free_run.clock_window, 1, 100000);
   ConfigReader g = t.child("gpio");
   GpioTriggerOptions& gpio = o.trigger.gpio;
   g.read("chip", gpio.chip);
@@ -137,6 +180,7 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
   s.read("late_after_periods", o.sync.late_after_periods, 0.01, 100.0);
   s.read("deadline_periods", o.sync.deadline_periods, 0.02, 1000.0);
   s.read("timestamp_tolerance_ms", o.sync.timestamp_tolerance_ms, 0.001, 10000.0);
+  s.read("silent_after_s", o.sync.silent_after_s, 0.01, 3600.0);
   if (o.sync.deadline_periods <= o.sync.late_after_periods)
     s.fail("deadline_periods", "must be greater than late_after_periods");
 
@@ -219,7 +263,10 @@ std::string defaultDaemonConfig() {
 # Unknown keys, wrong types and out-of-range values are rejected with the file, key and reason.
 driver:
   kind: sim                 # sim: the simulated camera array (drivers/sim); aravis: GenICam
-                            #   cameras on Aravis 0.8 (docs/aravis.md; needs trigger.source gpio)
+                            #   cameras on Aravis 0.8 (docs/aravis.md; trigger.source gpio,
+                            #   software or free_run)
+  calibration: ""           # kind aravis: the array's Kalibr camchain.yaml, cameras in array
+                            #   order (docs/calibration.md); kind sim uses the simulator's
   sim_preset: B             # simulator preset (A, B, C, LOOP, STATIC) when sim_config is empty
   sim_config: ""            # simulator config file (see drivers/sim/example.yaml)
   seed: 1                   # camera clocks and fault draws of the simulated array
@@ -232,7 +279,8 @@ driver:
                             #   or a serial or user id (found by GigE discovery), or fake:NAME
     master: 0               # index of the master camera (the one the trigger line drives)
     profile: blackfly_s     # feature writes: blackfly_s, aravis_fake or raw (features only)
-    master_trigger: Line0   # blackfly_s master trigger input: LineN, Software or free_run
+    master_trigger: Line0   # the master's trigger: LineN (trigger.source gpio), Software or
+                            #   free_run (aravis_fake: every camera, they have no wire)
     master_output_line: Line2  # blackfly_s: master output wired to the slaves
     slave_trigger_line: Line3  # blackfly_s: the slaves' trigger input
     pixel_format: Mono8     # Mono8, BayerRG8 (debayered to BGR) or RGB8
@@ -246,9 +294,11 @@ driver:
     realtime_priority: 0    # SCHED_FIFO priority of the stream threads; 0: normal
     features: []            # extra writes to every camera, in order: - {name: X, value: "Y"}
 trigger:
-  source: fake              # fake: no hardware; gpio: a GPIO line wired to the master camera's
-                            #   trigger input (docs/trigger.md); software, free_run: the master
-                            #   camera triggers itself (not supported yet)
+  source: fake              # fake: no hardware (driver sim); with driver aravis: gpio, a GPIO
+                            #   line wired to the master camera's trigger input (docs/trigger.md);
+                            #   software, TriggerSoftware commands over the camera link at rate_hz;
+                            #   free_run, the master runs at rate_hz and its frames are the
+                            #   triggers (driver.aravis.master_trigger must say the same)
   rate_hz: 10               # pulses per second
   realtime: true            # true: pulses paced on the wall clock; false: as fast as possible
                             #   (source fake only)
@@ -258,11 +308,17 @@ trigger:
     active_low: false       # true: a pulse drives the line low (an inverting driver stage)
     pulse_width_us: 1000    # how long each pulse stays active, us; shorter than the period
     realtime_priority: 50   # SCHED_FIFO priority of the pulse thread, 1..99 (within the unit's
-                            #   LimitRTPRIO); 0: normal scheduling
+                            #   LimitRTPRIO); 0: normal scheduling (also software's thread)
+  free_run:                 # source free_run: trigger times from the master's frames
+    margin_ms: 20.0         # trigger time = master stamp + fastest transport - this, so that no
+                            #   camera's frame arrives before its trigger
+                            #   (about one exposure plus one frame transfer)
+    clock_window: 64        # master frames over which the fastest transport is taken
 sync:
   late_after_periods: 0.5   # a frame later than this (trigger periods) is late
   deadline_periods: 2.0     # a snapshot waits at most this long for its frames
   timestamp_tolerance_ms: 2.0  # allowed camera time stamp deviation from the trigger
+  silent_after_s: 1.0       # a camera with no frame for this long is "silent" in health
 pipeline:
   mode: see_through         # see_through: static background behind the people (the paper);
                             # focal_plane: equal-weight synthetic aperture at a focal plane

@@ -7,6 +7,7 @@
 
 #include "drivers/aravis/aravis_array.h"
 #include "drivers/fake/simulated_array.h"
+#include "drivers/free_run_trigger.h"
 #include "drivers/gpio/gpio_trigger.h"
 #include "pipeline/core/config_reader.h"
 #include "pipeline/core/ring_buffer.h"
@@ -26,15 +27,19 @@ struct DriverOptions {
   uint32_t first_frame_id = 65400;   ///< Raw id of each camera's first frame.
   std::vector<CameraFaults> faults;  ///< Per camera, for fault-injection runs.
   AravisArrayOptions aravis;         ///< kind aravis: the cameras (frame_rate_hz: trigger.rate_hz).
+  std::string calibration;  ///< kind aravis: the array's Kalibr camchain.yaml, in array order.
 };
 
 /// The trigger.
 struct TriggerOptions {
-  std::string source = "fake";  ///< fake: no hardware; gpio: a GPIO line to the master camera.
+  std::string source = "fake";  ///< fake: no hardware; gpio: a GPIO line to the master camera;
+                                ///< software: TriggerSoftware commands; free_run: the master's
+                                ///< own frames (driver aravis).
   double rate_hz = 10;          ///< Pulses per second.
   bool realtime = true;     ///< true: pace pulses on the wall clock; false: as fast as the pipeline
                             ///< keeps up (virtual clock; source fake only).
   GpioTriggerOptions gpio;  ///< source gpio: the chip, the line and the pulse.
+  FreeRunTriggerOptions free_run;  ///< source free_run: clock mapping (master: driver.aravis).
 };
 
 /// Frame-to-trigger matching.
@@ -42,6 +47,7 @@ struct SyncOptions {
   double late_after_periods = 0.5;      ///< A frame later than this after its trigger is late.
   double deadline_periods = 2.0;        ///< A snapshot waits at most this long for its frames.
   double timestamp_tolerance_ms = 2.0;  ///< Allowed camera time stamp deviation.
+  double silent_after_s = 1.0;  ///< A camera with no frame for this long is silent (health).
 };
 
 /// The processing pipeline.

@@ -21,11 +21,13 @@
 #include <thread>
 #include <vector>
 
+#include "daemon/camera_monitor.h"
 #include "daemon/daemon_options.h"
 #include "daemon/lcm_publisher.h"
 #include "drivers/aravis/aravis_array.h"
 #include "drivers/fake/fake_trigger.h"
 #include "drivers/fake/simulated_array.h"
+#include "drivers/free_run_trigger.h"
 #include "drivers/gpio/gpio_trigger.h"
 #include "drivers/sim/simulator.h"
 #include "drivers/synchronizer.h"
@@ -88,14 +90,49 @@ sim::SimulatorOptions simulatorOptions(const DriverOptions& d) {
   }
 }
 
+// trigger.source software: the pulse scheduler's "line" is a TriggerSoftware command (on the
+// master, or on every camera of the aravis_fake profile). A command that fails (the master is
+// lost or being reconnected: `control` is held) is counted and logged when that starts, and
+// pulsing goes on, so that the array comes back by itself; the pulse's snapshot then lacks its
+// frames, which the synchronizer counts.
+class SoftwareTriggerLine : public OutputLine {
+ public:
+  SoftwareTriggerLine(AravisCameraArray& array, std::mutex& control)
+      : array_(array), control_(control) {}
+  void set(bool active) override {
+    if (!active) return;
+    std::string error = "the camera is being reconnected";
+    std::unique_lock lock(control_, std::try_to_lock);
+    const bool sent = lock.owns_lock() && array_.triggerSoftware(&error);
+    if (!sent && !failing_) logLine(SD_WARNING, "software trigger failed: " + error);
+    if (sent && failing_) logLine(SD_NOTICE, "software trigger: commands accepted again");
+    failing_ = !sent;
+    if (!sent) ++failures_;
+  }
+  /// Commands that did not go out.
+  uint64_t failures() const { return failures_.load(); }
+
+ private:
+  AravisCameraArray& array_;
+  std::mutex& control_;
+  bool failing_ = false;  // the pulse thread only
+  std::atomic<uint64_t> failures_{0};
+};
+
 class Daemon {
  public:
   Daemon(DaemonOptions options, const std::string& config_name)
       : options_(std::move(options)), config_name_(config_name) {
-    simulator_ = std::make_unique<sim::Simulator>(simulatorOptions(options_.driver));
-    const Calibration& calib = simulator_->calibration();
+    if (options_.driver.kind == "sim") {
+      simulator_ = std::make_unique<sim::Simulator>(simulatorOptions(options_.driver));
+      calibration_ = simulator_->calibration();
+    } else {
+      calibration_ = Calibration::loadKalibr(options_.driver.calibration);  // checked already
+    }
+    const Calibration& calib = calibration_;
     reference_ = options_.pipeline.reference_camera >= 0 ? options_.pipeline.reference_camera
-                                                         : simulator_->referenceCamera();
+                 : simulator_                            ? simulator_->referenceCamera()
+                                                         : calib.size() / 2;
     if (reference_ >= calib.size())
       throw ConfigError(
           config_name_ + ": pipeline.reference_camera: " + std::to_string(reference_) +
@@ -149,38 +186,39 @@ class Daemon {
       ao.seed = options_.driver.seed;
       ao.faults = options_.driver.faults;
       array_ = std::make_unique<SimulatedArray>(simulator_.get(), ao);
+      std::vector<std::string> names;
+      for (int k = 0; k < calib.size(); ++k) names.push_back(array_->cameraName(k));
+      makeMonitor(std::move(names));
     }
-    if (options_.trigger.source == "gpio") {
-      // Opens and holds the line now: a missing chip or a busy line fails the start.
-      auto gpio = std::make_unique<GpioTrigger>(options_.trigger.gpio);
-      gpio_ = gpio.get();
-      trigger_ = std::move(gpio);
-    } else {
-      FakeTriggerOptions to;
-      to.virtual_clock = true;
-      to.start_ns = monotonicNs();
-      auto fake = std::make_unique<FakeTrigger>(to);
-      fake_ = fake.get();
-      trigger_ = std::move(fake);
-    }
+    makeTrigger();
   }
 
   int run(std::atomic<bool>& stop_requested) {
     started_ = Clock::now();
-    camerasArray().start([this](RawFrame&& f) { sync_->onFrame(std::move(f)); });
-    if (gpio_) {
+    if (free_run_) {
+      // Before the cameras, so that the master's first frames already make triggers.
+      free_run_->start(options_.trigger.rate_hz,
+                       [this](const TriggerEvent& e) { trigger_events_.push(e); });
+      logLine(SD_INFO, "trigger: " + free_run_->name() + ", its frames are the triggers");
+    }
+    camerasArray().start([this](RawFrame&& f) {
+      monitor_->onFrame(f, monotonicNs());
+      if (free_run_) free_run_->onFrame(f);
+      sync_->onFrame(std::move(f));
+    });
+    if (pulse_) {
       // The pulse thread only queues; the cameras and the synchronizer run in acquire().
-      gpio_->start(options_.trigger.rate_hz,
-                   [this](const TriggerEvent& e) { trigger_events_.push(e); });
-      if (!gpio_->priorityWarning().empty()) logLine(SD_WARNING, gpio_->priorityWarning());
+      pulse_->start(options_.trigger.rate_hz,
+                    [this](const TriggerEvent& e) { trigger_events_.push(e); });
+      if (!pulse_->priorityWarning().empty()) logLine(SD_WARNING, pulse_->priorityWarning());
       const std::string priority =
-          gpio_->realtime()
+          pulse_->realtime()
               ? "SCHED_FIFO " + std::to_string(options_.trigger.gpio.realtime_priority)
               : "normal priority";
       char rate[32];
       std::snprintf(rate, sizeof rate, " at %g Hz, ", options_.trigger.rate_hz);
-      logLine(SD_INFO, "trigger: " + gpio_->name() + rate + priority);
-    } else {
+      logLine(SD_INFO, "trigger: " + pulse_->name() + rate + priority);
+    } else if (fake_) {
       trigger_->start(options_.trigger.rate_hz, [](const TriggerEvent&) {});
     }
     std::thread acquisition([&] { acquire(stop_requested); });
@@ -196,12 +234,53 @@ class Daemon {
         health(std::chrono::duration<double>(Clock::now() - started_).count(), 0, 0, "stopped"));
     printSummary();
     // A trigger line that failed is a hardware fault: exit non-zero so that systemd restarts.
-    return gpio_ && !gpio_->error().empty() ? 1 : 0;
+    return pulse_ && !pulse_->error().empty() ? 1 : 0;
   }
 
  private:
+  void makeMonitor(std::vector<std::string> names) {
+    // A trigger slower than 1 Hz must not make every camera "silent" between its frames.
+    const double silent_s = std::max(options_.sync.silent_after_s, 3.0 / options_.trigger.rate_hz);
+    monitor_ =
+        std::make_unique<CameraMonitor>(std::move(names), static_cast<int64_t>(silent_s * 1e9));
+  }
+
+  // The trigger.source: the fake virtual clock (driver sim), or for the cameras a GPIO line,
+  // TriggerSoftware commands on the same pulse scheduler, or the free-running master's frames.
+  void makeTrigger() {
+    const TriggerOptions& t = options_.trigger;
+    if (t.source == "gpio") {
+      // Opens and holds the line now: a missing chip or a busy line fails the start.
+      auto gpio = std::make_unique<GpioTrigger>(t.gpio);
+      pulse_ = gpio.get();
+      trigger_ = std::move(gpio);
+    } else if (t.source == "software") {
+      const int master = options_.driver.aravis.master;
+      auto line = std::make_unique<SoftwareTriggerLine>(*aravis_, aravis_control_);
+      software_line_ = line.get();
+      auto software = std::make_unique<GpioTrigger>(
+          std::move(line), "software:" + aravis_->cameraName(master), t.gpio);
+      pulse_ = software.get();
+      trigger_ = std::move(software);
+    } else if (t.source == "free_run") {
+      FreeRunTriggerOptions fo = t.free_run;
+      fo.master = options_.driver.aravis.master;
+      fo.master_name = aravis_->cameraName(fo.master);
+      auto free_run = std::make_unique<FreeRunTrigger>(fo);
+      free_run_ = free_run.get();
+      trigger_ = std::move(free_run);
+    } else {
+      FakeTriggerOptions to;
+      to.virtual_clock = true;
+      to.start_ns = monotonicNs();
+      auto fake = std::make_unique<FakeTrigger>(to);
+      fake_ = fake.get();
+      trigger_ = std::move(fake);
+    }
+  }
+
   // driver.kind aravis: opens and configures the cameras now, so that a missing camera or a
-  // feature it lacks fails the start. The calibration is still the simulator preset's.
+  // feature it lacks fails the start.
   void makeAravisArray(int calibrated, int64_t period_ns) {
     AravisArrayOptions ao = options_.driver.aravis;
     if (static_cast<int>(ao.cameras.size()) != calibrated)
@@ -213,7 +292,9 @@ class Daemon {
       const std::string text = "camera " + names[static_cast<size_t>(camera)] + ": control lost";
       counters_.error(text);
       logLine(SD_ERR, text);
+      monitor_->onLost(camera);
     };
+    makeMonitor(ao.cameras);  // before the cameras, whose loss callback counts into it
     aravis_ = std::make_unique<AravisCameraArray>(ao);
     logLine(SD_INFO, "cameras: " + std::to_string(aravis_->size()) + " on Aravis, master " +
                          aravis_->cameraName(ao.master));
@@ -232,8 +313,13 @@ class Daemon {
       }
       if (now < r.next) continue;
       std::string error;
-      if (aravis_->reconnect(camera, &error)) {
+      std::unique_lock control(aravis_control_);  // no TriggerSoftware while it reopens
+      const bool reconnected = aravis_->reconnect(camera, &error);
+      control.unlock();
+      if (reconnected) {
         sync_->rearm(camera);
+        if (free_run_ && camera == options_.driver.aravis.master) free_run_->rearm();
+        monitor_->onReconnected(camera);
         logLine(SD_NOTICE, "camera " + aravis_->cameraName(camera) + ": reconnected");
         r = Retry{};
       } else {
@@ -265,7 +351,7 @@ class Daemon {
           const std::optional<TriggerEvent> next =
               trigger_events_.pop(std::chrono::milliseconds(100));
           if (!next) {
-            if (!gpio_->error().empty()) throw std::runtime_error(gpio_->error());
+            if (pulse_ && !pulse_->error().empty()) throw std::runtime_error(pulse_->error());
             continue;
           }
           e = *next;
@@ -473,6 +559,12 @@ class Daemon {
       }
     }
     h.nconditions = static_cast<int32_t>(h.condition.size());
+    h.trigger = trigger_->name();
+    h.trigger_overruns = static_cast<int64_t>(trigger_->overruns());
+    if (software_line_) h.trigger_overruns += static_cast<int64_t>(software_line_->failures());
+    h.cameras = monitor_->health(
+        monotonicNs(), aravis_ && camera_stats_.empty() ? aravis_->stats() : camera_stats_);
+    h.ncameras = static_cast<int32_t>(h.cameras.size());
     std::lock_guard lock(counters_.error_mutex);
     h.last_error = counters_.last_error;
     return h;
@@ -492,6 +584,14 @@ class Daemon {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
       const auto now = Clock::now();
       if (aravis_ && !stop_requested) reconnectLostCameras(now);
+      if (!stop_requested) {
+        std::vector<bool> lost;
+        if (aravis_)
+          for (const AravisCameraStats& c : aravis_->stats()) lost.push_back(c.control_lost);
+        for (const std::string& change : monitor_->update(monotonicNs(), lost))
+          logLine(change.find(": frames again") != std::string::npos ? SD_NOTICE : SD_WARNING,
+                  change);
+      }
       const uint64_t processed = counters_.processed;
       if (!ready && processed > 0) {
         sd_notify(0, "READY=1");
@@ -524,7 +624,10 @@ class Daemon {
                                 std::chrono::duration<double>(options_.run.health_period_s));
         const lfslam::health_t h =
             health(std::chrono::duration<double>(now - start).count(), pipeline_hz, trigger_hz,
-                   stopping ? "stopping" : (ready ? "running" : "starting"));
+                   stopping               ? "stopping"
+                   : monitor_->degraded() ? "degraded"
+                   : ready                ? "running"
+                                          : "starting");
         publisher_->publishHealth(h);
         char status[256];
         std::snprintf(status, sizeof status,
@@ -562,14 +665,18 @@ class Daemon {
     std::printf("  lcm send failures   %" PRIu64 "\n", publisher_->failures());
     std::printf("  trigger             %s, overruns %" PRIu64
                 ", pulses dropped (acquisition behind) %" PRIu64 "\n",
-                trigger_->name().c_str(), trigger_->overruns(), trigger_events_.stats().dropped);
-    for (size_t i = 0; i < camera_stats_.size(); ++i) {
-      const AravisCameraStats& c = camera_stats_[i];
-      std::printf("  camera %-12s frames %" PRIu64 " (bad %" PRIu64 "), id gaps %" PRIu64
-                  ", underruns %" PRIu64 ", missing packets %" PRIu64 ", resent %" PRIu64 "%s\n",
-                  aravis_->cameraName(static_cast<int>(i)).c_str(), c.frames, c.bad_frames,
-                  c.id_gaps, c.underruns, c.missing_packets, c.resent_packets,
-                  c.control_lost ? ", control lost" : "");
+                h.trigger.c_str(), static_cast<uint64_t>(h.trigger_overruns),
+                trigger_events_.stats().dropped);
+    for (const lfslam::camera_health_t& c : h.cameras) {
+      std::printf("  camera %-12s %s, frames %" PRId64 " (bad %" PRId64 "), silent %" PRId64
+                  "x, lost %" PRId64 "x, reconnected %" PRId64 "x",
+                  c.name.c_str(), c.state.c_str(), c.frames, c.bad_frames, c.silences, c.losses,
+                  c.reconnects);
+      if (aravis_)
+        std::printf(", id gaps %" PRId64 ", underruns %" PRId64 ", missing packets %" PRId64
+                    ", resent %" PRId64,
+                    c.id_gaps, c.underruns, c.missing_packets, c.resent_packets);
+      std::printf("\n");
     }
     const double n = std::max<int64_t>(1, h.processed);
     const double wall_s = std::chrono::duration<double>(Clock::now() - started_).count();
@@ -591,7 +698,8 @@ class Daemon {
   DaemonOptions options_;
   std::string config_name_;
   int reference_ = 0;
-  std::unique_ptr<sim::Simulator> simulator_;
+  std::unique_ptr<sim::Simulator> simulator_;  // driver sim
+  Calibration calibration_;
   std::unique_ptr<LightFieldFrontEnd> frontend_;
   std::unique_ptr<Segmenter> segmenter_;
   // Per-stage sums (worker thread only) for the summary, in kStageNames order.
@@ -611,8 +719,13 @@ class Daemon {
   // Declared before the trigger, whose pulse thread pushes into it until it is destroyed.
   RingBuffer<TriggerEvent> trigger_events_{64, OverflowPolicy::kDropOldest};
   std::unique_ptr<Trigger> trigger_;
-  FakeTrigger* fake_ = nullptr;  // source fake: acquire() steps its virtual clock
-  GpioTrigger* gpio_ = nullptr;  // source gpio: its pulse thread feeds trigger_events_
+  FakeTrigger* fake_ = nullptr;                   // source fake: acquire() steps its virtual clock
+  GpioTrigger* pulse_ = nullptr;                  // source gpio or software: its pulse thread feeds
+                                                  // trigger_events_
+  FreeRunTrigger* free_run_ = nullptr;            // source free_run: the master's frames feed it
+  SoftwareTriggerLine* software_line_ = nullptr;  // source software; owned by trigger_
+  std::mutex aravis_control_;                     // reconnect() vs the software trigger's commands
+  std::unique_ptr<CameraMonitor> monitor_;
   Counters counters_;
   // driver.kind aravis; after counters_, which its camera-lost callback uses until it is gone.
   std::unique_ptr<AravisCameraArray> aravis_;

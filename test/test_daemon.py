@@ -24,6 +24,11 @@ from lfslam.snapshot_status_t import snapshot_status_t  # noqa: E402
 from lfslam.stage_timings_t import stage_timings_t  # noqa: E402
 from bot_core.image_t import image_t  # noqa: E402
 
+# A 5-camera Kalibr calibration (720x540) for the driver.kind aravis configs.
+RADTAN5 = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "calibration", "radtan5.yaml")
+FIVE = "[{id: fake:A}, {id: fake:B}, {id: fake:C}, {id: fake:D}, {id: fake:E}]"
+
+
 def read_log(path):
     data = open(path, "rb").read()
     events, pos = [], 0
@@ -79,6 +84,22 @@ with tempfile.TemporaryDirectory() as tmp:
         ("sync: {late_after_periods: 3, deadline_periods: 2}\n", "sync.deadline_periods", "greater"),
         ("trigger: {source: software}\n", "trigger.source", "needs driver: aravis"),
         ("trigger: {source: free_run}\n", "trigger.source", "needs driver: aravis"),
+        ("driver: {kind: aravis, calibration: %s, aravis: {cameras: %s, master_trigger: Line0}}\n"
+         "trigger: {source: software}\n" % (RADTAN5, FIVE), "trigger.source",
+         "does not match driver.aravis.master_trigger"),
+        ("driver: {kind: aravis, calibration: %s, aravis: {cameras: %s, master_trigger: free_run}}\n" %
+         (RADTAN5, FIVE), "trigger.source", "needs gpio, software or free_run"),
+        ("trigger: {free_run: {margin_ms: -1}}\n", "trigger.free_run.margin_ms", "must be in"),
+        ("sync: {silent_after_s: 0}\n", "sync.silent_after_s", "must be in"),
+        ("driver: {kind: aravis, aravis: {cameras: [{id: fake:A}]}}\n", "driver.calibration",
+         "needs the array's Kalibr camchain.yaml"),
+        ("driver: {kind: aravis, calibration: /nonexistent.yaml, aravis: {cameras: [{id: fake:A}]}}\n",
+         "driver.calibration", "/nonexistent.yaml"),
+        ("driver: {kind: aravis, calibration: %s, aravis: {cameras: [{id: fake:A}]}}\n" % RADTAN5,
+         "driver.calibration", "has 5 cameras, driver.aravis.cameras 1"),
+        ("driver: {kind: aravis, calibration: %s, aravis: {width: 640, cameras: %s}}\n" %
+         (RADTAN5, FIVE), "driver.calibration", "is 720x540"),
+        ("driver: {calibration: %s}\n" % RADTAN5, "driver.calibration", "renders with its own"),
         ("trigger: {source: gpio}\n", "trigger.gpio.line", "needs the line"),
         ("trigger: {source: gpio, realtime: false, gpio: {line: 3}}\n", "trigger.realtime",
          "needs source fake"),
@@ -168,7 +189,7 @@ with tempfile.TemporaryDirectory() as tmp:
           (len(rows[0]), len(rows[1])))
     r = run(["--check-config", path, "--set", "tracking.groundtruth=/x", "--set", "driver.kind=aravis",
              "--set", "trigger.source=gpio", "--set", "trigger.gpio.line=1", "--set", "trigger.realtime=true",
-             "--set", "driver.aravis.cameras=[{id: fake:A}]"])
+             "--set", "driver.aravis.cameras=" + FIVE, "--set", "driver.calibration=" + RADTAN5])
     check(r.returncode == 2 and "tracking.groundtruth" in r.stderr,
           "the true poses need the simulated array: " + r.stderr.strip()[-200:])
     r = run(["--config", path, "--max-snapshots", "2", "--set",
@@ -213,6 +234,11 @@ with tempfile.TemporaryDirectory() as tmp:
     check(meta.get("seq", "x").isdigit() and int(meta["seq"]) < 25 and meta.get("trigger_time_ns", "x").isdigit(),
           "image metadata carries seq and time: %s" % meta)
     check(health.snapshots == 25 and health.state == "stopped", "the last health message has the final counts")
+    check(health.ncameras == 5 and all(c.state == "ok" and c.frames == 25 and c.bad_frames == 0 and
+                                       c.last_frame_age_s >= 0 for c in health.cameras) and
+          health.trigger.startswith("fake"),
+          "health has each camera's frames and state, and the trigger: %s" %
+          [(c.name, c.state, c.frames) for c in health.cameras])
     check(len(by_channel.get("LFSLAM_DEPTH", [])) == health.processed, "one depth map per processed snapshot")
     check(len(by_channel.get("LFSLAM_POSE", [])) == health.processed, "one pose per processed snapshot")
     if by_channel.get("LFSLAM_POSE"):
