@@ -197,14 +197,20 @@ class Daemon {
     started_ = Clock::now();
     if (free_run_) {
       // Before the cameras, so that the master's first frames already make triggers.
-      free_run_->start(options_.trigger.rate_hz,
-                       [this](const TriggerEvent& e) { trigger_events_.push(e); });
+      // Its events are handled in the master's stream thread, before the master's frame goes
+      // to the synchronizer: the frame must find its trigger already open.
+      free_run_->start(options_.trigger.rate_hz, [this](const TriggerEvent& e) {
+        if (!triggers_done_ && !handleTrigger(e)) triggers_done_ = true;
+      });
       logLine(SD_INFO, "trigger: " + free_run_->name() + ", its frames are the triggers");
     }
     camerasArray().start([this](RawFrame&& f) {
       monitor_->onFrame(f, monotonicNs());
-      if (free_run_) free_run_->onFrame(f);
-      sync_->onFrame(std::move(f));
+      if (free_run_) {
+        free_run_->route(std::move(f), [this](RawFrame&& g) { sync_->onFrame(std::move(g)); });
+      } else {
+        sync_->onFrame(std::move(f));
+      }
     });
     if (pulse_) {
       // The pulse thread only queues; the cameras and the synchronizer run in acquire().
@@ -334,19 +340,45 @@ class Daemon {
     return aravis_ ? static_cast<CameraArray&>(*aravis_) : static_cast<CameraArray&>(*array_);
   }
 
+  // One trigger event: counted, published and opened in the synchronizer; false (and nothing
+  // done) once run.max_snapshots or run.duration_s is reached. Called by one thread only: the
+  // acquisition thread, or with free_run the master camera's stream thread.
+  bool handleTrigger(const TriggerEvent& e) {
+    if (counters_.triggers == 0) first_trigger_ns_ = e.time_ns;
+    const int64_t max = options_.run.max_snapshots;
+    const double duration = options_.run.duration_s;
+    if (max > 0 && static_cast<int64_t>(e.seq) >= max) return false;
+    if (duration > 0 && (e.time_ns - first_trigger_ns_) >= duration * 1e9) return false;
+    ++counters_.triggers;
+    publisher_->publishTrigger(e);
+    // The cameras' rendering is the simulated exposure, not overhead: time the
+    // synchronizer's share of the acquisition thread on its own.
+    const int64_t t0 = monotonicNs();
+    sync_->onTrigger(e);
+    const int64_t t1 = monotonicNs();
+    if (array_) array_->onTrigger(e);  // real cameras are wired to the trigger line
+    const int64_t t2 = monotonicNs();
+    sync_->advanceTo(e.time_ns);
+    overhead_.sync_ns += (t1 - t0) + (monotonicNs() - t2);
+    return true;
+  }
+
   // Acquisition: step the trigger; the simulated cameras are wired to it; the synchronizer
   // assembles and emits snapshots into the ring buffer (which never blocks this thread).
   void acquire(std::atomic<bool>& stop_requested) {
-    const int64_t max = options_.run.max_snapshots;
-    const double duration = options_.run.duration_s;
     const auto wall_start = Clock::now();
     const int64_t period_ns = static_cast<int64_t>(1e9 / options_.trigger.rate_hz);
-    int64_t first_ns = 0;
     try {
       while (!stop_requested) {
         TriggerEvent e;
         if (fake_) {
           e = fake_->step();
+        } else if (free_run_) {
+          // The master's stream thread handles its own events (see run()); wait for the end.
+          if (triggers_done_) break;
+          std::this_thread::sleep_for(std::chrono::milliseconds(20));
+          free_run_->release(monotonicNs(), [this](RawFrame&& g) { sync_->onFrame(std::move(g)); });
+          continue;
         } else {
           const std::optional<TriggerEvent> next =
               trigger_events_.pop(std::chrono::milliseconds(100));
@@ -356,23 +388,10 @@ class Daemon {
           }
           e = *next;
         }
-        if (counters_.triggers == 0) first_ns = e.time_ns;
-        if (max > 0 && static_cast<int64_t>(e.seq) >= max) break;
-        if (duration > 0 && (e.time_ns - first_ns) >= duration * 1e9) break;
-        ++counters_.triggers;
-        publisher_->publishTrigger(e);
-        // The cameras' rendering is the simulated exposure, not overhead: time the
-        // synchronizer's share of the acquisition thread on its own.
-        const int64_t t0 = monotonicNs();
-        sync_->onTrigger(e);
-        const int64_t t1 = monotonicNs();
-        if (array_) array_->onTrigger(e);  // real cameras are wired to the trigger line
-        const int64_t t2 = monotonicNs();
-        sync_->advanceTo(e.time_ns);
-        overhead_.sync_ns += (t1 - t0) + (monotonicNs() - t2);
+        if (!handleTrigger(e)) break;
         if (fake_ && options_.trigger.realtime) {
           std::this_thread::sleep_until(
-              wall_start + std::chrono::nanoseconds((e.time_ns - first_ns) + period_ns));
+              wall_start + std::chrono::nanoseconds((e.time_ns - first_trigger_ns_) + period_ns));
         }
       }
       // Let every frame in flight arrive, then emit what is still open.
@@ -653,6 +672,11 @@ class Daemon {
       std::printf("    frames %-12s %" PRId64 "\n", h.cause[static_cast<size_t>(i)].c_str(),
                   h.cause_count[static_cast<size_t>(i)]);
     std::printf("  frames after deadline %" PRId64 "\n", h.frames_after_deadline);
+    const SynchronizerStats ss = sync_->stats();
+    std::printf("  frames unmatched    %" PRIu64
+                " (no trigger fits them), cameras re-armed %" PRIu64 ", triggers ignored %" PRIu64
+                "\n",
+                ss.frames_unmatched, ss.rearms, ss.triggers_ignored);
     std::printf("  dropped (ring buffer) %" PRId64 "\n", h.dropped_by_ring_buffer);
     std::printf("  processed           %" PRId64 "\n", h.processed);
     for (int i = 0; i < h.nconditions; ++i)
@@ -744,6 +768,8 @@ class Daemon {
     int64_t gather_publish_ns = 0;  // worker
     int64_t stage_ns = 0;           // worker: segmentation + front-end
   } overhead_;
+  int64_t first_trigger_ns_ = 0;            // handleTrigger()'s thread only
+  std::atomic<bool> triggers_done_{false};  // free_run: the last trigger was handled
   std::atomic<bool> acquisition_done_{false}, worker_done_{false}, stalled_release_{false};
 };
 

@@ -98,3 +98,48 @@ void FreeRunTrigger::onFrame(const RawFrame& frame) {
 }
 
 }  // namespace lfslam
+
+namespace lfslam {
+
+void FreeRunTrigger::route(RawFrame&& frame, const FrameSink& sink) {
+  std::lock_guard lock(route_mutex_);
+  int64_t period_ns = 0;
+  {
+    std::lock_guard state(mutex_);
+    period_ns = period_ns_;
+  }
+  if (frame.camera == options_.master) {
+    last_master_arrival_ns_ = frame.host_time_ns;
+    onFrame(frame);
+    sink(std::move(frame));
+    for (RawFrame& held : held_) sink(std::move(held));
+    held_.clear();
+    return;
+  }
+  if (last_master_arrival_ns_ != 0 &&
+      frame.host_time_ns - last_master_arrival_ns_ < period_ns / 2) {
+    sink(std::move(frame));
+  } else {
+    held_.push_back(std::move(frame));
+  }
+}
+
+void FreeRunTrigger::release(int64_t now_ns, const FrameSink& sink) {
+  std::lock_guard lock(route_mutex_);
+  int64_t period_ns = 0;
+  {
+    std::lock_guard state(mutex_);
+    period_ns = period_ns_;
+  }
+  std::vector<RawFrame> keep;
+  for (RawFrame& f : held_) {
+    if (f.host_time_ns < now_ns - period_ns / 2) {
+      sink(std::move(f));
+    } else {
+      keep.push_back(std::move(f));
+    }
+  }
+  held_ = std::move(keep);
+}
+
+}  // namespace lfslam

@@ -4,8 +4,10 @@
 
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <mutex>
 #include <string>
+#include <vector>
 
 #include "drivers/camera_array.h"
 #include "drivers/trigger.h"
@@ -44,6 +46,17 @@ class FreeRunTrigger : public Trigger {
   /// The master restarted (reconnect): its ids are learned again, seq continues after the last.
   void rearm();
 
+  using FrameSink = std::function<void(RawFrame&&)>;
+  /// Orders the array's frames for the synchronizer, which must see a trigger before the frames
+  /// of it: a master frame makes its event (onFrame()) and goes to `sink`, then the slave frames
+  /// held for it; a slave frame goes straight on within half a period after a master frame,
+  /// else it is held until the next master frame (slaves exposed with the master may arrive
+  /// first) or release(). Any thread.
+  void route(RawFrame&& frame, const FrameSink& sink);
+  /// Passes on the held frames that arrived before `now_ns` - half a period (the master's frame
+  /// did not come).
+  void release(int64_t now_ns, const FrameSink& sink);
+
  private:
   const FreeRunTriggerOptions options_;
   mutable std::mutex mutex_;
@@ -58,6 +71,9 @@ class FreeRunTrigger : public Trigger {
   int64_t last_time_ns_ = 0;
   uint64_t overruns_ = 0;
   std::deque<int64_t> latencies_;  // arrival - stamp of the last good frames
+  std::mutex route_mutex_;         // route() and release(): one frame at a time into the sink
+  int64_t last_master_arrival_ns_ = 0;
+  std::vector<RawFrame> held_;  // slave frames waiting for their master frame
 };
 
 }  // namespace lfslam
