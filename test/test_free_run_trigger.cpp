@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <climits>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -132,8 +133,42 @@ TEST(FreeRunTrigger, StopEndsTheEvents) {
   EXPECT_THROW(trigger.start(0, nullptr), std::invalid_argument);
 }
 
-// The whole path: every camera's frames to the synchronizer, the master's also to the trigger,
-// slave frames sometimes before the master's (their events then come later than the frame).
+TEST(FreeRunTrigger, RouteHoldsSlaveFramesThatCameBeforeTheirMasterFrame) {
+  FreeRunTrigger trigger(options());
+  std::vector<std::pair<int, int64_t>> order;  // (camera, arrival) as passed on
+  std::vector<TriggerEvent> events;
+  trigger.start(10, [&](const TriggerEvent& e) {
+    events.push_back(e);
+    order.emplace_back(-1, e.time_ns);  // the event, in the sink's order
+  });
+  const auto sink = [&](RawFrame&& f) { order.emplace_back(f.camera, f.host_time_ns); };
+  RawFrame early = frameOf(0, 0);
+  early.host_time_ns = frameOf(2, 0).host_time_ns - 1'000'000;  // before the master's frame
+  trigger.route(std::move(early), sink);
+  EXPECT_TRUE(order.empty()) << "held until its trigger exists";
+  trigger.route(frameOf(2, 0), sink);
+  ASSERT_EQ(order.size(), 3u);
+  EXPECT_EQ(order[0].first, -1);  // the event first,
+  EXPECT_EQ(order[1].first, 2);   // then the master's frame,
+  EXPECT_EQ(order[2].first, 0);   // then the held slave frame
+  RawFrame after = frameOf(1, 0);
+  after.host_time_ns = frameOf(2, 0).host_time_ns + 3'000'000;
+  trigger.route(std::move(after), sink);
+  EXPECT_EQ(order.size(), 4u) << "a slave frame right after the master's goes straight on";
+  // The master's next frame never comes: a held frame goes on half a period after arrival.
+  RawFrame orphan = frameOf(3, 1);
+  const int64_t arrived = orphan.host_time_ns;
+  trigger.route(std::move(orphan), sink);
+  EXPECT_EQ(order.size(), 4u);
+  trigger.release(arrived + kPeriod / 4, sink);
+  EXPECT_EQ(order.size(), 4u);
+  trigger.release(arrived + kPeriod, sink);
+  ASSERT_EQ(order.size(), 5u);
+  EXPECT_EQ(order[4].first, 3);
+}
+
+// The whole path: every camera's frames to the synchronizer through route(), the master's also
+// making the events; slave frames often arrive before the master's.
 TEST(FreeRunTrigger, TheSynchronizerAssemblesEverySnapshotFromTheRightFrames) {
   SynchronizerOptions so;
   so.cameras = kCameras;
@@ -151,8 +186,8 @@ TEST(FreeRunTrigger, TheSynchronizerAssemblesEverySnapshotFromTheRightFrames) {
     });
     for (RawFrame& f : frames) {
       const int64_t arrival = f.host_time_ns;
-      trigger.onFrame(f);
-      sync.onFrame(std::move(f));
+      trigger.route(std::move(f), [&](RawFrame&& g) { sync.onFrame(std::move(g)); });
+      trigger.release(arrival, [&](RawFrame&& g) { sync.onFrame(std::move(g)); });
       sync.advanceTo(arrival);
     }
   }
@@ -169,6 +204,7 @@ TEST(FreeRunTrigger, TheSynchronizerAssemblesEverySnapshotFromTheRightFrames) {
   }
   // The first frames of each camera teach the synchronizer the clock offsets.
   EXPECT_GE(complete, static_cast<size_t>(kFrames - 3));
+  EXPECT_EQ(sync.stats().rearms, 0u);
 }
 
 }  // namespace
