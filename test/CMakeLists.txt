@@ -38,6 +38,13 @@ if(TARGET lfslamd)
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_daemon.py
             $<TARGET_FILE:lfslamd> ${LFSLAM_LCMTYPES_PYTHON})
   set_tests_properties(Daemon.EndToEndOnTheSimulatedArray PROPERTIES LABELS unit TIMEOUT 300)
+  # lfslamd on five arv-fake-gv-camera-0.8 in a network namespace (tools/run-gige-fakes):
+  # software trigger, free-running master, a killed and restarted camera, packet loss.
+  add_test(NAME Daemon.GigEFakeCameras
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_daemon_gige.py
+            ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR} ${LFSLAM_LCMTYPES_PYTHON})
+  set_tests_properties(Daemon.GigEFakeCameras PROPERTIES LABELS unit TIMEOUT 300
+    SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 endif()
 
 lfslam_test(test_ring_buffer lfslam_core)

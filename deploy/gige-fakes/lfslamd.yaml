@@ -13,7 +13,9 @@ driver:
     height: 180
 trigger:
   source: software          # TriggerSoftware on deadlines; free_run: the fakes run free
-  rate_hz: 10
+  # The 0.8 GV fake looks for a TriggerSoftware only every 40 ms (25 Hz): at 12.5 Hz every
+  # trigger waits the same time for its frame, at 10 Hz the wait would alternate by 20 ms.
+  rate_hz: 12.5
 sync:
   # The fakes stamp frames when their process wakes; on a busy 2-core host that is a few ms late.
   timestamp_tolerance_ms: 10

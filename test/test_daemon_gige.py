@@ -1,0 +1,106 @@
+#!/usr/bin/env python3
+"""lfslamd with driver aravis against five arv-fake-gv-camera-0.8 (real GVCP/GVSP on loopback), in
+a private network namespace, through tools/run-gige-fakes: the software trigger, the free-running
+master, a camera killed and started again, and packet loss. Each run is checked in its LCM
+recording: snapshots, per-camera health, fault states.
+Usage: test_daemon_gige.py SOURCE_DIR BUILD_DIR LCMTYPES_PYTHON_DIR  (exit 77: cannot run here)"""
+import os
+import shutil
+import struct
+import subprocess
+import sys
+import tempfile
+
+source, build, lcmtypes = sys.argv[1:4]
+sys.path.insert(0, lcmtypes)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from checks import check, finish  # noqa: E402
+from lfslam.health_t import health_t  # noqa: E402
+from lfslam.snapshot_status_t import snapshot_status_t  # noqa: E402
+
+if not shutil.which("arv-fake-gv-camera-0.8") or not shutil.which("lcm-logger"):
+    print("SKIP: arv-fake-gv-camera-0.8 or lcm-logger missing")
+    sys.exit(77)
+if subprocess.run(["unshare", "-n", "true"], capture_output=True).returncode != 0:
+    print("SKIP: no private network namespace here (unshare -n needs root or user namespaces)")
+    sys.exit(77)
+
+
+def read_log(path):
+    data = open(path, "rb").read()
+    events, pos = [], 0
+    while pos + 28 <= len(data):
+        sync, _n, utime, clen, dlen = struct.unpack(">IqqII", data[pos:pos + 28])
+        assert sync == 0xEDA1DA01
+        events.append((data[pos + 28:pos + 28 + clen].decode(), utime,
+                       data[pos + 28 + clen:pos + 28 + clen + dlen]))
+        pos += 28 + clen + dlen
+    return events
+
+
+def rig(tmp, name, *args):
+    """Runs tools/run-gige-fakes; returns (exit status, output, statuses, health messages)."""
+    out = os.path.join(tmp, name)
+    env = dict(os.environ, LFSLAM_OUT=out, LFSLAM_BUILD_DIR=build)
+    r = subprocess.run([os.path.join(source, "tools", "run-gige-fakes"), "--no-setup"] + list(args),
+                       cwd=source, env=env, capture_output=True, text=True, timeout=150)
+    log = os.path.join(out, "lfslamd.lcmlog")
+    events = read_log(log) if os.path.exists(log) else []
+    statuses = [snapshot_status_t.decode(d) for ch, _, d in events if ch == "LFSLAM_SNAPSHOT"]
+    health = [(t, health_t.decode(d)) for ch, t, d in events if ch == "LFSLAM_HEALTH"]
+    return r.returncode, r.stdout + r.stderr, statuses, health
+
+
+with tempfile.TemporaryDirectory() as tmp:
+    # --- software trigger: TriggerSoftware to every fake at 12.5 Hz --------------------------
+    rc, text, statuses, health = rig(tmp, "software", "--max-snapshots", "50")
+    check(rc == 0, "software trigger: lfslamd exits 0: " + text[-400:])
+    check([s.seq for s in statuses] == list(range(50)), "50 snapshot statuses, in order (%d)" % len(statuses))
+    complete = sum(s.complete for s in statuses)
+    # The fakes skip a frame now and then without advancing their id (a busy host), and the
+    # synchronizer re-learns that camera over three frames rather than guess: most, not all.
+    check(complete >= 30, "software trigger: most snapshots complete (%d of 50)" % complete)
+    check(all(f.camera == k for s in statuses for k, f in enumerate(s.cameras)), "slot k holds camera k")
+    last = health[-1][1] if health else None
+    check(last is not None and last.trigger == "software:127.0.0.3" and last.ncameras == 5 and
+          [c.name for c in last.cameras] == ["127.0.0.%d" % i for i in range(1, 6)] and
+          all(c.frames >= 40 for c in last.cameras),
+          "health names the trigger and counts each camera's frames: %s" %
+          ([(c.name, c.frames) for c in last.cameras] if last else None))
+
+    # --- free-running master: its frames are the triggers ------------------------------------
+    rc, text, statuses, health = rig(tmp, "free_run", "--free-run", "--max-snapshots", "40")
+    complete = sum(s.complete for s in statuses)
+    check(rc == 0 and len(statuses) == 40 and complete >= 20,
+          "free_run: 40 snapshots, most complete (%d): %s" % (complete, text[-300:]))
+    check(health and health[-1][1].trigger == "free_run:127.0.0.3", "free_run trigger in health")
+
+    # --- a camera killed mid-run and started again --------------------------------------------
+    rc, text, statuses, health = rig(tmp, "kill", "--kill", "1:3:6", "--max-snapshots", "200")
+    check(rc == 0, "killed camera: lfslamd keeps running and exits 0: " + text[-400:])
+    states = [h.cameras[1].state for _, h in health if h.ncameras == 5]
+    check("lost" in states or "silent" in states, "the killed camera is reported: %s" % states)
+    check(states and states[-1] == "ok", "and is ok again at the end: %s" % states)
+    last = health[-1][1]
+    check(last.cameras[1].losses >= 1 and last.cameras[1].reconnects >= 1,
+          "its loss and its reconnection are counted (losses %d, reconnects %d)" %
+          (last.cameras[1].losses, last.cameras[1].reconnects))
+    times = [t for t, _ in health]
+    gaps = [(b - a) / 1e6 for a, b in zip(times, times[1:])]
+    check(gaps and max(gaps) < 2.5, "health keeps flowing through the loss (largest gap %.1f s)" %
+          (max(gaps) if gaps else -1))
+    tail = statuses[-20:]
+    check(len(tail) == 20 and sum(s.complete for s in tail) >= 12,
+          "the array is back: the last 20 snapshots mostly complete (%d)" % sum(s.complete for s in tail))
+    check("camera 127.0.0.2: reconnected" in text, "the reconnection is logged")
+
+    # --- packet loss on one camera --------------------------------------------------------------
+    rc, text, statuses, health = rig(tmp, "loss", "--loss", "3:20", "--max-snapshots", "40")
+    last = health[-1][1] if health else None
+    check(rc == 0 and len(statuses) == 40, "packet loss: no crash, 40 snapshots (%d)" % len(statuses))
+    check(last is not None and last.cameras[3].bad_frames > 0,
+          "the lossy camera's incomplete frames are counted (bad %s, missing packets %s)" %
+          ((last.cameras[3].bad_frames, last.cameras[3].missing_packets) if last else None))
+    check(all(not s.cameras[3].problem == 0 or s.cameras[3].buffer_status == 0 for s in statuses),
+          "an incomplete frame is never used as a good one")
+finish()
