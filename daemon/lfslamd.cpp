@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cinttypes>
 #include <cmath>
@@ -67,6 +68,7 @@ struct Counters {
   std::atomic<uint64_t> triggers{0};
   std::atomic<uint64_t> processed{0};
   std::atomic<uint64_t> errors{0};
+  std::atomic<uint64_t> tum_lines_lost{0};  // trajectory lines that could not be written
   std::array<std::atomic<uint64_t>, kFrontEndConditionCount> conditions{};  // snapshots with it
   std::array<std::atomic<uint64_t>, 4> tracking{};  // snapshots per TrackingState
   std::mutex error_mutex;
@@ -508,12 +510,32 @@ class Daemon {
          << std::fixed << std::setprecision(9);
   }
 
-  static void writeTum(std::ofstream& file, int64_t time_ns, const Eigen::Isometry3d& T) {
+  // One TUM line, flushed so that a full disk shows now: a line that cannot be written is
+  // counted and reported (once until writing works again); the poses still go out on LCM.
+  void writeTum(std::ofstream& file, const std::string& key, const std::string& path,
+                int64_t time_ns, const Eigen::Isometry3d& T) {
     if (!file.is_open()) return;
     const Eigen::Vector3d p = T.translation();
     const Eigen::Quaterniond q(T.rotation());
+    errno = 0;
     file << time_ns * 1e-9 << ' ' << p.x() << ' ' << p.y() << ' ' << p.z() << ' ' << q.x() << ' '
-         << q.y() << ' ' << q.z() << ' ' << q.w() << '\n';
+         << q.y() << ' ' << q.z() << ' ' << q.w() << '\n'
+         << std::flush;
+    if (file) {
+      if (tum_failing_) logLine(SD_NOTICE, key + ": " + path + ": writing again");
+      tum_failing_ = false;
+      return;
+    }
+    file.clear();
+    ++counters_.tum_lines_lost;
+    if (!tum_failing_) {
+      const std::string text = key + ": " + path + ": write failed (" +
+                               (errno ? std::strerror(errno) : "I/O error") +
+                               "); lines are lost until it works again, poses still published";
+      counters_.error(text);
+      logLine(SD_ERR, text);
+    }
+    tum_failing_ = true;
   }
 
   // Worker thread: the pose of a snapshot, published and written; a lost one is counted and
@@ -532,11 +554,13 @@ class Daemon {
     last_pose_ns_ = s.trigger_time_ns;
     publisher_->publishPose("POSE", t.T_world_camera, velocity, s);
     if (t.state == TrackingState::kLost) return;  // the file holds found poses only
-    writeTum(trajectory_, s.trigger_time_ns, t.T_world_camera);
+    writeTum(trajectory_, "tracking.trajectory", options_.tracking.trajectory, s.trigger_time_ns,
+             t.T_world_camera);
     if (groundtruth_.is_open() && simulator_) {
       const int index =
           static_cast<int>(s.seq % static_cast<uint64_t>(simulator_->snapshotCount()));
-      writeTum(groundtruth_, s.trigger_time_ns, simulator_->cameraPose(index, reference_));
+      writeTum(groundtruth_, "tracking.groundtruth", options_.tracking.groundtruth,
+               s.trigger_time_ns, simulator_->cameraPose(index, reference_));
     }
   }
 
@@ -576,6 +600,10 @@ class Daemon {
         h.condition_count.push_back(
             static_cast<int64_t>(counters_.tracking[static_cast<size_t>(t)]));
       }
+    }
+    if (trajectory_.is_open()) {
+      h.condition.push_back("trajectory_lines_lost");
+      h.condition_count.push_back(static_cast<int64_t>(counters_.tum_lines_lost));
     }
     h.nconditions = static_cast<int32_t>(h.condition.size());
     h.trigger = trigger_->name();
@@ -733,6 +761,7 @@ class Daemon {
   std::array<double, 8> stage_ms_{};
   std::unique_ptr<RgbdTracker> tracker_;    // tracking.enabled
   std::ofstream trajectory_, groundtruth_;  // TUM files (worker thread only)
+  bool tum_failing_ = false;                // worker thread only
   Eigen::Isometry3d last_pose_ = Eigen::Isometry3d::Identity();
   int64_t last_pose_ns_ = 0;
   std::unique_ptr<LcmPublisher> publisher_;

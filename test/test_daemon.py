@@ -187,6 +187,20 @@ with tempfile.TemporaryDirectory() as tmp:
           [x[0] for x in rows[0]] == [x[0] for x in rows[1]],
           "TUM estimate and truth, one line each per tracked snapshot, same stamps (%d, %d)" %
           (len(rows[0]), len(rows[1])))
+    # A full disk (/dev/full: every write fails with ENOSPC): reported once, counted, and the
+    # poses still go out on LCM.
+    path, log = config(tmp)
+    r = run(["--config", path, "--max-snapshots", "10", "--set", "tracking.trajectory=/dev/full"])
+    poses = [d for ch, d in read_log(log) if ch == "LFSLAM_POSE"]
+    last = health_t.decode([d for ch, d in read_log(log) if ch == "LFSLAM_HEALTH"][-1])
+    lost = dict(zip(last.condition, last.condition_count)).get("trajectory_lines_lost", -1)
+    check(r.returncode == 0 and r.stderr.count("tracking.trajectory: /dev/full: write failed "
+                                               "(No space left on device)") == 1,
+          "a full disk is reported once and the run goes on: " + r.stderr[-300:])
+    check(len(poses) == last.processed and lost == last.processed and lost > 0,
+          "every pose published, every lost line counted (%d poses, %d lost, %d processed)" %
+          (len(poses), lost, last.processed))
+    path, log = config(tmp)
     r = run(["--check-config", path, "--set", "tracking.groundtruth=/x", "--set", "driver.kind=aravis",
              "--set", "trigger.source=gpio", "--set", "trigger.gpio.line=1", "--set", "trigger.realtime=true",
              "--set", "driver.aravis.cameras=" + FIVE, "--set", "driver.calibration=" + RADTAN5])
