@@ -68,7 +68,8 @@ struct Counters {
   std::atomic<uint64_t> triggers{0};
   std::atomic<uint64_t> processed{0};
   std::atomic<uint64_t> errors{0};
-  std::atomic<uint64_t> tum_lines_lost{0};  // trajectory lines that could not be written
+  std::atomic<uint64_t> tum_lines_lost{0};   // trajectory lines that could not be written
+  std::atomic<uint64_t> dropped_at_stop{0};  // queued snapshots left after the stop budget
   std::array<std::atomic<uint64_t>, kFrontEndConditionCount> conditions{};  // snapshots with it
   std::array<std::atomic<uint64_t>, 4> tracking{};  // snapshots per TrackingState
   std::mutex error_mutex;
@@ -423,6 +424,13 @@ class Daemon {
         if (acquisition_done_ && ring_->stats().depth == 0) break;
         continue;
       }
+      // After SIGTERM, queued snapshots are still processed while that fits the stop budget
+      // (lfslamd promises to exit within 2 s); later ones are dropped and counted as drops.
+      const int64_t stop_ns = stop_ns_.load();
+      if (stop_ns > 0 && monotonicNs() - stop_ns > kStopBudgetNs) {
+        ++counters_.dropped_at_stop;
+        continue;
+      }
       if (options_.pipeline.stall_after >= 0 &&
           counters_.processed >= static_cast<uint64_t>(options_.pipeline.stall_after)) {
         // Fault injection: hang like a wedged stage would, until asked to stop.
@@ -582,7 +590,7 @@ class Daemon {
     }
     h.ncauses = static_cast<int32_t>(h.cause.size());
     h.frames_after_deadline = static_cast<int64_t>(ss.frames_after_deadline);
-    h.dropped_by_ring_buffer = static_cast<int64_t>(rs.dropped);
+    h.dropped_by_ring_buffer = static_cast<int64_t>(rs.dropped + counters_.dropped_at_stop);
     h.processed = static_cast<int64_t>(counters_.processed);
     h.queue_depth = static_cast<int32_t>(rs.depth);
     h.pipeline_hz = pipeline_hz;
@@ -649,6 +657,7 @@ class Daemon {
         stopping = true;
         sd_notify(0, "STOPPING=1");
         logLine(SD_INFO, "stopping: finishing the snapshots in flight");
+        stop_ns_ = monotonicNs();
         stalled_release_ = true;
       }
       // The watchdog is fed only when the pipeline made progress since the last ping, so a
@@ -705,7 +714,8 @@ class Daemon {
                 " (no trigger fits them), cameras re-armed %" PRIu64 ", triggers ignored %" PRIu64
                 "\n",
                 ss.frames_unmatched, ss.rearms, ss.triggers_ignored);
-    std::printf("  dropped (ring buffer) %" PRId64 "\n", h.dropped_by_ring_buffer);
+    std::printf("  dropped (ring buffer) %" PRId64 " (of them at stop: %" PRIu64 ")\n",
+                h.dropped_by_ring_buffer, counters_.dropped_at_stop.load());
     std::printf("  processed           %" PRId64 "\n", h.processed);
     for (int i = 0; i < h.nconditions; ++i)
       if (h.condition_count[static_cast<size_t>(i)] > 0)
@@ -797,8 +807,11 @@ class Daemon {
     int64_t gather_publish_ns = 0;  // worker
     int64_t stage_ns = 0;           // worker: segmentation + front-end
   } overhead_;
-  int64_t first_trigger_ns_ = 0;            // handleTrigger()'s thread only
-  std::atomic<bool> triggers_done_{false};  // free_run: the last trigger was handled
+  int64_t first_trigger_ns_ = 0;  // handleTrigger()'s thread only
+  std::atomic<bool> triggers_done_{false};
+  std::atomic<int64_t> stop_ns_{0};  // when SIGTERM/SIGINT was seen; 0: running
+  // New snapshots are started until this long after the stop request (one more may be running).
+  static constexpr int64_t kStopBudgetNs = 1'000'000'000;  // free_run: the last trigger was handled
   std::atomic<bool> acquisition_done_{false}, worker_done_{false}, stalled_release_{false};
 };
 
