@@ -47,6 +47,11 @@ Cflags: -I\${includedir}
 install(FILES ${PROJECT_BINARY_DIR}/lfslam-lcmtypes.pc
         DESTINATION ${CMAKE_INSTALL_DATADIR}/pkgconfig)
 install(FILES ${LFSLAM_LCMTYPES_JAR} DESTINATION ${CMAKE_INSTALL_DATADIR}/java)
+# lfslam-spy: lcm-spy with those types and the image viewer plugin (tools/spy, docs/spy.md); the
+# script finds the jars in ../share/java beside itself.
+install(FILES ${LFSLAM_SPY_JAR} DESTINATION ${CMAKE_INSTALL_DATADIR}/java)
+install(PROGRAMS ${PROJECT_SOURCE_DIR}/tools/lfslam-spy DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES ${PROJECT_SOURCE_DIR}/docs/spy.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 install(DIRECTORY ${LFSLAM_LCMTYPES_PYTHON}/
         DESTINATION ${LFSLAM_INSTALL_PYTHONDIR} FILES_MATCHING PATTERN "*.py")
 
@@ -93,6 +98,8 @@ set(CPACK_DEBIAN_PACKAGE_DEPENDS
     "pocl-opencl-icd | opencl-icd, systemd | systemd-standalone-sysusers | systemd-sysusers")
 set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "udev, liblcm-bin")
 set(CPACK_DEBIAN_PACKAGE_SUGGESTS "liblcm-dev, liblcm-java, python3")
+# lfslam-spy, for watching from a desktop: a JRE with AWT (not -headless) and lcm-spy's charts.
+string(APPEND CPACK_DEBIAN_PACKAGE_SUGGESTS ", default-jre, libjchart2d-java")
 file(CONFIGURE OUTPUT ${PROJECT_BINARY_DIR}/deploy/debian/conffiles @ONLY
      CONTENT "@CMAKE_INSTALL_FULL_SYSCONFDIR@/lfslam/lfslamd.yaml\n")
 set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA

@@ -120,3 +120,25 @@ if(NOT LFSLAM_SANITIZE AND TARGET lfslamd)
             ${LFSLAM_INSTALL_PYTHONDIR} ${CMAKE_CXX_COMPILER})
   set_tests_properties(Package.InstallTreeUnitAndDebianPackage PROPERTIES LABELS unit TIMEOUT 300)
 endif()
+
+# lfslam-spy (tools/spy, docs/spy.md): the image decoder on every pixel format and malformed
+# messages without a display; then tools/lfslam-spy on a virtual screen in a network namespace,
+# fed over udpm, its viewers' pixels checked in screenshots (skips, 77, without Xvfb, xwd, xdotool
+# or a namespace).
+if(TARGET lfslam_spy)
+  add_test(NAME Spy.ImageDecoder
+    COMMAND ${Java_JAVA_EXECUTABLE} -Djava.awt.headless=true -cp ${LFSLAM_SPY_TEST_CLASSPATH}
+            lfslam.spy.DecoderCheck)
+  set_tests_properties(Spy.ImageDecoder PROPERTIES LABELS unit TIMEOUT 60)
+  # Then lfslamd on the simulated array on the same bus, its frame on screen against a subscriber's.
+  set(_spy_lfslamd "")
+  if(TARGET lfslamd)
+    set(_spy_lfslamd $<TARGET_FILE:lfslamd>)
+  endif()
+  add_test(NAME Spy.ViewerShowsImagesOnScreen
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tools/spy/test_spy.py
+            ${CMAKE_SOURCE_DIR}/tools/lfslam-spy ${CMAKE_BINARY_DIR} ${LFSLAM_LCMTYPES_PYTHON}
+            ${CMAKE_BINARY_DIR}/tools/spy/lfslam_spy_screen.png ${_spy_lfslamd})
+  set_tests_properties(Spy.ViewerShowsImagesOnScreen PROPERTIES LABELS unit TIMEOUT 120
+    SKIP_RETURN_CODE 77)
+endif()
