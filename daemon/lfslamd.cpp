@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cinttypes>
 #include <cmath>
@@ -21,12 +22,14 @@
 #include <thread>
 #include <vector>
 
+#include "daemon/camera_monitor.h"
 #include "daemon/daemon_options.h"
 #include "daemon/lcm_publisher.h"
 #include "daemon/replay_source.h"
 #include "drivers/aravis/aravis_array.h"
 #include "drivers/fake/fake_trigger.h"
 #include "drivers/fake/simulated_array.h"
+#include "drivers/free_run_trigger.h"
 #include "drivers/gpio/gpio_trigger.h"
 #include "drivers/sim/simulator.h"
 #include "drivers/synchronizer.h"
@@ -66,6 +69,8 @@ struct Counters {
   std::atomic<uint64_t> triggers{0};
   std::atomic<uint64_t> processed{0};
   std::atomic<uint64_t> errors{0};
+  std::atomic<uint64_t> tum_lines_lost{0};   // trajectory lines that could not be written
+  std::atomic<uint64_t> dropped_at_stop{0};  // queued snapshots left after the stop budget
   std::array<std::atomic<uint64_t>, kFrontEndConditionCount> conditions{};  // snapshots with it
   std::array<std::atomic<uint64_t>, 4> tracking{};  // snapshots per TrackingState
   std::mutex error_mutex;
@@ -132,24 +137,61 @@ std::unique_ptr<ReplaySource> openReplay(const DaemonOptions& o, const std::stri
   return source;
 }
 
+// trigger.source software: the pulse scheduler's "line" is a TriggerSoftware command (on the
+// master, or on every camera of the aravis_fake profile). A command that fails (the master is
+// lost or being reconnected: `control` is held) is counted and logged when that starts, and
+// pulsing goes on, so that the array comes back by itself; the pulse's snapshot then lacks its
+// frames, which the synchronizer counts.
+class SoftwareTriggerLine : public OutputLine {
+ public:
+  SoftwareTriggerLine(AravisCameraArray& array, std::mutex& control)
+      : array_(array), control_(control) {}
+  void set(bool active) override {
+    if (!active) return;
+    std::string error = "the camera is being reconnected";
+    std::unique_lock lock(control_, std::try_to_lock);
+    const bool sent = lock.owns_lock() && array_.triggerSoftware(&error);
+    if (!sent && !failing_) logLine(SD_WARNING, "software trigger failed: " + error);
+    if (sent && failing_) logLine(SD_NOTICE, "software trigger: commands accepted again");
+    failing_ = !sent;
+    if (!sent) ++failures_;
+  }
+  /// Commands that did not go out.
+  uint64_t failures() const { return failures_.load(); }
+
+ private:
+  AravisCameraArray& array_;
+  std::mutex& control_;
+  bool failing_ = false;  // the pulse thread only
+  std::atomic<uint64_t> failures_{0};
+};
+
 class Daemon {
  public:
   Daemon(DaemonOptions options, const std::string& config_name)
       : options_(std::move(options)), config_name_(config_name) {
-    simulator_ = std::make_unique<sim::Simulator>(simulatorOptions(options_.driver));
+    // The cameras' calibration: the simulator's, the configured camchain (aravis, and replays
+    // that name one), or a replayed dataset's own.
+    if (options_.driver.kind == "aravis" || !options_.driver.calibration.empty()) {
+      calibration_ = Calibration::loadKalibr(options_.driver.calibration);  // checked already
+    } else {
+      simulator_ = std::make_unique<sim::Simulator>(simulatorOptions(options_.driver));
+      calibration_ = simulator_->calibration();
+    }
     if (options_.driver.kind == "replay") {
-      replay_ = openReplay(options_, config_name_, simulator_->calibration());
+      replay_ = openReplay(options_, config_name_, calibration_);
       // The recording's snapshots bypass the trigger: a robot's config replays as it is, without
       // opening its trigger line.
       options_.trigger.source = "fake";
     }
-    // A dataset replay has its own calibration; a log replay is the simulator config's.
     const bool dataset = replay_ && replay_->calibration();
-    const Calibration& calib = dataset ? *replay_->calibration() : simulator_->calibration();
-    calib_ = &calib;
+    if (dataset) calibration_ = *replay_->calibration();
+    const Calibration& calib = calibration_;
+    calib_ = &calibration_;
     reference_ = options_.pipeline.reference_camera >= 0 ? options_.pipeline.reference_camera
                  : dataset                               ? replay_->reference()
-                                                         : simulator_->referenceCamera();
+                 : simulator_                            ? simulator_->referenceCamera()
+                                                         : calib.size() / 2;
     if (reference_ >= calib.size())
       throw ConfigError(
           config_name_ + ": pipeline.reference_camera: " + std::to_string(reference_) +
@@ -203,39 +245,47 @@ class Daemon {
       ao.first_frame_id = options_.driver.first_frame_id;
       ao.seed = options_.driver.seed;
       ao.faults = options_.driver.faults;
+      ao.render = simulator_ != nullptr;  // a replay with its own camchain has no simulator
       array_ = std::make_unique<SimulatedArray>(simulator_.get(), ao);
+      std::vector<std::string> names;
+      for (int k = 0; k < calib.size(); ++k) names.push_back(array_->cameraName(k));
+      makeMonitor(std::move(names));
     }
-    if (options_.trigger.source == "gpio") {
-      // Opens and holds the line now: a missing chip or a busy line fails the start.
-      auto gpio = std::make_unique<GpioTrigger>(options_.trigger.gpio);
-      gpio_ = gpio.get();
-      trigger_ = std::move(gpio);
-    } else {
-      FakeTriggerOptions to;
-      to.virtual_clock = true;
-      to.start_ns = monotonicNs();
-      auto fake = std::make_unique<FakeTrigger>(to);
-      fake_ = fake.get();
-      trigger_ = std::move(fake);
-    }
+    makeTrigger();
   }
 
   int run(std::atomic<bool>& stop_requested) {
     started_ = Clock::now();
-    camerasArray().start([this](RawFrame&& f) { sync_->onFrame(std::move(f)); });
-    if (gpio_) {
+    if (free_run_) {
+      // Before the cameras, so that the master's first frames already make triggers.
+      // Its events are handled in the master's stream thread, before the master's frame goes
+      // to the synchronizer: the frame must find its trigger already open.
+      free_run_->start(options_.trigger.rate_hz, [this](const TriggerEvent& e) {
+        if (!triggers_done_ && !handleTrigger(e)) triggers_done_ = true;
+      });
+      logLine(SD_INFO, "trigger: " + free_run_->name() + ", its frames are the triggers");
+    }
+    camerasArray().start([this](RawFrame&& f) {
+      monitor_->onFrame(f, monotonicNs());
+      if (free_run_) {
+        free_run_->route(std::move(f), [this](RawFrame&& g) { sync_->onFrame(std::move(g)); });
+      } else {
+        sync_->onFrame(std::move(f));
+      }
+    });
+    if (pulse_) {
       // The pulse thread only queues; the cameras and the synchronizer run in acquire().
-      gpio_->start(options_.trigger.rate_hz,
-                   [this](const TriggerEvent& e) { trigger_events_.push(e); });
-      if (!gpio_->priorityWarning().empty()) logLine(SD_WARNING, gpio_->priorityWarning());
+      pulse_->start(options_.trigger.rate_hz,
+                    [this](const TriggerEvent& e) { trigger_events_.push(e); });
+      if (!pulse_->priorityWarning().empty()) logLine(SD_WARNING, pulse_->priorityWarning());
       const std::string priority =
-          gpio_->realtime()
+          pulse_->realtime()
               ? "SCHED_FIFO " + std::to_string(options_.trigger.gpio.realtime_priority)
               : "normal priority";
       char rate[32];
       std::snprintf(rate, sizeof rate, " at %g Hz, ", options_.trigger.rate_hz);
-      logLine(SD_INFO, "trigger: " + gpio_->name() + rate + priority);
-    } else {
+      logLine(SD_INFO, "trigger: " + pulse_->name() + rate + priority);
+    } else if (fake_) {
       trigger_->start(options_.trigger.rate_hz, [](const TriggerEvent&) {});
     }
     if (replay_)
@@ -253,12 +303,57 @@ class Daemon {
         health(std::chrono::duration<double>(Clock::now() - started_).count(), 0, 0, "stopped"));
     printSummary();
     // A trigger line that failed is a hardware fault: exit non-zero so that systemd restarts.
-    return (gpio_ && !gpio_->error().empty()) || replay_failed_ ? 1 : 0;
+    return (pulse_ && !pulse_->error().empty()) || replay_failed_ ? 1 : 0;
   }
 
  private:
+  void makeMonitor(std::vector<std::string> names) {
+    // A trigger slower than 1 Hz must not make every camera "silent" between its frames.
+    // A replay waits for the pipeline by design: no camera of it is ever "silent".
+    const double silent_s =
+        options_.driver.kind == "replay"
+            ? 1e9
+            : std::max(options_.sync.silent_after_s, 3.0 / options_.trigger.rate_hz);
+    monitor_ =
+        std::make_unique<CameraMonitor>(std::move(names), static_cast<int64_t>(silent_s * 1e9));
+  }
+
+  // The trigger.source: the fake virtual clock (driver sim), or for the cameras a GPIO line,
+  // TriggerSoftware commands on the same pulse scheduler, or the free-running master's frames.
+  void makeTrigger() {
+    const TriggerOptions& t = options_.trigger;
+    if (t.source == "gpio") {
+      // Opens and holds the line now: a missing chip or a busy line fails the start.
+      auto gpio = std::make_unique<GpioTrigger>(t.gpio);
+      pulse_ = gpio.get();
+      trigger_ = std::move(gpio);
+    } else if (t.source == "software") {
+      const int master = options_.driver.aravis.master;
+      auto line = std::make_unique<SoftwareTriggerLine>(*aravis_, aravis_control_);
+      software_line_ = line.get();
+      auto software = std::make_unique<GpioTrigger>(
+          std::move(line), "software:" + aravis_->cameraName(master), t.gpio);
+      pulse_ = software.get();
+      trigger_ = std::move(software);
+    } else if (t.source == "free_run") {
+      FreeRunTriggerOptions fo = t.free_run;
+      fo.master = options_.driver.aravis.master;
+      fo.master_name = aravis_->cameraName(fo.master);
+      auto free_run = std::make_unique<FreeRunTrigger>(fo);
+      free_run_ = free_run.get();
+      trigger_ = std::move(free_run);
+    } else {
+      FakeTriggerOptions to;
+      to.virtual_clock = true;
+      to.start_ns = monotonicNs();
+      auto fake = std::make_unique<FakeTrigger>(to);
+      fake_ = fake.get();
+      trigger_ = std::move(fake);
+    }
+  }
+
   // driver.kind aravis: opens and configures the cameras now, so that a missing camera or a
-  // feature it lacks fails the start. The calibration is still the simulator preset's.
+  // feature it lacks fails the start.
   void makeAravisArray(int calibrated, int64_t period_ns) {
     AravisArrayOptions ao = options_.driver.aravis;
     if (static_cast<int>(ao.cameras.size()) != calibrated)
@@ -270,7 +365,9 @@ class Daemon {
       const std::string text = "camera " + names[static_cast<size_t>(camera)] + ": control lost";
       counters_.error(text);
       logLine(SD_ERR, text);
+      monitor_->onLost(camera);
     };
+    makeMonitor(ao.cameras);  // before the cameras, whose loss callback counts into it
     aravis_ = std::make_unique<AravisCameraArray>(ao);
     logLine(SD_INFO, "cameras: " + std::to_string(aravis_->size()) + " on Aravis, master " +
                          aravis_->cameraName(ao.master));
@@ -289,8 +386,13 @@ class Daemon {
       }
       if (now < r.next) continue;
       std::string error;
-      if (aravis_->reconnect(camera, &error)) {
+      std::unique_lock control(aravis_control_);  // no TriggerSoftware while it reopens
+      const bool reconnected = aravis_->reconnect(camera, &error);
+      control.unlock();
+      if (reconnected) {
         sync_->rearm(camera);
+        if (free_run_ && camera == options_.driver.aravis.master) free_run_->rearm();
+        monitor_->onReconnected(camera);
         logLine(SD_NOTICE, "camera " + aravis_->cameraName(camera) + ": reconnected");
         r = Retry{};
       } else {
@@ -305,45 +407,58 @@ class Daemon {
     return aravis_ ? static_cast<CameraArray&>(*aravis_) : static_cast<CameraArray&>(*array_);
   }
 
+  // One trigger event: counted, published and opened in the synchronizer; false (and nothing
+  // done) once run.max_snapshots or run.duration_s is reached. Called by one thread only: the
+  // acquisition thread, or with free_run the master camera's stream thread.
+  bool handleTrigger(const TriggerEvent& e) {
+    if (counters_.triggers == 0) first_trigger_ns_ = e.time_ns;
+    const int64_t max = options_.run.max_snapshots;
+    const double duration = options_.run.duration_s;
+    if (max > 0 && static_cast<int64_t>(e.seq) >= max) return false;
+    if (duration > 0 && (e.time_ns - first_trigger_ns_) >= duration * 1e9) return false;
+    ++counters_.triggers;
+    publisher_->publishTrigger(e);
+    // The cameras' rendering is the simulated exposure, not overhead: time the
+    // synchronizer's share of the acquisition thread on its own.
+    const int64_t t0 = monotonicNs();
+    sync_->onTrigger(e);
+    const int64_t t1 = monotonicNs();
+    if (array_) array_->onTrigger(e);  // real cameras are wired to the trigger line
+    const int64_t t2 = monotonicNs();
+    sync_->advanceTo(e.time_ns);
+    overhead_.sync_ns += (t1 - t0) + (monotonicNs() - t2);
+    return true;
+  }
+
   // Acquisition: step the trigger; the simulated cameras are wired to it; the synchronizer
   // assembles and emits snapshots into the ring buffer (which never blocks this thread).
   void acquire(std::atomic<bool>& stop_requested) {
-    const int64_t max = options_.run.max_snapshots;
-    const double duration = options_.run.duration_s;
     const auto wall_start = Clock::now();
     const int64_t period_ns = static_cast<int64_t>(1e9 / options_.trigger.rate_hz);
-    int64_t first_ns = 0;
     try {
       while (!stop_requested) {
         TriggerEvent e;
         if (fake_) {
           e = fake_->step();
+        } else if (free_run_) {
+          // The master's stream thread handles its own events (see run()); wait for the end.
+          if (triggers_done_) break;
+          std::this_thread::sleep_for(std::chrono::milliseconds(20));
+          free_run_->release(monotonicNs(), [this](RawFrame&& g) { sync_->onFrame(std::move(g)); });
+          continue;
         } else {
           const std::optional<TriggerEvent> next =
               trigger_events_.pop(std::chrono::milliseconds(100));
           if (!next) {
-            if (!gpio_->error().empty()) throw std::runtime_error(gpio_->error());
+            if (pulse_ && !pulse_->error().empty()) throw std::runtime_error(pulse_->error());
             continue;
           }
           e = *next;
         }
-        if (counters_.triggers == 0) first_ns = e.time_ns;
-        if (max > 0 && static_cast<int64_t>(e.seq) >= max) break;
-        if (duration > 0 && (e.time_ns - first_ns) >= duration * 1e9) break;
-        ++counters_.triggers;
-        publisher_->publishTrigger(e);
-        // The cameras' rendering is the simulated exposure, not overhead: time the
-        // synchronizer's share of the acquisition thread on its own.
-        const int64_t t0 = monotonicNs();
-        sync_->onTrigger(e);
-        const int64_t t1 = monotonicNs();
-        if (array_) array_->onTrigger(e);  // real cameras are wired to the trigger line
-        const int64_t t2 = monotonicNs();
-        sync_->advanceTo(e.time_ns);
-        overhead_.sync_ns += (t1 - t0) + (monotonicNs() - t2);
+        if (!handleTrigger(e)) break;
         if (fake_ && options_.trigger.realtime) {
           std::this_thread::sleep_until(
-              wall_start + std::chrono::nanoseconds((e.time_ns - first_ns) + period_ns));
+              wall_start + std::chrono::nanoseconds((e.time_ns - first_trigger_ns_) + period_ns));
         }
       }
       // Let every frame in flight arrive, then emit what is still open.
@@ -392,6 +507,8 @@ class Daemon {
           std::this_thread::sleep_until(
               std::min(due, Clock::now() + std::chrono::milliseconds(50)));
         ++replayed;
+        for (const Frame& f : s->frames)
+          if (!f.image.empty()) monitor_->onFrame(f.camera, f.buffer_status == 0, monotonicNs());
         {
           std::lock_guard lock(replay_mutex_);
           ++replay_counts_.snapshots;
@@ -437,6 +554,13 @@ class Daemon {
       std::optional<Snapshot> s = ring_->pop(std::chrono::milliseconds(100));
       if (!s) {
         if (acquisition_done_ && ring_->stats().depth == 0) break;
+        continue;
+      }
+      // After SIGTERM, queued snapshots are still processed while that fits the stop budget
+      // (lfslamd promises to exit within 2 s); later ones are dropped and counted as drops.
+      const int64_t stop_ns = stop_ns_.load();
+      if (stop_ns > 0 && monotonicNs() - stop_ns > kStopBudgetNs) {
+        ++counters_.dropped_at_stop;
         continue;
       }
       if (options_.pipeline.stall_after >= 0 &&
@@ -527,12 +651,32 @@ class Daemon {
          << std::fixed << std::setprecision(9);
   }
 
-  static void writeTum(std::ofstream& file, int64_t time_ns, const Eigen::Isometry3d& T) {
+  // One TUM line, flushed so that a full disk shows now: a line that cannot be written is
+  // counted and reported (once until writing works again); the poses still go out on LCM.
+  void writeTum(std::ofstream& file, const std::string& key, const std::string& path,
+                int64_t time_ns, const Eigen::Isometry3d& T) {
     if (!file.is_open()) return;
     const Eigen::Vector3d p = T.translation();
     const Eigen::Quaterniond q(T.rotation());
+    errno = 0;
     file << time_ns * 1e-9 << ' ' << p.x() << ' ' << p.y() << ' ' << p.z() << ' ' << q.x() << ' '
-         << q.y() << ' ' << q.z() << ' ' << q.w() << '\n';
+         << q.y() << ' ' << q.z() << ' ' << q.w() << '\n'
+         << std::flush;
+    if (file) {
+      if (tum_failing_) logLine(SD_NOTICE, key + ": " + path + ": writing again");
+      tum_failing_ = false;
+      return;
+    }
+    file.clear();
+    ++counters_.tum_lines_lost;
+    if (!tum_failing_) {
+      const std::string text = key + ": " + path + ": write failed (" +
+                               (errno ? std::strerror(errno) : "I/O error") +
+                               "); lines are lost until it works again, poses still published";
+      counters_.error(text);
+      logLine(SD_ERR, text);
+    }
+    tum_failing_ = true;
   }
 
   // Worker thread: the pose of a snapshot, published and written; a lost one is counted and
@@ -551,11 +695,13 @@ class Daemon {
     last_pose_ns_ = s.trigger_time_ns;
     publisher_->publishPose("POSE", t.T_world_camera, velocity, s);
     if (t.state == TrackingState::kLost) return;  // the file holds found poses only
-    writeTum(trajectory_, s.trigger_time_ns, t.T_world_camera);
+    writeTum(trajectory_, "tracking.trajectory", options_.tracking.trajectory, s.trigger_time_ns,
+             t.T_world_camera);
     if (groundtruth_.is_open() && simulator_) {
       const int index =
           static_cast<int>(s.seq % static_cast<uint64_t>(simulator_->snapshotCount()));
-      writeTum(groundtruth_, s.trigger_time_ns, simulator_->cameraPose(index, reference_));
+      writeTum(groundtruth_, "tracking.groundtruth", options_.tracking.groundtruth,
+               s.trigger_time_ns, simulator_->cameraPose(index, reference_));
     }
   }
 
@@ -577,7 +723,7 @@ class Daemon {
     }
     h.ncauses = static_cast<int32_t>(h.cause.size());
     h.frames_after_deadline = static_cast<int64_t>(ss.frames_after_deadline);
-    h.dropped_by_ring_buffer = static_cast<int64_t>(rs.dropped);
+    h.dropped_by_ring_buffer = static_cast<int64_t>(rs.dropped + counters_.dropped_at_stop);
     h.processed = static_cast<int64_t>(counters_.processed);
     h.queue_depth = static_cast<int32_t>(rs.depth);
     h.pipeline_hz = pipeline_hz;
@@ -596,7 +742,17 @@ class Daemon {
             static_cast<int64_t>(counters_.tracking[static_cast<size_t>(t)]));
       }
     }
+    if (trajectory_.is_open()) {
+      h.condition.push_back("trajectory_lines_lost");
+      h.condition_count.push_back(static_cast<int64_t>(counters_.tum_lines_lost));
+    }
     h.nconditions = static_cast<int32_t>(h.condition.size());
+    h.trigger = trigger_->name();
+    h.trigger_overruns = static_cast<int64_t>(trigger_->overruns());
+    if (software_line_) h.trigger_overruns += static_cast<int64_t>(software_line_->failures());
+    h.cameras = monitor_->health(
+        monotonicNs(), aravis_ && camera_stats_.empty() ? aravis_->stats() : camera_stats_);
+    h.ncameras = static_cast<int32_t>(h.cameras.size());
     std::lock_guard lock(counters_.error_mutex);
     h.last_error = counters_.last_error;
     return h;
@@ -616,6 +772,14 @@ class Daemon {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
       const auto now = Clock::now();
       if (aravis_ && !stop_requested) reconnectLostCameras(now);
+      if (!stop_requested) {
+        std::vector<bool> lost;
+        if (aravis_)
+          for (const AravisCameraStats& c : aravis_->stats()) lost.push_back(c.control_lost);
+        for (const std::string& change : monitor_->update(monotonicNs(), lost))
+          logLine(change.find(": frames again") != std::string::npos ? SD_NOTICE : SD_WARNING,
+                  change);
+      }
       const uint64_t processed = counters_.processed;
       if (!ready && processed > 0) {
         sd_notify(0, "READY=1");
@@ -626,6 +790,7 @@ class Daemon {
         stopping = true;
         sd_notify(0, "STOPPING=1");
         logLine(SD_INFO, "stopping: finishing the snapshots in flight");
+        stop_ns_ = monotonicNs();
         stalled_release_ = true;
       }
       // The watchdog is fed only when the pipeline made progress since the last ping, so a
@@ -648,7 +813,10 @@ class Daemon {
                                 std::chrono::duration<double>(options_.run.health_period_s));
         const lfslam::health_t h =
             health(std::chrono::duration<double>(now - start).count(), pipeline_hz, trigger_hz,
-                   stopping ? "stopping" : (ready ? "running" : "starting"));
+                   stopping               ? "stopping"
+                   : monitor_->degraded() ? "degraded"
+                   : ready                ? "running"
+                                          : "starting");
         publisher_->publishHealth(h);
         char status[256];
         std::snprintf(status, sizeof status,
@@ -674,7 +842,13 @@ class Daemon {
       std::printf("    frames %-12s %" PRId64 "\n", h.cause[static_cast<size_t>(i)].c_str(),
                   h.cause_count[static_cast<size_t>(i)]);
     std::printf("  frames after deadline %" PRId64 "\n", h.frames_after_deadline);
-    std::printf("  dropped (ring buffer) %" PRId64 "\n", h.dropped_by_ring_buffer);
+    const SynchronizerStats ss = sync_->stats();
+    std::printf("  frames unmatched    %" PRIu64
+                " (no trigger fits them), cameras re-armed %" PRIu64 ", triggers ignored %" PRIu64
+                "\n",
+                ss.frames_unmatched, ss.rearms, ss.triggers_ignored);
+    std::printf("  dropped (ring buffer) %" PRId64 " (of them at stop: %" PRIu64 ")\n",
+                h.dropped_by_ring_buffer, counters_.dropped_at_stop.load());
     std::printf("  processed           %" PRId64 "\n", h.processed);
     for (int i = 0; i < h.nconditions; ++i)
       if (h.condition_count[static_cast<size_t>(i)] > 0)
@@ -686,15 +860,19 @@ class Daemon {
     std::printf("  lcm send failures   %" PRIu64 "\n", publisher_->failures());
     std::printf("  trigger             %s, overruns %" PRIu64
                 ", pulses dropped (acquisition behind) %" PRIu64 "\n",
-                trigger_->name().c_str(), trigger_->overruns(), trigger_events_.stats().dropped);
+                h.trigger.c_str(), static_cast<uint64_t>(h.trigger_overruns),
+                trigger_events_.stats().dropped);
     if (replay_) printReplaySummary();
-    for (size_t i = 0; i < camera_stats_.size(); ++i) {
-      const AravisCameraStats& c = camera_stats_[i];
-      std::printf("  camera %-12s frames %" PRIu64 " (bad %" PRIu64 "), id gaps %" PRIu64
-                  ", underruns %" PRIu64 ", missing packets %" PRIu64 ", resent %" PRIu64 "%s\n",
-                  aravis_->cameraName(static_cast<int>(i)).c_str(), c.frames, c.bad_frames,
-                  c.id_gaps, c.underruns, c.missing_packets, c.resent_packets,
-                  c.control_lost ? ", control lost" : "");
+    for (const lfslam::camera_health_t& c : h.cameras) {
+      std::printf("  camera %-12s %s, frames %" PRId64 " (bad %" PRId64 "), silent %" PRId64
+                  "x, lost %" PRId64 "x, reconnected %" PRId64 "x",
+                  c.name.c_str(), c.state.c_str(), c.frames, c.bad_frames, c.silences, c.losses,
+                  c.reconnects);
+      if (aravis_)
+        std::printf(", id gaps %" PRId64 ", underruns %" PRId64 ", missing packets %" PRId64
+                    ", resent %" PRId64,
+                    c.id_gaps, c.underruns, c.missing_packets, c.resent_packets);
+      std::printf("\n");
     }
     const double n = std::max<int64_t>(1, h.processed);
     const double wall_s = std::chrono::duration<double>(Clock::now() - started_).count();
@@ -729,7 +907,8 @@ class Daemon {
   std::atomic<bool> replay_failed_{false};
   const Calibration* calib_ = nullptr;  // the array's: the simulator's or a dataset's
   int reference_ = 0;
-  std::unique_ptr<sim::Simulator> simulator_;
+  std::unique_ptr<sim::Simulator> simulator_;  // driver sim
+  Calibration calibration_;
   std::unique_ptr<LightFieldFrontEnd> frontend_;
   std::unique_ptr<Segmenter> segmenter_;
   // Per-stage sums (worker thread only) for the summary, in kStageNames order.
@@ -739,6 +918,7 @@ class Daemon {
   std::array<double, 8> stage_ms_{};
   std::unique_ptr<RgbdTracker> tracker_;    // tracking.enabled
   std::ofstream trajectory_, groundtruth_;  // TUM files (worker thread only)
+  bool tum_failing_ = false;                // worker thread only
   Eigen::Isometry3d last_pose_ = Eigen::Isometry3d::Identity();
   int64_t last_pose_ns_ = 0;
   std::unique_ptr<LcmPublisher> publisher_;
@@ -749,8 +929,13 @@ class Daemon {
   // Declared before the trigger, whose pulse thread pushes into it until it is destroyed.
   RingBuffer<TriggerEvent> trigger_events_{64, OverflowPolicy::kDropOldest};
   std::unique_ptr<Trigger> trigger_;
-  FakeTrigger* fake_ = nullptr;  // source fake: acquire() steps its virtual clock
-  GpioTrigger* gpio_ = nullptr;  // source gpio: its pulse thread feeds trigger_events_
+  FakeTrigger* fake_ = nullptr;                   // source fake: acquire() steps its virtual clock
+  GpioTrigger* pulse_ = nullptr;                  // source gpio or software: its pulse thread feeds
+                                                  // trigger_events_
+  FreeRunTrigger* free_run_ = nullptr;            // source free_run: the master's frames feed it
+  SoftwareTriggerLine* software_line_ = nullptr;  // source software; owned by trigger_
+  std::mutex aravis_control_;                     // reconnect() vs the software trigger's commands
+  std::unique_ptr<CameraMonitor> monitor_;
   Counters counters_;
   // driver.kind aravis; after counters_, which its camera-lost callback uses until it is gone.
   std::unique_ptr<AravisCameraArray> aravis_;
@@ -769,6 +954,11 @@ class Daemon {
     int64_t gather_publish_ns = 0;  // worker
     int64_t stage_ns = 0;           // worker: segmentation + front-end
   } overhead_;
+  int64_t first_trigger_ns_ = 0;  // handleTrigger()'s thread only
+  std::atomic<bool> triggers_done_{false};
+  std::atomic<int64_t> stop_ns_{0};  // when SIGTERM/SIGINT was seen; 0: running
+  // New snapshots are started until this long after the stop request (one more may be running).
+  static constexpr int64_t kStopBudgetNs = 1'000'000'000;  // free_run: the last trigger was handled
   std::atomic<bool> acquisition_done_{false}, worker_done_{false}, stalled_release_{false};
 };
 
