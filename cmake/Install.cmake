@@ -20,6 +20,8 @@ install(TARGETS lfslamd RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 if(TARGET lfslam-refocus)
   install(TARGETS lfslam-refocus RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()
+# Camera bring-up on the robot (docs/bringup.md).
+install(TARGETS lfslam-cameras RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # The person-segmentation models: not in git, tools/setup fetches them into models/. Named one
 # by one so that a missing model fails the install instead of making a package without it.

@@ -150,3 +150,21 @@ if(TARGET lfslam_spy)
   set_tests_properties(Spy.ViewerShowsImagesOnScreen PROPERTIES LABELS unit TIMEOUT 120
     SKIP_RETURN_CODE 77)
 endif()
+
+# The Aravis array against arv-fake-gv-camera-0.8 (real GVCP/GVSP on loopback), inside a private
+# network namespace (test/run_in_netns.sh; skips, 77, where none can be made or the fake is
+# missing): software trigger, packet loss, a killed camera and reconnect, silence.
+add_executable(test_aravis_gige test_aravis_gige.cpp)
+target_link_libraries(test_aravis_gige PRIVATE GTest::gtest_main lfslam_aravis PkgConfig::ARAVIS)
+add_test(NAME AravisGige.FiveGvFakeCameras
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_in_netns.sh $<TARGET_FILE:test_aravis_gige>)
+set_tests_properties(AravisGige.FiveGvFakeCameras PROPERTIES LABELS unit SKIP_RETURN_CODE 77 RUN_SERIAL TRUE
+  TIMEOUT 180)
+# lfslam-cameras (list, features, set, profile, grab) against five GV fakes, in the namespace.
+if(TARGET lfslam-cameras)
+  add_test(NAME LfslamCameras.ListFeaturesSetProfileGrab
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_in_netns.sh ${Python3_EXECUTABLE}
+            ${CMAKE_CURRENT_SOURCE_DIR}/test_lfslam_cameras.py $<TARGET_FILE:lfslam-cameras>)
+  set_tests_properties(LfslamCameras.ListFeaturesSetProfileGrab PROPERTIES LABELS unit
+    SKIP_RETURN_CODE 77 TIMEOUT 120 RUN_SERIAL TRUE)
+endif()

@@ -113,6 +113,7 @@ AravisArrayOptions fakeOptions(int cameras, const std::string& prefix) {
   for (int i = 0; i < cameras; ++i) o.cameras.push_back("fake:" + prefix + std::to_string(i));
   o.master = cameras / 2;
   o.profile = AravisProfile::kAravisFake;
+  o.master_trigger = "free_run";  // the in-process fakes ignore TriggerSoftware
   o.width = kWidth;
   o.height = kHeight;
   o.frame_rate_hz = 1e9 / static_cast<double>(kPeriod);

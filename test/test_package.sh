@@ -39,7 +39,8 @@ done
 ((${#types[@]} > 0)) || fail "no LCM types in $src/lcmtypes"
 
 expected=(
-  "$bindir/lfslamd" "$bindir/lfslam-refocus"
+  "$bindir/lfslamd" "$bindir/lfslam-refocus" "$bindir/lfslam-cameras" "$bindir/lfslam-spy"
+  "$datadir/java/lfslam_spy.jar"
   "$unitdir/lfslamd.service" "$prefix/lib/sysusers.d/lfslam.conf"
   "$prefix/lib/udev/rules.d/70-lfslam.rules" "$sysconfdir/lfslam/lfslamd.yaml"
   "$datadir/lfslam/models/selfie_segmentation.onnx"
@@ -52,7 +53,7 @@ done
 # The installed files, before sysusers and verify add some (part 3 compares the package).
 (cd "$stage" && find . -type f | sed 's|^\.||' | sort) >"$tmp/stage.txt"
 for f in "${expected[@]}"; do [[ -f $stage$f ]] || fail "not installed: $f"; done
-for f in "$bindir/lfslamd" "$bindir/lfslam-refocus"; do
+for f in "$bindir/lfslamd" "$bindir/lfslam-refocus" "$bindir/lfslam-cameras" "$bindir/lfslam-spy"; do
   [[ -x $stage$f ]] || fail "not executable: $f"
 done
 echo "install: ${#expected[@]} expected files present ($(find "$stage" -type f | wc -l) in all)"

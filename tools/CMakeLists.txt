@@ -38,3 +38,6 @@ target_link_libraries(bench_dense_matcher PRIVATE lfslam_depth)
 add_executable(bench_support_points bench/bench_support_points.cpp)
 target_link_libraries(bench_support_points PRIVATE lfslam_depth lfslam_sim opencv_imgproc)
 add_subdirectory(spy)  # lfslam-spy: lcm-spy image viewer plugin (docs/spy.md)
+# lfslam-cameras: camera bring-up (list, features, set, profile, grab; docs/bringup.md).
+add_executable(lfslam-cameras lfslam_cameras.cpp)
+target_link_libraries(lfslam-cameras PRIVATE lfslam_daemon PkgConfig::ARAVIS)

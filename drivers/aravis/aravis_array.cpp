@@ -3,11 +3,15 @@
 #include <arv.h>
 #include <time.h>
 
+#include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
 #include <mutex>
 #include <stdexcept>
+#include <thread>
 
 #include <opencv2/imgproc.hpp>
 
@@ -74,15 +78,24 @@ Writes profileWrites(const AravisArrayOptions& o, bool master) {
   switch (o.profile) {
     case AravisProfile::kRaw:
       break;
-    case AravisProfile::kAravisFake:
+    case AravisProfile::kAravisFake: {
       w.emplace_back("PixelFormat", formatName(o.pixel_format));
       roi();
       w.emplace_back("ExposureTimeAbs", number(o.exposure_us));
       w.emplace_back("GainRaw", std::to_string(std::lround(o.gain_db)));
       w.emplace_back("TriggerSelector", "FrameStart");
       w.emplace_back("TriggerMode", "Off");
-      w.emplace_back("AcquisitionFrameRate", number(o.frame_rate_hz));
+      // No trigger wire between fakes: every camera gets the master's trigger.
+      const bool software = o.master_trigger == "Software";
+      w.emplace_back("AcquisitionFrameRate",
+                     number(software ? o.software_trigger_poll_hz : o.frame_rate_hz));
+      if (o.master_trigger != "free_run") {
+        // The fake's sources are Line0 and Software; nothing drives its Line0.
+        w.emplace_back("TriggerSource", software ? "Software" : "Line0");
+        w.emplace_back("TriggerMode", "On");
+      }
       break;
+    }
     case AravisProfile::kBlackflyS: {
       w.emplace_back("AcquisitionMode", "Continuous");
       w.emplace_back("PixelFormat", formatName(o.pixel_format));
@@ -122,8 +135,10 @@ Writes profileWrites(const AravisArrayOptions& o, bool master) {
   return w;
 }
 
-void writeFeature(ArvDevice* device, const std::string& camera, const std::string& feature,
-                  const std::string& value) {
+}  // namespace
+
+void setAravisFeature(ArvDevice* device, const std::string& camera, const std::string& feature,
+                      const std::string& value) {
   ArvGcNode* node = arv_device_get_feature(device, feature.c_str());
   if (node == nullptr || !ARV_IS_GC_FEATURE_NODE(node))
     throw std::runtime_error("camera " + camera + ": no feature " + feature + " (to set to '" +
@@ -138,6 +153,22 @@ void writeFeature(ArvDevice* device, const std::string& camera, const std::strin
     throw std::runtime_error("camera " + camera + ": cannot set " + feature + " to '" + value +
                              "': " + takeMessage(error));
 }
+
+std::string getAravisFeature(ArvDevice* device, const std::string& camera,
+                             const std::string& feature) {
+  ArvGcNode* node = arv_device_get_feature(device, feature.c_str());
+  if (node == nullptr || !ARV_IS_GC_FEATURE_NODE(node))
+    throw std::runtime_error("camera " + camera + ": no feature " + feature);
+  if (ARV_IS_GC_COMMAND(node)) return "(command)";
+  GError* error = nullptr;
+  const char* value = arv_gc_feature_node_get_value_as_string(ARV_GC_FEATURE_NODE(node), &error);
+  if (error != nullptr)
+    throw std::runtime_error("camera " + camera + ": cannot read " + feature + ": " +
+                             takeMessage(error));
+  return value != nullptr ? value : "";
+}
+
+namespace {
 
 // Converts a complete buffer's image; empty (and `status` set) when it cannot. `allocated`: the
 // buffer's size (Aravis reports only the received size, which fakes with a fill callback leave 0).
@@ -199,6 +230,15 @@ cv::Mat toImage(ArvBuffer* buffer, size_t allocated, BufferStatus* status) {
 
 }  // namespace
 
+Writes aravisProfileWrites(const AravisArrayOptions& o, bool master) {
+  return profileWrites(o, master);
+}
+
+int64_t AravisCameraStats::silentNs(int64_t now_ns) const {
+  if (streaming_since_ns == 0) return 0;
+  return std::max<int64_t>(0, now_ns - std::max(streaming_since_ns, last_frame_host_ns));
+}
+
 uint32_t AravisCameraArray::gigeFrameId(uint64_t id) {
   if (id == 0) return 65535;  // a counter that starts at 0 then continues 1, 2, ...
   return static_cast<uint32_t>((id - 1) % 65535 + 1);
@@ -241,8 +281,21 @@ struct AravisCameraArray::Impl {
     std::atomic<uint64_t> bad_frames{0};
     std::atomic<uint64_t> id_gaps{0};
     std::atomic<uint64_t> last_frame_id{0};
+    std::atomic<uint64_t> incomplete_frames{0};
+    std::atomic<uint64_t> timeouts{0};
     std::atomic<bool> control_lost{false};
     std::atomic<uint64_t> reconnects{0};
+    std::atomic<int64_t> streaming_since_ns{0};
+    std::atomic<int64_t> last_frame_host_ns{0};
+    // master_trigger Software: a thread per camera executes TriggerSoftware, so that the cameras
+    // are triggered at once and a dead one (GVCP retries take seconds) holds up no other.
+    std::mutex device_mutex;  // held around `device` use by the trigger thread and reconnect()
+    std::thread trigger_thread;
+    std::mutex trigger_mutex;  // guards the four below
+    std::condition_variable trigger_changed;
+    bool trigger_pending = false;  // a TriggerSoftware to execute or in flight
+    bool trigger_quit = false;
+    std::string trigger_error;  // of the last one executed; "" when it succeeded
   };
 
   AravisArrayOptions options;
@@ -300,6 +353,10 @@ struct AravisCameraArray::Impl {
     cam.last_frame_id.store(cam.unwrapped_id, std::memory_order_relaxed);
     cam.frames.fetch_add(1, std::memory_order_relaxed);
     if (f.status != BufferStatus::kSuccess) cam.bad_frames.fetch_add(1, std::memory_order_relaxed);
+    if (f.status == BufferStatus::kMissingPackets)
+      cam.incomplete_frames.fetch_add(1, std::memory_order_relaxed);
+    if (f.status == BufferStatus::kTimeout) cam.timeouts.fetch_add(1, std::memory_order_relaxed);
+    cam.last_frame_host_ns.store(f.host_time_ns, std::memory_order_relaxed);
     on_frame(std::move(f));
   }
 
@@ -337,8 +394,9 @@ struct AravisCameraArray::Impl {
         throw std::runtime_error("camera " + label + ": packet size/delay: " + takeMessage(error));
     }
     for (const auto& [feature, value] : profileWrites(o, c.index == o.master))
-      writeFeature(c.device, label, feature, value);
-    for (const auto& [feature, value] : o.features) writeFeature(c.device, label, feature, value);
+      setAravisFeature(c.device, label, feature, value);
+    for (const auto& [feature, value] : o.features)
+      setAravisFeature(c.device, label, feature, value);
     const guint payload = arv_camera_get_payload(c.camera, &error);
     if (error != nullptr || payload == 0)
       throw std::runtime_error("camera " + label + ": no payload size: " +
@@ -367,9 +425,20 @@ struct AravisCameraArray::Impl {
     if (stream == nullptr)
       throw std::runtime_error("camera " + cam.name +
                                ": cannot open a stream: " + takeMessage(error));
-    if (ARV_IS_GV_STREAM(stream))
-      g_object_set(stream, "packet-resend", ARV_GV_STREAM_PACKET_RESEND_ALWAYS, "socket-buffer",
-                   ARV_GV_STREAM_SOCKET_BUFFER_AUTO, nullptr);
+    if (ARV_IS_GV_STREAM(stream)) {
+      const AravisArrayOptions& o = options;
+      g_object_set(
+          stream, "packet-resend",
+          o.packet_resend ? ARV_GV_STREAM_PACKET_RESEND_ALWAYS : ARV_GV_STREAM_PACKET_RESEND_NEVER,
+          "packet-timeout", static_cast<guint>(o.packet_timeout_us), "frame-retention",
+          static_cast<guint>(o.frame_retention_us), nullptr);
+      if (o.socket_buffer_bytes > 0) {
+        g_object_set(stream, "socket-buffer", ARV_GV_STREAM_SOCKET_BUFFER_FIXED,
+                     "socket-buffer-size", static_cast<gint>(o.socket_buffer_bytes), nullptr);
+      } else {
+        g_object_set(stream, "socket-buffer", ARV_GV_STREAM_SOCKET_BUFFER_AUTO, nullptr);
+      }
+    }
     {
       std::lock_guard lock(stream_mutex);
       cam.stream.store(stream, std::memory_order_release);
@@ -383,6 +452,8 @@ struct AravisCameraArray::Impl {
 
   static void startAcquisition(Camera& cam) {
     GError* error = nullptr;
+    cam.last_frame_host_ns.store(0, std::memory_order_relaxed);
+    cam.streaming_since_ns.store(monotonicNs(), std::memory_order_relaxed);
     arv_camera_start_acquisition(cam.camera, &error);
     if (error != nullptr)
       throw std::runtime_error("camera " + cam.name +
@@ -390,6 +461,7 @@ struct AravisCameraArray::Impl {
   }
 
   static void stopAcquisition(Camera& cam) {
+    cam.streaming_since_ns.store(0, std::memory_order_relaxed);
     if (cam.camera == nullptr) return;
     GError* error = nullptr;
     arv_camera_stop_acquisition(cam.camera, &error);
@@ -416,8 +488,46 @@ struct AravisCameraArray::Impl {
     for (auto& cam : cameras) closeStream(*cam);
   }
 
+  // Executes each requested TriggerSoftware on the camera (its own thread).
+  static void triggerLoop(Camera* cam) {
+    std::unique_lock lock(cam->trigger_mutex);
+    for (;;) {
+      cam->trigger_changed.wait(lock, [&] { return cam->trigger_pending || cam->trigger_quit; });
+      if (cam->trigger_quit) return;
+      lock.unlock();
+      std::string why;
+      {
+        std::lock_guard device_lock(cam->device_mutex);
+        GError* e = nullptr;
+        if (cam->device == nullptr) {
+          why = "camera " + cam->name + ": not connected";
+        } else {
+          arv_device_execute_command(cam->device, "TriggerSoftware", &e);
+          if (e != nullptr) why = "camera " + cam->name + ": TriggerSoftware: " + takeMessage(e);
+        }
+      }
+      lock.lock();
+      cam->trigger_error = why;
+      cam->trigger_pending = false;
+      cam->trigger_changed.notify_all();
+    }
+  }
+
+  void stopTriggerThreads() {
+    for (auto& cam : cameras) {
+      if (!cam->trigger_thread.joinable()) continue;
+      {
+        std::lock_guard lock(cam->trigger_mutex);
+        cam->trigger_quit = true;
+        cam->trigger_changed.notify_all();
+      }
+      cam->trigger_thread.join();
+    }
+  }
+
   ~Impl() {
     stopAll();
+    stopTriggerThreads();
     for (auto& cam : cameras) close(*cam);
   }
 };
@@ -432,6 +542,17 @@ AravisCameraArray::AravisCameraArray(AravisArrayOptions options) : impl_(std::ma
     throw std::invalid_argument("aravis: master " + std::to_string(o.master) +
                                 " is not a camera index (0.." + std::to_string(k - 1) + ")");
   if (o.buffers < 2) throw std::invalid_argument("aravis: buffers must be at least 2");
+  const std::string& trig = o.master_trigger;
+  const bool line = trig.size() > 4 && trig.rfind("Line", 0) == 0 &&
+                    trig.find_first_not_of("0123456789", 4) == std::string::npos;
+  if (!line && trig != "Software" && trig != "free_run")
+    throw std::invalid_argument("aravis: master_trigger '" + trig +
+                                "': must be LineN, Software or free_run");
+  if (!(o.software_trigger_poll_hz > 0))
+    throw std::invalid_argument("aravis: software_trigger_poll_hz must be positive");
+  if (o.packet_timeout_us < 0 || o.frame_retention_us < 0 || o.socket_buffer_bytes < 0)
+    throw std::invalid_argument(
+        "aravis: packet_timeout_us, frame_retention_us and socket_buffer_bytes must be >= 0");
   for (int i = 0; i < k; ++i) {
     auto cam = std::make_unique<Impl::Camera>();
     cam->impl = &m;
@@ -440,6 +561,12 @@ AravisCameraArray::AravisCameraArray(AravisArrayOptions options) : impl_(std::ma
     // Registered before it can fail, so that the destructor closes what open() got to.
     m.cameras.push_back(std::move(cam));
     m.open(*m.cameras.back());
+  }
+  if (o.master_trigger == "Software") {
+    const bool every = o.profile == AravisProfile::kAravisFake;
+    for (auto& cam : m.cameras)
+      if (every || cam->index == o.master)
+        cam->trigger_thread = std::thread(&Impl::triggerLoop, cam.get());
   }
 }
 
@@ -474,6 +601,7 @@ bool AravisCameraArray::reconnect(int camera, std::string* error) {
     Impl::stopAcquisition(c);
     m.closeStream(c);
   }
+  std::unique_lock device_lock(c.device_mutex);
   m.close(c);
   try {
     m.open(c);
@@ -505,8 +633,12 @@ std::vector<AravisCameraStats> AravisCameraArray::stats() const {
     s.bad_frames = cam->bad_frames.load(std::memory_order_relaxed);
     s.id_gaps = cam->id_gaps.load(std::memory_order_relaxed);
     s.last_frame_id = cam->last_frame_id.load(std::memory_order_relaxed);
+    s.incomplete_frames = cam->incomplete_frames.load(std::memory_order_relaxed);
+    s.timeouts = cam->timeouts.load(std::memory_order_relaxed);
     s.control_lost = cam->control_lost.load();
     s.reconnects = cam->reconnects.load(std::memory_order_relaxed);
+    s.streaming_since_ns = cam->streaming_since_ns.load(std::memory_order_relaxed);
+    s.last_frame_host_ns = cam->last_frame_host_ns.load(std::memory_order_relaxed);
     if (ArvStream* stream = cam->stream.load(); stream != nullptr) {
       // Plain counter reads of the stream thread's statistics.
       guint64 completed = 0, failures = 0, underruns = 0;
@@ -527,19 +659,58 @@ std::vector<AravisCameraStats> AravisCameraArray::stats() const {
 }
 
 bool AravisCameraArray::triggerSoftware(std::string* error) {
-  GError* e = nullptr;
-  Impl::Camera& master = *impl_->cameras[static_cast<size_t>(impl_->options.master)];
-  if (master.device == nullptr) {
-    if (error != nullptr) *error = "camera " + master.name + ": not connected";
+  Impl& m = *impl_;
+  bool ok = true;
+  auto fail = [&](const std::string& why) {
+    if (ok && error != nullptr) *error = why;
+    ok = false;
+  };
+  if (m.options.master_trigger != "Software") {
+    fail("aravis: triggerSoftware() needs master_trigger Software, not '" +
+         m.options.master_trigger + "'");
     return false;
   }
-  arv_device_execute_command(master.device, "TriggerSoftware", &e);
-  if (e == nullptr) return true;
-  if (error != nullptr)
-    *error = "camera " + master.name + ": TriggerSoftware: " + takeMessage(e);
-  else
-    g_error_free(e);
-  return false;
+  // Requested from every trigger thread at once, then awaited (bounded: a dead camera's GVCP
+  // retries take seconds, and its request is then still in flight at the next call).
+  std::vector<Impl::Camera*> asked;
+  for (auto& cam : m.cameras) {
+    if (!cam->trigger_thread.joinable()) continue;
+    if (cam->control_lost.load()) {
+      fail("camera " + cam->name + ": control lost, not triggered");
+      continue;
+    }
+    std::lock_guard lock(cam->trigger_mutex);
+    if (cam->trigger_pending) {
+      fail("camera " + cam->name + ": the previous TriggerSoftware is still in flight");
+      continue;
+    }
+    cam->trigger_pending = true;
+    cam->trigger_changed.notify_all();
+    asked.push_back(cam.get());
+  }
+  const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(200);
+  for (Impl::Camera* cam : asked) {
+    std::unique_lock lock(cam->trigger_mutex);
+    if (!cam->trigger_changed.wait_until(lock, until, [&] { return !cam->trigger_pending; })) {
+      fail("camera " + cam->name + ": TriggerSoftware not acknowledged within 200 ms");
+    } else if (!cam->trigger_error.empty()) {
+      fail(cam->trigger_error);
+    }
+  }
+  return ok;
+}
+
+std::vector<std::string> AravisCameraArray::silenceReport(int64_t now_ns,
+                                                          int64_t silence_ns) const {
+  std::vector<std::string> lines;
+  const std::vector<AravisCameraStats> all = stats();
+  for (size_t i = 0; i < all.size(); ++i) {
+    const int64_t silent = all[i].silentNs(now_ns);
+    if (silent <= 0 || silent < silence_ns) continue;
+    lines.push_back("camera " + impl_->cameras[i]->name + " (index " + std::to_string(i) +
+                    "): no frame for " + std::to_string(silent / 1000000) + " ms");
+  }
+  return lines;
 }
 
 ArvDevice* AravisCameraArray::device(int camera) const {

@@ -18,8 +18,8 @@ namespace lfslam {
 
 /// Which feature writes configure the cameras (REFERENCE.md sections 3 and 4).
 enum class AravisProfile : uint8_t {
-  kAravisFake,  ///< Aravis' fake camera: ExposureTimeAbs, GainRaw, free-running at frame_rate_hz
-                ///< (the in-process fakes fire on the same wall-clock period boundaries).
+  kAravisFake,  ///< Aravis' fake camera: ExposureTimeAbs, GainRaw; every camera triggered by
+                ///< master_trigger (free_run at frame_rate_hz, Software, or Line0: nothing).
   kBlackflyS,   ///< FLIR Blackfly S: the master triggered by master_trigger, ExposureActive out
                 ///< on master_output_line; slaves on slave_trigger_line, TriggerOverlap ReadOut.
   kRaw,         ///< Only `features`: the config carries every write.
@@ -41,9 +41,11 @@ struct AravisArrayOptions {
   std::vector<std::string> cameras;
   int master = 0;                                     ///< Index of the master camera.
   AravisProfile profile = AravisProfile::kBlackflyS;  ///< Which feature writes to make.
-  std::string master_trigger =
-      "Line0";  ///< blackfly_s master: "LineN" (an input line driven by the
-                ///< host GPIO), "Software", or "free_run" (AcquisitionFrameRate).
+  /// blackfly_s: the master's trigger: "LineN" (an input line driven by the host GPIO),
+  /// "Software" (triggerSoftware()), or "free_run" (AcquisitionFrameRate). aravis_fake: the same
+  /// on every camera (fakes have no trigger wire; "LineN" is the fake's Line0, which nothing
+  /// drives: no frames).
+  std::string master_trigger = "Line0";
   std::string master_output_line = "Line2";  ///< blackfly_s: the master's line wired to the slaves.
   std::string slave_trigger_line = "Line3";  ///< blackfly_s: the slaves' trigger input line.
   AravisPixelFormat pixel_format = AravisPixelFormat::kMono8;  ///< Not written by the raw profile.
@@ -55,6 +57,14 @@ struct AravisArrayOptions {
   int buffers = 8;            ///< Stream buffers per camera.
   int packet_size = 0;        ///< GigE: packet size, bytes; 0: negotiate the largest that passes.
   int packet_delay_ns = 0;    ///< GigE: inter-packet delay, ns (interleaves the cameras' streams).
+  bool packet_resend = true;  ///< GigE: ask the camera to resend missing packets.
+  int packet_timeout_us = 20000;    ///< GigE: wait this long for a missing packet before a resend.
+  int frame_retention_us = 100000;  ///< GigE: give up on an incomplete frame after this long.
+  int socket_buffer_bytes = 0;      ///< GigE: stream socket receive buffer; 0: sized to the payload
+                                    ///< by Aravis (the kernel caps either at net.core.rmem_max).
+  /// aravis_fake with master_trigger Software: the AcquisitionFrameRate written, the rate at which
+  /// a fake would look for TriggerSoftware (the 0.8 GV fake polls at a fixed 25 Hz regardless).
+  double software_trigger_poll_hz = 1000;
   int realtime_priority = 0;  ///< SCHED_FIFO priority of the stream threads; 0: leave them.
   /// Written to every camera after the profile, in order: feature and value as GenICam strings
   /// (a command feature is executed; its value is ignored).
@@ -68,17 +78,25 @@ struct AravisArrayOptions {
 
 /// A camera's stream counters, for health.
 struct AravisCameraStats {
-  uint64_t frames = 0;           ///< Frames delivered to the consumer (any status).
-  uint64_t bad_frames = 0;       ///< Of those, with a status other than kSuccess.
-  uint64_t id_gaps = 0;          ///< Frame ids skipped between consecutive frames.
-  uint64_t last_frame_id = 0;    ///< The last frame id, unwrapped (64 bits, first one as sent).
-  uint64_t completed = 0;        ///< Aravis: buffers completed.
-  uint64_t failures = 0;         ///< Aravis: buffers failed.
-  uint64_t underruns = 0;        ///< Aravis: frames lost for want of a free buffer.
-  uint64_t missing_packets = 0;  ///< Aravis GigE: packets never received.
-  uint64_t resent_packets = 0;   ///< Aravis GigE: packets recovered by resend.
-  bool control_lost = false;     ///< The control channel was lost (cable, power, heartbeat).
-  uint64_t reconnects = 0;       ///< Successful reconnect() calls.
+  uint64_t frames = 0;             ///< Frames delivered to the consumer (any status).
+  uint64_t bad_frames = 0;         ///< Of those, with a status other than kSuccess.
+  uint64_t id_gaps = 0;            ///< Frame ids skipped between consecutive frames.
+  uint64_t last_frame_id = 0;      ///< The last frame id, unwrapped (64 bits, first one as sent).
+  uint64_t completed = 0;          ///< Aravis: buffers completed.
+  uint64_t failures = 0;           ///< Aravis: buffers failed.
+  uint64_t underruns = 0;          ///< Aravis: frames lost for want of a free buffer.
+  uint64_t missing_packets = 0;    ///< Aravis GigE: packets never received.
+  uint64_t resent_packets = 0;     ///< Aravis GigE: packets recovered by resend.
+  uint64_t incomplete_frames = 0;  ///< Frames with status kMissingPackets.
+  uint64_t timeouts = 0;           ///< Frames with status kTimeout.
+  bool control_lost = false;       ///< The control channel was lost (cable, power, heartbeat).
+  uint64_t reconnects = 0;         ///< Successful reconnect() calls.
+  int64_t streaming_since_ns = 0;  ///< CLOCK_MONOTONIC when its acquisition (re)started; 0: none.
+  int64_t last_frame_host_ns = 0;  ///< CLOCK_MONOTONIC arrival of its last frame; 0: none since.
+
+  /// How long the camera has been streaming without a frame at `now_ns` (CLOCK_MONOTONIC): since
+  /// its last frame, or since its acquisition started; 0 when it is not streaming.
+  int64_t silentNs(int64_t now_ns) const;
 };
 
 /// Opens and configures every camera in the constructor (throws std::runtime_error naming the
@@ -97,13 +115,21 @@ class AravisCameraArray : public CameraArray {
   std::string cameraName(int camera) const override;
   /// Counters per camera; safe from any thread.
   std::vector<AravisCameraStats> stats() const;
-  /// Executes TriggerSoftware on the master (master_trigger Software); false with `error` set.
+  /// master_trigger Software: executes TriggerSoftware on the master (blackfly_s, raw), or on
+  /// every camera (aravis_fake), each from its own thread, and waits at most 200 ms for them;
+  /// false with `error` set (the first failure; the other cameras are still triggered; a camera
+  /// with control lost or a command still in flight is skipped). Call Synchronizer::onTrigger()
+  /// with the host time just before it. Safe from one trigger thread, also during reconnect().
   bool triggerSoftware(std::string* error);
+  /// Cameras that have been streaming without a frame for at least `silence_ns` at `now_ns`
+  /// (CLOCK_MONOTONIC), one line each: "camera NAME (index K): no frame for N ms". A triggered
+  /// array without pulses, a dead stream or a lost camera is silent. Safe from any thread.
+  std::vector<std::string> silenceReport(int64_t now_ns, int64_t silence_ns) const;
   /// The camera's device (tests reach the fakes through it); owned by the array; null after a
   /// failed reconnect().
   ArvDevice* device(int camera) const;
   /// Closes camera `camera` and opens and configures it again (after its control was lost),
-  /// restarting its stream if the array runs; the synchronizer re-learns its id offset. false
+  /// restarting its stream if the array runs; then call Synchronizer::rearm(camera). false
   /// with `error` set when it cannot (the camera stays closed; call again later, backing off).
   /// Not concurrent with start(), stop() or itself: call from the thread that owns the array.
   bool reconnect(int camera, std::string* error);
@@ -116,6 +142,18 @@ class AravisCameraArray : public CameraArray {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// The profile's feature writes for one camera (without `features`), in the order they are made.
+std::vector<std::pair<std::string, std::string>> aravisProfileWrites(const AravisArrayOptions& o,
+                                                                     bool master);
+/// Writes one GenICam feature from its string form (a command is executed, `value` ignored);
+/// throws std::runtime_error naming `camera`, the feature and the value.
+void setAravisFeature(ArvDevice* device, const std::string& camera, const std::string& feature,
+                      const std::string& value);
+/// A feature's value as a string (a command: "(command)"); throws std::runtime_error naming
+/// `camera` and the feature.
+std::string getAravisFeature(ArvDevice* device, const std::string& camera,
+                             const std::string& feature);
 
 /// "aravis_fake", "blackfly_s", "raw" -> the profile; throws std::invalid_argument otherwise.
 AravisProfile parseAravisProfile(const std::string& name);
