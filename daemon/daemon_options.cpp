@@ -41,6 +41,11 @@ void readAravisOptions(ConfigReader a, bool used, AravisArrayOptions& o) {
   a.read("buffers", o.buffers, 2, 1024);
   a.read("packet_size", o.packet_size, 0, 65535);
   a.read("packet_delay_ns", o.packet_delay_ns, 0, 1000000000);
+  a.read("packet_resend", o.packet_resend);
+  a.read("packet_timeout_us", o.packet_timeout_us, 1, 10000000);
+  a.read("frame_retention_us", o.frame_retention_us, 1, 100000000);
+  a.read("socket_buffer_bytes", o.socket_buffer_bytes, 0, 1 << 30);
+  a.read("software_trigger_poll_hz", o.software_trigger_poll_hz, 0.1, 1000.0);
   a.read("realtime_priority", o.realtime_priority, 0, 99);
   for (ConfigReader& f : a.childList("features")) {
     std::string name, value;
@@ -308,6 +313,12 @@ driver:
     buffers: 8              # stream buffers per camera
     packet_size: 0          # GigE packet size, bytes; 0: negotiate
     packet_delay_ns: 0      # GigE inter-packet delay (interleaves the cameras' streams)
+    packet_resend: true     # GigE: ask the camera to resend missing packets
+    packet_timeout_us: 20000   # GigE: wait this long for a missing packet before a resend
+    frame_retention_us: 100000 # GigE: give up on an incomplete frame after this long
+    socket_buffer_bytes: 0  # GigE stream socket receive buffer; 0: Aravis sizes it (the kernel
+                            #   caps it at net.core.rmem_max, docs/bringup.md)
+    software_trigger_poll_hz: 1000  # aravis_fake with Software: the AcquisitionFrameRate written
     realtime_priority: 0    # SCHED_FIFO priority of the stream threads; 0: normal
     features: []            # extra writes to every camera, in order: - {name: X, value: "Y"}
   replay:                   # kind replay: snapshots from a recording, into the ring buffer as

@@ -138,19 +138,17 @@ std::unique_ptr<ReplaySource> openReplay(const DaemonOptions& o, const std::stri
 }
 
 // trigger.source software: the pulse scheduler's "line" is a TriggerSoftware command (on the
-// master, or on every camera of the aravis_fake profile). A command that fails (the master is
-// lost or being reconnected: `control` is held) is counted and logged when that starts, and
-// pulsing goes on, so that the array comes back by itself; the pulse's snapshot then lacks its
-// frames, which the synchronizer counts.
+// master, or on every camera of the aravis_fake profile; the array serialises it with a
+// camera's reconnect()). A command that fails (a lost camera) is counted and logged when that
+// starts, and pulsing goes on, so that the array comes back by itself; the pulse's snapshot then
+// lacks those frames, which the synchronizer counts.
 class SoftwareTriggerLine : public OutputLine {
  public:
-  SoftwareTriggerLine(AravisCameraArray& array, std::mutex& control)
-      : array_(array), control_(control) {}
+  explicit SoftwareTriggerLine(AravisCameraArray& array) : array_(array) {}
   void set(bool active) override {
     if (!active) return;
-    std::string error = "the camera is being reconnected";
-    std::unique_lock lock(control_, std::try_to_lock);
-    const bool sent = lock.owns_lock() && array_.triggerSoftware(&error);
+    std::string error;
+    const bool sent = array_.triggerSoftware(&error);
     if (!sent && !failing_) logLine(SD_WARNING, "software trigger failed: " + error);
     if (sent && failing_) logLine(SD_NOTICE, "software trigger: commands accepted again");
     failing_ = !sent;
@@ -161,7 +159,6 @@ class SoftwareTriggerLine : public OutputLine {
 
  private:
   AravisCameraArray& array_;
-  std::mutex& control_;
   bool failing_ = false;  // the pulse thread only
   std::atomic<uint64_t> failures_{0};
 };
@@ -329,7 +326,7 @@ class Daemon {
       trigger_ = std::move(gpio);
     } else if (t.source == "software") {
       const int master = options_.driver.aravis.master;
-      auto line = std::make_unique<SoftwareTriggerLine>(*aravis_, aravis_control_);
+      auto line = std::make_unique<SoftwareTriggerLine>(*aravis_);
       software_line_ = line.get();
       auto software = std::make_unique<GpioTrigger>(
           std::move(line), "software:" + aravis_->cameraName(master), t.gpio);
@@ -386,10 +383,7 @@ class Daemon {
       }
       if (now < r.next) continue;
       std::string error;
-      std::unique_lock control(aravis_control_);  // no TriggerSoftware while it reopens
-      const bool reconnected = aravis_->reconnect(camera, &error);
-      control.unlock();
-      if (reconnected) {
+      if (aravis_->reconnect(camera, &error)) {
         sync_->rearm(camera);
         if (free_run_ && camera == options_.driver.aravis.master) free_run_->rearm();
         monitor_->onReconnected(camera);
@@ -934,7 +928,6 @@ class Daemon {
                                                   // trigger_events_
   FreeRunTrigger* free_run_ = nullptr;            // source free_run: the master's frames feed it
   SoftwareTriggerLine* software_line_ = nullptr;  // source software; owned by trigger_
-  std::mutex aravis_control_;                     // reconnect() vs the software trigger's commands
   std::unique_ptr<CameraMonitor> monitor_;
   Counters counters_;
   // driver.kind aravis; after counters_, which its camera-lost callback uses until it is gone.
