@@ -99,6 +99,9 @@ std::vector<lfslam::camera_health_t> CameraMonitor::health(
       h.underruns = static_cast<int64_t>(t.underruns);
       h.missing_packets = static_cast<int64_t>(t.missing_packets);
       h.resent_packets = static_cast<int64_t>(t.resent_packets);
+      h.completed_buffers = static_cast<int64_t>(t.completed);
+      h.failed_buffers = static_cast<int64_t>(t.failures);
+      h.timeouts = static_cast<int64_t>(t.timeouts);
     }
     out.push_back(std::move(h));
   }

@@ -864,8 +864,10 @@ class Daemon {
                   c.reconnects);
       if (aravis_)
         std::printf(", id gaps %" PRId64 ", underruns %" PRId64 ", missing packets %" PRId64
-                    ", resent %" PRId64,
-                    c.id_gaps, c.underruns, c.missing_packets, c.resent_packets);
+                    ", resent %" PRId64 ", Aravis completed %" PRId64 " failed %" PRId64
+                    " timeouts %" PRId64,
+                    c.id_gaps, c.underruns, c.missing_packets, c.resent_packets,
+                    c.completed_buffers, c.failed_buffers, c.timeouts);
       std::printf("\n");
     }
     const double n = std::max<int64_t>(1, h.processed);
