@@ -3,12 +3,16 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <numeric>
 #include <stdexcept>
+#include <unordered_map>
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include "pipeline/tracking/optimization.h"
 
 namespace lfslam {
 namespace {
@@ -18,15 +22,26 @@ using Clock = std::chrono::steady_clock;
 struct MapPoint {
   Eigen::Vector3d position;  // world, m
   cv::Mat descriptor;        // 1 x 32 CV_8U
+  int keyframe = 0;          // the keyframe that made it: it moves with it on a loop closure
 };
 
 struct Keyframe {
   Eigen::Isometry3d T_wc;
   std::vector<cv::KeyPoint> keypoints;
   cv::Mat descriptors;
-  std::vector<int> point_of;  // per keypoint: map point id, -1: none
-  int points = 0;             // keypoints with a map point
+  std::vector<int> point_of;     // per keypoint: map point id, -1: none
+  std::vector<double> depth_of;  // per keypoint: measured depth, m; 0: none
+  int points = 0;                // keypoints with a map point
+  cv::Mat summary;               // descriptors of its strongest keypoints: the loop search's
 };
+
+// A tracked snapshot, relative to its reference keyframe (so that it moves with it).
+struct FrameRecord {
+  int keyframe;
+  Eigen::Isometry3d T_keyframe_camera;
+};
+
+constexpr int kSummaryFeatures = 300;
 
 // One feature of the current image matched to a map point.
 struct Match {
@@ -62,6 +77,9 @@ struct RgbdTracker::Impl {
   cv::Ptr<cv::ORB> orb, orb_low;
   std::vector<MapPoint> points;
   std::vector<Keyframe> keyframes;
+  std::vector<FrameRecord> frames;
+  TrackerStats stats;
+  int last_loop_keyframe = -1000000;
   bool started = false, lost = false;
   Eigen::Isometry3d T_last = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d velocity = Eigen::Isometry3d::Identity();     // T_last_prev^-1 * T_last
@@ -140,17 +158,188 @@ struct RgbdTracker::Impl {
     kf.keypoints = keypoints;
     kf.descriptors = descriptors.clone();
     kf.point_of.assign(keypoints.size(), -1);
+    kf.depth_of = depth_of;
+    const int index = static_cast<int>(keyframes.size());
     for (const Match& m : matches) kf.point_of[static_cast<size_t>(m.keypoint)] = m.point;
     for (size_t i = 0; i < keypoints.size(); ++i) {
       if (kf.point_of[i] >= 0 || depth_of[i] <= 0) continue;
-      points.push_back(
-          {backProject(static_cast<int>(i), T_wc), descriptors.row(static_cast<int>(i)).clone()});
+      points.push_back({backProject(static_cast<int>(i), T_wc),
+                        descriptors.row(static_cast<int>(i)).clone(), index});
       kf.point_of[i] = static_cast<int>(points.size()) - 1;
     }
     kf.points = static_cast<int>(
         std::count_if(kf.point_of.begin(), kf.point_of.end(), [](int p) { return p >= 0; }));
     last_keyframe_tracked = kf.points;
+    // The strongest keypoints with a point summarise the view for the loop search.
+    std::vector<int> order;
+    for (size_t i = 0; i < keypoints.size(); ++i)
+      if (kf.point_of[i] >= 0) order.push_back(static_cast<int>(i));
+    std::sort(order.begin(), order.end(), [&](int a, int b) {
+      return keypoints[static_cast<size_t>(a)].response >
+             keypoints[static_cast<size_t>(b)].response;
+    });
+    if (static_cast<int>(order.size()) > kSummaryFeatures) order.resize(kSummaryFeatures);
+    kf.summary = cv::Mat(static_cast<int>(order.size()), descriptors.cols, descriptors.type());
+    for (size_t i = 0; i < order.size(); ++i)
+      descriptors.row(order[i]).copyTo(kf.summary.row(static_cast<int>(i)));
     keyframes.push_back(std::move(kf));
+  }
+
+  Pinhole pinhole() const { return {K(0, 0), K(1, 1), K(0, 2), K(1, 2)}; }
+
+  // Local bundle adjustment (ORB-SLAM2's LocalBundleAdjustment, on a window of the newest
+  // keyframes): the window's poses and every point they observe are refined; the older keyframes
+  // that also observe those points constrain them, fixed (the gauge; keyframe 0 where there are
+  // none). Observations that stay far off afterwards are dropped from their keyframes.
+  void localBundleAdjustment() {
+    const int n = static_cast<int>(keyframes.size());
+    const int first = std::max(0, n - o.local_ba_keyframes);
+    std::unordered_map<int, int> point_index;  // map point id -> BA index
+    std::vector<int> point_ids;
+    for (int k = first; k < n; ++k)
+      for (int id : keyframes[static_cast<size_t>(k)].point_of)
+        if (id >= 0 && point_index.emplace(id, static_cast<int>(point_ids.size())).second)
+          point_ids.push_back(id);
+    if (point_ids.empty()) return;
+    std::vector<int> cameras;  // keyframe ids
+    std::vector<char> fixed;
+    std::vector<BundleObservation> obs;
+    std::vector<std::pair<int, int>> obs_source;  // keyframe, keypoint
+    auto addCamera = [&](int k, bool is_fixed) {
+      const Keyframe& kf = keyframes[static_cast<size_t>(k)];
+      const int c = static_cast<int>(cameras.size());
+      bool any = false;
+      for (size_t i = 0; i < kf.point_of.size(); ++i) {
+        if (kf.point_of[i] < 0) continue;
+        const auto it = point_index.find(kf.point_of[i]);
+        if (it == point_index.end()) continue;
+        BundleObservation ob;
+        ob.camera = c;
+        ob.point = it->second;
+        ob.uv = {kf.keypoints[i].pt.x, kf.keypoints[i].pt.y};
+        ob.depth_m = kf.depth_of[i];
+        obs.push_back(ob);
+        obs_source.emplace_back(k, static_cast<int>(i));
+        any = true;
+      }
+      if (!any) return;
+      cameras.push_back(k);
+      fixed.push_back(is_fixed);
+    };
+    for (int k = std::max(0, first - 2 * o.local_keyframes); k < first; ++k) addCamera(k, true);
+    const bool gauge = !cameras.empty();
+    for (int k = first; k < n; ++k) addCamera(k, !gauge && k == 0);
+    if (std::count(fixed.begin(), fixed.end(), 1) == 0) return;  // no gauge: nothing to hold
+    std::vector<Eigen::Isometry3d> T;
+    for (int k : cameras) T.push_back(keyframes[static_cast<size_t>(k)].T_wc);
+    std::vector<Eigen::Vector3d> X;
+    for (int id : point_ids) X.push_back(points[static_cast<size_t>(id)].position);
+    BundleOptions bo;
+    bo.iterations = o.local_ba_iterations;
+    bo.huber_px = std::sqrt(7.815);  // chi-square 95 % with 3 degrees of freedom, 1 px noise
+    bo.depth_baseline_m = o.depth_baseline_m;
+    bundleAdjust(pinhole(), T, fixed, X, obs, bo);
+    for (size_t c = 0; c < cameras.size(); ++c)
+      if (!fixed[c]) keyframes[static_cast<size_t>(cameras[c])].T_wc = T[c];
+    for (size_t p = 0; p < point_ids.size(); ++p)
+      points[static_cast<size_t>(point_ids[p])].position = X[p];
+    // Outliers: the observation leaves its keyframe (never the point's own, which made it).
+    const double limit = 2 * bo.huber_px;
+    for (size_t i = 0; i < obs.size(); ++i) {
+      const BundleObservation& ob = obs[i];
+      if (fixed[static_cast<size_t>(ob.camera)]) continue;
+      const double e = observationError(pinhole(), T[static_cast<size_t>(ob.camera)],
+                                        X[static_cast<size_t>(ob.point)], ob, bo.depth_baseline_m);
+      if (e <= limit) continue;
+      Keyframe& kf = keyframes[static_cast<size_t>(obs_source[i].first)];
+      int& id = kf.point_of[static_cast<size_t>(obs_source[i].second)];
+      if (points[static_cast<size_t>(id)].keyframe != obs_source[i].first) id = -1;
+    }
+  }
+
+  // Appearance score of keyframe k for the newest: summary descriptors matched with the ratio test.
+  int summaryScore(const Keyframe& a, const Keyframe& b) const {
+    if (a.summary.empty() || b.summary.empty()) return 0;
+    cv::BFMatcher matcher(cv::NORM_HAMMING);
+    std::vector<std::vector<cv::DMatch>> knn;
+    matcher.knnMatch(a.summary, b.summary, knn, 2);
+    int score = 0;
+    for (const auto& m : knn)
+      if (!m.empty() && m[0].distance <= 50 &&
+          (m.size() < 2 || m[0].distance < 0.8f * m[1].distance))
+        ++score;
+    return score;
+  }
+
+  // Loop detection and closure for the newest keyframe (the current image is its view).
+  // Returns whether a loop was detected; *closed whether the pose graph closed it.
+  bool closeLoop(bool* closed) {
+    *closed = false;
+    const int n = static_cast<int>(keyframes.size()) - 1;
+    const int last_candidate = n - o.loop_min_separation;
+    if (last_candidate < 0 || n - last_loop_keyframe < o.loop_cooldown) return false;
+    ++stats.loop_checks;
+    const Keyframe& current = keyframes[static_cast<size_t>(n)];
+    // Candidates by appearance; the neighbour's score is what a true revisit looks like, a
+    // candidate must reach a share of it.
+    const int neighbour = summaryScore(current, keyframes[static_cast<size_t>(n - 1)]);
+    std::vector<std::pair<int, int>> scored;  // score, keyframe
+    for (int k = 0; k <= last_candidate; ++k)
+      scored.emplace_back(summaryScore(current, keyframes[static_cast<size_t>(k)]), k);
+    std::sort(scored.rbegin(), scored.rend());
+    const int min_score = std::max(15, neighbour / 4);
+    for (int c = 0; c < std::min<int>(o.loop_candidates, static_cast<int>(scored.size())); ++c) {
+      if (scored[static_cast<size_t>(c)].first < min_score) break;
+      const int k = scored[static_cast<size_t>(c)].second;
+      std::vector<Match> matches = matchKeyframe(keyframes[static_cast<size_t>(k)]);
+      Eigen::Isometry3d T_loop = keyframes[static_cast<size_t>(k)].T_wc;
+      if (!ransacPose(matches, &T_loop, false) || refinePose(matches, &T_loop) < o.loop_min_inliers)
+        continue;
+      ++stats.loops_detected;
+      *closed = correctLoop(k, T_loop);
+      if (*closed) {
+        ++stats.loops_closed;
+        last_loop_keyframe = n;
+      }
+      return true;
+    }
+    return false;
+  }
+
+  // Pose graph over all keyframes: each to its two predecessors as they are now, the newest to
+  // the loop keyframe and its neighbours as the loop's PnP found it; keyframe 0 fixed. The points
+  // move with the keyframes that made them.
+  bool correctLoop(int k, const Eigen::Isometry3d& T_loop) {
+    const int n = static_cast<int>(keyframes.size()) - 1;
+    std::vector<Eigen::Isometry3d> T;
+    for (const Keyframe& kf : keyframes) T.push_back(kf.T_wc);
+    std::vector<PoseGraphEdge> edges;
+    for (int i = 1; i <= n; ++i)
+      for (int j = std::max(0, i - 2); j < i; ++j)
+        edges.push_back(
+            {j, i, T[static_cast<size_t>(j)].inverse() * T[static_cast<size_t>(i)], 1.0});
+    const size_t first_loop_edge = edges.size();
+    for (int j = std::max(0, k - 1); j <= std::min(k + 1, n - o.loop_min_separation + 1); ++j)
+      edges.push_back({j, n, T[static_cast<size_t>(j)].inverse() * T_loop, 1.0});
+    double before = 0;
+    for (size_t e = first_loop_edge; e < edges.size(); ++e)
+      before = std::max(before, edgeResidual(T, edges[e]).norm());
+    std::vector<char> fixed(T.size(), 0);
+    fixed[0] = 1;
+    optimizePoseGraph(T, edges, fixed, 20);
+    double after = 0;
+    for (size_t e = first_loop_edge; e < edges.size(); ++e)
+      after = std::max(after, edgeResidual(T, edges[e]).norm());
+    if (!(after < 0.2 * before || after < 0.01)) return false;
+    stats.last_loop_correction_m = (T[static_cast<size_t>(n)].translation() -
+                                    keyframes[static_cast<size_t>(n)].T_wc.translation())
+                                       .norm();
+    for (MapPoint& p : points) {
+      const Keyframe& kf = keyframes[static_cast<size_t>(p.keyframe)];
+      p.position = T[static_cast<size_t>(p.keyframe)] * (kf.T_wc.inverse() * p.position);
+    }
+    for (int i = 0; i <= n; ++i) keyframes[static_cast<size_t>(i)].T_wc = T[static_cast<size_t>(i)];
+    return true;
   }
 
   // Map points of the last keyframes projected with the predicted pose, each matched to the
@@ -331,7 +520,10 @@ RgbdTracker::RgbdTracker(const cv::Matx33d& camera_matrix, const TrackerOptions&
   if (o.features < 50 || o.levels < 1 || !(o.scale_factor > 1.0f) || o.fast_threshold < 1 ||
       o.fast_min_threshold < 1 || !(o.min_depth_m > 0) || !(o.max_depth_m > o.min_depth_m) ||
       !(o.search_radius_px > 0) || o.min_inliers < 6 || !(o.inlier_px > 0) ||
-      o.local_keyframes < 1 || !(camera_matrix(0, 0) > 0) || !(camera_matrix(1, 1) > 0))
+      o.local_keyframes < 1 || o.local_ba_keyframes < 1 || o.local_ba_iterations < 1 ||
+      !(o.depth_baseline_m >= 0) || o.loop_min_separation < 1 || o.loop_min_inliers < 6 ||
+      o.loop_candidates < 1 || o.loop_cooldown < 0 || !(camera_matrix(0, 0) > 0) ||
+      !(camera_matrix(1, 1) > 0))
     throw std::invalid_argument("tracker: options or camera matrix out of range");
   impl_->K = camera_matrix;
   impl_->o = options;
@@ -344,6 +536,20 @@ RgbdTracker::RgbdTracker(const cv::Matx33d& camera_matrix, const TrackerOptions&
 RgbdTracker::~RgbdTracker() = default;
 
 int RgbdTracker::keyframeCount() const { return static_cast<int>(impl_->keyframes.size()); }
+
+TrackerStats RgbdTracker::stats() const {
+  TrackerStats s = impl_->stats;
+  s.keyframes = keyframeCount();
+  return s;
+}
+
+std::vector<Eigen::Isometry3d> RgbdTracker::trajectory() const {
+  std::vector<Eigen::Isometry3d> poses;
+  poses.reserve(impl_->frames.size());
+  for (const FrameRecord& f : impl_->frames)
+    poses.push_back(impl_->keyframes[static_cast<size_t>(f.keyframe)].T_wc * f.T_keyframe_camera);
+  return poses;
+}
 
 TrackingResult RgbdTracker::track(const cv::Mat& image, const cv::Mat& depth, const cv::Mat& mask,
                                   double time_s) {
@@ -405,6 +611,21 @@ TrackingResult RgbdTracker::track(const cv::Mat& image, const cv::Mat& depth, co
       if (s.needKeyframe(T, r.inliers)) {
         s.addKeyframe(T, matches);
         r.new_keyframe = true;
+        if (s.o.local_ba) {
+          const auto ba_start = Clock::now();
+          s.localBundleAdjustment();
+          r.local_ba_ms =
+              std::chrono::duration<double, std::milli>(Clock::now() - ba_start).count();
+          ++s.stats.local_ba_runs;
+          s.stats.local_ba_ms += r.local_ba_ms;
+        }
+        if (s.o.loop_closure) {
+          const auto loop_start = Clock::now();
+          r.loop_detected = s.closeLoop(&r.loop_closed);
+          s.stats.loop_ms +=
+              std::chrono::duration<double, std::milli>(Clock::now() - loop_start).count();
+        }
+        s.T_last = s.keyframes.back().T_wc;
       }
     } else {
       r.state = TrackingState::kLost;
@@ -415,6 +636,8 @@ TrackingResult RgbdTracker::track(const cv::Mat& image, const cv::Mat& depth, co
     }
     r.T_world_camera = s.T_last;
   }
+  const int ref = static_cast<int>(s.keyframes.size()) - 1;
+  s.frames.push_back({ref, s.keyframes.back().T_wc.inverse() * s.T_last});
   s.last_time = time_s;
   r.map_points = static_cast<int>(s.points.size());
   r.ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();

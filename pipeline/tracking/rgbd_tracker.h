@@ -3,6 +3,10 @@
 // tracking by projecting the local map with a PnP + RANSAC fallback against the last keyframe,
 // a motion-only pose refinement with a robust (Huber) kernel, and relocalisation against all
 // keyframes when tracking is lost. The first snapshot's depth starts the map: no initialisation.
+// Each new keyframe runs a local bundle adjustment over the newest keyframes and their points,
+// then looks for a loop: its ORB descriptors against old keyframes outside the local window, a
+// PnP + RANSAC check, and an SE(3) pose-graph optimisation over all keyframes that corrects the
+// trajectory and moves the map points with their keyframes.
 #pragma once
 
 #include <limits>
@@ -34,6 +38,15 @@ struct TrackerOptions {
   double keyframe_distance_m = 0.3;    ///< ... or this far from it.
   double keyframe_angle_deg = 10;      ///< ... or turned this much.
   int local_keyframes = 6;             ///< Keyframes whose points form the local map.
+  bool local_ba = true;                ///< Bundle-adjust the local window at each new keyframe.
+  int local_ba_keyframes = 6;          ///< Keyframes the local BA refines (older ones fixed).
+  int local_ba_iterations = 5;         ///< Levenberg-Marquardt iterations of a local BA.
+  double depth_baseline_m = 0.08;      ///< Weight of depth in the BA: a virtual stereo baseline.
+  bool loop_closure = true;            ///< Detect revisited places and correct the trajectory.
+  int loop_min_separation = 20;        ///< Keyframes between a loop candidate and the newest.
+  int loop_min_inliers = 60;           ///< PnP inliers that confirm a loop.
+  int loop_candidates = 3;             ///< Best-scoring old keyframes checked geometrically.
+  int loop_cooldown = 5;               ///< Keyframes after a closed loop before the next check.
 };
 
 /// The tracker's state after a snapshot.
@@ -51,11 +64,26 @@ struct TrackingResult {
   TrackingState state = TrackingState::kLost;                        ///< How the pose was found.
   Eigen::Isometry3d T_world_camera = Eigen::Isometry3d::Identity();  ///< Camera to world.
   int features = 0;                                                  ///< ORB features of the image.
-  int matches = 0;            ///< Map points matched before the pose.
-  int inliers = 0;            ///< Matches consistent with the pose.
-  bool new_keyframe = false;  ///< This snapshot became a keyframe.
-  int map_points = 0;         ///< Points in the map after this snapshot.
-  double ms = 0;              ///< Time taken, ms.
+  int matches = 0;             ///< Map points matched before the pose.
+  int inliers = 0;             ///< Matches consistent with the pose.
+  bool new_keyframe = false;   ///< This snapshot became a keyframe.
+  int map_points = 0;          ///< Points in the map after this snapshot.
+  double ms = 0;               ///< Time taken, ms.
+  double local_ba_ms = 0;      ///< Of which the local bundle adjustment, ms (0: none ran).
+  bool loop_detected = false;  ///< A loop to an old keyframe was found (appearance + PnP).
+  bool loop_closed = false;    ///< ... and the pose graph corrected the trajectory with it.
+};
+
+/// Counters over the tracker's life.
+struct TrackerStats {
+  int keyframes = 0;                  ///< Keyframes in the map.
+  int local_ba_runs = 0;              ///< Local bundle adjustments run.
+  double local_ba_ms = 0;             ///< Their total time, ms.
+  int loop_checks = 0;                ///< Keyframes checked for a loop.
+  int loops_detected = 0;             ///< Loops that passed the geometric check.
+  int loops_closed = 0;               ///< Loops the pose-graph optimisation closed.
+  double loop_ms = 0;                 ///< Total time of loop detection and closure, ms.
+  double last_loop_correction_m = 0;  ///< How far the last closure moved the newest keyframe.
 };
 
 class RgbdTracker {
@@ -76,6 +104,14 @@ class RgbdTracker {
 
   /// Keyframes so far.
   int keyframeCount() const;
+
+  /// Counters: local BAs, loops detected and closed.
+  TrackerStats stats() const;
+
+  /// The pose of every snapshot tracked so far, in order, with the latest keyframe poses (local
+  /// BA and loop closures after a snapshot move it with its reference keyframe): the trajectory
+  /// as the map now sees it, where TrackingResult::T_world_camera is what was known then.
+  std::vector<Eigen::Isometry3d> trajectory() const;
 
  private:
   struct Impl;

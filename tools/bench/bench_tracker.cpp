@@ -6,9 +6,16 @@
 //           included): what a tracker that sees everything gets
 //   masked  raw, with no features on the people (the true masks grown by 31 x 31, as DynaSLAM)
 //   lfslam  the light-field front-end: see-through image and static depth (true masks)
+// Each mode runs once per back-end variant (--variants):
+//   vo       no local bundle adjustment, no loop closure (the tracker before issue 6)
+//   ba       local bundle adjustment at each keyframe
+//   loop     loop closure only
+//   full     both (the tracker's defaults)
+// rmse_m is over the poses as track() returned them; rmse_map_m over RgbdTracker::trajectory()
+// at the end (every snapshot moved with its keyframe by the later BAs and loop closures).
 //
 // usage: bench_tracker [--preset A] [--snapshots N] [--modes truth,raw,masked,lfslam]
-//                      [--verbose 1]
+//                      [--variants vo,ba,loop,full] [--verbose 1]
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -26,6 +33,7 @@ int main(int argc, char** argv) {
   std::string preset = "A";
   int snapshots = 100;
   std::vector<std::string> modes = {"truth", "raw", "masked", "lfslam"};
+  std::vector<std::string> variants = {"full"};
   bool verbose = false;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i], v = argv[i + 1];
@@ -35,6 +43,8 @@ int main(int argc, char** argv) {
       snapshots = std::max(2, std::stoi(v));
     else if (a == "--modes")
       modes = bench::split(v);
+    else if (a == "--variants")
+      variants = bench::split(v);
     else if (a == "--verbose")
       verbose = v != "0";
     else {
@@ -53,63 +63,84 @@ int main(int argc, char** argv) {
   snapshots = std::min(snapshots, simulator.snapshotCount());
   std::printf("# bench_tracker: preset %s, %d snapshots at 10 Hz, 720x540, tracker defaults\n",
               preset.c_str(), snapshots);
-  std::printf("%-8s %10s %10s %10s %8s %10s %10s\n", "mode", "rmse_m", "final_m", "path_m", "lost",
-              "ms_median", "keyframes");
+  for (const std::string& v : variants)
+    if (v != "vo" && v != "ba" && v != "loop" && v != "full") {
+      std::fprintf(stderr, "unknown variant %s (vo, ba, loop, full)\n", v.c_str());
+      return 2;
+    }
+  std::printf("%-8s %-5s %8s %10s %8s %7s %5s %9s %5s %9s %6s\n", "mode", "var", "rmse_m",
+              "rmse_map_m", "final_m", "path_m", "lost", "ms_median", "kf", "ba_ms/kf", "loops");
   std::unique_ptr<LightFieldFrontEnd> frontend;
   const cv::Mat grow = cv::getStructuringElement(cv::MORPH_RECT, {31, 31});
-  for (const std::string& mode : modes) {
-    if (mode == "lfslam" && !frontend) {
-      FrontEndOptions fo;
-      fo.backend = ComputeBackend::kCpu;
-      frontend = std::make_unique<LightFieldFrontEnd>(geometry, fo);
-    }
-    RgbdTracker tracker(K);
-    const Eigen::Isometry3d T_w0 = simulator.cameraPose(0, ref);
-    double sse = 0, path = 0, final_error = 0;
-    int lost = 0;
-    std::vector<double> ms;
-    Eigen::Vector3d previous = Eigen::Vector3d::Zero();
-    for (int i = 0; i < snapshots; ++i) {
-      cv::Mat image, depth, mask;
-      if (mode == "lfslam") {
-        const GroundTruthSnapshot truth = simulator.render(i);
-        FrontEndInput in;
-        for (const Frame& f : truth.snapshot.frames) in.images.push_back(f.image);
-        in.dynamic_probability = truth.masks;
-        const FrontEndOutput out = frontend->process(in);
-        image = out.refocused;
-        depth = out.depth;
-        mask = out.unseen.empty() ? cv::Mat() : ~out.unseen;  // no features where nobody saw
-        (void)ref_view;
-      } else {
-        const sim::ViewRender r = simulator.renderView(i, ref, mode != "truth", true);
-        cv::remap(r.image, image, mx, my, cv::INTER_LINEAR);
-        cv::remap(r.depth, depth, mx, my, cv::INTER_NEAREST);
-        if (mode == "masked") {
-          cv::Mat people;
-          cv::remap(r.mask, people, mx, my, cv::INTER_NEAREST);
-          cv::dilate(people, people, grow);
-          mask = ~people;
-        }
+  for (const std::string& mode : modes)
+    for (const std::string& variant : variants) {
+      if (mode == "lfslam" && !frontend) {
+        FrontEndOptions fo;
+        fo.backend = ComputeBackend::kCpu;
+        frontend = std::make_unique<LightFieldFrontEnd>(geometry, fo);
       }
-      const TrackingResult t = tracker.track(image, depth, mask);
-      ms.push_back(t.ms);
-      lost += t.state == TrackingState::kLost;
-      const Eigen::Isometry3d truth = T_w0.inverse() * simulator.cameraPose(i, ref);
-      const double e = (t.T_world_camera.translation() - truth.translation()).norm();
-      sse += e * e;
-      if (verbose)
-        std::printf("  %s %3d %-11s features %4d matches %4d inliers %4d kf %d error %.4f m\n",
-                    mode.c_str(), i, toString(t.state), t.features, t.matches, t.inliers,
-                    t.new_keyframe, e);
-      final_error = e;
-      path += (truth.translation() - previous).norm();
-      previous = truth.translation();
+      TrackerOptions to;
+      to.local_ba = variant == "ba" || variant == "full";
+      to.loop_closure = variant == "loop" || variant == "full";
+      RgbdTracker tracker(K, to);
+      std::vector<Eigen::Isometry3d> truths;
+      const Eigen::Isometry3d T_w0 = simulator.cameraPose(0, ref);
+      double sse = 0, path = 0, final_error = 0;
+      int lost = 0;
+      std::vector<double> ms;
+      Eigen::Vector3d previous = Eigen::Vector3d::Zero();
+      for (int i = 0; i < snapshots; ++i) {
+        cv::Mat image, depth, mask;
+        if (mode == "lfslam") {
+          const GroundTruthSnapshot truth = simulator.render(i);
+          FrontEndInput in;
+          for (const Frame& f : truth.snapshot.frames) in.images.push_back(f.image);
+          in.dynamic_probability = truth.masks;
+          const FrontEndOutput out = frontend->process(in);
+          image = out.refocused;
+          depth = out.depth;
+          mask = out.unseen.empty() ? cv::Mat() : ~out.unseen;  // no features where nobody saw
+          (void)ref_view;
+        } else {
+          const sim::ViewRender r = simulator.renderView(i, ref, mode != "truth", true);
+          cv::remap(r.image, image, mx, my, cv::INTER_LINEAR);
+          cv::remap(r.depth, depth, mx, my, cv::INTER_NEAREST);
+          if (mode == "masked") {
+            cv::Mat people;
+            cv::remap(r.mask, people, mx, my, cv::INTER_NEAREST);
+            cv::dilate(people, people, grow);
+            mask = ~people;
+          }
+        }
+        const TrackingResult t = tracker.track(image, depth, mask);
+        ms.push_back(t.ms);
+        lost += t.state == TrackingState::kLost;
+        const Eigen::Isometry3d truth = T_w0.inverse() * simulator.cameraPose(i, ref);
+        truths.push_back(truth);
+        const double e = (t.T_world_camera.translation() - truth.translation()).norm();
+        sse += e * e;
+        if (verbose)
+          std::printf(
+              "  %s %3d %-11s features %4d matches %4d inliers %4d kf %d ba %.1f ms loop %d/%d "
+              "error %.4f m\n",
+              mode.c_str(), i, toString(t.state), t.features, t.matches, t.inliers, t.new_keyframe,
+              t.local_ba_ms, t.loop_detected, t.loop_closed, e);
+        final_error = e;
+        path += (truth.translation() - previous).norm();
+        previous = truth.translation();
+      }
+      const std::vector<Eigen::Isometry3d> map_poses = tracker.trajectory();
+      double sse_map = 0;
+      for (size_t i = 0; i < map_poses.size() && i < truths.size(); ++i)
+        sse_map += (map_poses[i].translation() - truths[i].translation()).squaredNorm();
+      const TrackerStats st = tracker.stats();
+      char loops[32];
+      std::snprintf(loops, sizeof loops, "%d/%d", st.loops_closed, st.loops_detected);
+      std::printf("%-8s %-5s %8.4f %10.4f %8.4f %7.2f %5d %9.1f %5d %9.1f %6s\n", mode.c_str(),
+                  variant.c_str(), std::sqrt(sse / snapshots), std::sqrt(sse_map / snapshots),
+                  final_error, path, lost, bench::median(ms), tracker.keyframeCount(),
+                  st.local_ba_runs ? st.local_ba_ms / st.local_ba_runs : 0.0, loops);
+      std::fflush(stdout);
     }
-    std::printf("%-8s %10.4f %10.4f %10.2f %8d %10.1f %10d\n", mode.c_str(),
-                std::sqrt(sse / snapshots), final_error, path, lost, bench::median(ms),
-                tracker.keyframeCount());
-    std::fflush(stdout);
-  }
   return 0;
 }
