@@ -111,6 +111,54 @@ TEST_F(TrackerOnTheSimulator, LossIsReportedAndRelocalisationRecovers) {
   EXPECT_LT((r.T_world_camera.translation() - truth.translation()).norm(), 0.03);
 }
 
+// Out along the path and back over the same ground (the views replayed in reverse): on the way
+// back the tracker must recognise the keyframes of the way out, outside its local window, and
+// close the loop; with loop closure off it must not report one.
+TEST_F(TrackerOnTheSimulator, RevisitIsDetectedAndClosed) {
+  std::vector<View> views;
+  for (int i = 0; i <= 48; i += 2) views.push_back(view(i));
+  std::vector<int> order;
+  for (int i = 0; i < static_cast<int>(views.size()); ++i) order.push_back(i);
+  for (int i = static_cast<int>(views.size()) - 2; i >= 0; --i) order.push_back(i);
+  const Eigen::Isometry3d T_w0 = views[0].T_world_camera;
+  for (const bool closure : {true, false}) {
+    TrackerOptions o;
+    o.loop_closure = closure;
+    o.loop_min_separation = 6;
+    o.loop_cooldown = 1;
+    RgbdTracker tracker(K_, o);
+    int first_loop = -1, closed_on_the_way_back = 0;
+    double last_error = 0;
+    for (size_t step = 0; step < order.size(); ++step) {
+      const View& v = views[static_cast<size_t>(order[step])];
+      const TrackingResult r = tracker.track(v.image, v.depth);
+      ASSERT_NE(r.state, TrackingState::kLost) << "step " << step;
+      if (r.loop_closed && first_loop < 0) first_loop = static_cast<int>(step);
+      if (r.loop_closed && step >= views.size()) ++closed_on_the_way_back;
+      const Eigen::Isometry3d truth = T_w0.inverse() * v.T_world_camera;
+      last_error = (r.T_world_camera.translation() - truth.translation()).norm();
+    }
+    const TrackerStats st = tracker.stats();
+    std::printf(
+        "  loop closure %s: %d keyframes, %d checks, %d loops detected, %d closed (first at "
+        "step %d of %zu, %d on the way back), final error %.4f m\n",
+        closure ? "on" : "off", st.keyframes, st.loop_checks, st.loops_detected, st.loops_closed,
+        first_loop, order.size(), closed_on_the_way_back, last_error);
+    EXPECT_LT(last_error, 0.03);
+    if (closure) {
+      EXPECT_GE(st.loops_detected, 1);
+      EXPECT_GE(st.loops_closed, 1);
+      // On the way out a keyframe 6 back can still see the scene ahead (the same place, no loop
+      // in the graph's sense; ORB-SLAM2 excludes it by covisibility, this tracker only by
+      // separation): the way back must close too.
+      EXPECT_GE(closed_on_the_way_back, 1);
+    } else {
+      EXPECT_EQ(st.loops_detected, 0);
+      EXPECT_EQ(st.loop_checks, 0);
+    }
+  }
+}
+
 TEST(Tracker, RejectsBadInput) {
   RgbdTracker tracker(cv::Matx33d(300, 0, 160, 0, 300, 120, 0, 0, 1));
   EXPECT_THROW(tracker.track(cv::Mat(), cv::Mat()), std::invalid_argument);

@@ -239,12 +239,22 @@ struct RgbdTracker::Impl {
     bo.huber_px = std::sqrt(7.815);  // chi-square 95 % with 3 degrees of freedom, 1 px noise
     bo.depth_baseline_m = o.depth_baseline_m;
     bundleAdjust(pinhole(), T, fixed, X, obs, bo);
+    // ORB-SLAM2's second pass: without the observations the first left beyond the kernel (a
+    // person's edge that slipped past the mask, a wrong match), which the Huber kernel only
+    // down-weights.
+    std::vector<BundleObservation> kept;
+    for (const BundleObservation& ob : obs)
+      if (observationError(pinhole(), T[static_cast<size_t>(ob.camera)],
+                           X[static_cast<size_t>(ob.point)], ob,
+                           bo.depth_baseline_m) <= bo.huber_px)
+        kept.push_back(ob);
+    bundleAdjust(pinhole(), T, fixed, X, kept, bo);
     for (size_t c = 0; c < cameras.size(); ++c)
       if (!fixed[c]) keyframes[static_cast<size_t>(cameras[c])].T_wc = T[c];
     for (size_t p = 0; p < point_ids.size(); ++p)
       points[static_cast<size_t>(point_ids[p])].position = X[p];
     // Outliers: the observation leaves its keyframe (never the point's own, which made it).
-    const double limit = 2 * bo.huber_px;
+    const double limit = bo.huber_px;
     for (size_t i = 0; i < obs.size(); ++i) {
       const BundleObservation& ob = obs[i];
       if (fixed[static_cast<size_t>(ob.camera)]) continue;

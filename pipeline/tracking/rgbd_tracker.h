@@ -41,7 +41,7 @@ struct TrackerOptions {
   bool local_ba = true;                ///< Bundle-adjust the local window at each new keyframe.
   int local_ba_keyframes = 6;          ///< Keyframes the local BA refines (older ones fixed).
   int local_ba_iterations = 5;         ///< Levenberg-Marquardt iterations of a local BA.
-  double depth_baseline_m = 0.08;      ///< Weight of depth in the BA: a virtual stereo baseline.
+  double depth_baseline_m = 0.5;       ///< Weight of depth in the BA: a virtual stereo baseline.
   bool loop_closure = true;            ///< Detect revisited places and correct the trajectory.
   int loop_min_separation = 20;        ///< Keyframes between a loop candidate and the newest.
   int loop_min_inliers = 60;           ///< PnP inliers that confirm a loop.

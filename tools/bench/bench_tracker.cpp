@@ -15,7 +15,8 @@
 // at the end (every snapshot moved with its keyframe by the later BAs and loop closures).
 //
 // usage: bench_tracker [--preset A] [--snapshots N] [--modes truth,raw,masked,lfslam]
-//                      [--variants vo,ba,loop,full] [--verbose 1]
+//                      [--variants vo,ba,loop,full] [--ba-depth-baseline M]
+//                      [--ba-keyframes N] [--verbose 1]
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -35,6 +36,9 @@ int main(int argc, char** argv) {
   std::vector<std::string> modes = {"truth", "raw", "masked", "lfslam"};
   std::vector<std::string> variants = {"full"};
   bool verbose = false;
+  TrackerOptions defaults;
+  double depth_baseline = defaults.depth_baseline_m;
+  int ba_keyframes = defaults.local_ba_keyframes;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i], v = argv[i + 1];
     if (a == "--preset")
@@ -43,6 +47,10 @@ int main(int argc, char** argv) {
       snapshots = std::max(2, std::stoi(v));
     else if (a == "--modes")
       modes = bench::split(v);
+    else if (a == "--ba-depth-baseline")
+      depth_baseline = std::stod(v);
+    else if (a == "--ba-keyframes")
+      ba_keyframes = std::stoi(v);
     else if (a == "--variants")
       variants = bench::split(v);
     else if (a == "--verbose")
@@ -80,6 +88,8 @@ int main(int argc, char** argv) {
         frontend = std::make_unique<LightFieldFrontEnd>(geometry, fo);
       }
       TrackerOptions to;
+      to.depth_baseline_m = depth_baseline;
+      to.local_ba_keyframes = ba_keyframes;
       to.local_ba = variant == "ba" || variant == "full";
       to.loop_closure = variant == "loop" || variant == "full";
       RgbdTracker tracker(K, to);
