@@ -135,6 +135,10 @@ int main(int argc, char** argv) {
     for (const auto& [state, count] : states) std::printf("  %-12s %d\n", state.c_str(), count);
     std::printf("  ms median: front-end %.1f, tracker %.1f; %d keyframes\n",
                 bench::median(frontend_ms), bench::median(tracker_ms), tracker.keyframeCount());
+    const TrackerStats st = tracker.stats();
+    std::printf("  local BA: %d runs, %.1f ms each; loops: %d detected, %d closed\n",
+                st.local_ba_runs, st.local_ba_runs ? st.local_ba_ms / st.local_ba_runs : 0.0,
+                st.loops_detected, st.loops_closed);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "lfslam-track: %s\n", e.what());
     return 2;
