@@ -125,6 +125,7 @@ TEST_F(TrackerOnTheSimulator, RevisitIsDetectedAndClosed) {
     TrackerOptions o;
     o.loop_closure = closure;
     o.loop_min_separation = 6;
+    o.loop_min_path_m = 1.0;  // the way out is 1.9 m
     o.loop_cooldown = 1;
     RgbdTracker tracker(K_, o);
     int first_loop = -1, closed_on_the_way_back = 0;

@@ -33,6 +33,7 @@ struct Keyframe {
   std::vector<double> depth_of;  // per keypoint: measured depth, m; 0: none
   int points = 0;                // keypoints with a map point
   cv::Mat summary;               // descriptors of its strongest keypoints: the loop search's
+  double path_m = 0;             // path travelled from keyframe 0 when it was made, m
 };
 
 // A tracked snapshot, relative to its reference keyframe (so that it moves with it).
@@ -159,6 +160,9 @@ struct RgbdTracker::Impl {
     kf.descriptors = descriptors.clone();
     kf.point_of.assign(keypoints.size(), -1);
     kf.depth_of = depth_of;
+    if (!keyframes.empty())
+      kf.path_m = keyframes.back().path_m +
+                  (T_wc.translation() - keyframes.back().T_wc.translation()).norm();
     const int index = static_cast<int>(keyframes.size());
     for (const Match& m : matches) kf.point_of[static_cast<size_t>(m.keypoint)] = m.point;
     for (size_t i = 0; i < keypoints.size(); ++i) {
@@ -295,7 +299,8 @@ struct RgbdTracker::Impl {
     const int neighbour = summaryScore(current, keyframes[static_cast<size_t>(n - 1)]);
     std::vector<std::pair<int, int>> scored;  // score, keyframe
     for (int k = 0; k <= last_candidate; ++k)
-      scored.emplace_back(summaryScore(current, keyframes[static_cast<size_t>(k)]), k);
+      if (current.path_m - keyframes[static_cast<size_t>(k)].path_m >= o.loop_min_path_m)
+        scored.emplace_back(summaryScore(current, keyframes[static_cast<size_t>(k)]), k);
     std::sort(scored.rbegin(), scored.rend());
     const int min_score = std::max(15, neighbour / 4);
     for (int c = 0; c < std::min<int>(o.loop_candidates, static_cast<int>(scored.size())); ++c) {
@@ -531,9 +536,9 @@ RgbdTracker::RgbdTracker(const cv::Matx33d& camera_matrix, const TrackerOptions&
       o.fast_min_threshold < 1 || !(o.min_depth_m > 0) || !(o.max_depth_m > o.min_depth_m) ||
       !(o.search_radius_px > 0) || o.min_inliers < 6 || !(o.inlier_px > 0) ||
       o.local_keyframes < 1 || o.local_ba_keyframes < 1 || o.local_ba_iterations < 1 ||
-      !(o.depth_baseline_m >= 0) || o.loop_min_separation < 1 || o.loop_min_inliers < 6 ||
-      o.loop_candidates < 1 || o.loop_cooldown < 0 || !(camera_matrix(0, 0) > 0) ||
-      !(camera_matrix(1, 1) > 0))
+      !(o.depth_baseline_m >= 0) || o.loop_min_separation < 1 || !(o.loop_min_path_m >= 0) ||
+      o.loop_min_inliers < 6 || o.loop_candidates < 1 || o.loop_cooldown < 0 ||
+      !(camera_matrix(0, 0) > 0) || !(camera_matrix(1, 1) > 0))
     throw std::invalid_argument("tracker: options or camera matrix out of range");
   impl_->K = camera_matrix;
   impl_->o = options;

@@ -44,6 +44,7 @@ struct TrackerOptions {
   double depth_baseline_m = 0.5;       ///< Weight of depth in the BA: a virtual stereo baseline.
   bool loop_closure = true;            ///< Detect revisited places and correct the trajectory.
   int loop_min_separation = 20;        ///< Keyframes between a loop candidate and the newest.
+  double loop_min_path_m = 5.0;        ///< ... and path travelled between them, m.
   int loop_min_inliers = 60;           ///< PnP inliers that confirm a loop.
   int loop_candidates = 3;             ///< Best-scoring old keyframes checked geometrically.
   int loop_cooldown = 5;               ///< Keyframes after a closed loop before the next check.
