@@ -270,6 +270,8 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
   tr.read("min_inliers", to.min_inliers, 6, 10000);
   tr.read("inlier_px", to.inlier_px, 0.1, 50.0);
   tr.read("local_keyframes", to.local_keyframes, 1, 100);
+  tr.read("local_ba", to.local_ba);
+  tr.read("loop_closure", to.loop_closure);
   ConfigReader r = cfg.child("run");
   r.read("duration_s", o.run.duration_s, 0.0, 1e9);
   r.read("max_snapshots", o.run.max_snapshots, int64_t{0}, int64_t{1} << 40);
@@ -434,6 +436,9 @@ tracking:                   # the RGB-D tracker on the refocused image and depth
   min_inliers: 25           # fewer pose inliers: tracking is lost (relocalisation follows)
   inlier_px: 3.0            # reprojection error of an inlier, px
   local_keyframes: 6        # keyframes whose points are matched by projection
+  local_ba: true            # bundle-adjust the local window at each new keyframe
+  loop_closure: true        # detect revisited places and correct the trajectory (pose graph);
+                            #   health counts tracking_loops_detected / _closed
 run:
   duration_s: 0             # stop after this much trigger time; 0: until SIGTERM/SIGINT
   max_snapshots: 0          # stop after this many triggers; 0: no limit

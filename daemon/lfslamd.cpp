@@ -72,7 +72,8 @@ struct Counters {
   std::atomic<uint64_t> tum_lines_lost{0};   // trajectory lines that could not be written
   std::atomic<uint64_t> dropped_at_stop{0};  // queued snapshots left after the stop budget
   std::array<std::atomic<uint64_t>, kFrontEndConditionCount> conditions{};  // snapshots with it
-  std::array<std::atomic<uint64_t>, 4> tracking{};  // snapshots per TrackingState
+  std::array<std::atomic<uint64_t>, 4> tracking{};           // snapshots per TrackingState
+  std::atomic<uint64_t> loops_detected{0}, loops_closed{0};  // the tracker's loop closure
   std::mutex error_mutex;
   std::string last_error;
   void error(const std::string& text) {
@@ -681,6 +682,11 @@ class Daemon {
     const TrackingResult t =
         tracker_->track(out.refocused, out.depth, seen, s.trigger_time_ns * 1e-9);
     ++counters_.tracking[static_cast<size_t>(t.state)];
+    if (t.loop_detected) ++counters_.loops_detected;
+    if (t.loop_closed) {
+      ++counters_.loops_closed;
+      logLine(SD_INFO, "tracking: loop closed at snapshot " + std::to_string(s.seq));
+    }
     Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
     if (last_pose_ns_ > 0 && s.trigger_time_ns > last_pose_ns_)
       velocity = (t.T_world_camera.translation() - last_pose_.translation()) /
@@ -735,6 +741,10 @@ class Daemon {
         h.condition_count.push_back(
             static_cast<int64_t>(counters_.tracking[static_cast<size_t>(t)]));
       }
+      h.condition.push_back("tracking_loops_detected");
+      h.condition_count.push_back(static_cast<int64_t>(counters_.loops_detected));
+      h.condition.push_back("tracking_loops_closed");
+      h.condition_count.push_back(static_cast<int64_t>(counters_.loops_closed));
     }
     if (trajectory_.is_open()) {
       h.condition.push_back("trajectory_lines_lost");
