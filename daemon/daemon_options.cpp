@@ -36,6 +36,13 @@ void readAravisOptions(ConfigReader a, bool used, AravisArrayOptions& o) {
   o.pixel_format = parseAravisPixelFormat(format);
   a.read("width", o.width, 0, 65535);
   a.read("height", o.height, 0, 65535);
+  a.read("offset_x", o.offset_x, 0, 65535);
+  a.read("offset_y", o.offset_y, 0, 65535);
+  a.read("binning", o.binning, 1, 16);
+  std::string exposure_mode = "fixed";
+  a.readChoice("exposure_mode", exposure_mode, {"fixed", "master_auto"});
+  o.exposure_mode = parseAravisExposureMode(exposure_mode);
+  a.read("exposure_sync_period_s", o.exposure_sync_period_s, 0.05, 3600.0);
   a.read("exposure_us", o.exposure_us, 1.0, 1e7);
   a.read("gain_db", o.gain_db, 0.0, 60.0);
   a.read("buffers", o.buffers, 2, 1024);
@@ -310,8 +317,14 @@ driver:
     pixel_format: Mono8     # Mono8, BayerRG8 (debayered to BGR) or RGB8
     width: 0                # image size, px; 0: keep the camera's
     height: 0
-    exposure_us: 5000       # fixed exposure, the same on every camera
-    gain_db: 0              # fixed gain, the same on every camera
+    offset_x: 0             # ROI left edge on the (binned) sensor, px
+    offset_y: 0             # ROI top edge on the (binned) sensor, px
+    binning: 1              # binning, horizontal = vertical (written before the size)
+    exposure_mode: fixed    # fixed: exposure_us/gain_db everywhere; master_auto: auto on the
+                            #   master, copied to the slaves every exposure_sync_period_s
+    exposure_sync_period_s: 1.0  # master_auto: how often the master's values are copied
+    exposure_us: 5000       # fixed exposure, the same on every camera (master_auto: the start)
+    gain_db: 0              # fixed gain, the same on every camera (master_auto: the start)
     buffers: 8              # stream buffers per camera
     packet_size: 0          # GigE packet size, bytes; 0: negotiate
     packet_delay_ns: 0      # GigE inter-packet delay (interleaves the cameras' streams)

@@ -387,6 +387,7 @@ class Daemon {
       if (aravis_->reconnect(camera, &error)) {
         sync_->rearm(camera);
         if (free_run_ && camera == options_.driver.aravis.master) free_run_->rearm();
+        syncExposure(now, /*force=*/true);  // a reopened camera starts at exposure_us
         monitor_->onReconnected(camera);
         logLine(SD_NOTICE, "camera " + aravis_->cameraName(camera) + ": reconnected");
         r = Retry{};
@@ -398,6 +399,21 @@ class Daemon {
       }
     }
   }
+  // driver.aravis.exposure_mode master_auto: the master exposes automatically and the slaves
+  // get its exposure and gain every exposure_sync_period_s (supervising thread).
+  void syncExposure(Clock::time_point now, bool force = false) {
+    const AravisArrayOptions& a = options_.driver.aravis;
+    if (a.exposure_mode != AravisExposureMode::kMasterAuto) return;
+    if (!force && now < next_exposure_sync_) return;
+    next_exposure_sync_ = now + std::chrono::duration_cast<Clock::duration>(
+                                    std::chrono::duration<double>(a.exposure_sync_period_s));
+    std::string error;
+    const bool synced = aravis_->syncExposure(&error);
+    if (!synced && !exposure_sync_failing_)
+      logLine(SD_WARNING, "exposure sync: " + error + " (retrying every period)");
+    exposure_sync_failing_ = !synced;
+  }
+
   CameraArray& camerasArray() {
     return aravis_ ? static_cast<CameraArray&>(*aravis_) : static_cast<CameraArray&>(*array_);
   }
@@ -775,7 +791,10 @@ class Daemon {
     while (!worker_done_) {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
       const auto now = Clock::now();
-      if (aravis_ && !stop_requested) reconnectLostCameras(now);
+      if (aravis_ && !stop_requested) {
+        reconnectLostCameras(now);
+        syncExposure(now);
+      }
       if (!stop_requested) {
         std::vector<bool> lost;
         if (aravis_)
@@ -949,7 +968,9 @@ class Daemon {
     Clock::time_point next{};         // no attempt before this
     std::chrono::seconds backoff{1};  // wait after the next failed attempt
   };
-  std::vector<Retry> retries_;  // per camera, supervising thread only
+  std::vector<Retry> retries_;              // per camera, supervising thread only
+  Clock::time_point next_exposure_sync_{};  // supervising thread only
+  bool exposure_sync_failing_ = false;
   Clock::time_point started_;
   // Accumulated per-snapshot costs for the summary; each written by one thread only and read
   // after both threads joined.

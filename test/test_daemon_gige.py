@@ -70,7 +70,12 @@ with tempfile.TemporaryDirectory() as tmp:
           ([(c.name, c.frames) for c in last.cameras] if last else None))
 
     # --- free-running master: its frames are the triggers ------------------------------------
-    rc, text, statuses, health = rig(tmp, "free_run", "--free-run", "--max-snapshots", "40")
+    # ... with the master's exposure copied to the slaves every 0.2 s (the fakes have no auto
+    # exposure, but the copying runs against them all the same).
+    rc, text, statuses, health = rig(tmp, "free_run", "--free-run", "--max-snapshots", "40",
+                                     "--set", "driver.aravis.exposure_mode=master_auto",
+                                     "--set", "driver.aravis.exposure_sync_period_s=0.2")
+    check("exposure sync" not in text, "the exposure copy runs without errors: " + text[-300:])
     complete = sum(s.complete for s in statuses)
     check(rc == 0 and len(statuses) == 40 and complete >= 8,
           "free_run: 40 snapshots, many complete (%d): %s" % (complete, text[-300:]))

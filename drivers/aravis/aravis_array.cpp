@@ -71,10 +71,20 @@ BufferStatus mapStatus(ArvBufferStatus status) {
 // changed with TriggerMode Off, as SFNC cameras require).
 Writes profileWrites(const AravisArrayOptions& o, bool master) {
   Writes w;
+  // Binning first (it rescales the sensor), then the size, then the offsets (their maximum
+  // depends on the size).
   auto roi = [&] {
+    // Offsets left from an earlier configuration would cap the binning and the size.
+    w.emplace_back("OffsetX", "0");
+    w.emplace_back("OffsetY", "0");
+    w.emplace_back("BinningHorizontal", std::to_string(o.binning));
+    w.emplace_back("BinningVertical", std::to_string(o.binning));
     if (o.width > 0) w.emplace_back("Width", std::to_string(o.width));
     if (o.height > 0) w.emplace_back("Height", std::to_string(o.height));
+    w.emplace_back("OffsetX", std::to_string(o.offset_x));
+    w.emplace_back("OffsetY", std::to_string(o.offset_y));
   };
+  const bool auto_exposure = master && o.exposure_mode == AravisExposureMode::kMasterAuto;
   switch (o.profile) {
     case AravisProfile::kRaw:
       break;
@@ -100,11 +110,21 @@ Writes profileWrites(const AravisArrayOptions& o, bool master) {
       w.emplace_back("AcquisitionMode", "Continuous");
       w.emplace_back("PixelFormat", formatName(o.pixel_format));
       roi();
-      w.emplace_back("ExposureAuto", "Off");
       w.emplace_back("ExposureMode", "Timed");
-      w.emplace_back("ExposureTime", number(o.exposure_us));
-      w.emplace_back("GainAuto", "Off");
-      w.emplace_back("Gain", number(o.gain_db));
+      if (auto_exposure) {
+        // The start values; the master's auto loops take over from them.
+        w.emplace_back("ExposureAuto", "Off");
+        w.emplace_back("ExposureTime", number(o.exposure_us));
+        w.emplace_back("ExposureAuto", "Continuous");
+        w.emplace_back("GainAuto", "Off");
+        w.emplace_back("Gain", number(o.gain_db));
+        w.emplace_back("GainAuto", "Continuous");
+      } else {
+        w.emplace_back("ExposureAuto", "Off");
+        w.emplace_back("ExposureTime", number(o.exposure_us));
+        w.emplace_back("GainAuto", "Off");
+        w.emplace_back("Gain", number(o.gain_db));
+      }
       w.emplace_back("TriggerMode", "Off");
       w.emplace_back("TriggerSelector", "FrameStart");
       const bool free_run = master && o.master_trigger == "free_run";
@@ -258,6 +278,12 @@ AravisPixelFormat parseAravisPixelFormat(const std::string& name) {
   throw std::invalid_argument("unknown pixel format '" + name + "' (Mono8, BayerRG8, RGB8)");
 }
 
+AravisExposureMode parseAravisExposureMode(const std::string& name) {
+  if (name == "fixed") return AravisExposureMode::kFixed;
+  if (name == "master_auto") return AravisExposureMode::kMasterAuto;
+  throw std::invalid_argument("unknown exposure mode '" + name + "' (fixed, master_auto)");
+}
+
 struct AravisCameraArray::Impl {
   struct Camera {
     Impl* impl = nullptr;
@@ -393,6 +419,8 @@ struct AravisCameraArray::Impl {
       if (error != nullptr)
         throw std::runtime_error("camera " + label + ": packet size/delay: " + takeMessage(error));
     }
+    // A value outside a feature's range (an offset beyond the sensor) is refused, not written.
+    arv_device_set_range_check_policy(c.device, ARV_RANGE_CHECK_POLICY_ENABLE);
     for (const auto& [feature, value] : profileWrites(o, c.index == o.master))
       setAravisFeature(c.device, label, feature, value);
     for (const auto& [feature, value] : o.features)
@@ -553,6 +581,11 @@ AravisCameraArray::AravisCameraArray(AravisArrayOptions options) : impl_(std::ma
   if (o.packet_timeout_us < 0 || o.frame_retention_us < 0 || o.socket_buffer_bytes < 0)
     throw std::invalid_argument(
         "aravis: packet_timeout_us, frame_retention_us and socket_buffer_bytes must be >= 0");
+  if (o.binning < 1) throw std::invalid_argument("aravis: binning must be at least 1");
+  if (o.offset_x < 0 || o.offset_y < 0)
+    throw std::invalid_argument("aravis: offset_x and offset_y must be >= 0");
+  if (!(o.exposure_sync_period_s > 0))
+    throw std::invalid_argument("aravis: exposure_sync_period_s must be positive");
   for (int i = 0; i < k; ++i) {
     auto cam = std::make_unique<Impl::Camera>();
     cam->impl = &m;
@@ -695,6 +728,51 @@ bool AravisCameraArray::triggerSoftware(std::string* error) {
       fail("camera " + cam->name + ": TriggerSoftware not acknowledged within 200 ms");
     } else if (!cam->trigger_error.empty()) {
       fail(cam->trigger_error);
+    }
+  }
+  return ok;
+}
+
+bool AravisCameraArray::syncExposure(std::string* error) {
+  Impl& m = *impl_;
+  bool ok = true;
+  auto fail = [&](const std::string& why) {
+    if (ok && error != nullptr) *error = why;
+    ok = false;
+  };
+  const bool fake = m.options.profile == AravisProfile::kAravisFake;
+  const char* exposure = fake ? "ExposureTimeAbs" : "ExposureTime";
+  const char* gain = fake ? "GainRaw" : "Gain";
+  Impl::Camera& master = *m.cameras[static_cast<size_t>(m.options.master)];
+  const std::string master_label = master.name + " (index " + std::to_string(master.index) + ")";
+  std::string exposure_value, gain_value;
+  {
+    std::lock_guard device_lock(master.device_mutex);
+    if (master.device == nullptr || master.control_lost.load()) {
+      fail("camera " + master_label + ": master not connected, exposure not synchronized");
+      return false;
+    }
+    try {
+      exposure_value = getAravisFeature(master.device, master_label, exposure);
+      gain_value = getAravisFeature(master.device, master_label, gain);
+    } catch (const std::exception& e) {
+      fail(e.what());
+      return false;
+    }
+  }
+  for (auto& cam : m.cameras) {
+    if (cam->index == master.index) continue;
+    const std::string label = cam->name + " (index " + std::to_string(cam->index) + ")";
+    std::lock_guard device_lock(cam->device_mutex);
+    if (cam->device == nullptr || cam->control_lost.load()) {
+      fail("camera " + label + ": not connected, exposure not synchronized");
+      continue;
+    }
+    try {
+      setAravisFeature(cam->device, label, exposure, exposure_value);
+      setAravisFeature(cam->device, label, gain, gain_value);
+    } catch (const std::exception& e) {
+      fail(e.what());
     }
   }
   return ok;

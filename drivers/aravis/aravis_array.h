@@ -33,6 +33,14 @@ enum class AravisPixelFormat : uint8_t {
   kRGB8,      ///< 8-bit RGB, reordered to BGR.
 };
 
+/// How exposure and gain are set.
+enum class AravisExposureMode : uint8_t {
+  kFixed,       ///< exposure_us and gain_db on every camera, auto off.
+  kMasterAuto,  ///< blackfly_s: ExposureAuto and GainAuto Continuous on the master, the slaves
+                ///< fixed; syncExposure() copies the master's values to them (aravis_fake: the
+                ///< fake has no auto, syncExposure() copies its ExposureTimeAbs and GainRaw).
+};
+
 /// The array's cameras and how to configure them.
 struct AravisArrayOptions {
   /// In array order: serial, user id, IP address or Aravis device id; "fake:NAME" is an
@@ -49,9 +57,16 @@ struct AravisArrayOptions {
   std::string master_output_line = "Line2";  ///< blackfly_s: the master's line wired to the slaves.
   std::string slave_trigger_line = "Line3";  ///< blackfly_s: the slaves' trigger input line.
   AravisPixelFormat pixel_format = AravisPixelFormat::kMono8;  ///< Not written by the raw profile.
-  int width = 0;              ///< Image width, px; 0: leave the camera's.
-  int height = 0;             ///< Image height, px; 0: leave the camera's.
-  double exposure_us = 5000;  ///< Fixed exposure, the same on every camera, us.
+  int width = 0;     ///< Image width, px; 0: leave the camera's.
+  int height = 0;    ///< Image height, px; 0: leave the camera's.
+  int offset_x = 0;  ///< ROI left edge on the (binned) sensor, px; written after width.
+  int offset_y = 0;  ///< ROI top edge on the (binned) sensor, px; written after height.
+  int binning = 1;   ///< Binning, horizontal = vertical; written before width/height.
+  /// fixed: exposure_us/gain_db everywhere; master_auto: auto on the master, copied by
+  /// syncExposure().
+  AravisExposureMode exposure_mode = AravisExposureMode::kFixed;
+  double exposure_sync_period_s = 1.0;  ///< master_auto: how often to call syncExposure(), s.
+  double exposure_us = 5000;            ///< Fixed exposure, the same on every camera, us.
   double gain_db = 0;         ///< Fixed gain, the same on every camera, dB (the fake: GainRaw).
   double frame_rate_hz = 10;  ///< aravis_fake, and blackfly_s with master_trigger free_run.
   int buffers = 8;            ///< Stream buffers per camera.
@@ -121,6 +136,14 @@ class AravisCameraArray : public CameraArray {
   /// with control lost or a command still in flight is skipped). Call Synchronizer::onTrigger()
   /// with the host time just before it. Safe from one trigger thread, also during reconnect().
   bool triggerSoftware(std::string* error);
+  /// Reads the master's current exposure time and gain (blackfly_s, raw: ExposureTime, Gain;
+  /// aravis_fake: ExposureTimeAbs, GainRaw) and writes them to every slave, so that the array
+  /// stays equal under the master's auto exposure (exposure_mode master_auto; it works in fixed
+  /// mode too). false with `error` set (the first failure; the other slaves are still written; a
+  /// camera with control lost or closed is skipped and reported). Each camera's device is used
+  /// under the lock triggerSoftware() and reconnect() take: safe from the supervising thread
+  /// while the streams run; call it every exposure_sync_period_s.
+  bool syncExposure(std::string* error);
   /// Cameras that have been streaming without a frame for at least `silence_ns` at `now_ns`
   /// (CLOCK_MONOTONIC), one line each: "camera NAME (index K): no frame for N ms". A triggered
   /// array without pulses, a dead stream or a lost camera is silent. Safe from any thread.
@@ -159,5 +182,7 @@ std::string getAravisFeature(ArvDevice* device, const std::string& camera,
 AravisProfile parseAravisProfile(const std::string& name);
 /// "Mono8", "BayerRG8", "RGB8" -> the format; throws std::invalid_argument otherwise.
 AravisPixelFormat parseAravisPixelFormat(const std::string& name);
+/// "fixed", "master_auto" -> the mode; throws std::invalid_argument otherwise.
+AravisExposureMode parseAravisExposureMode(const std::string& name);
 
 }  // namespace lfslam
