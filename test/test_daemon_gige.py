@@ -52,37 +52,37 @@ def rig(tmp, name, *args):
 
 
 with tempfile.TemporaryDirectory() as tmp:
-    # --- software trigger: TriggerSoftware to every fake at 12.5 Hz --------------------------
-    rc, text, statuses, health = rig(tmp, "software", "--max-snapshots", "50")
+    # --- software trigger: TriggerSoftware to every fake at 5 Hz ------------------------------
+    rc, text, statuses, health = rig(tmp, "software", "--max-snapshots", "40")
     check(rc == 0, "software trigger: lfslamd exits 0: " + text[-400:])
-    check([s.seq for s in statuses] == list(range(50)), "50 snapshot statuses, in order (%d)" % len(statuses))
+    check([s.seq for s in statuses] == list(range(40)), "40 snapshot statuses, in order (%d)" % len(statuses))
     complete = sum(s.complete for s in statuses)
     # The fakes stamp a frame when their process wakes and skip one now and then without
     # advancing their id; on a busy host (CI's other jobs, sanitizers) that makes a share of the
-    # snapshots incomplete, which the synchronizer reports rather than guess. 15-45 of 50 seen.
-    check(complete >= 12, "software trigger: many snapshots complete (%d of 50)" % complete)
+    # snapshots incomplete, which the synchronizer reports rather than guess.
+    check(complete >= 20, "software trigger: most snapshots complete (%d of 40)" % complete)
     check(all(f.camera == k for s in statuses for k, f in enumerate(s.cameras)), "slot k holds camera k")
     last = health[-1][1] if health else None
     check(last is not None and last.trigger == "software:127.0.0.3" and last.ncameras == 5 and
           [c.name for c in last.cameras] == ["127.0.0.%d" % i for i in range(1, 6)] and
-          all(c.frames >= 40 for c in last.cameras),
+          all(c.frames >= 30 for c in last.cameras),
           "health names the trigger and counts each camera's frames: %s" %
           ([(c.name, c.frames) for c in last.cameras] if last else None))
 
     # --- free-running master: its frames are the triggers ------------------------------------
     # ... with the master's exposure copied to the slaves every 0.2 s (the fakes have no auto
     # exposure, but the copying runs against them all the same).
-    rc, text, statuses, health = rig(tmp, "free_run", "--free-run", "--max-snapshots", "40",
+    rc, text, statuses, health = rig(tmp, "free_run", "--free-run", "--max-snapshots", "30",
                                      "--set", "driver.aravis.exposure_mode=master_auto",
                                      "--set", "driver.aravis.exposure_sync_period_s=0.2")
     check("exposure sync" not in text, "the exposure copy runs without errors: " + text[-300:])
     complete = sum(s.complete for s in statuses)
-    check(rc == 0 and len(statuses) == 40 and complete >= 8,
-          "free_run: 40 snapshots, many complete (%d): %s" % (complete, text[-300:]))
+    check(rc == 0 and len(statuses) == 30 and complete >= 6,
+          "free_run: 30 snapshots, many complete (%d): %s" % (complete, text[-300:]))
     check(health and health[-1][1].trigger == "free_run:127.0.0.3", "free_run trigger in health")
 
     # --- a camera killed mid-run and started again --------------------------------------------
-    rc, text, statuses, health = rig(tmp, "kill", "--kill", "1:3:6", "--max-snapshots", "200")
+    rc, text, statuses, health = rig(tmp, "kill", "--kill", "1:3:5", "--max-snapshots", "125")
     check(rc == 0, "killed camera: lfslamd keeps running and exits 0: " + text[-400:])
     states = [h.cameras[1].state for _, h in health if h.ncameras == 5]
     check("lost" in states or "silent" in states, "the killed camera is reported: %s" % states)
@@ -95,18 +95,18 @@ with tempfile.TemporaryDirectory() as tmp:
     gaps = [(b - a) / 1e6 for a, b in zip(times, times[1:])]
     check(gaps and max(gaps) < 2.5, "health keeps flowing through the loss (largest gap %.1f s)" %
           (max(gaps) if gaps else -1))
-    tail = statuses[-20:]
+    tail = statuses[-10:]
     back = [s for s in tail if s.cameras[1].problem == 0]
-    check(len(tail) == 20 and len(back) >= 5,
-          "the array is back: the restarted camera is in the last 20 snapshots (%d)" % len(back))
+    check(len(tail) == 10 and len(back) >= 3,
+          "the array is back: the restarted camera is in the last 10 snapshots (%d)" % len(back))
     check("camera 127.0.0.2: reconnected" in text, "the reconnection is logged")
 
     # --- packet loss on one camera --------------------------------------------------------------
-    rc, text, statuses, health = rig(tmp, "loss", "--loss", "3:20", "--max-snapshots", "40")
+    rc, text, statuses, health = rig(tmp, "loss", "--loss", "3:20", "--max-snapshots", "30")
     last = health[-1][1] if health else None
-    check(rc == 0 and len(statuses) == 40, "packet loss: no crash, 40 snapshots (%d)" % len(statuses))
+    check(rc == 0 and len(statuses) == 30, "packet loss: no crash, 30 snapshots (%d)" % len(statuses))
     check(last is not None and last.cameras[3].bad_frames > 0 and last.cameras[3].failed_buffers > 0 and
-          last.cameras[0].completed_buffers >= 30,
+          last.cameras[0].completed_buffers >= 20,
           "the lossy camera's incomplete frames are counted (bad %s, missing packets %s)" %
           ((last.cameras[3].bad_frames, last.cameras[3].missing_packets) if last else None))
     check(all(not s.cameras[3].problem == 0 or s.cameras[3].buffer_status == 0 for s in statuses),

@@ -135,16 +135,17 @@ def main():
             rc, out, err = run("grab", config(d, "mismatch.yaml", source="free_run"))
             check(rc == 1 and "does not match" in err, f"grab mismatch: rc {rc}: {err}")
 
-            rc, out, err = run("grab", config(d, "software.yaml"), "--snapshots", "6")
+            # 12: a fake that is slow to be learned (its first frames disagree) still shows up.
+            rc, out, err = run("grab", config(d, "software.yaml"), "--snapshots", "12")
             print(out, end="")
             check(rc == 0, f"grab: rc {rc}: {err}")
             m = re.search(r"^snapshots: (\d+), complete (\d+), incomplete (\d+)$", out, re.M)
-            check(m is not None and int(m.group(1)) == 6 and int(m.group(2)) >= 4,
+            check(m is not None and int(m.group(1)) == 12 and int(m.group(2)) >= 6,
                   f"grab: snapshots:\n{out}")
             check(re.search(r"^exposure stamp spread .*: median [\d.]+ ms, max [\d.]+ ms$", out,
                             re.M) is not None, "grab: no spread")
             for ip in CAMERAS:
-                check(re.search(rf"^camera {re.escape(ip)}: frames 6, bad 0 .* in snapshots: ok "
+                check(re.search(rf"^camera {re.escape(ip)}: frames 12, bad 0 .* in snapshots: ok "
                                 r"\d+, missing", out, re.M) is not None,
                       f"grab: camera {ip}:\n{out}")
     finally:

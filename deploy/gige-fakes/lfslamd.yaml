@@ -13,12 +13,13 @@ driver:
     height: 180
 trigger:
   source: software          # TriggerSoftware on deadlines; free_run: the fakes run free
-  # The 0.8 GV fake looks for a TriggerSoftware only every 40 ms (25 Hz): at 12.5 Hz every
-  # trigger waits the same time for its frame, at 10 Hz the wait would alternate by 20 ms.
-  rate_hz: 12.5
+  # The 0.8 GV fake looks for a TriggerSoftware only every 40 ms (25 Hz), so a frame comes 0 to
+  # 40 ms after its trigger, differently on each camera when the commands straddle a poll. At 5 Hz
+  # that stays within the time stamp tolerance below (which must be under a quarter period).
+  rate_hz: 5
 sync:
-  # The fakes stamp frames when their process wakes; on a busy 2-core host that is a few ms late.
-  timestamp_tolerance_ms: 10
+  # The fakes' 40 ms trigger poll, and their process waking late on a busy 2-core host.
+  timestamp_tolerance_ms: 45
 segmentation:
   kind: none                # the fakes' test pattern has no people
 pipeline:
