@@ -795,7 +795,9 @@ class Daemon {
         reconnectLostCameras(now);
         syncExposure(now);
       }
-      if (!stop_requested) {
+      // Once acquisition has ended (run.max_snapshots, a replay's end) no camera is expected to
+      // deliver: the last states stand.
+      if (!stop_requested && !acquisition_done_) {
         std::vector<bool> lost;
         if (aravis_)
           for (const AravisCameraStats& c : aravis_->stats()) lost.push_back(c.control_lost);
