@@ -20,5 +20,6 @@ foreach(target config calibration pfm model dataset_text raw_snapshot)
   add_executable(fuzz_${target} fuzz_${target}.cpp)
   target_compile_options(fuzz_${target} PRIVATE -fsanitize=fuzzer)
   target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer)
-  target_link_libraries(fuzz_${target} PRIVATE ${fuzz_${target}_libs})
+  # fuzz_entry.h (shared by all) includes the raw-snapshot reader and so its generated LCM type.
+  target_link_libraries(fuzz_${target} PRIVATE ${fuzz_${target}_libs} lfslam_lcmtypes)
 endforeach()
