@@ -279,6 +279,12 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
   tr.read("local_keyframes", to.local_keyframes, 1, 100);
   tr.read("local_ba", to.local_ba);
   tr.read("loop_closure", to.loop_closure);
+  tr.read("cull_revisits", to.cull_revisits);
+  tr.read("max_keyframes", to.max_keyframes, 0, 1000000);
+  const int window = to.local_ba_keyframes + 2 * to.local_keyframes + 2;
+  if (to.max_keyframes != 0 && to.max_keyframes < window)
+    tr.fail("max_keyframes", "must be 0 (no cap) or at least " + std::to_string(window) +
+                                 " (the local window, 3 x local_keyframes, and two more)");
   ConfigReader r = cfg.child("run");
   r.read("duration_s", o.run.duration_s, 0.0, 1e9);
   r.read("max_snapshots", o.run.max_snapshots, int64_t{0}, int64_t{1} << 40);
@@ -452,6 +458,9 @@ tracking:                   # the RGB-D tracker on the refocused image and depth
   local_ba: true            # bundle-adjust the local window at each new keyframe
   loop_closure: true        # detect revisited places and correct the trajectory (pose graph);
                             #   health counts tracking_loops_detected / _closed
+  cull_revisits: true       # drop a keyframe made where an older one is (a revisited place)
+  max_keyframes: 400        # cap on the map (0: none); beyond it the map is thinned where
+                            #   densest. ~140 KB each: 400 keyframes ~ 60 MB
 run:
   duration_s: 0             # stop after this much trigger time; 0: until SIGTERM/SIGINT
   max_snapshots: 0          # stop after this many triggers; 0: no limit

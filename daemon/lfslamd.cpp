@@ -74,6 +74,8 @@ struct Counters {
   std::array<std::atomic<uint64_t>, kFrontEndConditionCount> conditions{};  // snapshots with it
   std::array<std::atomic<uint64_t>, 4> tracking{};           // snapshots per TrackingState
   std::atomic<uint64_t> loops_detected{0}, loops_closed{0};  // the tracker's loop closure
+  std::atomic<uint64_t> keyframes_culled{0};                 // the tracker's map bound
+  std::atomic<int64_t> map_keyframes{0}, map_points{0};      // the map's size now
   std::mutex error_mutex;
   std::string last_error;
   void error(const std::string& text) {
@@ -208,8 +210,11 @@ class Daemon {
     frontend_ = std::make_unique<LightFieldFrontEnd>(ArrayGeometry(calib, reference_), fo);
     if (options_.tracking.enabled) {
       // The front-end's images are pinhole with the reference camera's own matrix.
-      tracker_ = std::make_unique<RgbdTracker>(calib.camera(reference_).cameraMatrix(),
-                                               options_.tracking.tracker);
+      // The daemon never asks for the whole trajectory: without it the tracker's memory is the
+      // bounded map alone.
+      TrackerOptions to = options_.tracking.tracker;
+      to.keep_trajectory = false;
+      tracker_ = std::make_unique<RgbdTracker>(calib.camera(reference_).cameraMatrix(), to);
       openTum(options_.tracking.trajectory, "tracking.trajectory", trajectory_);
       openTum(options_.tracking.groundtruth, "tracking.groundtruth", groundtruth_);
     }
@@ -699,6 +704,12 @@ class Daemon {
         tracker_->track(out.refocused, out.depth, seen, s.trigger_time_ns * 1e-9);
     ++counters_.tracking[static_cast<size_t>(t.state)];
     if (t.loop_detected) ++counters_.loops_detected;
+    if (t.new_keyframe) {
+      const TrackerStats ts = tracker_->stats();
+      counters_.keyframes_culled = static_cast<uint64_t>(ts.keyframes_culled);
+      counters_.map_keyframes = ts.keyframes;
+      counters_.map_points = ts.map_points;
+    }
     if (t.loop_closed) {
       ++counters_.loops_closed;
       logLine(SD_INFO, "tracking: loop closed at snapshot " + std::to_string(s.seq));
@@ -761,6 +772,13 @@ class Daemon {
       h.condition_count.push_back(static_cast<int64_t>(counters_.loops_detected));
       h.condition.push_back("tracking_loops_closed");
       h.condition_count.push_back(static_cast<int64_t>(counters_.loops_closed));
+      h.condition.push_back("tracking_keyframes_culled");
+      h.condition_count.push_back(static_cast<int64_t>(counters_.keyframes_culled));
+      // Sizes, not counts: what the map holds now (bounded by tracking.max_keyframes).
+      h.condition.push_back("tracking_map_keyframes");
+      h.condition_count.push_back(counters_.map_keyframes);
+      h.condition.push_back("tracking_map_points");
+      h.condition_count.push_back(counters_.map_points);
     }
     if (trajectory_.is_open()) {
       h.condition.push_back("trajectory_lines_lost");

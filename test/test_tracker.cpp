@@ -160,6 +160,93 @@ TEST_F(TrackerOnTheSimulator, RevisitIsDetectedAndClosed) {
   }
 }
 
+// A robot that goes up and down the same corridor must not grow its map without end: keyframes
+// made where older ones are go once they leave the local window, and a cap thins the map where it
+// is densest. Either way tracking goes on and every recorded pose stays where it was.
+TEST_F(TrackerOnTheSimulator, LongRunKeepsTheMapBounded) {
+  std::vector<View> views;
+  for (int i = 0; i <= 48; i += 2) views.push_back(view(i));
+  const int n = static_cast<int>(views.size());
+  // Out, back, out, back; the robot stops at each end (one view twice): reversing within one
+  // snapshot's time is not a motion the constant-velocity model can predict.
+  std::vector<int> order;
+  for (int leg = 0; leg < 4; ++leg)
+    for (int i = 0; i < n; ++i) order.push_back(leg % 2 ? n - 1 - i : i);
+  const Eigen::Isometry3d T_w0 = views[0].T_world_camera;
+  struct Run {
+    const char* name;
+    bool cull_revisits;
+    int max_keyframes;
+  };
+  TrackerOptions base;
+  base.local_keyframes = 2;     // a small protected window (3 + 2 x 2 keyframes), so the short path
+  base.local_ba_keyframes = 3;  // has keyframes outside it
+  base.loop_closure = false;    // culling alone
+  const int protected_keyframes = base.local_ba_keyframes + 2 * base.local_keyframes;
+  int unbounded_keyframes = 0;
+  for (const Run& run : {Run{"no culling", false, 0}, Run{"revisits culled", true, 0},
+                         Run{"cap", false, protected_keyframes + 2}}) {
+    TrackerOptions o = base;
+    o.cull_revisits = run.cull_revisits;
+    o.max_keyframes = run.max_keyframes;
+    RgbdTracker tracker(K_, o);
+    int most_keyframes = 0, first_leg_keyframes = 0;
+    double worst = 0;
+    for (size_t step = 0; step < order.size(); ++step) {
+      const View& v = views[static_cast<size_t>(order[step])];
+      const TrackingResult r = tracker.track(v.image, v.depth);
+      ASSERT_NE(r.state, TrackingState::kLost) << run.name << ", step " << step;
+      most_keyframes = std::max(most_keyframes, tracker.keyframeCount());
+      if (static_cast<int>(step) == n - 1) first_leg_keyframes = tracker.keyframeCount();
+      const Eigen::Isometry3d truth = T_w0.inverse() * v.T_world_camera;
+      worst = std::max(worst, (r.T_world_camera.translation() - truth.translation()).norm());
+        std::printf("step %zu view %d err %.4f kf %d state %s\n", step, order[step],
+                    (r.T_world_camera.translation() - truth.translation()).norm(),
+                    tracker.keyframeCount(), toString(r.state));
+    }
+    // The poses as the map has them now: re-anchored where their keyframe went.
+    const std::vector<Eigen::Isometry3d> poses = tracker.trajectory();
+    ASSERT_EQ(poses.size(), order.size());
+    double worst_map = 0;
+    for (size_t step = 0; step < order.size(); ++step) {
+      const Eigen::Isometry3d truth =
+          T_w0.inverse() * views[static_cast<size_t>(order[step])].T_world_camera;
+      worst_map = std::max(worst_map, (poses[step].translation() - truth.translation()).norm());
+    }
+    const TrackerStats st = tracker.stats();
+    std::printf(
+        "  %s: %zu snapshots, keyframes %d after the first leg, %d at the end (most %d, %d "
+        "culled), %d map points; worst error %.4f m as tracked, %.4f m in the map\n",
+        run.name, order.size(), first_leg_keyframes, st.keyframes, most_keyframes,
+        st.keyframes_culled, st.map_points, worst, worst_map);
+    EXPECT_LT(worst, 0.03) << run.name;
+    EXPECT_LT(worst_map, 0.03) << run.name;
+    if (!run.cull_revisits && run.max_keyframes == 0) {
+      unbounded_keyframes = st.keyframes;
+      EXPECT_EQ(st.keyframes_culled, 0);
+    } else if (run.cull_revisits) {
+      EXPECT_GT(st.keyframes_culled, 0);
+      // Three legs over the first: only the protected window's keyframes may be new.
+      EXPECT_LE(st.keyframes, first_leg_keyframes + protected_keyframes + 1) << run.name;
+      EXPECT_LT(st.keyframes, unbounded_keyframes) << run.name;
+    } else {
+      EXPECT_LE(most_keyframes, run.max_keyframes) << run.name;
+      EXPECT_GT(st.keyframes_culled, 0);
+    }
+  }
+}
+
+TEST_F(TrackerOnTheSimulator, KeepTrajectoryOffRecordsNothing) {
+  TrackerOptions o;
+  o.keep_trajectory = false;
+  RgbdTracker tracker(K_, o);
+  for (int i = 0; i < 3; ++i) {
+    const View v = view(i);
+    tracker.track(v.image, v.depth);
+  }
+  EXPECT_TRUE(tracker.trajectory().empty());
+}
+
 TEST(Tracker, RejectsBadInput) {
   RgbdTracker tracker(cv::Matx33d(300, 0, 160, 0, 300, 120, 0, 0, 1));
   EXPECT_THROW(tracker.track(cv::Mat(), cv::Mat()), std::invalid_argument);
@@ -169,6 +256,9 @@ TEST(Tracker, RejectsBadInput) {
                std::invalid_argument);
   TrackerOptions o;
   o.min_inliers = 2;
+  EXPECT_THROW(RgbdTracker(cv::Matx33d::eye(), o), std::invalid_argument);
+  o = {};
+  o.max_keyframes = 10;  // below the protected window (6 + 2 x 6) and two more
   EXPECT_THROW(RgbdTracker(cv::Matx33d::eye(), o), std::invalid_argument);
   EXPECT_STREQ(toString(TrackingState::kRelocalized), "relocalized");
 }

@@ -1,6 +1,7 @@
 #include "pipeline/tracking/rgbd_tracker.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <numeric>
@@ -9,6 +10,7 @@
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
+#include <opencv2/core/hal/hal.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -19,20 +21,24 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+constexpr int kDescriptorBytes = 32;  // ORB's 256 bits
+
+// 64 bytes a point: a cv::Mat row of its own cost three times that (header and heap block).
 struct MapPoint {
   Eigen::Vector3d position;  // world, m
-  cv::Mat descriptor;        // 1 x 32 CV_8U
-  int keyframe = 0;          // the keyframe that made it: it moves with it on a loop closure
+  std::array<uint8_t, kDescriptorBytes> descriptor;
+  int keyframe = 0;  // the keyframe that owns it (moves it on a loop closure); -1: a free slot
 };
 
 struct Keyframe {
   Eigen::Isometry3d T_wc;
-  std::vector<cv::KeyPoint> keypoints;
-  cv::Mat descriptors;
+  std::vector<cv::Point2f> uv;   // per keypoint: its position in the image, px
+  cv::Mat descriptors;           // per keypoint: a row of kDescriptorBytes
   std::vector<int> point_of;     // per keypoint: map point id, -1: none
-  std::vector<double> depth_of;  // per keypoint: measured depth, m; 0: none
+  std::vector<float> depth_of;   // per keypoint: measured depth, m; 0: none
   int points = 0;                // keypoints with a map point
   cv::Mat summary;               // descriptors of its strongest keypoints: the loop search's
+  bool revisit_checked = false;  // cullKeyframes() has looked for an older keyframe at its place
   double path_m = 0;             // path travelled from keyframe 0 when it was made, m
 };
 
@@ -77,6 +83,7 @@ struct RgbdTracker::Impl {
   TrackerOptions o;
   cv::Ptr<cv::ORB> orb, orb_low;
   std::vector<MapPoint> points;
+  std::vector<int> free_points;  // slots of culled points, reused by new ones
   std::vector<Keyframe> keyframes;
   std::vector<FrameRecord> frames;
   TrackerStats stats;
@@ -100,6 +107,7 @@ struct RgbdTracker::Impl {
     return m;
   }
   int last_keyframe_tracked = 0;
+  int last_inliers = 0;  // pose inliers of the last tracked snapshot
 
   // Current image.
   std::vector<cv::KeyPoint> keypoints;
@@ -129,6 +137,9 @@ struct RgbdTracker::Impl {
       // Little texture: ORB-SLAM2 lowers the FAST threshold for such cells; we do it per image.
       orb_low->detectAndCompute(gray, where, keypoints, descriptors);
     }
+    if (!descriptors.empty() &&
+        (descriptors.cols != kDescriptorBytes || descriptors.type() != CV_8U))
+      throw std::logic_error("tracker: ORB gave descriptors of an unexpected size");
     depth_of.assign(keypoints.size(), 0.0);
     for (size_t i = 0; i < keypoints.size(); ++i) {
       const int x = cvRound(keypoints[i].pt.x), y = cvRound(keypoints[i].pt.y);
@@ -146,6 +157,101 @@ struct RgbdTracker::Impl {
     }
   }
 
+  int newPoint(const MapPoint& p) {
+    if (free_points.empty()) {
+      points.push_back(p);
+      return static_cast<int>(points.size()) - 1;
+    }
+    const int id = free_points.back();
+    free_points.pop_back();
+    points[static_cast<size_t>(id)] = p;
+    return id;
+  }
+
+  // Keyframes that culling leaves alone: the local BA's window and the fixed ones before it.
+  int protectedKeyframes() const { return o.local_ba_keyframes + 2 * o.local_keyframes; }
+
+  // Removes keyframe j (never 0, the world's anchor). Its points that other keyframes observe
+  // pass to one of them (they move with it on a loop closure); the rest are freed. Snapshots
+  // recorded against it are re-anchored to its predecessor, so trajectory() is unchanged.
+  void cullKeyframe(int j) {
+    Keyframe& gone = keyframes[static_cast<size_t>(j)];
+    for (size_t k = 0; k < keyframes.size(); ++k) {
+      if (static_cast<int>(k) == j) continue;
+      for (int id : keyframes[k].point_of)
+        if (id >= 0 && points[static_cast<size_t>(id)].keyframe == j)
+          points[static_cast<size_t>(id)].keyframe = static_cast<int>(k);
+    }
+    for (int id : gone.point_of)
+      if (id >= 0 && points[static_cast<size_t>(id)].keyframe == j) {
+        points[static_cast<size_t>(id)].keyframe = -1;
+        free_points.push_back(id);
+      }
+    const Eigen::Isometry3d T_prev_gone =
+        keyframes[static_cast<size_t>(j - 1)].T_wc.inverse() * gone.T_wc;
+    for (FrameRecord& f : frames) {
+      if (f.keyframe == j) {
+        f.keyframe = j - 1;
+        f.T_keyframe_camera = T_prev_gone * f.T_keyframe_camera;
+      } else if (f.keyframe > j) {
+        --f.keyframe;
+      }
+    }
+    for (MapPoint& p : points)
+      if (p.keyframe > j) --p.keyframe;
+    if (last_loop_keyframe >= j) --last_loop_keyframe;
+    keyframes.erase(keyframes.begin() + j);
+    ++stats.keyframes_culled;
+  }
+
+  // Keeps the map bounded on a long run. A keyframe that leaves the protected window within
+  // half the keyframe distance and angle of an older one is a revisit: it goes (the older one,
+  // which the loop search knows, stays). Beyond max_keyframes the map is thinned where it is
+  // densest: the keyframe whose neighbours are closest to each other goes.
+  void cullKeyframes() {
+    if (o.cull_revisits) {
+      for (int j = 1; j < static_cast<int>(keyframes.size()) - protectedKeyframes(); ++j) {
+        Keyframe& kf = keyframes[static_cast<size_t>(j)];
+        if (kf.revisit_checked) continue;
+        kf.revisit_checked = true;
+        for (int i = 0; i < j; ++i)
+          if (near(keyframes[static_cast<size_t>(i)].T_wc, kf.T_wc, 0.5)) {
+            cullKeyframe(j--);
+            break;
+          }
+      }
+    }
+    while (o.max_keyframes > 0 && static_cast<int>(keyframes.size()) > o.max_keyframes) {
+      const int last = static_cast<int>(keyframes.size()) - protectedKeyframes();
+      int best = -1;
+      double best_gap = std::numeric_limits<double>::infinity();
+      for (int j = 1; j < last; ++j) {
+        const double gap = poseGap(keyframes[static_cast<size_t>(j - 1)].T_wc,
+                                   keyframes[static_cast<size_t>(j + 1)].T_wc);
+        if (gap < best_gap) {
+          best_gap = gap;
+          best = j;
+        }
+      }
+      if (best < 0) break;  // all protected: max_keyframes is below the window (refused)
+      cullKeyframe(best);
+    }
+  }
+
+  // Whether b is within `share` of the keyframe distance and angle of a.
+  bool near(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double share) const {
+    const Eigen::Isometry3d rel = a.inverse() * b;
+    return rel.translation().norm() < share * o.keyframe_distance_m &&
+           Eigen::AngleAxisd(rel.rotation()).angle() * 180.0 / M_PI < share * o.keyframe_angle_deg;
+  }
+  // Distance between two poses in keyframe units: translation over the keyframe distance plus
+  // angle over the keyframe angle.
+  double poseGap(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) const {
+    const Eigen::Isometry3d rel = a.inverse() * b;
+    return rel.translation().norm() / o.keyframe_distance_m +
+           Eigen::AngleAxisd(rel.rotation()).angle() * 180.0 / M_PI / o.keyframe_angle_deg;
+  }
+
   Eigen::Vector3d backProject(int i, const Eigen::Isometry3d& T_wc) const {
     const cv::Point2f& pt = keypoints[static_cast<size_t>(i)].pt;
     const double z = depth_of[static_cast<size_t>(i)];
@@ -156,10 +262,11 @@ struct RgbdTracker::Impl {
   void addKeyframe(const Eigen::Isometry3d& T_wc, const std::vector<Match>& matches) {
     Keyframe kf;
     kf.T_wc = T_wc;
-    kf.keypoints = keypoints;
+    kf.uv.reserve(keypoints.size());
+    for (const cv::KeyPoint& k : keypoints) kf.uv.push_back(k.pt);
     kf.descriptors = descriptors.clone();
     kf.point_of.assign(keypoints.size(), -1);
-    kf.depth_of = depth_of;
+    kf.depth_of.assign(depth_of.begin(), depth_of.end());
     if (!keyframes.empty())
       kf.path_m = keyframes.back().path_m +
                   (T_wc.translation() - keyframes.back().T_wc.translation()).norm();
@@ -167,9 +274,12 @@ struct RgbdTracker::Impl {
     for (const Match& m : matches) kf.point_of[static_cast<size_t>(m.keypoint)] = m.point;
     for (size_t i = 0; i < keypoints.size(); ++i) {
       if (kf.point_of[i] >= 0 || depth_of[i] <= 0) continue;
-      points.push_back({backProject(static_cast<int>(i), T_wc),
-                        descriptors.row(static_cast<int>(i)).clone(), index});
-      kf.point_of[i] = static_cast<int>(points.size()) - 1;
+      MapPoint p;
+      p.position = backProject(static_cast<int>(i), T_wc);
+      std::copy_n(descriptors.ptr<uint8_t>(static_cast<int>(i)), kDescriptorBytes,
+                  p.descriptor.begin());
+      p.keyframe = index;
+      kf.point_of[i] = newPoint(p);
     }
     kf.points = static_cast<int>(
         std::count_if(kf.point_of.begin(), kf.point_of.end(), [](int p) { return p >= 0; }));
@@ -220,7 +330,7 @@ struct RgbdTracker::Impl {
         BundleObservation ob;
         ob.camera = c;
         ob.point = it->second;
-        ob.uv = {kf.keypoints[i].pt.x, kf.keypoints[i].pt.y};
+        ob.uv = {kf.uv[i].x, kf.uv[i].y};
         ob.depth_m = kf.depth_of[i];
         obs.push_back(ob);
         obs_source.emplace_back(k, static_cast<int>(i));
@@ -350,10 +460,15 @@ struct RgbdTracker::Impl {
                                     keyframes[static_cast<size_t>(n)].T_wc.translation())
                                        .norm();
     for (MapPoint& p : points) {
+      if (p.keyframe < 0) continue;  // a free slot
       const Keyframe& kf = keyframes[static_cast<size_t>(p.keyframe)];
       p.position = T[static_cast<size_t>(p.keyframe)] * (kf.T_wc.inverse() * p.position);
     }
-    for (int i = 0; i <= n; ++i) keyframes[static_cast<size_t>(i)].T_wc = T[static_cast<size_t>(i)];
+    for (int i = 0; i <= n; ++i) {
+      keyframes[static_cast<size_t>(i)].T_wc = T[static_cast<size_t>(i)];
+      // Places that drift kept apart may now coincide: look again.
+      keyframes[static_cast<size_t>(i)].revisit_checked = false;
+    }
     return true;
   }
 
@@ -384,8 +499,8 @@ struct RgbdTracker::Impl {
             for (int i : grid[static_cast<size_t>(cy * grid_cols + cx)]) {
               const cv::Point2f& pt = keypoints[static_cast<size_t>(i)].pt;
               if (std::hypot(pt.x - uv.x, pt.y - uv.y) > r) continue;
-              const int d = static_cast<int>(cv::norm(points[static_cast<size_t>(id)].descriptor,
-                                                      descriptors.row(i), cv::NORM_HAMMING));
+              const int d = cv::hal::normHamming(points[static_cast<size_t>(id)].descriptor.data(),
+                                                 descriptors.ptr<uint8_t>(i), kDescriptorBytes);
               if (d < best) {
                 second = best;
                 best = d;
@@ -538,6 +653,8 @@ RgbdTracker::RgbdTracker(const cv::Matx33d& camera_matrix, const TrackerOptions&
       o.local_keyframes < 1 || o.local_ba_keyframes < 1 || o.local_ba_iterations < 1 ||
       !(o.depth_baseline_m >= 0) || o.loop_min_separation < 1 || !(o.loop_min_path_m >= 0) ||
       o.loop_min_inliers < 6 || o.loop_candidates < 1 || o.loop_cooldown < 0 ||
+      (o.max_keyframes != 0 &&
+       o.max_keyframes < o.local_ba_keyframes + 2 * o.local_keyframes + 2) ||
       !(camera_matrix(0, 0) > 0) || !(camera_matrix(1, 1) > 0))
     throw std::invalid_argument("tracker: options or camera matrix out of range");
   impl_->K = camera_matrix;
@@ -555,6 +672,7 @@ int RgbdTracker::keyframeCount() const { return static_cast<int>(impl_->keyframe
 TrackerStats RgbdTracker::stats() const {
   TrackerStats s = impl_->stats;
   s.keyframes = keyframeCount();
+  s.map_points = static_cast<int>(impl_->points.size() - impl_->free_points.size());
   return s;
 }
 
@@ -598,14 +716,34 @@ TrackingResult RgbdTracker::track(const cv::Mat& image, const cv::Mat& depth, co
       // m).
       if (static_cast<int>(matches.size()) >= s.o.min_inliers)
         ok = s.ransacPose(matches, &T, true) && s.refinePose(matches, &T) >= s.o.min_inliers;
-      if (ok) {
-        r.state = TrackingState::kTracking;
-      } else {
-        // The prediction was off (a jolt) or the view changed: match the last keyframe.
-        T = s.T_last;
-        matches = s.matchKeyframe(s.keyframes.back());
-        ok = s.ransacPose(matches, &T, false) && s.refinePose(matches, &T) >= s.o.min_inliers;
-        if (ok) r.state = TrackingState::kRecovered;
+      if (ok) r.state = TrackingState::kTracking;
+      // The prediction was off (a jolt, a sudden stop) or the view changed: match the last
+      // keyframe by descriptor, without a pose. A prediction one step off finds few of the map's
+      // points in their windows, and those few can agree on a wrong pose (a stop: 200 of the
+      // usual 1000 inliers, 7 cm off): so the fallback also runs where the projection found
+      // less than half the last snapshot's inliers, and the pose with more inliers wins.
+      if (!ok || static_cast<int>(matches.size()) < s.last_inliers / 2) {
+        Eigen::Isometry3d T_kf = s.T_last;
+        std::vector<Match> kf_matches = s.matchKeyframe(s.keyframes.back());
+        if (s.ransacPose(kf_matches, &T_kf, false) &&
+            s.refinePose(kf_matches, &T_kf) >= s.o.min_inliers) {
+          // From that pose the local map's projections fall where they should.
+          std::vector<Match> again = s.matchByProjection(T_kf);
+          Eigen::Isometry3d T_again = T_kf;
+          if (static_cast<int>(again.size()) > static_cast<int>(kf_matches.size()) &&
+              s.ransacPose(again, &T_again, true) &&
+              s.refinePose(again, &T_again) >= s.o.min_inliers &&
+              again.size() > kf_matches.size()) {
+            kf_matches.swap(again);
+            T_kf = T_again;
+          }
+          if (!ok || kf_matches.size() > matches.size()) {
+            T = T_kf;
+            matches.swap(kf_matches);
+            ok = true;
+            r.state = TrackingState::kRecovered;
+          }
+        }
       }
     } else {
       // Relocalisation: every keyframe, the newest first.
@@ -619,6 +757,7 @@ TrackingResult RgbdTracker::track(const cv::Mat& image, const cv::Mat& depth, co
     if (ok) {
       // Pose found: the motion model and, where the view has moved on, a keyframe.
       r.inliers = static_cast<int>(matches.size());
+      s.last_inliers = r.inliers;
       s.velocity = s.lost ? Eigen::Isometry3d::Identity() : s.T_last.inverse() * T;
       s.velocity_dt = s.lost ? std::numeric_limits<double>::quiet_NaN() : time_s - s.last_time;
       s.T_last = T;
@@ -640,6 +779,7 @@ TrackingResult RgbdTracker::track(const cv::Mat& image, const cv::Mat& depth, co
           s.stats.loop_ms +=
               std::chrono::duration<double, std::milli>(Clock::now() - loop_start).count();
         }
+        s.cullKeyframes();
         s.T_last = s.keyframes.back().T_wc;
       }
     } else {
@@ -652,9 +792,9 @@ TrackingResult RgbdTracker::track(const cv::Mat& image, const cv::Mat& depth, co
     r.T_world_camera = s.T_last;
   }
   const int ref = static_cast<int>(s.keyframes.size()) - 1;
-  s.frames.push_back({ref, s.keyframes.back().T_wc.inverse() * s.T_last});
+  if (s.o.keep_trajectory) s.frames.push_back({ref, s.keyframes.back().T_wc.inverse() * s.T_last});
   s.last_time = time_s;
-  r.map_points = static_cast<int>(s.points.size());
+  r.map_points = static_cast<int>(s.points.size() - s.free_points.size());
   r.ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
   return r;
 }

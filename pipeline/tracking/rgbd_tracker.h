@@ -6,7 +6,9 @@
 // Each new keyframe runs a local bundle adjustment over the newest keyframes and their points,
 // then looks for a loop: its ORB descriptors against old keyframes outside the local window, a
 // PnP + RANSAC check, and an SE(3) pose-graph optimisation over all keyframes that corrects the
-// trajectory and moves the map points with their keyframes.
+// trajectory and moves the map points with their keyframes. The map stays bounded on a long run:
+// a keyframe made where an older one is (a revisit) is dropped once it leaves the local window,
+// and beyond max_keyframes the map is thinned where it is densest.
 #pragma once
 
 #include <limits>
@@ -48,6 +50,9 @@ struct TrackerOptions {
   int loop_min_inliers = 60;           ///< PnP inliers that confirm a loop.
   int loop_candidates = 3;             ///< Best-scoring old keyframes checked geometrically.
   int loop_cooldown = 5;               ///< Keyframes after a closed loop before the next check.
+  bool cull_revisits = true;           ///< Drop a keyframe made where an older one is (a revisit).
+  int max_keyframes = 400;      ///< Cap on the map; beyond it, thinned where densest (0: none).
+  bool keep_trajectory = true;  ///< Record every snapshot for trajectory() (off: O(1) memory).
 };
 
 /// The tracker's state after a snapshot.
@@ -78,6 +83,8 @@ struct TrackingResult {
 /// Counters over the tracker's life.
 struct TrackerStats {
   int keyframes = 0;                  ///< Keyframes in the map.
+  int keyframes_culled = 0;           ///< Keyframes removed (revisits and the cap).
+  int map_points = 0;                 ///< Points in the map.
   int local_ba_runs = 0;              ///< Local bundle adjustments run.
   double local_ba_ms = 0;             ///< Their total time, ms.
   int loop_checks = 0;                ///< Keyframes checked for a loop.
@@ -112,6 +119,7 @@ class RgbdTracker {
   /// The pose of every snapshot tracked so far, in order, with the latest keyframe poses (local
   /// BA and loop closures after a snapshot move it with its reference keyframe): the trajectory
   /// as the map now sees it, where TrackingResult::T_world_camera is what was known then.
+  /// Empty with TrackerOptions::keep_trajectory off.
   std::vector<Eigen::Isometry3d> trajectory() const;
 
  private:
