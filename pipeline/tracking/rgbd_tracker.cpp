@@ -498,7 +498,8 @@ struct RgbdTracker::Impl {
           for (int cx = x0; cx <= x1; ++cx)
             for (int i : grid[static_cast<size_t>(cy * grid_cols + cx)]) {
               const cv::Point2f& pt = keypoints[static_cast<size_t>(i)].pt;
-              if (std::hypot(pt.x - uv.x, pt.y - uv.y) > r) continue;
+              const double dx = pt.x - uv.x, dy = pt.y - uv.y;
+              if (dx * dx + dy * dy > r * r) continue;
               const int d = cv::hal::normHamming(points[static_cast<size_t>(id)].descriptor.data(),
                                                  descriptors.ptr<uint8_t>(i), kDescriptorBytes);
               if (d < best) {

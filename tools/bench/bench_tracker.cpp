@@ -76,8 +76,9 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "unknown variant %s (vo, ba, loop, full)\n", v.c_str());
       return 2;
     }
-  std::printf("%-8s %-5s %8s %10s %8s %7s %5s %9s %5s %9s %6s\n", "mode", "var", "rmse_m",
-              "rmse_map_m", "final_m", "path_m", "lost", "ms_median", "kf", "ba_ms/kf", "loops");
+  std::printf("%-8s %-5s %8s %10s %8s %7s %5s %9s %7s %6s %7s %5s %9s %6s\n", "mode", "var",
+              "rmse_m", "rmse_map_m", "final_m", "path_m", "lost", "ms_median", "ms_mean", "ms_p90",
+              "cpu_ms", "kf", "ba_ms/kf", "loops");
   std::unique_ptr<LightFieldFrontEnd> frontend;
   const cv::Mat grow = cv::getStructuringElement(cv::MORPH_RECT, {31, 31});
   for (const std::string& mode : modes)
@@ -97,7 +98,7 @@ int main(int argc, char** argv) {
       const Eigen::Isometry3d T_w0 = simulator.cameraPose(0, ref);
       double sse = 0, path = 0, final_error = 0;
       int lost = 0;
-      std::vector<double> ms;
+      std::vector<double> ms, cpu_ms;
       Eigen::Vector3d previous = Eigen::Vector3d::Zero();
       for (int i = 0; i < snapshots; ++i) {
         cv::Mat image, depth, mask;
@@ -122,7 +123,11 @@ int main(int argc, char** argv) {
             mask = ~people;
           }
         }
+        const double cpu_before = bench::processCpuMs();
         const TrackingResult t = tracker.track(image, depth, mask);
+        // CPU time of all threads during the call: what the tracker costs whatever the
+        // machine's load (the wall time on a shared machine is not).
+        cpu_ms.push_back(bench::processCpuMs() - cpu_before);
         ms.push_back(t.ms);
         lost += t.state == TrackingState::kLost;
         const Eigen::Isometry3d truth = T_w0.inverse() * simulator.cameraPose(i, ref);
@@ -146,9 +151,11 @@ int main(int argc, char** argv) {
       const TrackerStats st = tracker.stats();
       char loops[32];
       std::snprintf(loops, sizeof loops, "%d/%d", st.loops_closed, st.loops_detected);
-      std::printf("%-8s %-5s %8.4f %10.4f %8.4f %7.2f %5d %9.1f %5d %9.1f %6s\n", mode.c_str(),
-                  variant.c_str(), std::sqrt(sse / snapshots), std::sqrt(sse_map / snapshots),
-                  final_error, path, lost, bench::median(ms), tracker.keyframeCount(),
+      std::printf("%-8s %-5s %8.4f %10.4f %8.4f %7.2f %5d %9.1f %7.1f %6.1f %7.1f %5d %9.1f %6s\n",
+                  mode.c_str(), variant.c_str(), std::sqrt(sse / snapshots),
+                  std::sqrt(sse_map / snapshots), final_error, path, lost, bench::median(ms),
+                  bench::mean(ms), bench::percentile(ms, 0.9), bench::mean(cpu_ms),
+                  tracker.keyframeCount(),
                   st.local_ba_runs ? st.local_ba_ms / st.local_ba_runs : 0.0, loops);
       std::fflush(stdout);
     }
