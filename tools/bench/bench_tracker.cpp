@@ -13,6 +13,9 @@
 //   full     both (the tracker's defaults)
 // rmse_m is over the poses as track() returned them; rmse_map_m over RgbdTracker::trajectory()
 // at the end (every snapshot moved with its keyframe by the later BAs and loop closures).
+// ms_* are wall-clock per track() call (they move with the machine's load), cpu_ms the mean
+// CPU time of all threads per call (the keyframes' BA included); kf the keyframes in the map at
+// the end, culled those the map bound removed.
 //
 // usage: bench_tracker [--preset A] [--snapshots N] [--modes truth,raw,masked,lfslam]
 //                      [--variants vo,ba,loop,full] [--ba-depth-baseline M]
@@ -76,9 +79,9 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "unknown variant %s (vo, ba, loop, full)\n", v.c_str());
       return 2;
     }
-  std::printf("%-8s %-5s %8s %10s %8s %7s %5s %9s %7s %6s %7s %5s %9s %6s\n", "mode", "var",
+  std::printf("%-8s %-5s %8s %10s %8s %7s %5s %9s %7s %6s %7s %5s %9s %6s %6s\n", "mode", "var",
               "rmse_m", "rmse_map_m", "final_m", "path_m", "lost", "ms_median", "ms_mean", "ms_p90",
-              "cpu_ms", "kf", "ba_ms/kf", "loops");
+              "cpu_ms", "kf", "ba_ms/kf", "loops", "culled");
   std::unique_ptr<LightFieldFrontEnd> frontend;
   const cv::Mat grow = cv::getStructuringElement(cv::MORPH_RECT, {31, 31});
   for (const std::string& mode : modes)
@@ -151,12 +154,12 @@ int main(int argc, char** argv) {
       const TrackerStats st = tracker.stats();
       char loops[32];
       std::snprintf(loops, sizeof loops, "%d/%d", st.loops_closed, st.loops_detected);
-      std::printf("%-8s %-5s %8.4f %10.4f %8.4f %7.2f %5d %9.1f %7.1f %6.1f %7.1f %5d %9.1f %6s\n",
-                  mode.c_str(), variant.c_str(), std::sqrt(sse / snapshots),
-                  std::sqrt(sse_map / snapshots), final_error, path, lost, bench::median(ms),
-                  bench::mean(ms), bench::percentile(ms, 0.9), bench::mean(cpu_ms),
-                  tracker.keyframeCount(),
-                  st.local_ba_runs ? st.local_ba_ms / st.local_ba_runs : 0.0, loops);
+      std::printf(
+          "%-8s %-5s %8.4f %10.4f %8.4f %7.2f %5d %9.1f %7.1f %6.1f %7.1f %5d %9.1f %6s %6d\n",
+          mode.c_str(), variant.c_str(), std::sqrt(sse / snapshots), std::sqrt(sse_map / snapshots),
+          final_error, path, lost, bench::median(ms), bench::mean(ms), bench::percentile(ms, 0.9),
+          bench::mean(cpu_ms), tracker.keyframeCount(),
+          st.local_ba_runs ? st.local_ba_ms / st.local_ba_runs : 0.0, loops, st.keyframes_culled);
       std::fflush(stdout);
     }
   return 0;
