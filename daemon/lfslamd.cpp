@@ -704,15 +704,15 @@ class Daemon {
         tracker_->track(out.refocused, out.depth, seen, s.trigger_time_ns * 1e-9);
     ++counters_.tracking[static_cast<size_t>(t.state)];
     if (t.loop_detected) ++counters_.loops_detected;
-    if (t.new_keyframe) {
-      const TrackerStats ts = tracker_->stats();
-      counters_.keyframes_culled = static_cast<uint64_t>(ts.keyframes_culled);
-      counters_.map_keyframes = ts.keyframes;
-      counters_.map_points = ts.map_points;
-    }
+    // From the result, not stats(): that would wait for the new keyframe's mapping, which runs
+    // beside the next snapshot's front-end.
+    counters_.keyframes_culled = static_cast<uint64_t>(t.keyframes_culled);
+    counters_.map_keyframes = t.keyframes;
+    counters_.map_points = t.map_points;
     if (t.loop_closed) {
       ++counters_.loops_closed;
-      logLine(SD_INFO, "tracking: loop closed at snapshot " + std::to_string(s.seq));
+      logLine(SD_INFO,
+              "tracking: loop closed (in effect from snapshot " + std::to_string(s.seq) + ")");
     }
     Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
     if (last_pose_ns_ > 0 && s.trigger_time_ns > last_pose_ns_)

@@ -200,9 +200,6 @@ TEST_F(TrackerOnTheSimulator, LongRunKeepsTheMapBounded) {
       if (static_cast<int>(step) == n - 1) first_leg_keyframes = tracker.keyframeCount();
       const Eigen::Isometry3d truth = T_w0.inverse() * v.T_world_camera;
       worst = std::max(worst, (r.T_world_camera.translation() - truth.translation()).norm());
-        std::printf("step %zu view %d err %.4f kf %d state %s\n", step, order[step],
-                    (r.T_world_camera.translation() - truth.translation()).norm(),
-                    tracker.keyframeCount(), toString(r.state));
     }
     // The poses as the map has them now: re-anchored where their keyframe went.
     const std::vector<Eigen::Isometry3d> poses = tracker.trajectory();
@@ -234,6 +231,60 @@ TEST_F(TrackerOnTheSimulator, LongRunKeepsTheMapBounded) {
       EXPECT_GT(st.keyframes_culled, 0);
     }
   }
+}
+
+// The keyframes' mapping on its own thread takes effect where the inline one does (the start of
+// the next call), so both give the same map and poses; only the keyframe snapshots' returned
+// pose (before their BA) and when the loop figures are reported differ.
+TEST_F(TrackerOnTheSimulator, BackgroundMappingGivesTheSamePoses) {
+  std::vector<View> views;
+  for (int i = 0; i <= 40; i += 2) views.push_back(view(i));
+  std::vector<int> order;  // out and back, with loop closures on the way back
+  for (int i = 0; i < static_cast<int>(views.size()); ++i) order.push_back(i);
+  for (int i = static_cast<int>(views.size()) - 1; i >= 0; --i) order.push_back(i);
+  TrackerOptions o;
+  o.loop_min_separation = 6;
+  o.loop_min_path_m = 1.0;
+  o.loop_cooldown = 1;
+  o.background_mapping = false;
+  RgbdTracker inline_mapping(K_, o);
+  o.background_mapping = true;
+  RgbdTracker background(K_, o);
+  int keyframes = 0, loops_inline = 0, loops_background = 0;
+  double waited_ms = 0;
+  for (size_t step = 0; step < order.size(); ++step) {
+    const View& v = views[static_cast<size_t>(order[step])];
+    const TrackingResult a = inline_mapping.track(v.image, v.depth);
+    const TrackingResult b = background.track(v.image, v.depth);
+    ASSERT_EQ(a.state, b.state) << "step " << step;
+    ASSERT_EQ(a.inliers, b.inliers) << "step " << step;
+    ASSERT_EQ(a.new_keyframe, b.new_keyframe) << "step " << step;
+    if (!a.new_keyframe)
+      EXPECT_TRUE(a.T_world_camera.isApprox(b.T_world_camera, 1e-12)) << "step " << step;
+    keyframes += a.new_keyframe;
+    loops_inline += a.loop_closed;
+    loops_background += b.loop_closed;
+    waited_ms += b.mapping_wait_ms;
+  }
+  const std::vector<Eigen::Isometry3d> pa = inline_mapping.trajectory();
+  const std::vector<Eigen::Isometry3d> pb = background.trajectory();
+  ASSERT_EQ(pa.size(), pb.size());
+  for (size_t i = 0; i < pa.size(); ++i)
+    EXPECT_TRUE(pa[i].isApprox(pb[i], 1e-12)) << "snapshot " << i;
+  const TrackerStats sa = inline_mapping.stats(), sb = background.stats();
+  std::printf(
+      "  %zu snapshots, %d keyframes, loops closed %d inline / %d in the background, %.1f ms "
+      "waited for the background mapping in all\n",
+      order.size(), keyframes, loops_inline, loops_background, waited_ms);
+  EXPECT_GE(sa.loops_closed, 1) << "the loop closure ran";
+  EXPECT_EQ(sa.loops_closed, sb.loops_closed);
+  EXPECT_EQ(sa.local_ba_runs, sb.local_ba_runs);
+  EXPECT_GT(sa.local_ba_runs, 0);
+  EXPECT_EQ(sa.keyframes, sb.keyframes);
+  EXPECT_EQ(sa.map_points, sb.map_points);
+  // Every result is reported, one call later; the last keyframe's by no call (stats() has it).
+  EXPECT_LE(loops_inline - loops_background, 1);
+  EXPECT_GE(loops_inline - loops_background, 0);
 }
 
 TEST_F(TrackerOnTheSimulator, KeepTrajectoryOffRecordsNothing) {

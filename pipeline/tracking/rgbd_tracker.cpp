@@ -4,8 +4,10 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <numeric>
 #include <stdexcept>
+#include <thread>
 #include <unordered_map>
 
 #include <opencv2/calib3d.hpp>
@@ -107,6 +109,72 @@ struct RgbdTracker::Impl {
     return m;
   }
   int last_keyframe_tracked = 0;
+
+  // The mapping of the newest keyframe (local BA, loop closure, culling), on its own thread
+  // with background_mapping (ORB-SLAM2's local mapping thread), else inline. Either way its
+  // results take effect at the same point, the start of the next track() call, so a run gives
+  // the same poses with and without it.
+  struct MappingResult {
+    bool pending = false;  // run, its results not yet taken by finishMapping()
+    double local_ba_ms = 0, loop_ms = 0;
+    bool ran_ba = false, loop_detected = false, loop_closed = false;
+    std::exception_ptr error;
+  };
+  MappingResult mapped;      // written by the mapping, read once it has finished
+  MappingResult unreported;  // finished, for the next TrackingResult
+  std::thread mapper;
+
+  void mapping() {
+    MappingResult m;
+    try {
+      if (o.local_ba) {
+        const auto t0 = Clock::now();
+        localBundleAdjustment();
+        m.local_ba_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+        m.ran_ba = true;
+      }
+      if (o.loop_closure) {
+        const auto t0 = Clock::now();
+        m.loop_detected = closeLoop(&m.loop_closed);
+        m.loop_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+      }
+      cullKeyframes();
+    } catch (...) {
+      m.error = std::current_exception();
+    }
+    m.pending = true;
+    mapped = m;
+  }
+  void startMapping() {
+    mapper = std::thread([this] { mapping(); });
+  }
+  // Waits for the mapping, if one runs, and takes its results. The local BA moved the newest
+  // keyframe, which is where the last snapshot was: the motion model goes on from there.
+  void finishMapping() {
+    if (mapper.joinable()) mapper.join();
+    if (!mapped.pending) return;
+    const MappingResult m = mapped;
+    mapped = {};
+    if (m.error) std::rethrow_exception(m.error);
+    if (m.ran_ba) {
+      ++stats.local_ba_runs;
+      stats.local_ba_ms += m.local_ba_ms;
+    }
+    stats.loop_ms += m.loop_ms;
+    T_last = keyframes.back().T_wc;
+    unreported = m;
+  }
+  // The finished mapping's figures, once, into the result of a track() call.
+  void reportMapping(TrackingResult& r) {
+    if (!unreported.pending) return;
+    r.local_ba_ms = unreported.local_ba_ms;
+    r.loop_detected = unreported.loop_detected;
+    r.loop_closed = unreported.loop_closed;
+    unreported = {};
+  }
+  ~Impl() {
+    if (mapper.joinable()) mapper.join();
+  }
   int last_inliers = 0;  // pose inliers of the last tracked snapshot
 
   // Current image.
@@ -668,9 +736,13 @@ RgbdTracker::RgbdTracker(const cv::Matx33d& camera_matrix, const TrackerOptions&
 
 RgbdTracker::~RgbdTracker() = default;
 
-int RgbdTracker::keyframeCount() const { return static_cast<int>(impl_->keyframes.size()); }
+int RgbdTracker::keyframeCount() const {
+  impl_->finishMapping();
+  return static_cast<int>(impl_->keyframes.size());
+}
 
 TrackerStats RgbdTracker::stats() const {
+  impl_->finishMapping();
   TrackerStats s = impl_->stats;
   s.keyframes = keyframeCount();
   s.map_points = static_cast<int>(impl_->points.size() - impl_->free_points.size());
@@ -678,6 +750,7 @@ TrackerStats RgbdTracker::stats() const {
 }
 
 std::vector<Eigen::Isometry3d> RgbdTracker::trajectory() const {
+  impl_->finishMapping();
   std::vector<Eigen::Isometry3d> poses;
   poses.reserve(impl_->frames.size());
   for (const FrameRecord& f : impl_->frames)
@@ -696,6 +769,10 @@ TrackingResult RgbdTracker::track(const cv::Mat& image, const cv::Mat& depth, co
   const auto start = Clock::now();
   Impl& s = *impl_;
   TrackingResult r;
+  const auto wait_start = Clock::now();
+  s.finishMapping();  // the last keyframe's, before anything it works on changes
+  s.reportMapping(r);
+  r.mapping_wait_ms = std::chrono::duration<double, std::milli>(Clock::now() - wait_start).count();
   s.detect(image, depth, mask);
   r.features = static_cast<int>(s.keypoints.size());
 
@@ -766,22 +843,6 @@ TrackingResult RgbdTracker::track(const cv::Mat& image, const cv::Mat& depth, co
       if (s.needKeyframe(T, r.inliers)) {
         s.addKeyframe(T, matches);
         r.new_keyframe = true;
-        if (s.o.local_ba) {
-          const auto ba_start = Clock::now();
-          s.localBundleAdjustment();
-          r.local_ba_ms =
-              std::chrono::duration<double, std::milli>(Clock::now() - ba_start).count();
-          ++s.stats.local_ba_runs;
-          s.stats.local_ba_ms += r.local_ba_ms;
-        }
-        if (s.o.loop_closure) {
-          const auto loop_start = Clock::now();
-          r.loop_detected = s.closeLoop(&r.loop_closed);
-          s.stats.loop_ms +=
-              std::chrono::duration<double, std::milli>(Clock::now() - loop_start).count();
-        }
-        s.cullKeyframes();
-        s.T_last = s.keyframes.back().T_wc;
       }
     } else {
       r.state = TrackingState::kLost;
@@ -796,6 +857,20 @@ TrackingResult RgbdTracker::track(const cv::Mat& image, const cv::Mat& depth, co
   if (s.o.keep_trajectory) s.frames.push_back({ref, s.keyframes.back().T_wc.inverse() * s.T_last});
   s.last_time = time_s;
   r.map_points = static_cast<int>(s.points.size() - s.free_points.size());
+  r.keyframes = static_cast<int>(s.keyframes.size());
+  r.keyframes_culled = s.stats.keyframes_culled;
+  // The new keyframe's mapping is the last thing this call does: in the background it touches
+  // nothing the caller reads until the next call (or stats(), trajectory()) waits for it.
+  if (r.new_keyframe && s.started && s.keyframes.size() > 1) {
+    if (s.o.background_mapping) {
+      s.startMapping();
+    } else {
+      s.mapping();
+      s.finishMapping();
+      s.reportMapping(r);
+      r.T_world_camera = s.T_last;  // the keyframe as the local BA left it
+    }
+  }
   r.ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
   return r;
 }

@@ -51,8 +51,10 @@ struct TrackerOptions {
   int loop_candidates = 3;             ///< Best-scoring old keyframes checked geometrically.
   int loop_cooldown = 5;               ///< Keyframes after a closed loop before the next check.
   bool cull_revisits = true;           ///< Drop a keyframe made where an older one is (a revisit).
-  int max_keyframes = 400;      ///< Cap on the map; beyond it, thinned where densest (0: none).
-  bool keep_trajectory = true;  ///< Record every snapshot for trajectory() (off: O(1) memory).
+  int max_keyframes = 400;         ///< Cap on the map; beyond it, thinned where densest (0: none).
+  bool keep_trajectory = true;     ///< Record every snapshot for trajectory() (off: O(1) memory).
+  bool background_mapping = true;  ///< A keyframe's BA, loop search and culling on a thread,
+                                   ///< until the next track() call (same results either way).
 };
 
 /// The tracker's state after a snapshot.
@@ -74,9 +76,15 @@ struct TrackingResult {
   int inliers = 0;             ///< Matches consistent with the pose.
   bool new_keyframe = false;   ///< This snapshot became a keyframe.
   int map_points = 0;          ///< Points in the map after this snapshot.
-  double ms = 0;               ///< Time taken, ms.
-  double local_ba_ms = 0;      ///< Of which the local bundle adjustment, ms (0: none ran).
-  bool loop_detected = false;  ///< A loop to an old keyframe was found (appearance + PnP).
+  int keyframes = 0;           ///< Keyframes in the map after this snapshot.
+  int keyframes_culled = 0;    ///< Keyframes the map bound has removed so far.
+  double ms = 0;               ///< Time taken, ms (with background_mapping: the wait included,
+                               ///< the new keyframe's mapping not).
+  double mapping_wait_ms = 0;  ///< Of which waiting for the last keyframe's mapping, ms.
+  // The last keyframe's mapping, finished in this call: with background_mapping that of the
+  // previous snapshot's keyframe, else of this snapshot's.
+  double local_ba_ms = 0;      ///< Its local bundle adjustment, ms (0: none ran).
+  bool loop_detected = false;  ///< It found a loop to an old keyframe (appearance + PnP).
   bool loop_closed = false;    ///< ... and the pose graph corrected the trajectory with it.
 };
 
