@@ -46,6 +46,14 @@ if(TARGET lfslamd)
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_replay.py
             $<TARGET_FILE:lfslamd> $<TARGET_FILE:lfslam-sim> ${LFSLAM_LCMTYPES_PYTHON})
   set_tests_properties(Daemon.RecordAndReplay PROPERTIES LABELS unit TIMEOUT 300)
+  # tools/lfslam-report on a recorded run with drops: PNG size, figures against an independent
+  # count of the log and its last health message, ATE against lfslam-eval's; bad logs exit 2,
+  # truncated ones still report.
+  add_test(NAME Report.RunReportFromRecording
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_report.py
+            $<TARGET_FILE:lfslamd> $<TARGET_FILE:lfslam-eval> ${CMAKE_SOURCE_DIR}/tools
+            ${LFSLAM_LCMTYPES_PYTHON})
+  set_tests_properties(Report.RunReportFromRecording PROPERTIES LABELS unit TIMEOUT 120)
   # lfslamd on five arv-fake-gv-camera-0.8 in a network namespace (tools/run-gige-fakes):
   # software trigger, free-running master, a killed and restarted camera, packet loss.
   add_test(NAME Daemon.GigEFakeCameras
