@@ -1,5 +1,7 @@
 """The pass/fail bookkeeping of the Python end-to-end tests: check() each expectation, then
-finish() prints the counts and exits 1 if any failed."""
+finish() prints the counts and exits 1 if any failed. read_log(): the events of an LCM log."""
+import collections
+import struct
 import sys
 
 _passed = _failed = 0
@@ -19,19 +21,21 @@ def finish():
     sys.exit(1 if _failed else 0)
 
 
+Event = collections.namedtuple("Event", "channel utime data offset data_offset")
+
+
 def read_log(path):
-    """(channel, utime, data, offset) of every whole event of an LCM log, stopping at a truncated
-    one; offset: where the event starts. Written apart from tools/lcmlog.py on purpose: the tests
-    count a log with it to check the tools that use lcmlog.py."""
-    import struct
+    """Every whole event of an LCM log, as Event(channel, utime, data, offset, data_offset), offset
+    where the event starts and data_offset where its data does; stops at a truncated one. Written
+    apart from tools/lcmlog.py on purpose: the tests count logs with it to check the tools."""
     data = open(path, "rb").read()
     events, pos = [], 0
     while pos + 28 <= len(data):
         sync, _n, utime, clen, dlen = struct.unpack(">IqqII", data[pos:pos + 28])
         assert sync == 0xEDA1DA01, "%s: bad sync word at byte %d" % (path, pos)
-        if pos + 28 + clen + dlen > len(data):
+        start = pos + 28 + clen
+        if start + dlen > len(data):
             break
-        events.append((data[pos + 28:pos + 28 + clen].decode(), utime,
-                       data[pos + 28 + clen:pos + 28 + clen + dlen], pos))
-        pos += 28 + clen + dlen
+        events.append(Event(data[pos + 28:start].decode(), utime, data[start:start + dlen], pos, start))
+        pos = start + dlen
     return events

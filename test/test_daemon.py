@@ -14,7 +14,7 @@ import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from checks import check, finish  # noqa: E402
+from checks import check, finish, read_log  # noqa: E402
 
 lfslamd, gen = sys.argv[1], sys.argv[2]
 sys.path.insert(0, gen)
@@ -28,17 +28,6 @@ from bot_core.image_t import image_t  # noqa: E402
 RADTAN5 = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "calibration", "radtan5.yaml")
 FIVE = "[{id: fake:A}, {id: fake:B}, {id: fake:C}, {id: fake:D}, {id: fake:E}]"
 
-
-def read_log(path):
-    data = open(path, "rb").read()
-    events, pos = [], 0
-    while pos + 28 <= len(data):
-        sync, _n, _t, clen, dlen = struct.unpack(">IqqII", data[pos:pos + 28])
-        assert sync == 0xEDA1DA01
-        channel = data[pos + 28:pos + 28 + clen].decode()
-        events.append((channel, data[pos + 28 + clen:pos + 28 + clen + dlen]))
-        pos += 28 + clen + dlen
-    return events
 
 # A small, fast simulated array so that the test runs in seconds.
 SIM = """preset: B
@@ -191,8 +180,8 @@ with tempfile.TemporaryDirectory() as tmp:
     # poses still go out on LCM.
     path, log = config(tmp)
     r = run(["--config", path, "--max-snapshots", "10", "--set", "tracking.trajectory=/dev/full"])
-    poses = [d for ch, d in read_log(log) if ch == "LFSLAM_POSE"]
-    last = health_t.decode([d for ch, d in read_log(log) if ch == "LFSLAM_HEALTH"][-1])
+    poses = [e.data for e in read_log(log) if e.channel == "LFSLAM_POSE"]
+    last = health_t.decode([e.data for e in read_log(log) if e.channel == "LFSLAM_HEALTH"][-1])
     lost = dict(zip(last.condition, last.condition_count)).get("trajectory_lines_lost", -1)
     check(r.returncode == 0 and r.stderr.count("tracking.trajectory: /dev/full: write failed "
                                                "(No space left on device)") == 1,
@@ -217,7 +206,7 @@ with tempfile.TemporaryDirectory() as tmp:
     check("segmentation dnn (" in r.stderr and "selfie_segmentation" in r.stderr,
           "the log names the segmenter and its model: " + r.stderr[-300:])
     dnn_events = read_log(log)
-    check(any(ch == "LFSLAM_REFOCUSED" for ch, _ in dnn_events), "refocused images with the DNN masks")
+    check(any(e.channel == "LFSLAM_REFOCUSED" for e in dnn_events), "refocused images with the DNN masks")
     check("segmentation " in r.stdout and "errors              0" in r.stdout,
           "no errors with the DNN segmenter: " + r.stdout)
 
@@ -228,8 +217,8 @@ with tempfile.TemporaryDirectory() as tmp:
     check("snapshots           25 (complete 25, incomplete 0)" in r.stdout, "summary: " + r.stdout)
     events = read_log(log)
     by_channel = {}
-    for ch, data in events:
-        by_channel.setdefault(ch, []).append(data)
+    for e in events:
+        by_channel.setdefault(e.channel, []).append(e.data)
     for ch in ("LFSLAM_TRIGGER", "LFSLAM_SNAPSHOT", "LFSLAM_REFOCUSED", "LFSLAM_REFERENCE", "LFSLAM_DEPTH",
                "LFSLAM_POSE",
                "LFSLAM_TIMINGS", "LFSLAM_HEALTH"):
@@ -286,7 +275,7 @@ with tempfile.TemporaryDirectory() as tmp:
     with open(path, "w") as f:
         f.write(text)
     r = run(["--config", path, "--max-snapshots", "3"])
-    raw = [image_t.decode(d) for ch, d in read_log(os.path.join(tmp, "raw.lcmlog")) if ch == "LFSLAM_REFOCUSED"]
+    raw = [image_t.decode(e.data) for e in read_log(os.path.join(tmp, "raw.lcmlog")) if e.channel == "LFSLAM_REFOCUSED"]
     check(r.returncode == 0 and len(raw) >= 1, "raw run publishes refocused images")
     if raw:
         m = raw[0]
@@ -297,12 +286,12 @@ with tempfile.TemporaryDirectory() as tmp:
     path, log = config(tmp, driver_extra=", faults: [{camera: 1, drop: 0.2}, {camera: 3, bad_status: 0.2}]")
     r = run(["--config", path, "--max-snapshots", "40"])
     check(r.returncode == 0, "fault run exits 0: " + r.stderr[-300:])
-    health = health_t.decode([d for ch, d in read_log(log) if ch == "LFSLAM_HEALTH"][-1])
+    health = health_t.decode([e.data for e in read_log(log) if e.channel == "LFSLAM_HEALTH"][-1])
     causes = dict(zip(health.cause, health.cause_count))
     check(health.snapshots == 40 and health.incomplete > 0, "faults make incomplete snapshots")
     check(causes.get("bad_status", 0) > 0 and causes.get("id_gap", 0) + causes.get("missing", 0) > 0,
           "drops and bad status are counted by cause: %s" % causes)
-    statuses = [snapshot_status_t.decode(d) for ch, d in read_log(log) if ch == "LFSLAM_SNAPSHOT"]
+    statuses = [snapshot_status_t.decode(e.data) for e in read_log(log) if e.channel == "LFSLAM_SNAPSHOT"]
     check([s.seq for s in statuses] == list(range(40)), "every snapshot published once, in order, despite faults")
     check(all(c.problem == 0 for s in statuses for c in s.cameras if c.camera in (0, 2, 4)),
           "cameras without faults stay clean")

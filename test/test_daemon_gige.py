@@ -6,7 +6,6 @@ recording: snapshots, per-camera health, fault states.
 Usage: test_daemon_gige.py SOURCE_DIR BUILD_DIR LCMTYPES_PYTHON_DIR  (exit 77: cannot run here)"""
 import os
 import shutil
-import struct
 import subprocess
 import sys
 import tempfile
@@ -14,7 +13,7 @@ import tempfile
 source, build, lcmtypes = sys.argv[1:4]
 sys.path.insert(0, lcmtypes)
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from checks import check, finish  # noqa: E402
+from checks import check, finish, read_log  # noqa: E402
 from lfslam.health_t import health_t  # noqa: E402
 from lfslam.snapshot_status_t import snapshot_status_t  # noqa: E402
 
@@ -26,18 +25,6 @@ if subprocess.run(["unshare", "-n", "true"], capture_output=True).returncode != 
     sys.exit(77)
 
 
-def read_log(path):
-    data = open(path, "rb").read()
-    events, pos = [], 0
-    while pos + 28 <= len(data):
-        sync, _n, utime, clen, dlen = struct.unpack(">IqqII", data[pos:pos + 28])
-        assert sync == 0xEDA1DA01
-        events.append((data[pos + 28:pos + 28 + clen].decode(), utime,
-                       data[pos + 28 + clen:pos + 28 + clen + dlen]))
-        pos += 28 + clen + dlen
-    return events
-
-
 def rig(tmp, name, *args):
     """Runs tools/run-gige-fakes; returns (exit status, output, statuses, health messages)."""
     out = os.path.join(tmp, name)
@@ -46,8 +33,8 @@ def rig(tmp, name, *args):
                        cwd=source, env=env, capture_output=True, text=True, timeout=150)
     log = os.path.join(out, "lfslamd.lcmlog")
     events = read_log(log) if os.path.exists(log) else []
-    statuses = [snapshot_status_t.decode(d) for ch, _, d in events if ch == "LFSLAM_SNAPSHOT"]
-    health = [(t, health_t.decode(d)) for ch, t, d in events if ch == "LFSLAM_HEALTH"]
+    statuses = [snapshot_status_t.decode(e.data) for e in events if e.channel == "LFSLAM_SNAPSHOT"]
+    health = [(e.utime, health_t.decode(e.data)) for e in events if e.channel == "LFSLAM_HEALTH"]
     return r.returncode, r.stdout + r.stderr, statuses, health
 
 

@@ -9,14 +9,13 @@ reported, and what came before it is replayed; a dataset folder replays as well.
 Usage: test_replay.py LFSLAMD LFSLAM_SIM GENERATED_PYTHON_DIR"""
 import os
 import shutil
-import struct
 import subprocess
 import sys
 import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from checks import check, finish  # noqa: E402
+from checks import check, finish, read_log  # noqa: E402
 
 lfslamd, lfslam_sim, gen = sys.argv[1], sys.argv[2], sys.argv[3]
 sys.path.insert(0, gen)
@@ -34,25 +33,10 @@ room: {texel: 0.012}
 COMPARED = ("LFSLAM_REFERENCE", "LFSLAM_REFOCUSED", "LFSLAM_DEPTH", "LFSLAM_POSE", "LFSLAM_SNAPSHOT")
 
 
-def read_log(path):
-    """(channel, data) of every whole event; stops at a truncated one."""
-    data = open(path, "rb").read()
-    events, pos = [], 0
-    while pos + 28 <= len(data):
-        sync, _n, _t, clen, dlen = struct.unpack(">IqqII", data[pos:pos + 28])
-        assert sync == 0xEDA1DA01
-        if pos + 28 + clen + dlen > len(data):
-            break
-        channel = data[pos + 28:pos + 28 + clen].decode()
-        events.append((channel, data[pos + 28 + clen:pos + 28 + clen + dlen], pos + 28 + clen))
-        pos += 28 + clen + dlen
-    return events
-
-
 def by_channel(path):
     out = {}
-    for ch, data, _ in read_log(path):
-        out.setdefault(ch, []).append(data)
+    for e in read_log(path):
+        out.setdefault(e.channel, []).append(e.data)
     return out
 
 
@@ -185,7 +169,7 @@ with tempfile.TemporaryDirectory() as tmp:
 
     # --- a truncated log: what came before the cut replays, the cut is counted ------------------
     events = read_log(live_log)
-    raw_at = [pos for ch, _, pos in events if ch == "LFSLAM_RAW"]
+    raw_at = [e.data_offset for e in events if e.channel == "LFSLAM_RAW"]
     cut = os.path.join(tmp, "cut.lcmlog")
     with open(live_log, "rb") as f:
         data = f.read()

@@ -77,11 +77,11 @@ with tempfile.TemporaryDirectory() as tmp:
     check(r.returncode == 0, "lfslamd exits 0: " + r.stderr[-500:])
     events = read_log(log)
     counts = {}
-    for ch, _, _, _ in events:
-        counts[ch] = counts.get(ch, 0) + 1
-    healths = [health_t.decode(d) for ch, _, d, _ in events if ch == "LFSLAM_HEALTH"]
-    statuses = [snapshot_status_t.decode(d) for ch, _, d, _ in events if ch == "LFSLAM_SNAPSHOT"]
-    timings = [stage_timings_t.decode(d) for ch, _, d, _ in events if ch == "LFSLAM_TIMINGS"]
+    for e in events:
+        counts[e.channel] = counts.get(e.channel, 0) + 1
+    healths = [health_t.decode(e.data) for e in events if e.channel == "LFSLAM_HEALTH"]
+    statuses = [snapshot_status_t.decode(e.data) for e in events if e.channel == "LFSLAM_SNAPSHOT"]
+    timings = [stage_timings_t.decode(e.data) for e in events if e.channel == "LFSLAM_TIMINGS"]
     last = healths[-1] if healths else None
     check(last is not None and last.snapshots == N, "the recording ends with the run's health")
     if last is None:
@@ -155,7 +155,7 @@ with tempfile.TemporaryDirectory() as tmp:
 
     # --- a truncated log: still a report, the cut event named by its offset ----------------------
     data = open(log, "rb").read()
-    cut_at = events[-1][3]  # the last event's start
+    cut_at = events[-1].offset
     truncated = os.path.join(tmp, "truncated.lcmlog")
     with open(truncated, "wb") as f:
         f.write(data[:cut_at + 40])
@@ -171,7 +171,7 @@ with tempfile.TemporaryDirectory() as tmp:
           "at byte %d" % cut_at in summary.stdout, "lcmlog-summary reports the cut: " + summary.stdout)
 
     # A corrupt header in the middle: the events before it are reported on.
-    middle = events[len(events) // 2][3]
+    middle = events[len(events) // 2].offset
     corrupt = os.path.join(tmp, "corrupt.lcmlog")
     with open(corrupt, "wb") as f:
         f.write(data[:middle] + b"\0\0\0\0" + data[middle + 4:])
