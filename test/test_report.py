@@ -63,7 +63,7 @@ with tempfile.TemporaryDirectory() as tmp:
     est = os.path.join(tmp, "trajectory.txt")
     cfg = os.path.join(tmp, "lfslamd.yaml")
     with open(cfg, "w") as f:
-        # Camera 2 drops a fifth of its frames: incomplete snapshots, cause "missing". Paced at
+        # Camera 2 drops a fifth of its frames: incomplete snapshots (missing, id_gap). Paced at
         # 20 Hz into a ring buffer of one: the pipeline falls behind and the ring buffer drops.
         f.write("driver: {kind: sim, sim_config: %s, faults: [{camera: 2, drop: 0.2}]}\n" % sim)
         f.write("trigger: {rate_hz: 20, realtime: true}\n")
@@ -119,15 +119,16 @@ with tempfile.TemporaryDirectory() as tmp:
     check(h.get("drops") == {"ring_buffer": last.dropped_by_ring_buffer, "incomplete": last.incomplete},
           "drops by cause are the last health message's: %s" % h.get("drops"))
     check(h.get("frame_problems") == dict(zip(last.cause, last.cause_count)) and
-          h["frame_problems"].get("missing", 0) > 0,
+          sum(h["frame_problems"].values()) > 0,
           "frames per problem are the last health message's: %s" % h.get("frame_problems"))
     check(h.get("processed") == last.processed and h.get("snapshots") == N, "processed and snapshots")
     s = fig.get("snapshot_status") or {}
-    missing_bit = 1 << 1  # camera_frame_status_t.PROBLEM_MISSING
+    # lcmtypes/lfslam_camera_frame_status_t.lcm: PROBLEM_* bit numbers.
+    bits = {"missing": 1, "late": 2, "bad_status": 3, "id_gap": 4, "timestamp": 5}
     check(s.get("snapshots") == len(statuses) and
-          s.get("incomplete") == sum(1 for m in statuses if not m.complete) and
-          s.get("snapshots_with_problem", {}).get("missing") ==
-          sum(1 for m in statuses if m.problems & missing_bit),
+          s.get("incomplete") == sum(1 for m in statuses if not m.complete) > 0 and
+          s.get("snapshots_with_problem") ==
+          {k: sum(1 for m in statuses if m.problems & (1 << b)) for k, b in bits.items()},
           "the snapshot statuses counted per problem: %s" % s)
     t = fig.get("timings") or {}
     check(t.get("snapshots") == len(timings) == last.processed, "one timings message per processed snapshot")
@@ -150,7 +151,7 @@ with tempfile.TemporaryDirectory() as tmp:
     check(len(cams) == 5 and [c["frames"] for c in cams] == [c.frames for c in last.cameras],
           "the five cameras' health: %s" % cams)
     check("dropped by the ring buffer %d" % last.dropped_by_ring_buffer in r.stdout and
-          "missing %d" % dict(zip(last.cause, last.cause_count))["missing"] in r.stdout,
+          all("%s %d" % kv in r.stdout for kv in zip(last.cause, last.cause_count) if kv[1]),
           "the text summary gives the drops: " + r.stdout)
 
     # --- a truncated log: still a report, the cut event named by its offset ----------------------
