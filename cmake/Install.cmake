@@ -56,6 +56,12 @@ install(PROGRAMS ${PROJECT_SOURCE_DIR}/tools/lfslam-spy DESTINATION ${CMAKE_INST
 install(FILES ${PROJECT_SOURCE_DIR}/docs/spy.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 install(DIRECTORY ${LFSLAM_LCMTYPES_PYTHON}/
         DESTINATION ${LFSLAM_INSTALL_PYTHONDIR} FILES_MATCHING PATTERN "*.py")
+# lfslam-report (docs/report.md): it finds tools/lcmlog.py in ../share/lfslam/python beside
+# itself, as lfslam-spy finds its jars; not in dist-packages, where a module named lcmlog would
+# claim a name that is not ours. The types it imports are the ones above.
+install(PROGRAMS ${PROJECT_SOURCE_DIR}/tools/lfslam-report DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES ${PROJECT_SOURCE_DIR}/tools/lcmlog.py DESTINATION ${CMAKE_INSTALL_DATADIR}/lfslam/python)
+install(FILES ${PROJECT_SOURCE_DIR}/docs/report.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 
 # The service. deploy/lfslamd.service names the package's paths; another prefix gets its own.
 # lib/, not CMAKE_INSTALL_LIBDIR: systemd and udev never look in a multiarch directory.
@@ -98,7 +104,10 @@ set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
 # systemd-sysusers creates the user in postinst.
 set(CPACK_DEBIAN_PACKAGE_DEPENDS
     "pocl-opencl-icd | opencl-icd, systemd | systemd-standalone-sysusers | systemd-sysusers")
-set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "udev, liblcm-bin")
+# lfslam-report draws with Debian's matplotlib (and /usr/bin/python3). A recommendation, not a
+# dependency: the daemon runs without it, and a robot image built with --no-install-recommends
+# need not carry numpy and a plotting stack; apt's default installs it.
+set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "udev, liblcm-bin, python3-matplotlib")
 set(CPACK_DEBIAN_PACKAGE_SUGGESTS "liblcm-dev, liblcm-java, python3")
 # lfslam-spy, for watching from a desktop: a JRE with AWT (not -headless) and lcm-spy's charts.
 string(APPEND CPACK_DEBIAN_PACKAGE_SUGGESTS ", default-jre, libjchart2d-java")

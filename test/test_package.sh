@@ -40,7 +40,7 @@ done
 
 expected=(
   "$bindir/lfslamd" "$bindir/lfslam-refocus" "$bindir/lfslam-cameras" "$bindir/lfslam-spy"
-  "$datadir/java/lfslam_spy.jar"
+  "$datadir/java/lfslam_spy.jar" "$bindir/lfslam-report" "$datadir/lfslam/python/lcmlog.py"
   "$unitdir/lfslamd.service" "$prefix/lib/sysusers.d/lfslam.conf"
   "$prefix/lib/udev/rules.d/70-lfslam.rules" "$sysconfdir/lfslam/lfslamd.yaml"
   "$datadir/lfslam/models/selfie_segmentation.onnx"
@@ -166,6 +166,10 @@ grep -qF "segmentation dnn (\$model)" /tmp/run.log ||
   { cat /tmp/run.log; echo "the installed daemon did not use the installed model"; exit 1; }
 grep -qE "processed +3" /tmp/run.log || { cat /tmp/run.log; exit 1; }
 /usr/bin/python3 -c "import lfslam.health_t, bot_core.image_t"  # Debian's, not a PATH python
+# The installed report tool finds its lcmlog.py, the types and matplotlib: a non-log is named.
+printf 'not an LCM log%.0s\\n' 1 2 3 >/tmp/not.lcmlog
+out=\$($bindir/lfslam-report /tmp/not.lcmlog --out /tmp/r.png 2>&1) && exit 1
+echo "\$out" | grep -q "not.lcmlog: bad sync word .* at byte 0" || { echo "the installed lfslam-report said: \$out"; exit 1; }
 systemctl enable lfslamd.service 2>/dev/null  # the robot's command, offline here
 [ -L /etc/systemd/system/multi-user.target.wants/lfslamd.service ] || { echo "enable"; exit 1; }
 dpkg --purge lfslam >/tmp/dpkg.log 2>&1 || { cat /tmp/dpkg.log; exit 1; }
