@@ -13,6 +13,11 @@ namespace {
 class TrackerOnTheSimulator : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
+#if defined(__SANITIZE_THREAD__)
+    // TSan cannot see the synchronisation of OpenCV's TBB pool: run OpenCV serially, so that
+    // what it checks is the tracker's own mapping thread.
+    cv::setNumThreads(0);
+#endif
     sim::SimulatorOptions so = sim::presetOptions("STATIC");
     simulator_ = new sim::Simulator(so);
     const int ref = simulator_->referenceCamera();
@@ -259,8 +264,9 @@ TEST_F(TrackerOnTheSimulator, BackgroundMappingGivesTheSamePoses) {
     ASSERT_EQ(a.state, b.state) << "step " << step;
     ASSERT_EQ(a.inliers, b.inliers) << "step " << step;
     ASSERT_EQ(a.new_keyframe, b.new_keyframe) << "step " << step;
-    if (!a.new_keyframe)
+    if (!a.new_keyframe) {
       EXPECT_TRUE(a.T_world_camera.isApprox(b.T_world_camera, 1e-12)) << "step " << step;
+    }
     keyframes += a.new_keyframe;
     loops_inline += a.loop_closed;
     loops_background += b.loop_closed;
