@@ -1,8 +1,11 @@
 """The pass/fail bookkeeping of the Python end-to-end tests: check() each expectation, then
-finish() prints the counts and exits 1 if any failed. read_log(): the events of an LCM log."""
+finish() prints the counts and exits 1 if any failed. read_log(): the events of an LCM log.
+run_timed(): a command's result with its wall time."""
 import collections
 import struct
+import subprocess
 import sys
+import time
 
 _passed = _failed = 0
 
@@ -39,3 +42,11 @@ def read_log(path):
         events.append(Event(data[pos + 28:start].decode(), utime, data[start:start + dlen], pos, start))
         pos = start + dlen
     return events
+
+
+def run_timed(cmd, timeout):
+    """subprocess.run of cmd with its output captured, and its wall time in seconds as .wall_s."""
+    t0 = time.monotonic()
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+    r.wall_s = time.monotonic() - t0
+    return r

@@ -12,10 +12,9 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from checks import check, finish, read_log  # noqa: E402
+from checks import check, finish, read_log, run_timed  # noqa: E402
 
 lfslamd, lfslam_sim, gen = sys.argv[1], sys.argv[2], sys.argv[3]
 sys.path.insert(0, gen)
@@ -41,10 +40,7 @@ def by_channel(path):
 
 
 def run(args, timeout=300):
-    t0 = time.monotonic()
-    r = subprocess.run([lfslamd] + args, capture_output=True, text=True, timeout=timeout)
-    r.wall_s = time.monotonic() - t0
-    return r
+    return run_timed([lfslamd] + args, timeout)
 
 
 with tempfile.TemporaryDirectory() as tmp:

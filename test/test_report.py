@@ -19,7 +19,7 @@ import time
 import zlib
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from checks import check, finish, read_log  # noqa: E402
+from checks import check, finish, read_log, run_timed  # noqa: E402
 
 lfslamd, lfslam_eval, tools, gen = sys.argv[1:5]
 report = os.path.join(tools, "lfslam-report")
@@ -48,10 +48,7 @@ def png_size(path):
 
 
 def run_report(log, *extra):
-    t0 = time.monotonic()
-    r = subprocess.run([report, log] + list(extra), capture_output=True, text=True, timeout=120)
-    r.wall_s = time.monotonic() - t0
-    return r
+    return run_timed([report, log] + list(extra), timeout=120)
 
 
 with tempfile.TemporaryDirectory() as tmp:
