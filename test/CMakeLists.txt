@@ -81,6 +81,8 @@ lfslam_test(test_mask_completion lfslam_frontend)
 lfslam_test(test_tracker lfslam_tracking lfslam_sim)
 # The back-end on synthetic data: pose-graph optimisation of a drifted loop, bundle adjustment.
 lfslam_test(test_tracker_backend lfslam_tracking)
+# OpenCV contrib's RgbdOdometry, the evaluation's outside peer, on the static scene.
+lfslam_test(test_rgbd_odometry_peer lfslam_rgbd_peer lfslam_sim)
 if(TARGET lfslam-track)
   add_test(NAME LfslamTrack.SimulatedDatasetToTrajectoryAndEvaluation
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_lfslam_track.py

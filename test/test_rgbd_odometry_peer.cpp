@@ -1,0 +1,88 @@
+// OpenCV's RgbdOdometry as the evaluation's peer: it tracks the simulator's static scene with
+// exact depth, and a failed compute() is a loss that keeps the last pose.
+#include "pipeline/tracking/rgbd_odometry_peer.h"
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "drivers/sim/simulator.h"
+
+namespace lfslam {
+namespace {
+
+class RgbdOdometryPeerOnTheSimulator : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    simulator_ = new sim::Simulator(sim::presetOptions("STATIC"));
+    const int ref = simulator_->referenceCamera();
+    const CameraModel& model = simulator_->calibration().camera(ref);
+    K_ = model.cameraMatrix();
+    model.undistortMaps(K_, model.resolution, map_x_, map_y_);
+  }
+  static void TearDownTestSuite() {
+    delete simulator_;
+    simulator_ = nullptr;
+  }
+  // The reference view, undistorted, its true depth and pose.
+  static void view(int index, cv::Mat& image, cv::Mat& depth, Eigen::Isometry3d& T_world_camera) {
+    const int ref = simulator_->referenceCamera();
+    const sim::ViewRender r = simulator_->renderView(index, ref, false, true);
+    cv::remap(r.image, image, map_x_, map_y_, cv::INTER_LINEAR);
+    cv::remap(r.depth, depth, map_x_, map_y_, cv::INTER_NEAREST);
+    T_world_camera = simulator_->cameraPose(index, ref);
+  }
+  static sim::Simulator* simulator_;
+  static cv::Matx33d K_;
+  static cv::Mat map_x_, map_y_;
+};
+sim::Simulator* RgbdOdometryPeerOnTheSimulator::simulator_ = nullptr;
+cv::Matx33d RgbdOdometryPeerOnTheSimulator::K_;
+cv::Mat RgbdOdometryPeerOnTheSimulator::map_x_, RgbdOdometryPeerOnTheSimulator::map_y_;
+
+TEST_F(RgbdOdometryPeerOnTheSimulator, StaticSceneDriftsLittle) {
+  RgbdOdometryPeer peer(K_);
+  cv::Mat image, depth;
+  Eigen::Isometry3d T_w0, T;
+  view(0, image, depth, T_w0);
+  EXPECT_FALSE(peer.track(image, depth).lost);
+  double worst = 0, worst_deg = 0, path = 0;
+  Eigen::Vector3d previous = Eigen::Vector3d::Zero();
+  for (int i = 1; i <= 30; ++i) {
+    view(i, image, depth, T);
+    const RgbdOdometryPeerResult r = peer.track(image, depth);
+    ASSERT_FALSE(r.lost) << "snapshot " << i;
+    const Eigen::Isometry3d truth = T_w0.inverse() * T;
+    const Eigen::Isometry3d error = truth.inverse() * r.T_world_camera;
+    worst = std::max(worst, error.translation().norm());
+    worst_deg = std::max(worst_deg, Eigen::AngleAxisd(error.rotation()).angle() * 180 / M_PI);
+    path += (truth.translation() - previous).norm();
+    previous = truth.translation();
+  }
+  std::printf("  path %.3f m, worst position error %.4f m, %.3f deg\n", path, worst, worst_deg);
+  EXPECT_GT(path, 0.3) << "the robot moved";
+  // A wrong chaining order (Rt inverted) ends about twice the path off; drift is ~1 %.
+  EXPECT_LT(worst, 0.03);
+  EXPECT_LT(worst_deg, 1.0);
+  EXPECT_EQ(peer.losses(), 0);
+}
+
+TEST_F(RgbdOdometryPeerOnTheSimulator, FailedComputeIsALossThatKeepsThePose) {
+  RgbdOdometryPeer peer(K_);
+  cv::Mat image, depth;
+  Eigen::Isometry3d T;
+  view(0, image, depth, T);
+  peer.track(image, depth);
+  view(2, image, depth, T);
+  const RgbdOdometryPeerResult moved = peer.track(image, depth);
+  ASSERT_FALSE(moved.lost);
+  EXPECT_GT(moved.T_world_camera.translation().norm(), 0.02) << "two snapshots at 0.4 m/s";
+  // No known depth: nothing to align.
+  const RgbdOdometryPeerResult lost = peer.track(image, cv::Mat::zeros(depth.size(), CV_32FC1));
+  EXPECT_TRUE(lost.lost);
+  EXPECT_EQ(peer.losses(), 1);
+  EXPECT_TRUE(lost.T_world_camera.isApprox(moved.T_world_camera));
+  EXPECT_THROW(peer.track(image, cv::Mat(depth.size(), CV_16UC1)), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace lfslam
