@@ -43,11 +43,50 @@ with tempfile.TemporaryDirectory() as tmp:
             print("%s: ATE rmse %.4f m over 30 snapshots" % (front_end, ate))
             check(ate < 0.05, "%s: ATE %.4f m below 5 cm on a short path" % (front_end, ate))
 
+    # The cache: a second run reads the front-end's outputs back and tracks them the same; the
+    # peer (RgbdOdometry) on the cached lfslam inputs; the map trajectory and the summary.
+    cache = os.path.join(tmp, "cache")
+    outputs = {}
+    for name, extra in (("first", []), ("cached", ["--seed", "7"]),
+                        ("peer", ["--tracker", "rgbd-odometry"])):
+        est = os.path.join(tmp, name + ".txt")
+        args = [track, "--dataset", data, "--out", est, "--cache", cache, "--summary",
+                est + ".json"] + extra
+        if name != "peer":
+            args += ["--map-out", est + ".map"]
+        r = run(args)
+        check(r.returncode == 0, "lfslam-track %s exits 0: %s" % (name, r.stderr[-300:]))
+        outputs[name] = [l for l in open(est).read().splitlines() if not l.startswith("#")] \
+            if os.path.exists(est) else []
+        summary = json.load(open(est + ".json")) if os.path.exists(est + ".json") else {}
+        check(summary.get("snapshots") == 30 and summary.get("losses") == 0,
+              "%s: summary of 30 snapshots, no loss: %s" % (name, summary))
+        check(summary.get("cached") == (0 if name == "first" else 30),
+              "%s: %s snapshots from the cache" % (name, summary.get("cached")))
+        if name != "peer":
+            check(os.path.exists(est + ".map") and len(
+                [l for l in open(est + ".map") if not l.startswith("#")]) == 30,
+                  "%s: a map trajectory of 30 poses" % name)
+    check(outputs["first"] == outputs["cached"] and len(outputs["first"]) == 30,
+          "tracking the cached front-end outputs gives the same trajectory")
+    r = run([evaluate, "--gt", os.path.join(data, "groundtruth.txt"), "--est",
+             os.path.join(tmp, "peer.txt"), "--json", os.path.join(tmp, "peer.json")])
+    if r.returncode == 0:
+        ate = json.load(open(os.path.join(tmp, "peer.json")))["ate_m"]["rmse"]
+        print("rgbd-odometry: ATE rmse %.4f m over 30 snapshots" % ate)
+        check(ate < 0.05, "rgbd-odometry: ATE %.4f m below 5 cm" % ate)
+    else:
+        check(False, "lfslam-eval on the peer: " + r.stderr[-300:])
+
     for args, needle in (([track, "--dataset", os.path.join(tmp, "none"), "--out",
                            os.path.join(tmp, "x.txt")], "none"),
                          ([track, "--dataset", data], "--out"),
                          ([track, "--dataset", data, "--out", os.path.join(tmp, "x.txt"),
-                           "--input", "magic"], "--input")):
+                           "--input", "magic"], "--input"),
+                         ([track, "--dataset", data, "--out", os.path.join(tmp, "x.txt"),
+                           "--tracker", "magic"], "--tracker"),
+                         ([track, "--dataset", data, "--out", os.path.join(tmp, "x.txt"),
+                           "--tracker", "rgbd-odometry", "--map-out", "m.txt"], "--map-out")):
         r = run(args)
         check(r.returncode == 2 and needle in r.stderr,
               "exit 2 naming %s: %d %s" % (needle, r.returncode, r.stderr.strip()[:200]))

@@ -1,6 +1,7 @@
 // lfslam-track: the tracker on a dataset folder (docs/dataset.md), offline, under one of three
 // front-ends, writing the trajectory as a TUM file for lfslam-eval.
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <map>
@@ -8,11 +9,14 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "drivers/dataset/dataset.h"
 #include "pipeline/frontend/light_field_frontend.h"
 #include "pipeline/segmentation/dnn/dnn_segmenter.h"
+#include "pipeline/tracking/rgbd_odometry_peer.h"
 #include "pipeline/tracking/rgbd_tracker.h"
 #include "tools/bench/bench_util.h"
 
@@ -21,6 +25,8 @@ namespace {
 constexpr const char* kUsage = R"(usage:
   lfslam-track --dataset DIR --out TRAJECTORY.txt [--input lfslam|raw|masked]
                [--segmentation files|dnn] [--backend cpu|opencl] [--snapshots N]
+               [--tracker features|rgbd-odometry] [--cache DIR] [--seed N]
+               [--map-out TRAJECTORY.txt] [--summary SUMMARY.json]
 
 Runs the RGB-D tracker over a dataset folder and writes the reference camera's poses (camera to
 world, the world being the first snapshot's camera) in TUM format: t tx ty tz qx qy qz qw.
@@ -29,6 +35,17 @@ world, the world being the first snapshot's camera) in TUM format: t tx ty tz qx
           masked  raw, with no features on the people (masks grown by 31 x 31, as DynaSLAM)
   --segmentation  where the people come from: the dataset's segmasks/ (files, default) or the
                   person network (dnn)
+  --tracker features       our RGB-D feature tracker (default)
+            rgbd-odometry  OpenCV contrib's dense RgbdOdometry, frame to frame (an outside peer;
+                           a failed compute() is a loss and keeps the last pose)
+  --cache DIR     keep the front-end's outputs (image, depth, mask per snapshot) in DIR and read
+                  them back on a later run: the front-end is deterministic, the tracker is what
+                  is run again (one folder per dataset; lfslam and raw/masked have their own)
+  --seed N        cv::setRNGSeed(N) before tracking, for RANSAC that draws from cv::theRNG()
+  --map-out FILE  also write the features tracker's final map trajectory (local BA and loop
+                  closures applied to every snapshot after the fact); --out has the poses as
+                  track() returned them
+  --summary FILE  a JSON summary: snapshots, losses, states, loops, keyframes, ms
 Prints the tracking states and the time per snapshot; compare with the dataset's ground truth:
   lfslam-eval --gt DIR/groundtruth.txt --est TRAJECTORY.txt
 )";
@@ -42,7 +59,8 @@ struct UsageError : std::runtime_error {
 int main(int argc, char** argv) {
   using namespace lfslam;
   std::string dataset, out, input = "lfslam", segmentation = "files", backend = "cpu";
-  int limit = -1;
+  std::string tracker_kind = "features", cache, map_out, summary;
+  int limit = -1, seed = -1;
   try {
     for (int i = 1; i < argc; ++i) {
       const std::string a = argv[i];
@@ -64,6 +82,16 @@ int main(int argc, char** argv) {
         backend = v;
       else if (a == "--snapshots")
         limit = std::stoi(v);
+      else if (a == "--tracker")
+        tracker_kind = v;
+      else if (a == "--cache")
+        cache = v;
+      else if (a == "--seed")
+        seed = std::stoi(v);
+      else if (a == "--map-out")
+        map_out = v;
+      else if (a == "--summary")
+        summary = v;
       else
         throw UsageError("unknown option " + a);
     }
@@ -74,47 +102,119 @@ int main(int argc, char** argv) {
       throw UsageError("--segmentation must be files or dnn");
     if (backend != "cpu" && backend != "opencl")
       throw UsageError("--backend must be cpu or opencl");
+    if (tracker_kind != "features" && tracker_kind != "rgbd-odometry")
+      throw UsageError("--tracker must be features or rgbd-odometry");
+    if (!map_out.empty() && tracker_kind != "features")
+      throw UsageError("--map-out needs --tracker features (the peer has no map)");
   } catch (const std::exception& e) {
     std::fprintf(stderr, "lfslam-track: %s\n%s", e.what(), kUsage);
     return 2;
   }
   try {
+    if (!std::filesystem::is_directory(dataset))
+      throw std::runtime_error(dataset + ": no such dataset folder");
     const DatasetReader reader(dataset);
     const ArrayGeometry geometry(reader.calibration(), reader.reference());
     FrontEndOptions fo;
     fo.backend = backend == "cpu" ? ComputeBackend::kCpu : ComputeBackend::kOpenCl;
     fo.completion.enabled = segmentation == "dnn";
-    LightFieldFrontEnd frontend(geometry, fo);
+    std::unique_ptr<LightFieldFrontEnd> frontend;  // made on the first cache miss only
     std::unique_ptr<DnnSegmenter> dnn;
     if (segmentation == "dnn") dnn = std::make_unique<DnnSegmenter>(DnnSegmenterOptions{});
     const CameraModel& model = reader.calibration().camera(reader.reference());
-    RgbdTracker tracker(model.cameraMatrix());
+    std::unique_ptr<RgbdTracker> tracker;
+    std::unique_ptr<RgbdOdometryPeer> peer;
+    if (seed >= 0) cv::setRNGSeed(seed);
+    if (tracker_kind == "features")
+      tracker = std::make_unique<RgbdTracker>(model.cameraMatrix());
+    else
+      peer = std::make_unique<RgbdOdometryPeer>(model.cameraMatrix());
     cv::Mat mx, my;
     model.undistortMaps(model.cameraMatrix(), model.resolution, mx, my);
     const cv::Mat grow = cv::getStructuringElement(cv::MORPH_RECT, {31, 31});
+    // raw and masked share one front-end pass (no people given to it); lfslam has its own.
+    std::filesystem::path cache_dir;
+    if (!cache.empty()) {
+      cache_dir = std::filesystem::path(cache) /
+                  ((input == "lfslam" ? "lfslam-" : "raw-") + segmentation + "-" + backend);
+      std::filesystem::create_directories(cache_dir);
+    }
     std::ofstream trajectory(out);
     if (!trajectory) throw std::runtime_error(out + ": cannot write");
     trajectory << "# lfslam-track " << dataset << " --input " << input << " --segmentation "
-               << segmentation << "\n# t tx ty tz qx qy qz qw\n"
+               << segmentation << " --tracker " << tracker_kind << "\n# t tx ty tz qx qy qz qw\n"
                << std::fixed << std::setprecision(9);
     const int n = limit > 0 ? std::min(limit, reader.size()) : reader.size();
     std::map<std::string, int> states;
-    std::vector<double> frontend_ms, tracker_ms;
+    std::vector<double> frontend_ms, tracker_ms, stamps;
+    int cached = 0, losses = 0;
     for (int i = 0; i < n; ++i) {
-      const GroundTruthSnapshot s = reader.read(i);
-      FrontEndInput in;
-      for (const Frame& f : s.snapshot.frames) in.images.push_back(f.image);
-      const std::vector<cv::Mat> people =
-          dnn ? dnn->dynamicProbability(s.snapshot) : s.masks;  // files: empty without segmasks/
-      if (input == "lfslam") in.dynamic_probability = people;
-      const FrontEndOutput o = frontend.process(in);
-      frontend_ms.push_back(o.timings.total());
-      if (o.conditions & kReferenceMissing) {
+      char name[32];
+      std::snprintf(name, sizeof name, "%06d", i);
+      const std::filesystem::path image_file = cache_dir / (std::string(name) + ".png");
+      const std::filesystem::path depth_file = cache_dir / (std::string(name) + "_depth.tiff");
+      const std::filesystem::path unseen_file = cache_dir / (std::string(name) + "_unseen.png");
+      const std::filesystem::path missing_file = cache_dir / (std::string(name) + ".missing");
+      // The people are needed by the front-end (lfslam) and by the masked input only.
+      const bool need_people =
+          input == "masked" || cache_dir.empty() ||
+          !(std::filesystem::exists(image_file) || std::filesystem::exists(missing_file));
+      GroundTruthSnapshot s;
+      std::vector<cv::Mat> people;
+      if (need_people) {
+        s = reader.read(i);
+        people = dnn ? dnn->dynamicProbability(s.snapshot) : s.masks;  // files: empty w/o segmasks/
+      }
+      cv::Mat image, depth, unseen;
+      bool missing = false;
+      if (!cache_dir.empty() && std::filesystem::exists(missing_file)) {
+        missing = true;
+        ++cached;
+      } else if (!cache_dir.empty() && std::filesystem::exists(image_file)) {
+        image = cv::imread(image_file.string(), cv::IMREAD_UNCHANGED);
+        depth = cv::imread(depth_file.string(), cv::IMREAD_UNCHANGED);
+        if (std::filesystem::exists(unseen_file))
+          unseen = cv::imread(unseen_file.string(), cv::IMREAD_UNCHANGED);
+        if (image.empty() || depth.type() != CV_32FC1 || depth.size() != image.size())
+          throw std::runtime_error(depth_file.string() +
+                                   ": unreadable cache entry (delete the cache folder)");
+        ++cached;
+      } else {
+        if (s.snapshot.frames.empty()) s = reader.read(i);
+        if (!frontend) frontend = std::make_unique<LightFieldFrontEnd>(geometry, fo);
+        FrontEndInput in;
+        for (const Frame& f : s.snapshot.frames) in.images.push_back(f.image);
+        if (input == "lfslam") in.dynamic_probability = people;
+        const FrontEndOutput o = frontend->process(in);
+        frontend_ms.push_back(o.timings.total());
+        missing = o.conditions & kReferenceMissing;
+        if (!missing) {
+          image = input == "lfslam" ? o.refocused : o.reference;
+          depth = o.depth;
+          if (input == "lfslam") unseen = o.unseen;
+        }
+        if (!cache_dir.empty()) {
+          if (missing) {
+            std::ofstream(missing_file) << "reference missing\n";
+          } else {
+            // The image last, written under another name and renamed: its presence means the
+            // entry is whole, so an interrupted run is resumed, not misread.
+            if (!cv::imwrite(depth_file.string(), depth) ||
+                (!unseen.empty() && !cv::imwrite(unseen_file.string(), unseen)))
+              throw std::runtime_error(depth_file.string() + ": cannot write the cache");
+            const std::filesystem::path partial = cache_dir / (std::string(name) + ".part.png");
+            if (!cv::imwrite(partial.string(), image))
+              throw std::runtime_error(partial.string() + ": cannot write the cache");
+            std::filesystem::rename(partial, image_file);
+          }
+        }
+      }
+      if (missing) {
         ++states["no reference"];
         continue;
       }
-      cv::Mat image = input == "lfslam" ? o.refocused : o.reference, mask;
-      if (input == "lfslam" && !o.unseen.empty()) mask = ~o.unseen;
+      cv::Mat mask;
+      if (input == "lfslam" && !unseen.empty()) mask = ~unseen;
       const size_t ref = static_cast<size_t>(geometry.referenceView());
       if (input == "masked" && ref < people.size() && !people[ref].empty()) {
         cv::Mat dynamic = people[ref].type() == CV_8UC1 ? people[ref] > 127 : people[ref] >= 0.7;
@@ -122,23 +222,81 @@ int main(int argc, char** argv) {
         cv::dilate(dynamic, dynamic, grow);
         mask = ~dynamic;
       }
-      const TrackingResult t = tracker.track(image, o.depth, mask, reader.timestampNs(i) * 1e-9);
-      tracker_ms.push_back(t.ms);
-      ++states[toString(t.state)];
-      const Eigen::Quaterniond q(t.T_world_camera.rotation());
-      const Eigen::Vector3d p = t.T_world_camera.translation();
-      trajectory << reader.timestampNs(i) * 1e-9 << ' ' << p.x() << ' ' << p.y() << ' ' << p.z()
-                 << ' ' << q.x() << ' ' << q.y() << ' ' << q.z() << ' ' << q.w() << '\n';
+      const double t_s = reader.timestampNs(i) * 1e-9;
+      Eigen::Isometry3d T_world_camera;
+      if (tracker) {
+        const TrackingResult t = tracker->track(image, depth, mask, t_s);
+        tracker_ms.push_back(t.ms);
+        ++states[toString(t.state)];
+        if (t.state == TrackingState::kLost) ++losses;
+        T_world_camera = t.T_world_camera;
+      } else {
+        const RgbdOdometryPeerResult r = peer->track(image, depth, mask);
+        tracker_ms.push_back(r.ms);
+        ++states[r.lost ? "lost" : "tracking"];
+        if (r.lost) ++losses;
+        T_world_camera = r.T_world_camera;
+      }
+      stamps.push_back(t_s);
+      const Eigen::Quaterniond q(T_world_camera.rotation());
+      const Eigen::Vector3d p = T_world_camera.translation();
+      trajectory << t_s << ' ' << p.x() << ' ' << p.y() << ' ' << p.z() << ' ' << q.x() << ' '
+                 << q.y() << ' ' << q.z() << ' ' << q.w() << '\n';
     }
-    std::printf("lfslam-track: %d snapshots of %s, input %s, segmentation %s -> %s\n", n,
-                dataset.c_str(), input.c_str(), segmentation.c_str(), out.c_str());
+    trajectory.close();
+    if (!trajectory) throw std::runtime_error(out + ": write failed");
+    if (!map_out.empty()) {
+      const std::vector<Eigen::Isometry3d> poses = tracker->trajectory();
+      if (poses.size() != stamps.size())
+        throw std::runtime_error("the map trajectory has " + std::to_string(poses.size()) +
+                                 " poses for " + std::to_string(stamps.size()) + " snapshots");
+      std::ofstream m(map_out);
+      m << "# lfslam-track " << dataset << " --input " << input
+        << " (map trajectory at the end)\n# t tx ty tz qx qy qz qw\n"
+        << std::fixed << std::setprecision(9);
+      for (size_t k = 0; k < poses.size(); ++k) {
+        const Eigen::Quaterniond q(poses[k].rotation());
+        const Eigen::Vector3d p = poses[k].translation();
+        m << stamps[k] << ' ' << p.x() << ' ' << p.y() << ' ' << p.z() << ' ' << q.x() << ' '
+          << q.y() << ' ' << q.z() << ' ' << q.w() << '\n';
+      }
+      if (!m) throw std::runtime_error(map_out + ": cannot write");
+    }
+    std::printf("lfslam-track: %d snapshots of %s, input %s, segmentation %s, tracker %s -> %s\n",
+                n, dataset.c_str(), input.c_str(), segmentation.c_str(), tracker_kind.c_str(),
+                out.c_str());
     for (const auto& [state, count] : states) std::printf("  %-12s %d\n", state.c_str(), count);
-    std::printf("  ms median: front-end %.1f, tracker %.1f; %d keyframes\n",
-                bench::median(frontend_ms), bench::median(tracker_ms), tracker.keyframeCount());
-    const TrackerStats st = tracker.stats();
-    std::printf("  local BA: %d runs, %.1f ms each; loops: %d detected, %d closed\n",
-                st.local_ba_runs, st.local_ba_runs ? st.local_ba_ms / st.local_ba_runs : 0.0,
-                st.loops_detected, st.loops_closed);
+    std::printf("  ms median: front-end %.1f (%d snapshots from the cache), tracker %.1f\n",
+                frontend_ms.empty() ? 0.0 : bench::median(frontend_ms), cached,
+                tracker_ms.empty() ? 0.0 : bench::median(tracker_ms));
+    TrackerStats st;
+    if (tracker) {
+      st = tracker->stats();
+      std::printf(
+          "  %d keyframes; local BA: %d runs, %.1f ms each; loops: %d detected, %d closed\n",
+          tracker->keyframeCount(), st.local_ba_runs,
+          st.local_ba_runs ? st.local_ba_ms / st.local_ba_runs : 0.0, st.loops_detected,
+          st.loops_closed);
+    }
+    if (!summary.empty()) {
+      std::ofstream j(summary);
+      j << "{\"dataset\": \"" << dataset << "\", \"input\": \"" << input << "\", \"tracker\": \""
+        << tracker_kind << "\", \"seed\": " << seed << ", \"snapshots\": " << n
+        << ", \"tracked\": " << stamps.size() << ", \"losses\": " << losses
+        << ", \"cached\": " << cached << ", \"keyframes\": " << (tracker ? st.keyframes : 0)
+        << ", \"loops_detected\": " << st.loops_detected
+        << ", \"loops_closed\": " << st.loops_closed
+        << ", \"frontend_ms_median\": " << (frontend_ms.empty() ? 0.0 : bench::median(frontend_ms))
+        << ", \"tracker_ms_median\": " << (tracker_ms.empty() ? 0.0 : bench::median(tracker_ms))
+        << ", \"states\": {";
+      bool first = true;
+      for (const auto& [state, count] : states) {
+        j << (first ? "" : ", ") << '"' << state << "\": " << count;
+        first = false;
+      }
+      j << "}}\n";
+      if (!j) throw std::runtime_error(summary + ": cannot write");
+    }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "lfslam-track: %s\n", e.what());
     return 2;
