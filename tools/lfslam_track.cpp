@@ -155,9 +155,13 @@ int main(int argc, char** argv) {
       const std::filesystem::path depth_file = cache_dir / (std::string(name) + "_depth.tiff");
       const std::filesystem::path unseen_file = cache_dir / (std::string(name) + "_unseen.png");
       const std::filesystem::path missing_file = cache_dir / (std::string(name) + ".missing");
+      // masked: the reference view's people, undistorted and grown (0: none), kept too, as
+      // reading a snapshot's files for them costs as much as tracking it.
+      const std::filesystem::path dynamic_file = cache_dir / (std::string(name) + "_dynamic.png");
+      const bool masked_cached = input == "masked" && std::filesystem::exists(dynamic_file);
       // The people are needed by the front-end (lfslam) and by the masked input only.
       const bool need_people =
-          input == "masked" || cache_dir.empty() ||
+          (input == "masked" && !masked_cached) || cache_dir.empty() ||
           !(std::filesystem::exists(image_file) || std::filesystem::exists(missing_file));
       GroundTruthSnapshot s;
       std::vector<cv::Mat> people;
@@ -216,11 +220,26 @@ int main(int argc, char** argv) {
       cv::Mat mask;
       if (input == "lfslam" && !unseen.empty()) mask = ~unseen;
       const size_t ref = static_cast<size_t>(geometry.referenceView());
-      if (input == "masked" && ref < people.size() && !people[ref].empty()) {
-        cv::Mat dynamic = people[ref].type() == CV_8UC1 ? people[ref] > 127 : people[ref] >= 0.7;
-        cv::remap(dynamic, dynamic, mx, my, cv::INTER_NEAREST);
-        cv::dilate(dynamic, dynamic, grow);
+      if (masked_cached) {
+        const cv::Mat dynamic = cv::imread(dynamic_file.string(), cv::IMREAD_UNCHANGED);
+        if (dynamic.size() != image.size() || dynamic.type() != CV_8UC1)
+          throw std::runtime_error(dynamic_file.string() +
+                                   ": unreadable cache entry (delete the cache folder)");
         mask = ~dynamic;
+      } else if (input == "masked") {
+        cv::Mat dynamic = cv::Mat::zeros(image.size(), CV_8UC1);
+        if (ref < people.size() && !people[ref].empty()) {
+          dynamic = people[ref].type() == CV_8UC1 ? people[ref] > 127 : people[ref] >= 0.7;
+          cv::remap(dynamic, dynamic, mx, my, cv::INTER_NEAREST);
+          cv::dilate(dynamic, dynamic, grow);
+        }
+        mask = ~dynamic;
+        if (!cache_dir.empty()) {
+          const std::filesystem::path partial = cache_dir / (std::string(name) + ".part_dyn.png");
+          if (!cv::imwrite(partial.string(), dynamic))
+            throw std::runtime_error(partial.string() + ": cannot write the cache");
+          std::filesystem::rename(partial, dynamic_file);
+        }
       }
       const double t_s = reader.timestampNs(i) * 1e-9;
       Eigen::Isometry3d T_world_camera;
