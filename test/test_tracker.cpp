@@ -13,6 +13,11 @@ namespace {
 class TrackerOnTheSimulator : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
+#if defined(__SANITIZE_THREAD__)
+    // TSan cannot see the synchronisation of OpenCV's TBB pool: run OpenCV serially, so that
+    // what it checks is the tracker's own mapping thread.
+    cv::setNumThreads(0);
+#endif
     sim::SimulatorOptions so = sim::presetOptions("STATIC");
     simulator_ = new sim::Simulator(so);
     const int ref = simulator_->referenceCamera();
@@ -160,6 +165,145 @@ TEST_F(TrackerOnTheSimulator, RevisitIsDetectedAndClosed) {
   }
 }
 
+// A robot that goes up and down the same corridor must not grow its map without end: keyframes
+// made where older ones are go once they leave the local window, and a cap thins the map where it
+// is densest. Either way tracking goes on and every recorded pose stays where it was.
+TEST_F(TrackerOnTheSimulator, LongRunKeepsTheMapBounded) {
+  std::vector<View> views;
+  for (int i = 0; i <= 48; i += 2) views.push_back(view(i));
+  const int n = static_cast<int>(views.size());
+  // Out, back, out, back; the robot stops at each end (one view twice): reversing within one
+  // snapshot's time is not a motion the constant-velocity model can predict.
+  std::vector<int> order;
+  for (int leg = 0; leg < 4; ++leg)
+    for (int i = 0; i < n; ++i) order.push_back(leg % 2 ? n - 1 - i : i);
+  const Eigen::Isometry3d T_w0 = views[0].T_world_camera;
+  struct Run {
+    const char* name;
+    bool cull_revisits;
+    int max_keyframes;
+  };
+  TrackerOptions base;
+  base.local_keyframes = 2;     // a small protected window (3 + 2 x 2 keyframes), so the short path
+  base.local_ba_keyframes = 3;  // has keyframes outside it
+  base.loop_closure = false;    // culling alone
+  const int protected_keyframes = base.local_ba_keyframes + 2 * base.local_keyframes;
+  int unbounded_keyframes = 0;
+  for (const Run& run : {Run{"no culling", false, 0}, Run{"revisits culled", true, 0},
+                         Run{"cap", false, protected_keyframes + 2}}) {
+    TrackerOptions o = base;
+    o.cull_revisits = run.cull_revisits;
+    o.max_keyframes = run.max_keyframes;
+    RgbdTracker tracker(K_, o);
+    int most_keyframes = 0, first_leg_keyframes = 0;
+    double worst = 0;
+    for (size_t step = 0; step < order.size(); ++step) {
+      const View& v = views[static_cast<size_t>(order[step])];
+      const TrackingResult r = tracker.track(v.image, v.depth);
+      ASSERT_NE(r.state, TrackingState::kLost) << run.name << ", step " << step;
+      most_keyframes = std::max(most_keyframes, tracker.keyframeCount());
+      if (static_cast<int>(step) == n - 1) first_leg_keyframes = tracker.keyframeCount();
+      const Eigen::Isometry3d truth = T_w0.inverse() * v.T_world_camera;
+      worst = std::max(worst, (r.T_world_camera.translation() - truth.translation()).norm());
+    }
+    // The poses as the map has them now: re-anchored where their keyframe went.
+    const std::vector<Eigen::Isometry3d> poses = tracker.trajectory();
+    ASSERT_EQ(poses.size(), order.size());
+    double worst_map = 0;
+    for (size_t step = 0; step < order.size(); ++step) {
+      const Eigen::Isometry3d truth =
+          T_w0.inverse() * views[static_cast<size_t>(order[step])].T_world_camera;
+      worst_map = std::max(worst_map, (poses[step].translation() - truth.translation()).norm());
+    }
+    const TrackerStats st = tracker.stats();
+    std::printf(
+        "  %s: %zu snapshots, keyframes %d after the first leg, %d at the end (most %d, %d "
+        "culled), %d map points; worst error %.4f m as tracked, %.4f m in the map\n",
+        run.name, order.size(), first_leg_keyframes, st.keyframes, most_keyframes,
+        st.keyframes_culled, st.map_points, worst, worst_map);
+    EXPECT_LT(worst, 0.03) << run.name;
+    EXPECT_LT(worst_map, 0.03) << run.name;
+    if (!run.cull_revisits && run.max_keyframes == 0) {
+      unbounded_keyframes = st.keyframes;
+      EXPECT_EQ(st.keyframes_culled, 0);
+    } else if (run.cull_revisits) {
+      EXPECT_GT(st.keyframes_culled, 0);
+      // Three legs over the first: only the protected window's keyframes may be new.
+      EXPECT_LE(st.keyframes, first_leg_keyframes + protected_keyframes + 1) << run.name;
+      EXPECT_LT(st.keyframes, unbounded_keyframes) << run.name;
+    } else {
+      EXPECT_LE(most_keyframes, run.max_keyframes) << run.name;
+      EXPECT_GT(st.keyframes_culled, 0);
+    }
+  }
+}
+
+// The keyframes' mapping on its own thread takes effect where the inline one does (the start of
+// the next call), so both give the same map and poses; only the keyframe snapshots' returned
+// pose (before their BA) and when the loop figures are reported differ.
+TEST_F(TrackerOnTheSimulator, BackgroundMappingGivesTheSamePoses) {
+  std::vector<View> views;
+  for (int i = 0; i <= 40; i += 2) views.push_back(view(i));
+  std::vector<int> order;  // out and back, with loop closures on the way back
+  for (int i = 0; i < static_cast<int>(views.size()); ++i) order.push_back(i);
+  for (int i = static_cast<int>(views.size()) - 1; i >= 0; --i) order.push_back(i);
+  TrackerOptions o;
+  o.loop_min_separation = 6;
+  o.loop_min_path_m = 1.0;
+  o.loop_cooldown = 1;
+  o.background_mapping = false;
+  RgbdTracker inline_mapping(K_, o);
+  o.background_mapping = true;
+  RgbdTracker background(K_, o);
+  int keyframes = 0, loops_inline = 0, loops_background = 0;
+  double waited_ms = 0;
+  for (size_t step = 0; step < order.size(); ++step) {
+    const View& v = views[static_cast<size_t>(order[step])];
+    const TrackingResult a = inline_mapping.track(v.image, v.depth);
+    const TrackingResult b = background.track(v.image, v.depth);
+    ASSERT_EQ(a.state, b.state) << "step " << step;
+    ASSERT_EQ(a.inliers, b.inliers) << "step " << step;
+    ASSERT_EQ(a.new_keyframe, b.new_keyframe) << "step " << step;
+    if (!a.new_keyframe) {
+      EXPECT_TRUE(a.T_world_camera.isApprox(b.T_world_camera, 1e-12)) << "step " << step;
+    }
+    keyframes += a.new_keyframe;
+    loops_inline += a.loop_closed;
+    loops_background += b.loop_closed;
+    waited_ms += b.mapping_wait_ms;
+  }
+  const std::vector<Eigen::Isometry3d> pa = inline_mapping.trajectory();
+  const std::vector<Eigen::Isometry3d> pb = background.trajectory();
+  ASSERT_EQ(pa.size(), pb.size());
+  for (size_t i = 0; i < pa.size(); ++i)
+    EXPECT_TRUE(pa[i].isApprox(pb[i], 1e-12)) << "snapshot " << i;
+  const TrackerStats sa = inline_mapping.stats(), sb = background.stats();
+  std::printf(
+      "  %zu snapshots, %d keyframes, loops closed %d inline / %d in the background, %.1f ms "
+      "waited for the background mapping in all\n",
+      order.size(), keyframes, loops_inline, loops_background, waited_ms);
+  EXPECT_GE(sa.loops_closed, 1) << "the loop closure ran";
+  EXPECT_EQ(sa.loops_closed, sb.loops_closed);
+  EXPECT_EQ(sa.local_ba_runs, sb.local_ba_runs);
+  EXPECT_GT(sa.local_ba_runs, 0);
+  EXPECT_EQ(sa.keyframes, sb.keyframes);
+  EXPECT_EQ(sa.map_points, sb.map_points);
+  // Every result is reported, one call later; the last keyframe's by no call (stats() has it).
+  EXPECT_LE(loops_inline - loops_background, 1);
+  EXPECT_GE(loops_inline - loops_background, 0);
+}
+
+TEST_F(TrackerOnTheSimulator, KeepTrajectoryOffRecordsNothing) {
+  TrackerOptions o;
+  o.keep_trajectory = false;
+  RgbdTracker tracker(K_, o);
+  for (int i = 0; i < 3; ++i) {
+    const View v = view(i);
+    tracker.track(v.image, v.depth);
+  }
+  EXPECT_TRUE(tracker.trajectory().empty());
+}
+
 TEST(Tracker, RejectsBadInput) {
   RgbdTracker tracker(cv::Matx33d(300, 0, 160, 0, 300, 120, 0, 0, 1));
   EXPECT_THROW(tracker.track(cv::Mat(), cv::Mat()), std::invalid_argument);
@@ -169,6 +313,9 @@ TEST(Tracker, RejectsBadInput) {
                std::invalid_argument);
   TrackerOptions o;
   o.min_inliers = 2;
+  EXPECT_THROW(RgbdTracker(cv::Matx33d::eye(), o), std::invalid_argument);
+  o = {};
+  o.max_keyframes = 10;  // below the protected window (6 + 2 x 6) and two more
   EXPECT_THROW(RgbdTracker(cv::Matx33d::eye(), o), std::invalid_argument);
   EXPECT_STREQ(toString(TrackingState::kRelocalized), "relocalized");
 }
