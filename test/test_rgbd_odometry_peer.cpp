@@ -5,7 +5,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
-#include "drivers/sim/simulator.h"
+#include "test/simulated_reference_view.h"
 
 namespace lfslam {
 namespace {
@@ -13,31 +13,25 @@ namespace {
 class RgbdOdometryPeerOnTheSimulator : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    simulator_ = new sim::Simulator(sim::presetOptions("STATIC"));
-    const int ref = simulator_->referenceCamera();
-    const CameraModel& model = simulator_->calibration().camera(ref);
-    K_ = model.cameraMatrix();
-    model.undistortMaps(K_, model.resolution, map_x_, map_y_);
+    views_ = new SimulatedReferenceView("STATIC");
+    K_ = views_->cameraMatrix();
   }
   static void TearDownTestSuite() {
-    delete simulator_;
-    simulator_ = nullptr;
+    delete views_;
+    views_ = nullptr;
   }
   // The reference view, undistorted, its true depth and pose.
   static void view(int index, cv::Mat& image, cv::Mat& depth, Eigen::Isometry3d& T_world_camera) {
-    const int ref = simulator_->referenceCamera();
-    const sim::ViewRender r = simulator_->renderView(index, ref, false, true);
-    cv::remap(r.image, image, map_x_, map_y_, cv::INTER_LINEAR);
-    cv::remap(r.depth, depth, map_x_, map_y_, cv::INTER_NEAREST);
-    T_world_camera = simulator_->cameraPose(index, ref);
+    SimulatedReferenceView::View v = views_->view(index);
+    image = v.image;
+    depth = v.depth;
+    T_world_camera = v.T_world_camera;
   }
-  static sim::Simulator* simulator_;
+  static SimulatedReferenceView* views_;
   static cv::Matx33d K_;
-  static cv::Mat map_x_, map_y_;
 };
-sim::Simulator* RgbdOdometryPeerOnTheSimulator::simulator_ = nullptr;
+SimulatedReferenceView* RgbdOdometryPeerOnTheSimulator::views_ = nullptr;
 cv::Matx33d RgbdOdometryPeerOnTheSimulator::K_;
-cv::Mat RgbdOdometryPeerOnTheSimulator::map_x_, RgbdOdometryPeerOnTheSimulator::map_y_;
 
 TEST_F(RgbdOdometryPeerOnTheSimulator, StaticSceneDriftsLittle) {
   RgbdOdometryPeer peer(K_);

@@ -4,7 +4,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
-#include "drivers/sim/simulator.h"
+#include "test/simulated_reference_view.h"
 
 namespace lfslam {
 namespace {
@@ -18,37 +18,20 @@ class TrackerOnTheSimulator : public ::testing::Test {
     // what it checks is the tracker's own mapping thread.
     cv::setNumThreads(0);
 #endif
-    sim::SimulatorOptions so = sim::presetOptions("STATIC");
-    simulator_ = new sim::Simulator(so);
-    const int ref = simulator_->referenceCamera();
-    const CameraModel& model = simulator_->calibration().camera(ref);
-    K_ = model.cameraMatrix();
-    model.undistortMaps(K_, model.resolution, map_x_, map_y_);
+    views_ = new SimulatedReferenceView("STATIC");
+    K_ = views_->cameraMatrix();
   }
   static void TearDownTestSuite() {
-    delete simulator_;
-    simulator_ = nullptr;
+    delete views_;
+    views_ = nullptr;
   }
-  struct View {
-    cv::Mat image, depth;
-    Eigen::Isometry3d T_world_camera;
-  };
-  static View view(int index) {
-    const int ref = simulator_->referenceCamera();
-    const sim::ViewRender r = simulator_->renderView(index, ref, false, true);
-    View v;
-    cv::remap(r.image, v.image, map_x_, map_y_, cv::INTER_LINEAR);
-    cv::remap(r.depth, v.depth, map_x_, map_y_, cv::INTER_NEAREST);
-    v.T_world_camera = simulator_->cameraPose(index, ref);
-    return v;
-  }
-  static sim::Simulator* simulator_;
+  using View = SimulatedReferenceView::View;
+  static View view(int index) { return views_->view(index); }
+  static SimulatedReferenceView* views_;
   static cv::Matx33d K_;
-  static cv::Mat map_x_, map_y_;
 };
-sim::Simulator* TrackerOnTheSimulator::simulator_ = nullptr;
+SimulatedReferenceView* TrackerOnTheSimulator::views_ = nullptr;
 cv::Matx33d TrackerOnTheSimulator::K_;
-cv::Mat TrackerOnTheSimulator::map_x_, TrackerOnTheSimulator::map_y_;
 
 TEST_F(TrackerOnTheSimulator, StaticSceneDriftsLittle) {
   RgbdTracker tracker(K_);
