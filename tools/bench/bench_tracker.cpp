@@ -19,7 +19,7 @@
 //
 // usage: bench_tracker [--preset A] [--snapshots N] [--modes truth,raw,masked,lfslam]
 //                      [--variants vo,ba,loop,full] [--ba-depth-baseline M]
-//                      [--ba-keyframes N] [--verbose 1]
+//                      [--ba-keyframes N] [--mapping background|inline] [--verbose 1]
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -42,6 +42,7 @@ int main(int argc, char** argv) {
   TrackerOptions defaults;
   double depth_baseline = defaults.depth_baseline_m;
   int ba_keyframes = defaults.local_ba_keyframes;
+  bool background_mapping = defaults.background_mapping;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i], v = argv[i + 1];
     if (a == "--preset")
@@ -54,6 +55,8 @@ int main(int argc, char** argv) {
       depth_baseline = std::stod(v);
     else if (a == "--ba-keyframes")
       ba_keyframes = std::stoi(v);
+    else if (a == "--mapping" && (v == "background" || v == "inline"))
+      background_mapping = v == "background";
     else if (a == "--variants")
       variants = bench::split(v);
     else if (a == "--verbose")
@@ -94,6 +97,7 @@ int main(int argc, char** argv) {
       TrackerOptions to;
       to.depth_baseline_m = depth_baseline;
       to.local_ba_keyframes = ba_keyframes;
+      to.background_mapping = background_mapping;
       to.local_ba = variant == "ba" || variant == "full";
       to.loop_closure = variant == "loop" || variant == "full";
       RgbdTracker tracker(K, to);
