@@ -14,6 +14,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "drivers/dataset/dataset.h"
+#include "pipeline/evaluation/trajectory.h"
 #include "pipeline/frontend/light_field_frontend.h"
 #include "pipeline/segmentation/dnn/dnn_segmenter.h"
 #include "pipeline/tracking/rgbd_odometry_peer.h"
@@ -269,17 +270,11 @@ int main(int argc, char** argv) {
       if (poses.size() != stamps.size())
         throw std::runtime_error("the map trajectory has " + std::to_string(poses.size()) +
                                  " poses for " + std::to_string(stamps.size()) + " snapshots");
-      std::ofstream m(map_out);
-      m << "# lfslam-track " << dataset << " --input " << input
-        << " (map trajectory at the end)\n# t tx ty tz qx qy qz qw\n"
-        << std::fixed << std::setprecision(9);
-      for (size_t k = 0; k < poses.size(); ++k) {
-        const Eigen::Quaterniond q(poses[k].rotation());
-        const Eigen::Vector3d p = poses[k].translation();
-        m << stamps[k] << ' ' << p.x() << ' ' << p.y() << ' ' << p.z() << ' ' << q.x() << ' '
-          << q.y() << ' ' << q.z() << ' ' << q.w() << '\n';
-      }
-      if (!m) throw std::runtime_error(map_out + ": cannot write");
+      evaluation::Trajectory map_trajectory(poses.size());
+      for (size_t k = 0; k < poses.size(); ++k)
+        map_trajectory[k] = {stamps[k], poses[k].translation(),
+                             Eigen::Quaterniond(poses[k].rotation())};
+      evaluation::writeTum(map_out, map_trajectory);  // names the file where it fails
     }
     std::printf("lfslam-track: %d snapshots of %s, input %s, segmentation %s, tracker %s -> %s\n",
                 n, dataset.c_str(), input.c_str(), segmentation.c_str(), tracker_kind.c_str(),

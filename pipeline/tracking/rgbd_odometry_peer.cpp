@@ -2,8 +2,10 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
+#include <opencv2/core/eigen.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/rgbd.hpp>
 
@@ -68,9 +70,8 @@ RgbdOdometryPeerResult RgbdOdometryPeer::track(const cv::Mat& image, const cv::M
     }
     if (ok && Rt.rows == 4 && Rt.cols == 4) {
       Eigen::Matrix4d m;
-      for (int i = 0; i < 4; ++i)
-        for (int j = 0; j < 4; ++j) m(i, j) = Rt.at<double>(i, j);
-      Eigen::Isometry3d T_previous_current(m);
+      cv::cv2eigen(Rt, m);
+      const Eigen::Isometry3d T_previous_current(m);
       s.T_world_camera = s.T_world_camera * T_previous_current;
     } else {
       r.lost = true;
