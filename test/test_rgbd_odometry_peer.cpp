@@ -10,42 +10,24 @@
 namespace lfslam {
 namespace {
 
-class RgbdOdometryPeerOnTheSimulator : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    views_ = new SimulatedReferenceView("STATIC");
-    K_ = views_->cameraMatrix();
-  }
-  static void TearDownTestSuite() {
-    delete views_;
-    views_ = nullptr;
-  }
-  // The reference view, undistorted, its true depth and pose.
-  static void view(int index, cv::Mat& image, cv::Mat& depth, Eigen::Isometry3d& T_world_camera) {
-    SimulatedReferenceView::View v = views_->view(index);
-    image = v.image;
-    depth = v.depth;
-    T_world_camera = v.T_world_camera;
-  }
-  static SimulatedReferenceView* views_;
-  static cv::Matx33d K_;
-};
-SimulatedReferenceView* RgbdOdometryPeerOnTheSimulator::views_ = nullptr;
-cv::Matx33d RgbdOdometryPeerOnTheSimulator::K_;
+// The simulator's STATIC scene, made once for both tests.
+const SimulatedReferenceView& views() {
+  static const SimulatedReferenceView v("STATIC");
+  return v;
+}
 
-TEST_F(RgbdOdometryPeerOnTheSimulator, StaticSceneDriftsLittle) {
-  RgbdOdometryPeer peer(K_);
-  cv::Mat image, depth;
-  Eigen::Isometry3d T_w0, T;
-  view(0, image, depth, T_w0);
-  EXPECT_FALSE(peer.track(image, depth).lost);
+TEST(RgbdOdometryPeerOnTheSimulator, StaticSceneDriftsLittle) {
+  RgbdOdometryPeer peer(views().cameraMatrix());
+  const SimulatedReferenceView::View first = views().view(0);
+  const Eigen::Isometry3d T_w0 = first.T_world_camera;
+  EXPECT_FALSE(peer.track(first.image, first.depth).lost);
   double worst = 0, worst_deg = 0, path = 0;
   Eigen::Vector3d previous = Eigen::Vector3d::Zero();
   for (int i = 1; i <= 30; ++i) {
-    view(i, image, depth, T);
-    const RgbdOdometryPeerResult r = peer.track(image, depth);
+    const SimulatedReferenceView::View v = views().view(i);
+    const RgbdOdometryPeerResult r = peer.track(v.image, v.depth);
     ASSERT_FALSE(r.lost) << "snapshot " << i;
-    const Eigen::Isometry3d truth = T_w0.inverse() * T;
+    const Eigen::Isometry3d truth = T_w0.inverse() * v.T_world_camera;
     const Eigen::Isometry3d error = truth.inverse() * r.T_world_camera;
     worst = std::max(worst, error.translation().norm());
     worst_deg = std::max(worst_deg, Eigen::AngleAxisd(error.rotation()).angle() * 180 / M_PI);
@@ -60,13 +42,12 @@ TEST_F(RgbdOdometryPeerOnTheSimulator, StaticSceneDriftsLittle) {
   EXPECT_EQ(peer.losses(), 0);
 }
 
-TEST_F(RgbdOdometryPeerOnTheSimulator, FailedComputeIsALossThatKeepsThePose) {
-  RgbdOdometryPeer peer(K_);
-  cv::Mat image, depth;
-  Eigen::Isometry3d T;
-  view(0, image, depth, T);
-  peer.track(image, depth);
-  view(2, image, depth, T);
+TEST(RgbdOdometryPeerOnTheSimulator, FailedComputeIsALossThatKeepsThePose) {
+  RgbdOdometryPeer peer(views().cameraMatrix());
+  const SimulatedReferenceView::View start = views().view(0);
+  peer.track(start.image, start.depth);
+  const SimulatedReferenceView::View v = views().view(2);
+  const cv::Mat &image = v.image, &depth = v.depth;
   const RgbdOdometryPeerResult moved = peer.track(image, depth);
   ASSERT_FALSE(moved.lost);
   EXPECT_GT(moved.T_world_camera.translation().norm(), 0.02) << "two snapshots at 0.4 m/s";

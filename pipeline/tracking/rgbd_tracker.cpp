@@ -109,6 +109,7 @@ struct RgbdTracker::Impl {
     return m;
   }
   int last_keyframe_tracked = 0;
+  int last_inliers = 0;  // pose inliers of the last tracked snapshot
 
   // The mapping of the newest keyframe (local BA, loop closure, culling), on its own thread
   // with background_mapping (ORB-SLAM2's local mapping thread), else inline. Either way its
@@ -175,7 +176,6 @@ struct RgbdTracker::Impl {
   ~Impl() {
     if (mapper.joinable()) mapper.join();
   }
-  int last_inliers = 0;  // pose inliers of the last tracked snapshot
 
   // Current image.
   std::vector<cv::KeyPoint> keypoints;
@@ -744,7 +744,7 @@ int RgbdTracker::keyframeCount() const {
 TrackerStats RgbdTracker::stats() const {
   impl_->finishMapping();
   TrackerStats s = impl_->stats;
-  s.keyframes = keyframeCount();
+  s.keyframes = static_cast<int>(impl_->keyframes.size());
   s.map_points = static_cast<int>(impl_->points.size() - impl_->free_points.size());
   return s;
 }
@@ -769,10 +769,9 @@ TrackingResult RgbdTracker::track(const cv::Mat& image, const cv::Mat& depth, co
   const auto start = Clock::now();
   Impl& s = *impl_;
   TrackingResult r;
-  const auto wait_start = Clock::now();
   s.finishMapping();  // the last keyframe's, before anything it works on changes
   s.reportMapping(r);
-  r.mapping_wait_ms = std::chrono::duration<double, std::milli>(Clock::now() - wait_start).count();
+  r.mapping_wait_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
   s.detect(image, depth, mask);
   r.features = static_cast<int>(s.keypoints.size());
 
