@@ -86,7 +86,11 @@ with tempfile.TemporaryDirectory() as tmp:
                          ([track, "--dataset", data, "--out", os.path.join(tmp, "x.txt"),
                            "--tracker", "magic"], "--tracker"),
                          ([track, "--dataset", data, "--out", os.path.join(tmp, "x.txt"),
-                           "--tracker", "rgbd-odometry", "--map-out", "m.txt"], "--map-out")):
+                           "--tracker", "rgbd-odometry", "--map-out", "m.txt"], "--map-out"),
+                         ([track, "--dataset", data, "--out", os.path.join(tmp, "x.txt"),
+                           "--seed", "7x"], "--seed 7x"),
+                         ([track, "--dataset", data, "--out", os.path.join(tmp, "x.txt"),
+                           "--snapshots", "-1"], "--snapshots -1")):
         r = run(args)
         check(r.returncode == 2 and needle in r.stderr,
               "exit 2 naming %s: %d %s" % (needle, r.returncode, r.stderr.strip()[:200]))

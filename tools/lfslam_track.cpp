@@ -71,6 +71,17 @@ int main(int argc, char** argv) {
       }
       if (i + 1 >= argc) throw UsageError(a + " needs a value");
       const std::string v = argv[++i];
+      // A whole non-negative number, or a message that names the option.
+      auto count = [&]() {
+        size_t used = 0;
+        int n = -1;
+        try {
+          n = std::stoi(v, &used);
+        } catch (const std::exception&) {
+        }
+        if (n < 0 || used != v.size()) throw UsageError(a + " " + v + ": not a whole number >= 0");
+        return n;
+      };
       if (a == "--dataset")
         dataset = v;
       else if (a == "--out")
@@ -82,13 +93,13 @@ int main(int argc, char** argv) {
       else if (a == "--backend")
         backend = v;
       else if (a == "--snapshots")
-        limit = std::stoi(v);
+        limit = count();
       else if (a == "--tracker")
         tracker_kind = v;
       else if (a == "--cache")
         cache = v;
       else if (a == "--seed")
-        seed = std::stoi(v);
+        seed = count();
       else if (a == "--map-out")
         map_out = v;
       else if (a == "--summary")
