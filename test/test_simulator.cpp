@@ -273,6 +273,48 @@ TEST(SimulatorPath, IsSmoothAndTurns) {
   EXPECT_GT(total_turn, 30.0 * CV_PI / 180);
 }
 
+TEST(SimulatorPath, ShuttleGoesThereAndBackWithThePeopleAgain) {
+  const Simulator there_and_back(presetOptions("A"));
+  SimulatorOptions open = presetOptions("A");
+  open.path.shuttle = false;
+  const Simulator one_way(open);
+  const Drive& drive = there_and_back.drive();
+  const double rate = open.path.rate_hz, leg_s = one_way.drive().duration();
+  // 60 s and more at 10 Hz, as the tracking evaluation needs; the open path alone is 23.7 s.
+  EXPECT_GE(there_and_back.snapshotCount(), 600);
+  EXPECT_EQ(one_way.snapshotCount(), static_cast<int>(leg_s * rate) + 1);
+  // The first leg is the open path's drive, people and pixels alike.
+  for (int i = 0; i < one_way.snapshotCount(); i += 7) {
+    EXPECT_TRUE(there_and_back.cameraPose(i, 0).isApprox(one_way.cameraPose(i, 0), 1e-12)) << i;
+  }
+  const int crowded = 130;  // 13 s: someone stands 4.6 m ahead
+  ASSERT_GT(one_way.coverage(crowded), 0.01);
+  const ViewRender a = there_and_back.renderView(crowded, 2), b = one_way.renderView(crowded, 2);
+  EXPECT_EQ(cv::norm(a.image, b.image, cv::NORM_INF), 0.0);
+  EXPECT_EQ(there_and_back.people().size(), 2 * one_way.people().size());
+  // Turning on the spot at the end, then the path backwards, heading reversed.
+  const Trajectory& path = there_and_back.trajectory();
+  const double turn_s = CV_PI / (open.path.turn_rate_deg * CV_PI / 180);
+  const FloorPose end = path.at(path.length());
+  const FloorPose mid_turn = drive.at(leg_s + turn_s / 2), after_turn = drive.at(leg_s + turn_s);
+  EXPECT_LT(cv::norm(mid_turn.position - end.position), 1e-9);
+  EXPECT_NEAR(mid_turn.heading - end.heading, CV_PI / 2, 1e-9);
+  const double back = 5.0;  // s into the way back
+  const FloorPose on_way_back = drive.at(leg_s + turn_s + back);
+  const FloorPose same_place = path.at(path.length() - open.path.speed * back);
+  EXPECT_LT(cv::norm(on_way_back.position - same_place.position), 1e-9);
+  EXPECT_NEAR(on_way_back.heading - same_place.heading, CV_PI, 1e-9);
+  EXPECT_NEAR(after_turn.heading - end.heading, CV_PI, 1e-9);
+  // A person 2 m ahead on the way back is 2 m further back along the path.
+  EXPECT_LT(cv::norm(drive.ahead(leg_s + turn_s + back, 2.0) -
+                     path.at(path.length() - open.path.speed * back - 2.0).position),
+            1e-9);
+  // Home again, facing the way it started.
+  const FloorPose home = drive.at(drive.duration()), start = path.at(0);
+  EXPECT_LT(cv::norm(home.position - start.position), 1e-9);
+  EXPECT_NEAR(std::remainder(home.heading - start.heading, 2 * CV_PI), 0.0, 1e-9);
+}
+
 TEST(SimulatorPeople, StopEnterAndLeave) {
   TimedPath path;
   path.points = {{0, 0, 1.0}, {1.2, 0, 2.0}, {1.2, 0, 5.0}, {3.6, 0, 7.0}};
@@ -317,6 +359,8 @@ TEST(SimulatorOptions, ConfigOverridesThePresetAndRejectsBadValues) {
   rejects("array: {cameras: 3, reference: 3}\n", "array.reference");
   rejects("array: {distortion: [0.1, 0.2]}\n", "array.distortion");
   rejects("path: {waypoints: [[1, 1], [99, 1]]}\n", "path.waypoints[1]");
+  rejects("path: {closed: true}\n", "path.shuttle: needs an open path");
+  rejects("path: {turn_rate_deg: 0}\n", "path.turn_rate_deg");
   rejects("people: [{kind: fly}]\n", "people[0].kind");
   rejects("people: [{kind: path, waypoints: [[1, 1, 0]]}]\n", "people[0].waypoints");
 }
@@ -350,6 +394,8 @@ TEST(SimulatorOptions, ExampleConfigIsCompleteAndTrue) {
   EXPECT_EQ(read.array.mount_height, preset.array.mount_height);
   EXPECT_EQ(read.path.waypoints, preset.path.waypoints);
   EXPECT_EQ(read.path.speed, preset.path.speed);
+  EXPECT_EQ(read.path.shuttle, preset.path.shuttle);
+  EXPECT_EQ(read.path.turn_rate_deg, preset.path.turn_rate_deg);
   EXPECT_EQ(read.path.rate_hz, preset.path.rate_hz);
   EXPECT_EQ(read.path.sway_deg, preset.path.sway_deg);
   EXPECT_EQ(read.path.start_time_ns, preset.path.start_time_ns);

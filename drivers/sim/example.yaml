@@ -35,9 +35,11 @@ array:
 path:
   waypoints: [[1.8, 2.6], [4.5, 3.0], [7.0, 4.8], [9.0, 6.1], [10.2, 6.5]]  # m, world x y
   closed: false              # true: a loop back to the first waypoint
+  shuttle: true              # open path: there and back, turning on the spot (A, B, C: true)
+  turn_rate_deg: 25          # shuttle: turning speed on the spot, deg/s
   speed: 0.4                 # m/s
   rate_hz: 10                # trigger rate, snapshots per second
-  snapshots: 0               # 0: the whole path
+  snapshots: 0               # 0: the whole path (a shuttle: there and back)
   sway_deg: 0.6              # pitch/roll sway amplitude
   start_time_ns: 1700000000000000000  # time stamp of snapshot 0
 

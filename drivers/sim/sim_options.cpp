@@ -36,7 +36,8 @@ PersonScript stand(double time, double distance, double lateral, double duration
 }
 
 // An S-shaped drive of about 9.5 m through the middle of the room, as the paper's A/B/C
-// sequences roughly follow one path with growing dynamics.
+// sequences roughly follow one path with growing dynamics. A, B and C drive it there and back
+// (the people's scripts repeat on the way back): 61.8 s, the 60 s and more of the evaluation.
 const std::vector<cv::Point2d> kOpenPath{
     {1.8, 2.6}, {4.5, 3.0}, {7.0, 4.8}, {9.0, 6.1}, {10.2, 6.5}};
 // A rectangle of 6 x 4 m that closes on its start.
@@ -55,6 +56,7 @@ SimulatorOptions presetOptions(const std::string& name) {
   SimulatorOptions o;
   o.preset = name;
   o.path.waypoints = kOpenPath;
+  o.path.shuttle = name == "A" || name == "B" || name == "C";
   if (name == "A") {
     // People at 3.5-5 m: they cover up to about 15 % of the reference view.
     o.people = {cross(4, 4.2, 1), cross(9, 3.8, -1, 2.0), stand(13, 4.6, 1.0, 4),
@@ -129,6 +131,8 @@ SimulatorOptions readSimulatorOptions(ConfigReader& cfg) {
     for (const auto& w : waypoints) o.path.waypoints.emplace_back(w[0], w[1]);
   }
   path.read("closed", o.path.closed);
+  path.read("shuttle", o.path.shuttle);
+  path.read("turn_rate_deg", o.path.turn_rate_deg, 1.0, 360.0);
   path.read("speed", o.path.speed, 0.01, 5.0);
   path.read("rate_hz", o.path.rate_hz, 0.1, 500.0);
   path.read("snapshots", o.path.snapshots, 0, 10000000);
@@ -190,6 +194,8 @@ void validate(const SimulatorOptions& o) {
       fail("path.waypoints[" + std::to_string(i) + "]", "repeats the previous point");
   }
   if (o.path.waypoints.size() < 2) fail("path.waypoints", "need at least 2 points");
+  if (o.path.shuttle && o.path.closed) fail("path.shuttle", "needs an open path (path.closed)");
+  if (!(o.path.turn_rate_deg > 0)) fail("path.turn_rate_deg", "must be positive");
 }
 
 }  // namespace lfslam::sim

@@ -48,8 +48,10 @@ struct PathOptions {
   bool closed = false;                 ///< Close the path into a loop that returns to the start.
   double speed = 0.4;                  ///< Robot speed along the path, m/s.
   double rate_hz = 10;                 ///< Trigger rate, snapshots per second.
-  int snapshots = 0;                   ///< Snapshots to produce; 0: the whole path.
-  double sway_deg = 0.6;               ///< Pitch and roll sway amplitude (uneven floor), degrees.
+  bool shuttle = false;  ///< Open path: drive it there and back, turning on the spot at each end.
+  double turn_rate_deg = 25;  ///< Shuttle: turning speed on the spot, deg/s.
+  int snapshots = 0;      ///< Snapshots to produce; 0: the whole path (shuttle: there and back).
+  double sway_deg = 0.6;  ///< Pitch and roll sway amplitude (uneven floor), degrees.
   int64_t start_time_ns = 1700000000000000000;  ///< Time stamp of snapshot 0, ns since the epoch.
 };
 

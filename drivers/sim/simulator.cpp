@@ -67,14 +67,15 @@ std::array<Eigen::Vector3d, 8> partBoxCorners(const BodyPart& part) {
 Simulator::Simulator(SimulatorOptions options)
     : options_((validate(options), std::move(options))),
       trajectory_(options_.path.waypoints, options_.path.closed),
+      drive_(trajectory_, options_.path.speed, options_.path.shuttle,
+             options_.path.turn_rate_deg * kDeg),
       scene_(options_.room, options_.seed, trajectory_.sample(0.25)) {
   const auto& a = options_.array;
   reference_ = a.reference >= 0 ? a.reference : (a.cameras - 1) / 2;
   if (options_.path.snapshots > 0) {
     snapshot_count_ = options_.path.snapshots;
   } else {
-    snapshot_count_ =
-        static_cast<int>(trajectory_.length() / options_.path.speed * options_.path.rate_hz) + 1;
+    snapshot_count_ = static_cast<int>(drive_.duration() * options_.path.rate_hz) + 1;
   }
   buildArray();
   buildPeople();
@@ -144,8 +145,7 @@ void Simulator::buildArray() {
 }
 
 void Simulator::buildPeople() {
-  const double speed = options_.path.speed;
-  auto robot = [&](double t) { return trajectory_.at(speed * std::max(0.0, t)); };
+  auto robot = [&](double t) { return drive_.at(t); };
   auto forward = [](const FloorPose& p) {
     return cv::Point2d(std::cos(p.heading), std::sin(p.heading));
   };
@@ -153,9 +153,22 @@ void Simulator::buildPeople() {
     return cv::Point2d(std::sin(p.heading), -std::cos(p.heading));
   };
 
+  // On a shuttle the scripts placed relative to the robot repeat on every leg, so that each
+  // leg has the preset's dynamics; the first leg's people are those of the open path.
+  const double last_s = timeSeconds(snapshot_count_ - 1);
+  const int legs = drive_.shuttle() ? static_cast<int>(last_s / drive_.legPeriod()) + 1 : 1;
+  std::vector<PersonScript> all(options_.people);
+  for (int leg = 1; leg < legs; ++leg) {
+    for (PersonScript s : options_.people) {
+      if (s.kind == "path") continue;  // world waypoints: once
+      s.time += leg * drive_.legPeriod();
+      all.push_back(s);
+    }
+  }
+
   Rng rng(hash64(options_.seed, 0x9e091e));
-  for (size_t i = 0; i < options_.people.size(); ++i) {
-    const PersonScript& s = options_.people[i];
+  for (size_t i = 0; i < all.size(); ++i) {
+    const PersonScript& s = all[i];
     TimedPath path;
     auto add = [&](cv::Point2d p, double t) { path.points.emplace_back(p.x, p.y, t); };
     const FloorPose at = robot(s.time);
@@ -180,8 +193,7 @@ void Simulator::buildPeople() {
       // Walks ahead of the robot along its path, stepping in from and out to the side.
       auto ahead = [&](double t) {
         const FloorPose r = robot(t);
-        const FloorPose p = trajectory_.at(speed * std::max(0.0, t) + s.distance);
-        return cv::Point2d(p.position + s.lateral * right(r));
+        return cv::Point2d(drive_.ahead(t, s.distance) + s.lateral * right(r));
       };
       const cv::Point2d side_step = (s.lateral < 0 ? -1.0 : 1.0) * right(at) * walk_out;
       const double walk = walk_out / s.speed;
@@ -193,6 +205,7 @@ void Simulator::buildPeople() {
     } else if (s.kind == "path") {
       for (const auto& w : s.waypoints) path.points.push_back(w);
     } else {
+      // (the first leg holds every script: an unknown kind is reported with its own index)
       throw std::invalid_argument("people[" + std::to_string(i) + "].kind: unknown '" + s.kind +
                                   "'");
     }
@@ -210,7 +223,7 @@ double Simulator::timeSeconds(int index) const { return index / options_.path.ra
 
 Eigen::Isometry3d Simulator::cameraPose(int index, int camera) const {
   const double t = timeSeconds(index);
-  const FloorPose floor = trajectory_.at(options_.path.speed * t);
+  const FloorPose floor = drive_.at(t);
   const double sway = options_.path.sway_deg * kDeg;
   const double pitch = sway * std::sin(2 * CV_PI * 0.37 * t + 0.4);
   const double roll = 0.6 * sway * std::sin(2 * CV_PI * 0.53 * t + 1.1);

@@ -47,6 +47,8 @@ class Simulator {
   std::vector<Body> bodies(int index) const;
   const StaticScene& scene() const { return scene_; }
   const Trajectory& trajectory() const { return trajectory_; }
+  /// The robot's motion along the trajectory over time.
+  const Drive& drive() const { return drive_; }
   const std::vector<Person>& people() const { return people_; }
 
   /// Snapshot `index` with all ground truth. Thread-safe; parallel inside (cv::parallel_for_).
@@ -65,6 +67,7 @@ class Simulator {
 
   SimulatorOptions options_;
   Trajectory trajectory_;
+  Drive drive_;
   StaticScene scene_;
   Calibration calibration_;
   int reference_ = 0;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <utility>
 
 namespace lfslam::sim {
 namespace {
@@ -73,6 +74,70 @@ std::vector<cv::Point2d> Trajectory::sample(double step) const {
   std::vector<cv::Point2d> out;
   for (double s = 0; s <= length(); s += step) out.push_back(at(s).position);
   return out;
+}
+
+Drive::Drive(Trajectory path, double speed, bool shuttle, double turn_rate)
+    : path_(std::move(path)),
+      speed_(speed),
+      leg_s_(path_.length() / speed),
+      turn_s_(shuttle ? CV_PI / turn_rate : 0),
+      shuttle_(shuttle) {
+  if (shuttle && path_.closed()) throw std::invalid_argument("path.shuttle: needs an open path");
+}
+
+Drive::Phase Drive::phaseAt(double t, double& into) const {
+  double p = std::fmod(std::max(0.0, t), 2 * legPeriod());
+  for (Phase phase : {Phase::kThere, Phase::kTurnAtEnd, Phase::kBack}) {
+    const double span = phase == Phase::kTurnAtEnd ? turn_s_ : leg_s_;
+    if (p < span) {
+      into = p;
+      return phase;
+    }
+    p -= span;
+  }
+  into = p;
+  return Phase::kTurnAtStart;
+}
+
+FloorPose Drive::at(double t) const {
+  if (!shuttle_) return path_.at(speed_ * std::max(0.0, t));
+  double into = 0;
+  const double L = path_.length();
+  FloorPose pose;
+  switch (phaseAt(t, into)) {
+    case Phase::kThere:
+      return path_.at(speed_ * into);
+    case Phase::kTurnAtEnd:
+      pose = path_.at(L);
+      pose.heading += CV_PI * into / turn_s_;
+      return pose;
+    case Phase::kBack:
+      pose = path_.at(L - speed_ * into);
+      pose.heading += CV_PI;
+      return pose;
+    case Phase::kTurnAtStart:
+      pose = path_.at(0);
+      pose.heading += CV_PI * (1 + into / turn_s_);
+      return pose;
+  }
+  return pose;
+}
+
+cv::Point2d Drive::ahead(double t, double distance) const {
+  if (!shuttle_) return path_.at(speed_ * std::max(0.0, t) + distance).position;
+  double into = 0;
+  const double L = path_.length();
+  switch (phaseAt(t, into)) {
+    case Phase::kThere:
+      return path_.at(speed_ * into + distance).position;
+    case Phase::kTurnAtEnd:
+      return path_.at(L - distance).position;
+    case Phase::kBack:
+      return path_.at(L - speed_ * into - distance).position;
+    case Phase::kTurnAtStart:
+      break;
+  }
+  return path_.at(distance).position;
 }
 
 Eigen::Isometry3d rigPose(const FloorPose& pose, double height, double pitch, double roll) {

@@ -32,6 +32,34 @@ class Trajectory {
   bool closed_;
 };
 
+/// The robot's motion over time: along a Trajectory at constant speed. An open path ends where
+/// the robot stops or, as a shuttle, is driven there and back again and again, the robot turning
+/// on the spot (to its left) at each end.
+class Drive {
+ public:
+  /// `turn_rate`: rad/s on the spot (shuttle only).
+  Drive(Trajectory path, double speed, bool shuttle, double turn_rate);
+  /// The robot's pose at time t, s (before 0: the start).
+  FloorPose at(double t) const;
+  /// The point `distance` m further along the route than the robot at time t, within the
+  /// current leg (the one about to start while the robot turns).
+  cv::Point2d ahead(double t, double distance) const;
+  /// One leg (the path driven once) and, on a shuttle, the turn after it, s.
+  double legPeriod() const { return leg_s_ + turn_s_; }
+  /// The whole drive: the path once (a lap when closed), or there and back on a shuttle, s.
+  double duration() const { return shuttle_ ? 2 * legPeriod() : leg_s_; }
+  bool shuttle() const { return shuttle_; }
+
+ private:
+  // Where in the cycle there, turn, back, turn a shuttle is at time t.
+  enum class Phase { kThere, kTurnAtEnd, kBack, kTurnAtStart };
+  Phase phaseAt(double t, double& into) const;
+
+  Trajectory path_;
+  double speed_, leg_s_, turn_s_;
+  bool shuttle_;
+};
+
 /// The rig's pose in the world: x right, y down, z forward (camera convention), at `height`
 /// above the floor, with pitch and roll sway. Maps rig coordinates to world coordinates.
 Eigen::Isometry3d rigPose(const FloorPose& pose, double height, double pitch, double roll);
