@@ -5,7 +5,10 @@
 //
 // usage: bench_frontend [--presets A,B,C] [--snapshots N] [--backends opencl,cpu]
 //                       [--config FILE (depth: keys)] [--dilation PX] [--write DIR]
-//                       [--segmentation truth|dnn] [--threshold P]
+//                       [--segmentation truth|dnn] [--threshold P] [--dump DIR]
+// --dump DIR: every snapshot's outputs (disparity, depth, refocused image, masks, support points,
+// prior) as raw bytes, one file each per preset, backend and snapshot, so that two builds can be
+// compared with cmp (the pictures of --write quantize the floats).
 // --segmentation dnn: the masks come from the DNN segmenter (its defaults) instead of the
 // simulator's ground truth; the quality figures are still against the true people and background.
 #include <sys/resource.h>
@@ -16,6 +19,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -67,6 +71,42 @@ struct Quality {
   std::vector<double> coverage;
 };
 
+// The bytes of `m` (row by row) into `path`, after its type and size.
+void dumpMat(const std::string& path, const cv::Mat& m) {
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) throw std::runtime_error("cannot write " + path);
+  const int header[3] = {m.type(), m.rows, m.cols};
+  std::fwrite(header, sizeof header, 1, f);
+  for (int r = 0; r < m.rows; ++r) std::fwrite(m.ptr(r), m.elemSize(), m.cols, f);
+  std::fclose(f);
+}
+
+// What the front-end computed for one snapshot, for a byte-for-byte comparison of two builds.
+void dumpOutput(const std::string& stem, const FrontEndOutput& out) {
+  dumpMat(stem + "disparity.bin", out.disparity);
+  dumpMat(stem + "depth.bin", out.depth);
+  dumpMat(stem + "refocused.bin", out.refocused);
+  dumpMat(stem + "unseen.bin", out.unseen);
+  for (size_t k = 0; k < out.static_masks.size(); ++k)
+    dumpMat(stem + "static" + std::to_string(k) + ".bin", out.static_masks[k]);
+  dumpMat(stem + "prior_mean.bin", out.prior.mean);
+  dumpMat(stem + "prior_grid.bin", out.prior.grid);
+  const SupportPointSet& s = out.support;
+  cv::Mat points(static_cast<int>(s.points.size()), 4, CV_32FC1);
+  for (int i = 0; i < points.rows; ++i) {
+    const SupportPoint& p = s.points[static_cast<size_t>(i)];
+    points.at<float>(i, 0) = p.u;
+    points.at<float>(i, 1) = p.v;
+    points.at<float>(i, 2) = p.d;
+    points.at<float>(i, 3) = static_cast<float>(p.source);
+  }
+  dumpMat(stem + "support.bin", points);
+  const cv::Mat counts = (cv::Mat_<int>(1, 8) << s.candidates, s.from_reference, s.from_other_views,
+                          s.removed_inconsistent, s.removed_duplicate, out.prior.grid_cols,
+                          out.prior.grid_rows, static_cast<int>(out.prior.triangles.size()));
+  dumpMat(stem + "counts.bin", counts);
+}
+
 }  // namespace
 }  // namespace lfslam
 
@@ -75,7 +115,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> presets = {"A", "B", "C"}, backends = {"opencl", "cpu"};
   int snapshots = 10, dilation = FrontEndOptions().mask_dilation_px;
   double threshold = FrontEndOptions().mask_threshold;
-  std::string config, write_dir, segmentation = "truth";
+  std::string config, write_dir, dump_dir, segmentation = "truth";
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i], v = argv[i + 1];
     if (a == "--presets")
@@ -94,6 +134,8 @@ int main(int argc, char** argv) {
       segmentation = v;
     else if (a == "--threshold")
       threshold = std::stod(v);
+    else if (a == "--dump")
+      dump_dir = v;
     else {
       std::fprintf(stderr, "unknown option %s\n", a.c_str());
       return 2;
@@ -168,6 +210,11 @@ int main(int argc, char** argv) {
         in.dynamic_probability =
             segmenter ? segmenter->dynamicProbability(truth.snapshot) : truth.masks;
         const FrontEndOutput out = frontend->process(in);
+        if (!dump_dir.empty()) {
+          std::filesystem::create_directories(dump_dir);
+          dumpOutput(dump_dir + "/" + preset + "_" + backend + "_" + std::to_string(index) + "_",
+                     out);
+        }
         const FrontEndTimings& t = out.timings;
         const double stages[8] = {t.undistort, t.masks, t.descriptors, t.support,
                                   t.prior,     t.dense, t.postprocess, t.refocus};
