@@ -11,6 +11,13 @@
 
 #include "dense_matcher_cl.h"
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#define LFSLAM_DENSE_SSE2 1
+#else
+#define LFSLAM_DENSE_SSE2 0
+#endif
+
 // The float expressions below are repeated operation for operation by dense_matcher.cl; this
 // file is built with -ffp-contract=off (pipeline/depth/CMakeLists.txt) so that no multiply-add
 // is fused here either.
@@ -116,6 +123,7 @@ struct View {
   float max_x = 0, max_y = 0;  // (float)(width - 1), (float)(height - 1)
   cv::Vec3f c;                 // the warp's d-term from the reference
   unsigned halves = 0;         // kLeftHalf | kRightHalf: the halves the view belongs to
+  bool fixed = false;          // c == 0 (the reference): its ray is the same at every d
 };
 
 // A static ray of a view at disparity d: its position and nearest pixel.
@@ -138,6 +146,81 @@ inline bool staticRay(const View& w, const float* base, float d, Ray& r) {
   r.nx = static_cast<int>(rx);
   r.ny = static_cast<int>(ry);
   return w.mask[static_cast<size_t>(r.ny) * w.mask_step + static_cast<size_t>(r.nx)] == kStatic;
+}
+
+// The views whose rays move with d, side by side (lane j is view view[j]) so that castRays()
+// warps four at a time. Lanes past `count` keep c = 0 and a zero base: hz = 0 never counts.
+struct MovingLanes {
+  int count = 0;
+  int view[kMaxDenseViews] = {};
+  alignas(16) float cx[kMaxDenseViews] = {}, cy[kMaxDenseViews] = {}, cz[kMaxDenseViews] = {};
+  alignas(16) float width[kMaxDenseViews] = {}, height[kMaxDenseViews] = {};  // (float) size
+};
+
+// A p per moving lane for the current pixel (see staticRay()).
+struct LaneBase {
+  alignas(16) float x[kMaxDenseViews] = {}, y[kMaxDenseViews] = {}, z[kMaxDenseViews] = {};
+};
+
+// The views whose rays count at disparity d as bits (bit k: view k), with their rays in
+// rays[k]: `fixed` (the fixed views' bits, their rays already in `rays`) and the moving lanes'.
+// Each lane is staticRay() operation for operation; its pixel test floor(t) in [0, w - 1] is
+// written as t in [0, w), where (int)t is floor(t): the same answer for every t, NaN included.
+inline unsigned castRays(const View* views, const MovingLanes& lanes, const LaneBase& b, float d,
+                         unsigned fixed, Ray* rays) {
+  unsigned valid = fixed;
+  auto add = [&](int k, float x, float y, int nx, int ny) {
+    const View& w = views[k];
+    if (w.mask[static_cast<size_t>(ny) * w.mask_step + static_cast<size_t>(nx)] != kStatic) return;
+    rays[k] = {x, y, nx, ny};
+    valid |= 1u << k;
+  };
+#if LFSLAM_DENSE_SSE2
+  const __m128 dv = _mm_set1_ps(d), zero = _mm_setzero_ps(), half = _mm_set1_ps(0.5f);
+  for (int j0 = 0; j0 < lanes.count; j0 += 4) {
+    const __m128 hx = _mm_add_ps(_mm_load_ps(b.x + j0), _mm_mul_ps(dv, _mm_load_ps(lanes.cx + j0)));
+    const __m128 hy = _mm_add_ps(_mm_load_ps(b.y + j0), _mm_mul_ps(dv, _mm_load_ps(lanes.cy + j0)));
+    const __m128 hz = _mm_add_ps(_mm_load_ps(b.z + j0), _mm_mul_ps(dv, _mm_load_ps(lanes.cz + j0)));
+    const __m128 x = _mm_div_ps(hx, hz), y = _mm_div_ps(hy, hz);
+    const __m128 tx = _mm_add_ps(x, half), ty = _mm_add_ps(y, half);
+    const __m128 in_x =
+        _mm_and_ps(_mm_cmpge_ps(tx, zero), _mm_cmplt_ps(tx, _mm_load_ps(lanes.width + j0)));
+    const __m128 in_y =
+        _mm_and_ps(_mm_cmpge_ps(ty, zero), _mm_cmplt_ps(ty, _mm_load_ps(lanes.height + j0)));
+    int inside = _mm_movemask_ps(_mm_and_ps(_mm_cmpgt_ps(hz, zero), _mm_and_ps(in_x, in_y)));
+    if (inside == 0) continue;
+    alignas(16) float xs[4], ys[4];
+    alignas(16) int nx[4], ny[4];
+    _mm_store_ps(xs, x);
+    _mm_store_ps(ys, y);
+    _mm_store_si128(reinterpret_cast<__m128i*>(nx), _mm_cvttps_epi32(tx));
+    _mm_store_si128(reinterpret_cast<__m128i*>(ny), _mm_cvttps_epi32(ty));
+    for (; inside != 0; inside &= inside - 1) {
+      const int j = __builtin_ctz(static_cast<unsigned>(inside));
+      add(lanes.view[j0 + j], xs[j], ys[j], nx[j], ny[j]);
+    }
+  }
+#else
+  for (int j = 0; j < lanes.count; ++j) {
+    const float hx = b.x[j] + d * lanes.cx[j];
+    const float hy = b.y[j] + d * lanes.cy[j];
+    const float hz = b.z[j] + d * lanes.cz[j];
+    if (!(hz > 0.0f)) continue;
+    const float x = hx / hz, y = hy / hz;
+    const float tx = x + 0.5f, ty = y + 0.5f;
+    if (!(tx >= 0.0f && tx < lanes.width[j] && ty >= 0.0f && ty < lanes.height[j])) continue;
+    add(lanes.view[j], x, y, static_cast<int>(tx), static_cast<int>(ty));
+  }
+#endif
+  return valid;
+}
+
+inline int bitCount(unsigned bits) { return __builtin_popcount(bits); }
+
+// Calls f(k) for the set bits k of `bits`, ascending (view order).
+template <typename F>
+inline void forEachBit(unsigned bits, F&& f) {
+  for (; bits != 0; bits &= bits - 1) f(__builtin_ctz(bits));
 }
 
 inline const uchar* descriptorAt(const View& w, int x, int y) {
@@ -192,67 +275,98 @@ inline float varianceOfSums(const int* s1a, const int* s2a, const int* s1b, cons
   return static_cast<float>(total) / static_cast<float>(m * (m - 1));
 }
 
-// The data term of the m >= 2 rays f[idx[0..m)] (in view order); see dense_matcher.h.
-template <MatchCost kCost, typename T>
-float subsetTerm(const T (*f)[kBytes], const int* idx, int m) {
-  if constexpr (std::is_same_v<T, uchar>) {  // nearest median: integer sums, one division
-    static_assert(kCost == MatchCost::kMedian, "nearest variance sums the rays directly");
-    uchar sorted[kMaxDenseViews][kBytes];
-    for (int i = 0; i < m; ++i) std::copy_n(f[idx[i]], kBytes, sorted[i]);
-    sortLanes(sorted, m);
-    const uchar* median = sorted[(m - 1) / 2];
-    int total = 0;  // the summed absolute deviations
-    for (int i = 0; i < m; ++i) {
-      for (int b = 0; b < kBytes; ++b) total += std::abs(f[idx[i]][b] - median[b]);
-    }
-    return static_cast<float>(total) / static_cast<float>(m - 1);
-  } else {
-    // Per byte, the rays in view order; then the bytes summed in order 0..15, as the kernel.
-    float acc[kBytes] = {};
-    const float fm = static_cast<float>(m), denominator = static_cast<float>(m - 1);
-    if constexpr (kCost == MatchCost::kVariance) {
-      float mean[kBytes] = {};
-      for (int i = 0; i < m; ++i) {
-        for (int b = 0; b < kBytes; ++b) mean[b] += f[idx[i]][b];
-      }
-      for (int b = 0; b < kBytes; ++b) mean[b] /= fm;
-      for (int i = 0; i < m; ++i) {
-        for (int b = 0; b < kBytes; ++b) {
-          const float t = f[idx[i]][b] - mean[b];
-          acc[b] += t * t;
-        }
-      }
-    } else {
-      float sorted[kMaxDenseViews][kBytes];
-      for (int i = 0; i < m; ++i) std::copy_n(f[idx[i]], kBytes, sorted[i]);
-      sortLanes(sorted, m);
-      const float* median = sorted[(m - 1) / 2];
-      for (int i = 0; i < m; ++i) {
-        for (int b = 0; b < kBytes; ++b) acc[b] += std::fabs(f[idx[i]][b] - median[b]);
+// The nearest median term of the m >= 2 views of `set` (bits; p[k] view k's 16 bytes):
+// sum_b sum_k |f_kb - med_b| / (m - 1), med_b the lower median. The sum is an integer, so any
+// exact way to it gives the kernel's value; per byte, m = 2 gives |a - b| and m = 3 (sorted
+// v0 <= v1 <= v2) gives (v1 - v0) + (v2 - v1) = max - min, both one SAD.
+inline float medianTermNearest(const uchar* const* p, unsigned set, int m) {
+  int total = 0;
+#if LFSLAM_DENSE_SSE2
+  auto load = [&](int k) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(p[k])); };
+  auto sad = [](__m128i a, __m128i b) {  // sum_b |a_b - b_b|
+    const __m128i s = _mm_sad_epu8(a, b);
+    return _mm_cvtsi128_si32(s) + _mm_cvtsi128_si32(_mm_srli_si128(s, 8));
+  };
+  __m128i s[kMaxDenseViews];
+  int i = 0;
+  forEachBit(set, [&](int k) { s[i++] = load(k); });
+  if (m == 2) {
+    total = sad(s[0], s[1]);
+  } else if (m == 3) {
+    total = sad(_mm_max_epu8(_mm_max_epu8(s[0], s[1]), s[2]),
+                _mm_min_epu8(_mm_min_epu8(s[0], s[1]), s[2]));
+  } else {  // sorted byte by byte; the sum over the sorted rows is the sum over the rays
+    for (int a = 1; a < m; ++a) {
+      for (int j = a; j > 0; --j) {
+        const __m128i lo = _mm_min_epu8(s[j - 1], s[j]), hi = _mm_max_epu8(s[j - 1], s[j]);
+        s[j - 1] = lo;
+        s[j] = hi;
       }
     }
-    float total = 0;
-    for (int b = 0; b < kBytes; ++b) total += acc[b];
-    return total / denominator;
+    const __m128i median = s[(m - 1) / 2];
+    for (int j = 0; j < m; ++j) total += sad(s[j], median);
   }
+#else
+  uchar sorted[kMaxDenseViews][kBytes];
+  int i = 0;
+  forEachBit(set, [&](int k) { std::copy_n(p[k], kBytes, sorted[i++]); });
+  sortLanes(sorted, m);
+  const uchar* median = sorted[(m - 1) / 2];
+  forEachBit(set, [&](int k) {
+    for (int b = 0; b < kBytes; ++b) total += std::abs(p[k][b] - median[b]);
+  });
+#endif
+  return static_cast<float>(total) / static_cast<float>(m - 1);
 }
 
-// The data term at disparity d and the number n of static rays (all of them, also with the
-// halves); meaningless when n < 2. Byte loops run over the 16 lanes so that they vectorize as
-// the kernel's uchar16 / float16.
+// The bilinear data term of the m >= 2 views of `set` (f[k]: view k's bytes), in view order;
+// see dense_matcher.h.
+template <MatchCost kCost>
+float subsetTermFloat(const float (*f)[kBytes], unsigned set, int m) {
+  // Per byte, the rays in view order; then the bytes summed in order 0..15, as the kernel.
+  float acc[kBytes] = {};
+  const float fm = static_cast<float>(m), denominator = static_cast<float>(m - 1);
+  if constexpr (kCost == MatchCost::kVariance) {
+    float mean[kBytes] = {};
+    forEachBit(set, [&](int k) {
+      for (int b = 0; b < kBytes; ++b) mean[b] += f[k][b];
+    });
+    for (int b = 0; b < kBytes; ++b) mean[b] /= fm;
+    forEachBit(set, [&](int k) {
+      for (int b = 0; b < kBytes; ++b) {
+        const float t = f[k][b] - mean[b];
+        acc[b] += t * t;
+      }
+    });
+  } else {
+    float sorted[kMaxDenseViews][kBytes];
+    int i = 0;
+    forEachBit(set, [&](int k) { std::copy_n(f[k], kBytes, sorted[i++]); });
+    sortLanes(sorted, m);
+    const float* median = sorted[(m - 1) / 2];
+    forEachBit(set, [&](int k) {
+      for (int b = 0; b < kBytes; ++b) acc[b] += std::fabs(f[k][b] - median[b]);
+    });
+  }
+  float total = 0;
+  for (int b = 0; b < kBytes; ++b) total += acc[b];
+  return total / denominator;
+}
+
+// The data term of the n >= 2 static rays `valid` (bits; rays[k] view k's), with the halves
+// `left` and `right` (bits). Byte loops run over the 16 lanes so that they vectorize as the
+// kernel's uchar16 / float16.
 template <MatchCost kCost, Sampling kSampling, OcclusionHandling kOcclusion>
-float dataTerm(const View* views, int K, const float* base, float d, int& n) {
+float dataTerm(const View* views, unsigned valid, const Ray* rays, unsigned left, unsigned right) {
   constexpr bool kHalves = kOcclusion == OcclusionHandling::kHalves;
-  n = 0;
-  Ray r;
+  const int n = bitCount(valid);
   if constexpr (kSampling == Sampling::kNearest && kCost == MatchCost::kVariance) {
     // Per-byte sums of the rays and of their squares: of all rays, or with the halves of the
     // views only in the left one (set 0), only in the right one (1) and in both (2).
     constexpr int kSets = kHalves ? 3 : 1;
     int s1[kSets][kBytes] = {}, s2[kSets][kBytes] = {}, m[kSets] = {};
-    for (int k = 0; k < K; ++k) {
-      if (!staticRay(views[k], base + 3 * k, d, r)) continue;
-      const uchar* f = descriptorAt(views[k], r.nx, r.ny);
+    forEachBit(valid, [&](int k) {
+      const uchar* f = descriptorAt(views[k], rays[k].nx, rays[k].ny);
       auto add = [&](int set) {
         for (int b = 0; b < kBytes; ++b) {
           s1[set][b] += f[b];
@@ -266,9 +380,7 @@ float dataTerm(const View* views, int K, const float* base, float d, int& n) {
       } else {
         add(0);
       }
-      ++n;
-    }
-    if (n < 2) return 0;
+    });
     if constexpr (!kHalves) {
       constexpr int kZero[kBytes] = {};
       return varianceOfSums(s1[0], s2[0], kZero, kZero, n);
@@ -283,43 +395,31 @@ float dataTerm(const View* views, int K, const float* base, float d, int& n) {
       return e;
     }
   } else {
-    using Sample = std::conditional_t<kSampling == Sampling::kNearest, uchar, float>;
-    Sample f[kMaxDenseViews][kBytes];
-    int all[kMaxDenseViews], left[kMaxDenseViews], right[kMaxDenseViews];
-    int nl = 0, nr = 0;
-    for (int k = 0; k < K; ++k) {
-      if (!staticRay(views[k], base + 3 * k, d, r)) continue;
-      if constexpr (kSampling == Sampling::kNearest) {
-        std::copy_n(descriptorAt(views[k], r.nx, r.ny), kBytes, f[n]);
-      } else {
-        bilinear(views[k], r.x, r.y, f[n]);
-      }
+    // The smaller of the halves' terms where one has >= 2 rays (dense_matcher.h), else all's.
+    auto pick = [&](auto&& term) {
       if constexpr (kHalves) {
-        if (views[k].halves & kLeftHalf) left[nl++] = n;
-        if (views[k].halves & kRightHalf) right[nr++] = n;
+        const unsigned lv = valid & left, rv = valid & right;
+        const int nl = bitCount(lv), nr = bitCount(rv);
+        if (nl >= 2 || nr >= 2) {
+          float e = std::numeric_limits<float>::infinity();
+          if (nl >= 2) e = term(lv, nl);
+          if (nr >= 2) e = std::min(e, term(rv, nr));
+          return e;
+        }
       }
-      all[n] = n;
-      ++n;
+      return term(valid, n);
+    };
+    if constexpr (kSampling == Sampling::kNearest) {
+      static_assert(kCost == MatchCost::kMedian, "nearest variance sums the rays directly");
+      const uchar* p[kMaxDenseViews];
+      forEachBit(valid, [&](int k) { p[k] = descriptorAt(views[k], rays[k].nx, rays[k].ny); });
+      return pick([&](unsigned set, int m) { return medianTermNearest(p, set, m); });
+    } else {
+      float f[kMaxDenseViews][kBytes];
+      forEachBit(valid, [&](int k) { bilinear(views[k], rays[k].x, rays[k].y, f[k]); });
+      return pick([&](unsigned set, int m) { return subsetTermFloat<kCost>(f, set, m); });
     }
-    if (n < 2) return 0;
-    if constexpr (kHalves) {
-      if (nl >= 2 || nr >= 2) {
-        float e = std::numeric_limits<float>::infinity();
-        if (nl >= 2) e = subsetTerm<kCost>(f, left, nl);
-        if (nr >= 2) e = std::min(e, subsetTerm<kCost>(f, right, nr));
-        return e;
-      }
-    }
-    return subsetTerm<kCost>(f, all, n);
   }
-}
-
-// Static rays at disparity d (for the prior-only pixels).
-int countRays(const View* views, int K, const float* base, float d) {
-  int n = 0;
-  Ray r;
-  for (int k = 0; k < K; ++k) n += staticRay(views[k], base + 3 * k, d, r) ? 1 : 0;
-  return n;
 }
 
 class CpuMatcher {
@@ -349,6 +449,18 @@ class CpuMatcher {
       warps_[k] = geometry.warp(k, ref_);
       w.c = warps_[k].c;
       w.halves = halvesOf(geometry, k);
+      left_ |= w.halves & kLeftHalf ? 1u << k : 0u;
+      right_ |= w.halves & kRightHalf ? 1u << k : 0u;
+      w.fixed = w.c[0] == 0.0f && w.c[1] == 0.0f && w.c[2] == 0.0f;
+      if (w.fixed) continue;
+      const int j = lanes_.count++;
+      lane_[k] = j;
+      lanes_.view[j] = k;
+      lanes_.cx[j] = w.c[0];
+      lanes_.cy[j] = w.c[1];
+      lanes_.cz[j] = w.c[2];
+      lanes_.width[j] = static_cast<float>(w.width);
+      lanes_.height[j] = static_cast<float>(w.height);
     }
   }
 
@@ -405,7 +517,8 @@ class CpuMatcher {
     const int cell_row =
         prior_.grid_rows > 0 ? std::min(v / o_.grid_size, prior_.grid_rows - 1) : 0;
     const float fv = static_cast<float>(v);
-    float base[3 * kMaxDenseViews];
+    LaneBase lanes;  // the moving views' A p (lanes past lanes_.count stay 0)
+    Ray rays_at[kMaxDenseViews];
 
     for (int u = 0; u < width; ++u) {
       const int id = v * width + u;
@@ -419,13 +532,24 @@ class CpuMatcher {
           continue;
         }
       }
+      // A p per view; the fixed views' rays (the same at every d: d * 0 adds a zero) once here.
       const float fu = static_cast<float>(u);
+      unsigned fixed = 0;
       for (int k = 0; k < K_; ++k) {
         const cv::Matx33f& A = warps_[k].A;
-        base[3 * k + 0] = A(0, 0) * fu + A(0, 1) * fv + A(0, 2);
-        base[3 * k + 1] = A(1, 0) * fu + A(1, 1) * fv + A(1, 2);
-        base[3 * k + 2] = A(2, 0) * fu + A(2, 1) * fv + A(2, 2);
+        const float base[3] = {A(0, 0) * fu + A(0, 1) * fv + A(0, 2),
+                               A(1, 0) * fu + A(1, 1) * fv + A(1, 2),
+                               A(2, 0) * fu + A(2, 1) * fv + A(2, 2)};
+        if (views_[k].fixed) {
+          fixed |= staticRay(views_[k], base, 0.0f, rays_at[k]) ? 1u << k : 0u;
+        } else {
+          const int j = lane_[k];
+          lanes.x[j] = base[0];
+          lanes.y[j] = base[1];
+          lanes.z[j] = base[2];
+        }
       }
+      auto cast = [&](float d) { return castRays(views_, lanes_, lanes, d, fixed, rays_at); };
       const float mu = mean[u];
       const bool has_mu = std::isfinite(mu);
 
@@ -434,8 +558,11 @@ class CpuMatcher {
         const size_t i = static_cast<size_t>(l);
         if (s.stamp[i] != id) {
           const float d = o_.disp_min + static_cast<float>(l) * o_.disp_step;
-          int count = 0;
-          float value = dataTerm<kCost, kSampling, kOcclusion>(views_, K_, base, d, count);
+          const unsigned valid = cast(d);
+          const int count = bitCount(valid);
+          float value = count >= 2 ? dataTerm<kCost, kSampling, kOcclusion>(views_, valid, rays_at,
+                                                                            left_, right_)
+                                   : 0.0f;
           if (count >= 2 && has_mu)
             value += table_[static_cast<size_t>(priorIndex(d - mu, tableSize()))];
           s.stamp[i] = id;
@@ -472,7 +599,7 @@ class CpuMatcher {
 
       if (best < 0) {  // no data term anywhere: the prior alone
         disparity[u] = has_mu ? mu : kInvalidDisparity;
-        rays[u] = static_cast<uchar>(has_mu ? countRays(views_, K_, base, mu) : 0);
+        rays[u] = static_cast<uchar>(has_mu ? bitCount(cast(mu)) : 0);
         continue;
       }
       float offset = 0;
@@ -498,6 +625,9 @@ class CpuMatcher {
   std::vector<float> table_;
   View views_[kMaxDenseViews];
   ViewWarp warps_[kMaxDenseViews];
+  unsigned left_ = 0, right_ = 0;  // the halves' views as bits (also set with kAll)
+  MovingLanes lanes_;              // the views that are not fixed
+  int lane_[kMaxDenseViews] = {};  // view -> its lane in lanes_
 };
 
 void checkCl(cl_int err) {
