@@ -952,6 +952,47 @@ TEST(DenseMatchKernel, EqualsTheCpuBesideAStaticOccluder) {
   }
 }
 
+// Nine views: the CPU matcher warps the views that move with d four at a time (here two groups),
+// and the halves hold five rays each, so that the median's general path (a sort) runs too.
+TEST(DenseMatchKernel, EqualsTheCpuWithNineViews) {
+  SKIP_WITHOUT_OPENCL();
+  const Calibration calib = rectifiedArray(9);
+  const ArrayGeometry g(calib, 4);
+  Scene scene;
+  scene.background = slantedPlane(3.0, 0.3, -0.1, 11);
+  Surface strip = plane(1.4, 12);
+  strip.extent = cv::Rect2d(-6, -8, 9, 10);
+  scene.occluder = strip;
+  LightField lf = render(calib, scene);
+  lf.masks[2](cv::Rect(40, 60, 70, 50)).setTo(0);  // dynamic patches of static background
+  lf.masks[7](cv::Rect(200, 100, 60, 80)).setTo(0);
+  DepthOptions o = testOptions();
+  const cv::Mat truth = trueDisparity(calib, g, scene.background);
+  cv::Mat mean = truth + 0.35f;
+  mean(cv::Rect(0, 0, 80, 120)).setTo(kNaN);
+  const DisparityPrior prior = cellPrior(truth, o, mean);
+  DenseMatchKernel kernel(*sharedContext());
+  for (const OcclusionHandling occlusion : kOcclusionModes) {
+    for (const Sampling sampling : {Sampling::kNearest, Sampling::kBilinear}) {
+      for (const MatchCost cost : {MatchCost::kVariance, MatchCost::kMedian}) {
+        o.occlusion = occlusion;
+        o.sampling = sampling;
+        o.cost = cost;
+        const std::string what = std::string("nine views, ") + toString(sampling) + " " +
+                                 toString(cost) + " " + toString(occlusion);
+        const DenseDisparity cpu = matchDenseCpu(g, lf.descriptors, lf.masks, prior, o);
+        const DenseDisparity cl = kernel.match(g, lf.descriptors, lf.masks, prior, o);
+        if (sampling == Sampling::kNearest) {
+          expectBitExact(cl, cpu, what.c_str());
+        } else {
+          expectClose(cl, cpu, what);
+        }
+        EXPECT_GT(cv::countNonZero(cpu.rays >= 5), static_cast<int>(cpu.rays.total() / 2)) << what;
+      }
+    }
+  }
+}
+
 TEST(DenseMatchKernel, EqualsTheCpuOnDegenerateInput) {
   SKIP_WITHOUT_OPENCL();
   DenseMatchKernel kernel(*sharedContext());

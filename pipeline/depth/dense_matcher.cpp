@@ -169,12 +169,6 @@ struct LaneBase {
 inline unsigned castRays(const View* views, const MovingLanes& lanes, const LaneBase& b, float d,
                          unsigned fixed, Ray* rays) {
   unsigned valid = fixed;
-  auto add = [&](int k, float x, float y, int nx, int ny) {
-    const View& w = views[k];
-    if (w.mask[static_cast<size_t>(ny) * w.mask_step + static_cast<size_t>(nx)] != kStatic) return;
-    rays[k] = {x, y, nx, ny};
-    valid |= 1u << k;
-  };
 #if LFSLAM_DENSE_SSE2
   const __m128 dv = _mm_set1_ps(d), zero = _mm_setzero_ps(), half = _mm_set1_ps(0.5f);
   for (int j0 = 0; j0 < lanes.count; j0 += 4) {
@@ -187,20 +181,34 @@ inline unsigned castRays(const View* views, const MovingLanes& lanes, const Lane
         _mm_and_ps(_mm_cmpge_ps(tx, zero), _mm_cmplt_ps(tx, _mm_load_ps(lanes.width + j0)));
     const __m128 in_y =
         _mm_and_ps(_mm_cmpge_ps(ty, zero), _mm_cmplt_ps(ty, _mm_load_ps(lanes.height + j0)));
-    int inside = _mm_movemask_ps(_mm_and_ps(_mm_cmpgt_ps(hz, zero), _mm_and_ps(in_x, in_y)));
+    const __m128 in = _mm_and_ps(_mm_cmpgt_ps(hz, zero), _mm_and_ps(in_x, in_y));
+    const int inside = _mm_movemask_ps(in);
     if (inside == 0) continue;
+    // Without branches on the mask (they mispredict): a lane outside reads pixel (0, 0) and
+    // keeps its bit clear; rays[k] of a ray that does not count is never read.
     alignas(16) float xs[4], ys[4];
     alignas(16) int nx[4], ny[4];
     _mm_store_ps(xs, x);
     _mm_store_ps(ys, y);
-    _mm_store_si128(reinterpret_cast<__m128i*>(nx), _mm_cvttps_epi32(tx));
-    _mm_store_si128(reinterpret_cast<__m128i*>(ny), _mm_cvttps_epi32(ty));
-    for (; inside != 0; inside &= inside - 1) {
-      const int j = __builtin_ctz(static_cast<unsigned>(inside));
-      add(lanes.view[j0 + j], xs[j], ys[j], nx[j], ny[j]);
+    const __m128i in_i = _mm_castps_si128(in);
+    _mm_store_si128(reinterpret_cast<__m128i*>(nx), _mm_and_si128(_mm_cvttps_epi32(tx), in_i));
+    _mm_store_si128(reinterpret_cast<__m128i*>(ny), _mm_and_si128(_mm_cvttps_epi32(ty), in_i));
+    for (int j = 0; j < 4 && j0 + j < lanes.count; ++j) {
+      const int k = lanes.view[j0 + j];
+      const View& w = views[k];
+      const bool is_static =
+          w.mask[static_cast<size_t>(ny[j]) * w.mask_step + static_cast<size_t>(nx[j])] == kStatic;
+      rays[k] = {xs[j], ys[j], nx[j], ny[j]};
+      valid |= (static_cast<unsigned>(inside >> j) & static_cast<unsigned>(is_static)) << k;
     }
   }
 #else
+  auto add = [&](int k, float x, float y, int nx, int ny) {
+    const View& w = views[k];
+    if (w.mask[static_cast<size_t>(ny) * w.mask_step + static_cast<size_t>(nx)] != kStatic) return;
+    rays[k] = {x, y, nx, ny};
+    valid |= 1u << k;
+  };
   for (int j = 0; j < lanes.count; ++j) {
     const float hx = b.x[j] + d * lanes.cx[j];
     const float hy = b.y[j] + d * lanes.cy[j];
