@@ -96,9 +96,17 @@ void windowLabels(float mu, float radius, const DepthOptions& o, int labels, int
   }
 }
 
+// std::round(a) for a >= 0 (or NaN) without the libm call: the fraction a - trunc(a) is exact;
+// from 2^23 on every float is an integer.
+inline float roundNonNegative(float a) {
+  if (!(a < 8388608.0f)) return a;
+  const float t = static_cast<float>(static_cast<int>(a));
+  return a - t >= 0.5f ? t + 1.0f : t;
+}
+
 // Index into the prior table of a disparity delta px from the plane.
 int priorIndex(float delta, int table_size) {
-  const float q = std::round(std::fabs(delta) * static_cast<float>(kPriorTableStepsPerPx));
+  const float q = roundNonNegative(std::fabs(delta) * static_cast<float>(kPriorTableStepsPerPx));
   return q < static_cast<float>(table_size - 1) ? static_cast<int>(q) : table_size - 1;
 }
 
@@ -223,7 +231,12 @@ inline unsigned castRays(const View* views, const MovingLanes& lanes, const Lane
   return valid;
 }
 
-inline int bitCount(unsigned bits) { return __builtin_popcount(bits); }
+// The set bits of `bits` (SWAR: x86-64 without POPCNT makes __builtin_popcount a call).
+inline int bitCount(unsigned bits) {
+  bits = bits - ((bits >> 1) & 0x55555555u);
+  bits = (bits & 0x33333333u) + ((bits >> 2) & 0x33333333u);
+  return static_cast<int>((((bits + (bits >> 4)) & 0x0f0f0f0fu) * 0x01010101u) >> 24);
+}
 
 // Calls f(k) for the set bits k of `bits`, ascending (view order).
 template <typename F>
@@ -295,17 +308,19 @@ inline float medianTermNearest(const uchar* const* p, unsigned set, int m) {
     const __m128i s = _mm_sad_epu8(a, b);
     return _mm_cvtsi128_si32(s) + _mm_cvtsi128_si32(_mm_srli_si128(s, 8));
   };
-  __m128i s[kMaxDenseViews];
-  int i = 0;
-  forEachBit(set, [&](int k) { s[i++] = load(k); });
+  const unsigned rest = set & (set - 1);  // without the first view
+  const __m128i a = load(__builtin_ctz(set)), b = load(__builtin_ctz(rest));
   if (m == 2) {
-    total = sad(s[0], s[1]);
+    total = sad(a, b);
   } else if (m == 3) {
-    total = sad(_mm_max_epu8(_mm_max_epu8(s[0], s[1]), s[2]),
-                _mm_min_epu8(_mm_min_epu8(s[0], s[1]), s[2]));
+    const __m128i c = load(__builtin_ctz(rest & (rest - 1)));
+    total = sad(_mm_max_epu8(_mm_max_epu8(a, b), c), _mm_min_epu8(_mm_min_epu8(a, b), c));
   } else {  // sorted byte by byte; the sum over the sorted rows is the sum over the rays
-    for (int a = 1; a < m; ++a) {
-      for (int j = a; j > 0; --j) {
+    __m128i s[kMaxDenseViews];
+    int i = 0;
+    forEachBit(set, [&](int k) { s[i++] = load(k); });
+    for (int n = 1; n < m; ++n) {
+      for (int j = n; j > 0; --j) {
         const __m128i lo = _mm_min_epu8(s[j - 1], s[j]), hi = _mm_max_epu8(s[j - 1], s[j]);
         s[j - 1] = lo;
         s[j] = hi;
