@@ -1,6 +1,7 @@
 #include "pipeline/depth/dense_matcher.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -174,6 +175,8 @@ struct LaneBase {
 // rays[k]: `fixed` (the fixed views' bits, their rays already in `rays`) and the moving lanes'.
 // Each lane is staticRay() operation for operation; its pixel test floor(t) in [0, w - 1] is
 // written as t in [0, w), where (int)t is floor(t): the same answer for every t, NaN included.
+// kPositions: also the positions x, y (bilinear sampling); nearest needs only the pixels.
+template <bool kPositions>
 inline unsigned castRays(const View* views, const MovingLanes& lanes, const LaneBase& b, float d,
                          unsigned fixed, Ray* rays) {
   unsigned valid = fixed;
@@ -196,18 +199,33 @@ inline unsigned castRays(const View* views, const MovingLanes& lanes, const Lane
     // keeps its bit clear; rays[k] of a ray that does not count is never read.
     alignas(16) float xs[4], ys[4];
     alignas(16) int nx[4], ny[4];
-    _mm_store_ps(xs, x);
-    _mm_store_ps(ys, y);
+    if constexpr (kPositions) {
+      _mm_store_ps(xs, x);
+      _mm_store_ps(ys, y);
+    }
     const __m128i in_i = _mm_castps_si128(in);
     _mm_store_si128(reinterpret_cast<__m128i*>(nx), _mm_and_si128(_mm_cvttps_epi32(tx), in_i));
     _mm_store_si128(reinterpret_cast<__m128i*>(ny), _mm_and_si128(_mm_cvttps_epi32(ty), in_i));
-    for (int j = 0; j < 4 && j0 + j < lanes.count; ++j) {
+    auto lane = [&](int j) {
       const int k = lanes.view[j0 + j];
       const View& w = views[k];
       const bool is_static =
           w.mask[static_cast<size_t>(ny[j]) * w.mask_step + static_cast<size_t>(nx[j])] == kStatic;
-      rays[k] = {xs[j], ys[j], nx[j], ny[j]};
+      rays[k].nx = nx[j];
+      rays[k].ny = ny[j];
+      if constexpr (kPositions) {
+        rays[k].x = xs[j];
+        rays[k].y = ys[j];
+      }
       valid |= (static_cast<unsigned>(inside >> j) & static_cast<unsigned>(is_static)) << k;
+    };
+    if (j0 + 4 <= lanes.count) {  // a full group, unrolled
+      lane(0);
+      lane(1);
+      lane(2);
+      lane(3);
+    } else {
+      for (int j = 0; j < lanes.count - j0; ++j) lane(j);
     }
   }
 #else
@@ -231,8 +249,16 @@ inline unsigned castRays(const View* views, const MovingLanes& lanes, const Lane
   return valid;
 }
 
-// The set bits of `bits` (SWAR: x86-64 without POPCNT makes __builtin_popcount a call).
+// The set bits of `bits` (x86-64 without POPCNT makes __builtin_popcount a call): a table up
+// to 8 views, SWAR beyond.
 inline int bitCount(unsigned bits) {
+  static constexpr std::array<unsigned char, 256> kByte = [] {
+    std::array<unsigned char, 256> t{};
+    for (int i = 1; i < 256; ++i)
+      t[static_cast<size_t>(i)] = (i & 1) + t[static_cast<size_t>(i / 2)];
+    return t;
+  }();
+  if (bits < 256u) return kByte[bits];
   bits = bits - ((bits >> 1) & 0x55555555u);
   bits = (bits & 0x33333333u) + ((bits >> 2) & 0x33333333u);
   return static_cast<int>((((bits + (bits >> 4)) & 0x0f0f0f0fu) * 0x01010101u) >> 24);
@@ -380,9 +406,9 @@ float subsetTermFloat(const float (*f)[kBytes], unsigned set, int m) {
 // `left` and `right` (bits). Byte loops run over the 16 lanes so that they vectorize as the
 // kernel's uchar16 / float16.
 template <MatchCost kCost, Sampling kSampling, OcclusionHandling kOcclusion>
-float dataTerm(const View* views, unsigned valid, const Ray* rays, unsigned left, unsigned right) {
+float dataTerm(const View* views, unsigned valid, int n, const Ray* rays, unsigned left,
+               unsigned right) {
   constexpr bool kHalves = kOcclusion == OcclusionHandling::kHalves;
-  const int n = bitCount(valid);
   if constexpr (kSampling == Sampling::kNearest && kCost == MatchCost::kVariance) {
     // Per-byte sums of the rays and of their squares: of all rays, or with the halves of the
     // views only in the left one (set 0), only in the right one (1) and in both (2).
@@ -572,7 +598,9 @@ class CpuMatcher {
           lanes.z[j] = base[2];
         }
       }
-      auto cast = [&](float d) { return castRays(views_, lanes_, lanes, d, fixed, rays_at); };
+      auto cast = [&](float d) {
+        return castRays<kSampling == Sampling::kBilinear>(views_, lanes_, lanes, d, fixed, rays_at);
+      };
       const float mu = mean[u];
       const bool has_mu = std::isfinite(mu);
 
@@ -583,8 +611,8 @@ class CpuMatcher {
           const float d = o_.disp_min + static_cast<float>(l) * o_.disp_step;
           const unsigned valid = cast(d);
           const int count = bitCount(valid);
-          float value = count >= 2 ? dataTerm<kCost, kSampling, kOcclusion>(views_, valid, rays_at,
-                                                                            left_, right_)
+          float value = count >= 2 ? dataTerm<kCost, kSampling, kOcclusion>(views_, valid, count,
+                                                                            rays_at, left_, right_)
                                    : 0.0f;
           if (count >= 2 && has_mu)
             value += table_[static_cast<size_t>(priorIndex(d - mu, tableSize()))];
