@@ -1,7 +1,9 @@
 // postProcessDisparity: speckles, gap interpolation, adaptive mean and median (ELAS-style).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #include <opencv2/core.hpp>
@@ -156,6 +158,65 @@ TEST(PostProcess, AdaptiveMeanSmoothsNoiseButKeepsSteps) {
   }
   EXPECT_EQ(out.at<float>(20, 10), kInvalidDisparity);
   EXPECT_EQ(countInvalid(out), 1);
+}
+
+// The adaptive mean as postprocess.h defines it, one pixel at a time: rows, then columns.
+cv::Mat adaptiveMeanByDefinition(const cv::Mat& d) {
+  cv::Mat rows = d.clone(), out = d.clone();
+  auto pass = [](const cv::Mat& src, cv::Mat& dst, bool horizontal) {
+    for (int y = 0; y < src.rows; ++y) {
+      for (int x = 0; x < src.cols; ++x) {
+        const float dp = src.at<float>(y, x);
+        if (!(dp >= 0)) continue;
+        float weight_sum = 0, sum = 0;
+        for (int t = -kAdaptiveMeanRadius; t <= kAdaptiveMeanRadius; ++t) {
+          const int xx = horizontal ? x + t : x, yy = horizontal ? y : y + t;
+          if (xx < 0 || yy < 0 || xx >= src.cols || yy >= src.rows) continue;
+          const float dj = src.at<float>(yy, xx);
+          if (!(dj >= 0)) continue;
+          const float weight = std::max(0.0f, kAdaptiveMeanRange - std::abs(dj - dp));
+          weight_sum += weight;
+          sum += weight * dj;
+        }
+        dst.at<float>(y, x) = sum / weight_sum;
+      }
+    }
+  };
+  pass(d, rows, true);
+  pass(rows, out, false);
+  return out;
+}
+
+// Bit for bit the definition (the filter works four pixels at a time where it can): sizes that
+// are no multiple of four and smaller than the window, steps, invalid pixels, -0.
+TEST(PostProcess, AdaptiveMeanIsItsDefinitionBitForBit) {
+  DepthOptions o = nothingOn();
+  o.filter_adaptive_mean = true;
+  cv::RNG rng(11);
+  for (const cv::Size size : {cv::Size(61, 43), cv::Size(720, 540), cv::Size(5, 9), cv::Size(1, 7),
+                              cv::Size(9, 1), cv::Size(16, 16)}) {
+    cv::Mat d(size, CV_32FC1);
+    for (int y = 0; y < d.rows; ++y) {
+      for (int x = 0; x < d.cols; ++x) {
+        const double u = rng.uniform(0.0, 1.0);
+        d.at<float>(y, x) =
+            u < 0.1    ? kInvalidDisparity
+            : u < 0.12 ? -0.0f
+                       : static_cast<float>((x / 13 % 3) * 3.5 + y * 0.01 + rng.gaussian(0.8));
+      }
+    }
+    cv::Mat clipped = d.clone();  // below 0 is invalid (postprocess.h), as -1
+    for (int i = 0; i < static_cast<int>(clipped.total()); ++i)
+      if (clipped.at<float>(i) < 0) clipped.at<float>(i) = kInvalidDisparity;
+    const cv::Mat expected = adaptiveMeanByDefinition(clipped);
+    cv::Mat out = d.clone();
+    postProcessDisparity(out, o);
+    ASSERT_EQ(out.size(), expected.size());
+    int differing = 0;
+    for (int i = 0; i < static_cast<int>(out.total()); ++i)
+      differing += std::memcmp(out.ptr<float>() + i, expected.ptr<float>() + i, 4) != 0;
+    EXPECT_EQ(differing, 0) << size;
+  }
 }
 
 TEST(PostProcess, InvalidStaysInvalidWhereNothingMayFillIt) {

@@ -3,10 +3,18 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstddef>
 #include <stdexcept>
 #include <vector>
 
 #include <opencv2/core/utility.hpp>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#define LFSLAM_POST_SSE2 1
+#else
+#define LFSLAM_POST_SSE2 0
+#endif
 
 #include "pipeline/depth/dense_matcher.h"
 
@@ -26,106 +34,178 @@ void normalizeInvalid(cv::Mat& disparity) {
 }
 
 // 4-connected segments of valid pixels whose neighbours differ by <= sim_threshold; segments of
-// fewer than min_size pixels are set invalid. One flood fill per segment, O(pixels).
+// fewer than min_size pixels are set invalid. One flood fill per segment, O(pixels). The fill
+// keeps each pixel's column and row (x, y) rather than dividing its index by the width.
 void removeSpeckles(cv::Mat& disparity, int min_size, float sim_threshold) {
   if (min_size <= 1) return;
   const int w = disparity.cols, h = disparity.rows;
   float* d = disparity.ptr<float>();
   std::vector<uchar> visited(static_cast<size_t>(w) * h, 0);
-  std::vector<int> segment;  // Pixel indices of the current segment; also the fill's stack.
-  for (int start = 0; start < w * h; ++start) {
-    if (visited[start] || !valid(d[start])) continue;
-    segment.clear();
-    segment.push_back(start);
-    visited[start] = 1;
-    for (size_t next = 0; next < segment.size(); ++next) {
-      const int i = segment[next];
-      const int x = i % w, y = i / w;
-      const float di = d[i];
-      auto visit = [&](int j) {
-        if (!visited[j] && valid(d[j]) && std::abs(d[j] - di) <= sim_threshold) {
-          visited[j] = 1;
-          segment.push_back(j);
-        }
-      };
-      if (x > 0) visit(i - 1);
-      if (x + 1 < w) visit(i + 1);
-      if (y > 0) visit(i - w);
-      if (y + 1 < h) visit(i + w);
-    }
-    if (static_cast<int>(segment.size()) < min_size)
-      for (const int i : segment) d[i] = kInvalidDisparity;
-  }
-}
-
-// Fills the invalid runs of one line (a row or a column: `count` values `stride` apart) that
-// have valid ends on both sides and are at most max_gap long.
-void interpolateLine(float* line, int count, int stride, int max_gap) {
-  int last_valid = -1;  // Index of the last valid value seen.
-  for (int i = 0; i < count; ++i) {
-    if (!valid(line[i * stride])) continue;
-    const int gap = i - last_valid - 1;
-    if (last_valid >= 0 && gap > 0 && gap <= max_gap) {
-      const float d1 = line[last_valid * stride], d2 = line[i * stride];
-      if (std::abs(d1 - d2) < kIpolSimilarEnds) {
-        for (int j = last_valid + 1; j < i; ++j) {
-          const float t = static_cast<float>(j - last_valid) / static_cast<float>(gap + 1);
-          line[j * stride] = d1 + t * (d2 - d1);
-        }
-      } else {
-        // A depth step: the gap is most likely the background that the nearer surface occludes
-        // in the other views, so it takes the farther (smaller) disparity, as ELAS does.
-        const float far = std::min(d1, d2);
-        for (int j = last_valid + 1; j < i; ++j) line[j * stride] = far;
+  struct Pixel {
+    int x, y;
+  };
+  std::vector<Pixel> segment;  // The current segment's pixels; also the fill's queue.
+  for (int y0 = 0; y0 < h; ++y0) {
+    for (int x0 = 0; x0 < w; ++x0) {
+      const int start = y0 * w + x0;
+      if (visited[start] || !valid(d[start])) continue;
+      segment.clear();
+      segment.push_back({x0, y0});
+      visited[start] = 1;
+      for (size_t next = 0; next < segment.size(); ++next) {
+        const auto [x, y] = segment[next];
+        const int i = y * w + x;
+        const float di = d[i];
+        auto visit = [&](int j, int xj, int yj) {
+          if (!visited[j] && valid(d[j]) && std::abs(d[j] - di) <= sim_threshold) {
+            visited[j] = 1;
+            segment.push_back({xj, yj});
+          }
+        };
+        if (x > 0) visit(i - 1, x - 1, y);
+        if (x + 1 < w) visit(i + 1, x + 1, y);
+        if (y > 0) visit(i - w, x, y - 1);
+        if (y + 1 < h) visit(i + w, x, y + 1);
       }
+      if (static_cast<int>(segment.size()) < min_size)
+        for (const Pixel& p : segment) d[p.y * w + p.x] = kInvalidDisparity;
     }
-    last_valid = i;
   }
 }
 
+// Fills the gap of a line (values `stride` apart) between its valid values at `last_valid` and
+// `i` when it is at most max_gap long.
+void fillGap(float* line, int stride, int last_valid, int i, int max_gap) {
+  const int gap = i - last_valid - 1;
+  if (last_valid < 0 || gap <= 0 || gap > max_gap) return;
+  const float d1 = line[last_valid * stride], d2 = line[i * stride];
+  if (std::abs(d1 - d2) < kIpolSimilarEnds) {
+    for (int j = last_valid + 1; j < i; ++j) {
+      const float t = static_cast<float>(j - last_valid) / static_cast<float>(gap + 1);
+      line[j * stride] = d1 + t * (d2 - d1);
+    }
+  } else {
+    // A depth step: the gap is most likely the background that the nearer surface occludes
+    // in the other views, so it takes the farther (smaller) disparity, as ELAS does.
+    const float far = std::min(d1, d2);
+    for (int j = last_valid + 1; j < i; ++j) line[j * stride] = far;
+  }
+}
+
+// Fills the invalid runs of every row, then of every column, that have valid ends on both sides
+// and are at most max_gap long. The columns are independent, so their pass runs row by row
+// (sequential reads) with each column's last valid row kept aside.
 void interpolateGaps(cv::Mat& disparity, int max_gap) {
   if (max_gap <= 0) return;
   const int w = disparity.cols, h = disparity.rows;
   float* d = disparity.ptr<float>();
-  for (int y = 0; y < h; ++y) interpolateLine(d + static_cast<size_t>(y) * w, w, 1, max_gap);
-  for (int x = 0; x < w; ++x) interpolateLine(d + x, h, w, max_gap);
+  for (int y = 0; y < h; ++y) {
+    float* row = d + static_cast<size_t>(y) * w;
+    int last_valid = -1;
+    for (int x = 0; x < w; ++x) {
+      if (!valid(row[x])) continue;
+      fillGap(row, 1, last_valid, x, max_gap);
+      last_valid = x;
+    }
+  }
+  std::vector<int> last_valid(static_cast<size_t>(w), -1);  // per column
+  for (int y = 0; y < h; ++y) {
+    const float* row = d + static_cast<size_t>(y) * w;
+    for (int x = 0; x < w; ++x) {
+      if (!valid(row[x])) continue;
+      fillGap(d + x, w, last_valid[static_cast<size_t>(x)], y, max_gap);
+      last_valid[static_cast<size_t>(x)] = y;
+    }
+  }
 }
+
+// The adaptive mean of pixel s[0] of a line from the taps s[t * along], t = lo..hi (the window
+// clipped to the line): the weighted mean of the valid taps, weight max(0, kAdaptiveMeanRange -
+// |d_t - d_p|); an invalid pixel is kept.
+float adaptiveMeanAt(const float* s, ptrdiff_t along, int lo, int hi) {
+  const float dp = s[0];
+  if (!valid(dp)) return dp;
+  float weight_sum = 0, sum = 0;
+  for (int t = lo; t <= hi; ++t) {
+    const float dj = s[t * along];
+    if (!valid(dj)) continue;
+    const float weight = std::max(0.0f, kAdaptiveMeanRange - std::abs(dj - dp));
+    weight_sum += weight;
+    sum += weight * dj;
+  }
+  return sum / weight_sum;  // weight_sum >= kAdaptiveMeanRange (the pixel itself).
+}
+
+#if LFSLAM_POST_SSE2
+// adaptiveMeanAt() of the four adjacent pixels s[0..3] with the same taps (t = lo..hi at
+// s[t * along ..]), lane by lane its float operations in its order: an invalid tap adds +0 to
+// both sums, which leaves them as they are (they are never -0), where the scalar loop skips it.
+void adaptiveMean4(const float* s, ptrdiff_t along, int lo, int hi, float* out) {
+  const __m128 zero = _mm_setzero_ps(), range = _mm_set1_ps(kAdaptiveMeanRange);
+  const __m128 magnitude = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff));
+  const __m128 dp = _mm_loadu_ps(s);
+  __m128 weight_sum = zero, sum = zero;
+  for (int t = lo; t <= hi; ++t) {
+    const __m128 dj = _mm_loadu_ps(s + t * along);
+    const __m128 tap = _mm_cmpge_ps(dj, zero);  // valid(): false for negatives and NaN
+    // max(x, 0) is x > 0 ? x : 0, as std::max(0.0f, x).
+    const __m128 weight = _mm_and_ps(
+        tap, _mm_max_ps(_mm_sub_ps(range, _mm_and_ps(_mm_sub_ps(dj, dp), magnitude)), zero));
+    weight_sum = _mm_add_ps(weight_sum, weight);
+    sum = _mm_add_ps(sum, _mm_and_ps(tap, _mm_mul_ps(weight, dj)));
+  }
+  const __m128 keep = _mm_cmpge_ps(dp, zero);
+  const __m128 mean = _mm_div_ps(sum, weight_sum);
+  _mm_storeu_ps(out, _mm_or_ps(_mm_and_ps(keep, mean), _mm_andnot_ps(keep, dp)));
+}
+#endif
 
 // One pass of the adaptive mean along rows (horizontal) or columns: each valid pixel becomes the
 // weighted mean of the valid pixels within kAdaptiveMeanRadius along the line, weight
 // max(0, kAdaptiveMeanRange - |d_j - d_p|). Neighbours across a depth step of kAdaptiveMeanRange
 // px or more get no weight, so discontinuities stay sharp while noise on a surface averages out.
+// With SSE2 four pixels at a time: along a row those whose windows lie inside it, down the
+// columns four columns side by side (row by row, so that the reads are sequential).
 void adaptiveMeanPass(const cv::Mat& src, cv::Mat& dst, bool horizontal) {
+  constexpr int R = kAdaptiveMeanRadius;
   const int w = src.cols, h = src.rows;
-  const int lines = horizontal ? h : w, length = horizontal ? w : h;
-  const size_t along = horizontal ? 1 : static_cast<size_t>(w);
-  const size_t across = horizontal ? static_cast<size_t>(w) : 1;
   const float* in = src.ptr<float>();
   float* out = dst.ptr<float>();
-  cv::parallel_for_(cv::Range(0, lines), [&](const cv::Range& range) {
-    for (int line = range.start; line < range.end; ++line) {
-      const float* s = in + line * across;
-      float* o = out + line * across;
-      for (int i = 0; i < length; ++i) {
-        const float dp = s[i * along];
-        if (!valid(dp)) {
-          o[i * along] = dp;
-          continue;
-        }
-        float weight_sum = 0, sum = 0;
-        const int lo = std::max(i - kAdaptiveMeanRadius, 0);
-        const int hi = std::min(i + kAdaptiveMeanRadius, length - 1);
-        for (int j = lo; j <= hi; ++j) {
-          const float dj = s[j * along];
-          if (!valid(dj)) continue;
-          const float weight = std::max(0.0f, kAdaptiveMeanRange - std::abs(dj - dp));
-          weight_sum += weight;
-          sum += weight * dj;
-        }
-        o[i * along] = sum / weight_sum;  // weight_sum >= kAdaptiveMeanRange (the pixel itself).
+  if (horizontal) {
+    cv::parallel_for_(cv::Range(0, h), [&](const cv::Range& range) {
+      for (int y = range.start; y < range.end; ++y) {
+        const float* s = in + static_cast<size_t>(y) * w;
+        float* o = out + static_cast<size_t>(y) * w;
+        int i = 0;
+        auto scalar = [&](int end) {
+          for (; i < end; ++i)
+            o[i] = adaptiveMeanAt(s + i, 1, std::max(-i, -R), std::min(R, w - 1 - i));
+        };
+#if LFSLAM_POST_SSE2
+        scalar(std::min(R, w));
+        for (; i + 3 + R <= w - 1; i += 4) adaptiveMean4(s + i, 1, -R, R, o + i);
+#endif
+        scalar(w);
       }
-    }
-  });
+    });
+  } else {
+    // Blocks of 16 columns (a cache line of each row), walked row by row.
+    constexpr int kBlock = 16;
+    cv::parallel_for_(cv::Range(0, (w + kBlock - 1) / kBlock), [&](const cv::Range& range) {
+      for (int block = range.start; block < range.end; ++block) {
+        const int x0 = block * kBlock, x1 = std::min(x0 + kBlock, w);
+        for (int y = 0; y < h; ++y) {
+          const int lo = std::max(-y, -R), hi = std::min(R, h - 1 - y);
+          const size_t row = static_cast<size_t>(y) * w;
+          int x = x0;
+#if LFSLAM_POST_SSE2
+          for (; x + 4 <= x1; x += 4) adaptiveMean4(in + row + x, w, lo, hi, out + row + x);
+#endif
+          for (; x < x1; ++x) out[row + x] = adaptiveMeanAt(in + row + x, w, lo, hi);
+        }
+      }
+    });
+  }
 }
 
 void adaptiveMean(cv::Mat& disparity) {
