@@ -3,7 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstring>
+#include <limits>
 #include <stdexcept>
 #include <vector>
 
@@ -185,6 +188,72 @@ TEST(DisparityPrior, GridLayoutAndLabels) {
   const DisparityPrior fine = buildDisparityPrior(s.geometry, support(s, options), s.descriptors,
                                                   s.light_field.static_masks, options);
   EXPECT_EQ(cellLabels(fine, 50), (std::vector<short>{38, 39, 40, 41, 42}));
+}
+
+// The prior's mean as disparity_prior.h defines it: each triangle in turn (the later one wins on
+// shared edges) over its whole bounding box, a pixel taken where all three barycentric weights
+// are >= -1e-7, the plane's value.
+cv::Mat meanByDefinition(const std::vector<SupportPoint>& points,
+                         const std::vector<std::array<int, 3>>& triangles, cv::Size size) {
+  cv::Mat mean(size, CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  auto edge = [](double px, double py, double qx, double qy, double x, double y) {
+    return (qx - px) * (y - py) - (qy - py) * (x - px);
+  };
+  for (const auto& t : triangles) {
+    const SupportPoint &a = points[static_cast<size_t>(t[0])],
+                       &b = points[static_cast<size_t>(t[1])],
+                       &c = points[static_cast<size_t>(t[2])];
+    const double ux1 = b.u - a.u, vy1 = b.v - a.v, dd1 = b.d - a.d;
+    const double ux2 = c.u - a.u, vy2 = c.v - a.v, dd2 = c.d - a.d;
+    const double det = ux1 * vy2 - ux2 * vy1;
+    if (!(std::abs(det) > 1e-9)) continue;
+    const double alpha = (dd1 * vy2 - dd2 * vy1) / det, beta = (ux1 * dd2 - ux2 * dd1) / det;
+    const double gamma = a.d - alpha * a.u - beta * a.v;
+    const int x0 = std::max(0, static_cast<int>(std::ceil(std::min({a.u, b.u, c.u}))));
+    const int x1 =
+        std::min(size.width - 1, static_cast<int>(std::floor(std::max({a.u, b.u, c.u}))));
+    const int y0 = std::max(0, static_cast<int>(std::ceil(std::min({a.v, b.v, c.v}))));
+    const int y1 =
+        std::min(size.height - 1, static_cast<int>(std::floor(std::max({a.v, b.v, c.v}))));
+    for (int y = y0; y <= y1; ++y) {
+      for (int x = x0; x <= x1; ++x) {
+        const double w0 = edge(b.u, b.v, c.u, c.v, x, y) / det;
+        const double w1 = edge(c.u, c.v, a.u, a.v, x, y) / det;
+        const double w2 = edge(a.u, a.v, b.u, b.v, x, y) / det;
+        if (w0 < -1e-7 || w1 < -1e-7 || w2 < -1e-7) continue;
+        mean.at<float>(y, x) = static_cast<float>(alpha * x + beta * y + gamma);
+      }
+    }
+  }
+  return mean;
+}
+
+// Bit for bit the definition (the prior fills rows in parallel bands and skips the parts of a
+// row outside the triangle): random points at sub-pixel and integer positions, near-horizontal
+// and near-vertical edges, slivers, points on the border and outside the image.
+TEST(DisparityPrior, MeanIsItsDefinitionBitForBit) {
+  const Scene s = makeScene({synthetic::frontoParallel(1.5, synthetic::noiseTexture(3))});
+  cv::RNG rng(17);
+  for (int round = 0; round < 4; ++round) {
+    SupportPointSet set;
+    const int n = round == 0 ? 40 : 600;
+    for (int i = 0; i < n; ++i) {
+      float u = static_cast<float>(rng.uniform(-5.0, kSize.width + 5.0));
+      float v = static_cast<float>(rng.uniform(-5.0, kSize.height + 5.0));
+      if (round == 1) u = std::round(u), v = std::round(v);                   // on pixels
+      if (round == 2 && i % 3 == 0) v = std::round(v / 20) * 20 + 1e-3f * i;  // flat edges
+      if (round == 3 && i % 3 == 0) u = std::round(u / 20) * 20 + 1e-4f * i;  // steep edges
+      set.points.push_back({u, v, static_cast<float>(rng.uniform(2.0, 40.0))});
+    }
+    const DisparityPrior prior =
+        buildDisparityPrior(s.geometry, set, s.descriptors, s.light_field.static_masks, {});
+    ASSERT_GT(prior.triangles.size(), 10u);
+    const cv::Mat expected = meanByDefinition(set.points, prior.triangles, kSize);
+    int differing = 0;
+    for (int i = 0; i < static_cast<int>(expected.total()); ++i)
+      differing += std::memcmp(prior.mean.ptr<float>() + i, expected.ptr<float>() + i, 4) != 0;
+    EXPECT_EQ(differing, 0) << "round " << round;
+  }
 }
 
 // A textured box at 1 m (0.3 m wide: 90 px in the reference) in front of a background at 3 m,

@@ -63,34 +63,81 @@ void writeCell(DisparityPrior& prior, int cell, const std::vector<int>& votes) {
   for (size_t i = 0; i < labels.size(); ++i) row[1 + i] = static_cast<short>(labels[i]);
 }
 
-// Fills the pixels of triangle (a, b, c) (inclusive edges) with its plane d = alpha u + beta v +
-// gamma. Degenerate (collinear) triangles are skipped.
-void rasterizeTriangle(const SupportPoint& a, const SupportPoint& b, const SupportPoint& c,
-                       cv::Mat& mean) {
+// Triangle (a, b, c) (inclusive edges) and its plane d = alpha u + beta v + gamma, for
+// rasterize(); `degenerate` for collinear corners (skipped).
+struct TrianglePlane {
+  const SupportPoint *a, *b, *c;
+  double det, alpha, beta, gamma;
+  int x0, x1, y0, y1;  // the pixels of the bounding box, clipped to the image
+  bool degenerate;
+};
+
+TrianglePlane trianglePlane(const SupportPoint& a, const SupportPoint& b, const SupportPoint& c,
+                            cv::Size size) {
+  TrianglePlane t{&a, &b, &c, 0, 0, 0, 0, 0, -1, 0, -1, true};
   const double ux1 = b.u - a.u, vy1 = b.v - a.v, dd1 = b.d - a.d;
   const double ux2 = c.u - a.u, vy2 = c.v - a.v, dd2 = c.d - a.d;
-  const double det = ux1 * vy2 - ux2 * vy1;
-  if (!(std::abs(det) > 1e-9)) return;
-  const double alpha = (dd1 * vy2 - dd2 * vy1) / det;
-  const double beta = (ux1 * dd2 - ux2 * dd1) / det;
-  const double gamma = a.d - alpha * a.u - beta * a.v;
-  const int x0 = std::max(0, static_cast<int>(std::ceil(std::min({a.u, b.u, c.u}))));
-  const int x1 = std::min(mean.cols - 1, static_cast<int>(std::floor(std::max({a.u, b.u, c.u}))));
-  const int y0 = std::max(0, static_cast<int>(std::ceil(std::min({a.v, b.v, c.v}))));
-  const int y1 = std::min(mean.rows - 1, static_cast<int>(std::floor(std::max({a.v, b.v, c.v}))));
-  // Barycentric weights relative to the signed area; a small tolerance keeps shared edges covered.
+  t.det = ux1 * vy2 - ux2 * vy1;
+  if (!(std::abs(t.det) > 1e-9)) return t;
+  t.degenerate = false;
+  t.alpha = (dd1 * vy2 - dd2 * vy1) / t.det;
+  t.beta = (ux1 * dd2 - ux2 * dd1) / t.det;
+  t.gamma = a.d - t.alpha * a.u - t.beta * a.v;
+  t.x0 = std::max(0, static_cast<int>(std::ceil(std::min({a.u, b.u, c.u}))));
+  t.x1 = std::min(size.width - 1, static_cast<int>(std::floor(std::max({a.u, b.u, c.u}))));
+  t.y0 = std::max(0, static_cast<int>(std::ceil(std::min({a.v, b.v, c.v}))));
+  t.y1 = std::min(size.height - 1, static_cast<int>(std::floor(std::max({a.v, b.v, c.v}))));
+  return t;
+}
+
+// Edge function of (p, q) at (x, y): twice the signed area of (p, q, (x, y)).
+inline double edge(double px, double py, double qx, double qy, double x, double y) {
+  return (qx - px) * (y - py) - (qy - py) * (x - px);
+}
+
+// A column range of row y that holds every pixel of the row that the exact test of rasterize()
+// can accept: per edge, the real half-plane edge / det >= tolerance solved for x, widened by
+// 2 px and clipped to the box. The float test is off the real one by far less: the edges' x
+// slopes are >= 1e-6 (else they give no bound), rounding errors of the edge values ~1e-10.
+void rowRange(const TrianglePlane& t, double tolerance, int y, int& x_lo, int& x_hi) {
+  double lo = t.x0, hi = t.x1;
+  const SupportPoint* corners[3][2] = {{t.b, t.c}, {t.c, t.a}, {t.a, t.b}};
+  const double sign = t.det > 0 ? 1.0 : -1.0;
+  for (const auto& pq : corners) {
+    const SupportPoint &p = *pq[0], &q = *pq[1];
+    // sign * edge(x) = sign * (k - m x) >= tolerance * |det|, edge(x) = k - m x.
+    const double m = static_cast<double>(q.v) - p.v;
+    if (std::abs(m) < 1e-6) continue;  // (nearly) the same along the row: no bound
+    const double k = (static_cast<double>(q.u) - p.u) * (y - static_cast<double>(p.v)) + m * p.u;
+    // where sign * edge = tolerance * |det|
+    const double bound = (k - sign * tolerance * std::abs(t.det)) / m;
+    if (sign * m > 0)
+      hi = std::min(hi, bound);  // sign * edge falls with x
+    else
+      lo = std::max(lo, bound);
+  }
+  const double margin_lo = t.x0 - 4.0, margin_hi = t.x1 + 4.0;  // keeps the casts in range
+  x_lo = std::max(t.x0, static_cast<int>(std::floor(std::clamp(lo, margin_lo, margin_hi))) - 2);
+  x_hi = std::min(t.x1, static_cast<int>(std::ceil(std::clamp(hi, margin_lo, margin_hi))) + 2);
+}
+
+// Fills the pixels of rows [row_begin, row_end) of triangle t with its plane, those whose
+// barycentric weights relative to the signed area are all >= a small negative tolerance (it keeps
+// shared edges covered).
+void rasterize(const TrianglePlane& t, int row_begin, int row_end, cv::Mat& mean) {
+  if (t.degenerate) return;
   constexpr double kEdgeTolerance = -1e-7;
-  auto edge = [](double px, double py, double qx, double qy, double x, double y) {
-    return (qx - px) * (y - py) - (qy - py) * (x - px);
-  };
-  for (int y = y0; y <= y1; ++y) {
+  const SupportPoint &a = *t.a, &b = *t.b, &c = *t.c;
+  for (int y = std::max(t.y0, row_begin); y <= std::min(t.y1, row_end - 1); ++y) {
     float* row = mean.ptr<float>(y);
-    for (int x = x0; x <= x1; ++x) {
-      const double w0 = edge(b.u, b.v, c.u, c.v, x, y) / det;
-      const double w1 = edge(c.u, c.v, a.u, a.v, x, y) / det;
-      const double w2 = edge(a.u, a.v, b.u, b.v, x, y) / det;
+    int x_lo, x_hi;
+    rowRange(t, kEdgeTolerance, y, x_lo, x_hi);
+    for (int x = x_lo; x <= x_hi; ++x) {
+      const double w0 = edge(b.u, b.v, c.u, c.v, x, y) / t.det;
+      const double w1 = edge(c.u, c.v, a.u, a.v, x, y) / t.det;
+      const double w2 = edge(a.u, a.v, b.u, b.v, x, y) / t.det;
       if (w0 < kEdgeTolerance || w1 < kEdgeTolerance || w2 < kEdgeTolerance) continue;
-      row[x] = static_cast<float>(alpha * x + beta * y + gamma);
+      row[x] = static_cast<float>(t.alpha * x + t.beta * y + t.gamma);
     }
   }
 }
@@ -135,10 +182,23 @@ DisparityPrior buildDisparityPrior(const ArrayGeometry& geometry, const SupportP
     prior.triangles.push_back(
         {face->vertex(0)->info(), face->vertex(1)->info(), face->vertex(2)->info()});
   }
+  // In bands of rows in parallel: each band takes the triangles in the same order, so a pixel
+  // on a shared edge keeps the plane of the last triangle that covers it, as in one pass.
+  std::vector<TrianglePlane> planes;
+  planes.reserve(prior.triangles.size());
   for (const std::array<int, 3>& t : prior.triangles) {
-    rasterizeTriangle(points[static_cast<size_t>(t[0])], points[static_cast<size_t>(t[1])],
-                      points[static_cast<size_t>(t[2])], prior.mean);
+    planes.push_back(trianglePlane(points[static_cast<size_t>(t[0])],
+                                   points[static_cast<size_t>(t[1])],
+                                   points[static_cast<size_t>(t[2])], size));
   }
+  constexpr int kBandRows = 16;
+  cv::parallel_for_(cv::Range(0, (size.height + kBandRows - 1) / kBandRows),
+                    [&](const cv::Range& bands) {
+                      const int begin = bands.start * kBandRows;
+                      const int end = std::min(size.height, bands.end * kBandRows);
+                      for (const TrianglePlane& t : planes)
+                        if (t.y1 >= begin && t.y0 < end) rasterize(t, begin, end, prior.mean);
+                    });
 
   // ELAS' candidate grid: each point votes its labels into its cell and the 8 around it.
   const int labels = options.labelCount();
