@@ -6,7 +6,6 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
-#include <type_traits>
 
 #include <opencv2/core/utility.hpp>
 
@@ -605,7 +604,7 @@ class CpuMatcher {
       const bool has_mu = std::isfinite(mu);
 
       // Energy of label l (cached for this pixel); false when it has no data term.
-      auto energy = [&](int l, float& e, int& n) {
+      auto energy = [&](int l, float& e, int& n) __attribute__((always_inline)) {
         const size_t i = static_cast<size_t>(l);
         if (s.stamp[i] != id) {
           const float d = o_.disp_min + static_cast<float>(l) * o_.disp_step;
