@@ -381,6 +381,39 @@ TEST(SupportPoints, SameResultForAnyInputLayout) {
   }
 }
 
+TEST(SupportPoints, VectorisedScansAreThePortableOnesBitForBit) {
+  // Sub-pixel and odd disparity steps put the warped samples between pixels (with whole steps in
+  // this rectified array they land on pixels, where any rounding agrees), and scattered dynamic
+  // pixels in every view make the mask reads matter: the vectorised scans (continuous inputs)
+  // must give the portable scans' points (views into larger images), bit for bit.
+  Scene s = occluderScene();
+  cv::RNG rng(23);
+  for (cv::Mat& mask : s.light_field.static_masks) {
+    cv::Mat holes(mask.size(), CV_8UC1);
+    rng.fill(holes, cv::RNG::UNIFORM, 0, 100);
+    mask = mask.clone();
+    mask.setTo(0, holes < 3);
+  }
+  std::vector<DescriptorImage> descriptors;
+  std::vector<cv::Mat> masks;
+  for (size_t k = 0; k < s.descriptors.size(); ++k) {
+    descriptors.push_back(inLargerImage(s.descriptors[k]));
+    masks.push_back(inLargerImage(s.light_field.static_masks[k] / 255));
+  }
+  for (const Sampling sampling : {Sampling::kNearest, Sampling::kBilinear}) {
+    for (const float step : {0.37f, 0.5f, 1.3f}) {
+      DepthOptions o;
+      o.sampling = sampling;
+      o.disp_step = step;
+      o.disp_max = 40;
+      const SupportPointSet direct = support(s, o);
+      EXPECT_GT(direct.points.size(), 50u) << toString(sampling) << " step " << step;
+      expectSamePoints(direct, findSupportPoints(s.geometry, descriptors, masks, o),
+                       toString(sampling));
+    }
+  }
+}
+
 TEST(SupportPoints, BilinearReadsAtSubPixelSteps) {
   const double d_true = 17.4;
   const Scene s = makeScene({synthetic::frontoParallel(30 / d_true, synthetic::noiseTexture(1))});
