@@ -63,6 +63,12 @@ with tempfile.TemporaryDirectory() as tmp:
               "%s: summary of 30 snapshots, no loss: %s" % (name, summary))
         check(summary.get("cached") == (0 if name == "first" else 30),
               "%s: %s snapshots from the cache" % (name, summary.get("cached")))
+        off = sum(c for state, c in summary.get("states", {}).items() if state != "tracking")
+        check(len(summary.get("not_tracking", [None])) == off and all(
+            s != "tracking" for _, s in summary.get("not_tracking", [])),
+              "%s: the snapshots not tracked are listed: %s" % (name, summary))
+        check(len(summary.get("loops_closed_at", [None])) == summary.get("loops_closed", 0),
+              "%s: each closed loop has its snapshot: %s" % (name, summary))
         if name != "peer":
             check(os.path.exists(est + ".map") and len(
                 [l for l in open(est + ".map") if not l.startswith("#")]) == 30,

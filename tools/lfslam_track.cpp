@@ -46,7 +46,8 @@ world, the world being the first snapshot's camera) in TUM format: t tx ty tz qx
   --map-out FILE  also write the features tracker's final map trajectory (local BA and loop
                   closures applied to every snapshot after the fact); --out has the poses as
                   track() returned them
-  --summary FILE  a JSON summary: snapshots, losses, states, loops, keyframes, ms
+  --summary FILE  a JSON summary: snapshots, losses, states, loops, keyframes, ms, and the
+                  snapshots that reported a closed loop or were not tracked from the map
 Prints the tracking states and the time per snapshot; compare with the dataset's ground truth:
   lfslam-eval --gt DIR/groundtruth.txt --est TRAJECTORY.txt
 )";
@@ -160,6 +161,10 @@ int main(int argc, char** argv) {
     std::map<std::string, int> states;
     std::vector<double> frontend_ms, tracker_ms, stamps;
     int cached = 0, losses = 0;
+    // Snapshots whose result reported a closed loop (with the mapping thread: the snapshot after
+    // the keyframe that found it), and those not tracked from the local map, with their state.
+    std::vector<int> loop_snapshots;
+    std::vector<std::pair<int, std::string>> off_tracking;
     for (int i = 0; i < n; ++i) {
       char name[32];
       std::snprintf(name, sizeof name, "%06d", i);
@@ -260,12 +265,15 @@ int main(int argc, char** argv) {
         tracker_ms.push_back(t.ms);
         ++states[toString(t.state)];
         if (t.state == TrackingState::kLost) ++losses;
+        if (t.loop_closed) loop_snapshots.push_back(i);
+        if (t.state != TrackingState::kTracking) off_tracking.emplace_back(i, toString(t.state));
         T_world_camera = t.T_world_camera;
       } else {
         const RgbdOdometryPeerResult r = peer->track(image, depth, mask);
         tracker_ms.push_back(r.ms);
         ++states[r.lost ? "lost" : "tracking"];
         if (r.lost) ++losses;
+        if (r.lost) off_tracking.emplace_back(i, "lost");
         T_world_camera = r.T_world_camera;
       }
       stamps.push_back(t_s);
@@ -319,7 +327,14 @@ int main(int argc, char** argv) {
         j << (first ? "" : ", ") << '"' << state << "\": " << count;
         first = false;
       }
-      j << "}}\n";
+      j << "}, \"loops_closed_at\": [";
+      for (size_t k = 0; k < loop_snapshots.size(); ++k) j << (k ? ", " : "") << loop_snapshots[k];
+      j << "], \"not_tracking\": [";
+      for (size_t k = 0; k < off_tracking.size(); ++k) {
+        j << (k ? ", " : "") << "[" << off_tracking[k].first << ", \"" << off_tracking[k].second
+          << "\"]";
+      }
+      j << "]}\n";
       if (!j) throw std::runtime_error(summary + ": cannot write");
     }
   } catch (const std::exception& e) {
