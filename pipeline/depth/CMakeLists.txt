@@ -21,8 +21,10 @@ set(LFSLAM_DEPTH_SOURCES
   postprocess.cpp
 )
 lfslam_embed_cl(dense_matcher.cl kDenseMatcherCl)
-# No fused multiply-add: the kernel repeats these float expressions bit for bit.
-set_source_files_properties(dense_matcher.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+# No fused multiply-add: the kernel repeats these float expressions bit for bit, and the support
+# points' SIMD scans must equal their portable versions (a -march with FMA would fuse them).
+set_source_files_properties(dense_matcher.cpp support_points.cpp
+  PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 find_package(CGAL REQUIRED)  # Delaunay triangulation of the support points (disparity_prior)
 add_library(lfslam_depth ${LFSLAM_DEPTH_SOURCES})
 target_include_directories(lfslam_depth PUBLIC ${CMAKE_SOURCE_DIR}
