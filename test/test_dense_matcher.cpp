@@ -870,6 +870,34 @@ void expectClose(const DenseDisparity& cl, const DenseDisparity& cpu, const std:
 constexpr OcclusionHandling kOcclusionModes[] = {OcclusionHandling::kAll,
                                                  OcclusionHandling::kHalves};
 
+// The kernel against the CPU reference in every occlusion mode, sampling and cost: bit for bit
+// with nearest sampling, within expectClose() with bilinear; `check(cpu, what)` sees each CPU
+// result.
+template <typename Check>
+void expectKernelEqualsCpuInEveryMode(DenseMatchKernel& kernel, const ArrayGeometry& g,
+                                      const LightField& lf, const DisparityPrior& prior,
+                                      DepthOptions o, const std::string& label, Check&& check) {
+  for (const OcclusionHandling occlusion : kOcclusionModes) {
+    for (const Sampling sampling : {Sampling::kNearest, Sampling::kBilinear}) {
+      for (const MatchCost cost : {MatchCost::kVariance, MatchCost::kMedian}) {
+        o.occlusion = occlusion;
+        o.sampling = sampling;
+        o.cost = cost;
+        const std::string what =
+            label + ", " + toString(sampling) + " " + toString(cost) + " " + toString(occlusion);
+        const DenseDisparity cpu = matchDenseCpu(g, lf.descriptors, lf.masks, prior, o);
+        const DenseDisparity cl = kernel.match(g, lf.descriptors, lf.masks, prior, o);
+        if (sampling == Sampling::kNearest) {
+          expectBitExact(cl, cpu, what.c_str());
+        } else {
+          expectClose(cl, cpu, what);
+        }
+        check(cpu, what);
+      }
+    }
+  }
+}
+
 TEST(DenseMatchKernel, EqualsTheCpuBitForBitWithNearestSampling) {
   SKIP_WITHOUT_OPENCL();
   GenericCase c;
@@ -918,24 +946,8 @@ TEST(DenseMatchKernel, EqualsTheCpuBesideAStaticOccluder) {
   DenseMatchKernel kernel(*sharedContext());
   DepthOptions o = testOptions();
   const DisparityPrior prior = cellPrior(c.truth, o, c.truth + 0.3f);
-  for (const OcclusionHandling occlusion : kOcclusionModes) {
-    for (const Sampling sampling : {Sampling::kNearest, Sampling::kBilinear}) {
-      for (const MatchCost cost : {MatchCost::kVariance, MatchCost::kMedian}) {
-        o.occlusion = occlusion;
-        o.sampling = sampling;
-        o.cost = cost;
-        const std::string what = std::string("static occluder, ") + toString(sampling) + " " +
-                                 toString(cost) + " " + toString(occlusion);
-        const DenseDisparity cpu = matchDenseCpu(c.g, c.lf.descriptors, c.lf.masks, prior, o);
-        const DenseDisparity cl = kernel.match(c.g, c.lf.descriptors, c.lf.masks, prior, o);
-        if (sampling == Sampling::kNearest) {
-          expectBitExact(cl, cpu, what.c_str());
-        } else {
-          expectClose(cl, cpu, what);
-        }
-      }
-    }
-  }
+  expectKernelEqualsCpuInEveryMode(kernel, c.g, c.lf, prior, o, "static occluder",
+                                   [](const DenseDisparity&, const std::string&) {});
   // The rule by hand, both sides, and its fallback (one ray on each side).
   for (const int occluded : {0, 2}) {
     HalvesHandCase h(occluded);
@@ -972,25 +984,11 @@ TEST(DenseMatchKernel, EqualsTheCpuWithNineViews) {
   mean(cv::Rect(0, 0, 80, 120)).setTo(kNaN);
   const DisparityPrior prior = cellPrior(truth, o, mean);
   DenseMatchKernel kernel(*sharedContext());
-  for (const OcclusionHandling occlusion : kOcclusionModes) {
-    for (const Sampling sampling : {Sampling::kNearest, Sampling::kBilinear}) {
-      for (const MatchCost cost : {MatchCost::kVariance, MatchCost::kMedian}) {
-        o.occlusion = occlusion;
-        o.sampling = sampling;
-        o.cost = cost;
-        const std::string what = std::string("nine views, ") + toString(sampling) + " " +
-                                 toString(cost) + " " + toString(occlusion);
-        const DenseDisparity cpu = matchDenseCpu(g, lf.descriptors, lf.masks, prior, o);
-        const DenseDisparity cl = kernel.match(g, lf.descriptors, lf.masks, prior, o);
-        if (sampling == Sampling::kNearest) {
-          expectBitExact(cl, cpu, what.c_str());
-        } else {
-          expectClose(cl, cpu, what);
-        }
+  expectKernelEqualsCpuInEveryMode(
+      kernel, g, lf, prior, o, "nine views",
+      [](const DenseDisparity& cpu, const std::string& what) {
         EXPECT_GT(cv::countNonZero(cpu.rays >= 5), static_cast<int>(cpu.rays.total() / 2)) << what;
-      }
-    }
-  }
+      });
 }
 
 TEST(DenseMatchKernel, EqualsTheCpuOnDegenerateInput) {
