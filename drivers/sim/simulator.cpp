@@ -145,7 +145,6 @@ void Simulator::buildArray() {
 }
 
 void Simulator::buildPeople() {
-  auto robot = [&](double t) { return drive_.at(t); };
   auto forward = [](const FloorPose& p) {
     return cv::Point2d(std::cos(p.heading), std::sin(p.heading));
   };
@@ -171,7 +170,7 @@ void Simulator::buildPeople() {
     const PersonScript& s = all[i];
     TimedPath path;
     auto add = [&](cv::Point2d p, double t) { path.points.emplace_back(p.x, p.y, t); };
-    const FloorPose at = robot(s.time);
+    const FloorPose at = drive_.at(s.time);
     const double walk_out = 0.45 * s.distance + 1.0;  // far enough to be out of the view
     if (s.kind == "cross") {
       const cv::Point2d c = at.position + s.distance * forward(at);
@@ -192,7 +191,7 @@ void Simulator::buildPeople() {
     } else if (s.kind == "lead") {
       // Walks ahead of the robot along its path, stepping in from and out to the side.
       auto ahead = [&](double t) {
-        const FloorPose r = robot(t);
+        const FloorPose r = drive_.at(t);
         return cv::Point2d(drive_.ahead(t, s.distance) + s.lateral * right(r));
       };
       const cv::Point2d side_step = (s.lateral < 0 ? -1.0 : 1.0) * right(at) * walk_out;
