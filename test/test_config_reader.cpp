@@ -83,6 +83,14 @@ TEST(ConfigReader, RejectsUnknownKeysInListItems) {
   expectConfigError([&] { cfg.finish(); }, {"items[1].w", "unknown key"});
 }
 
+TEST(ConfigReader, RejectsAComplexKeyNamingTheLine) {
+  ConfigReader cfg = ConfigReader::parse("a: 1\n? {x: 1}\n: 2\n", "t.yaml");
+  int a = 0;
+  cfg.read("a", a);
+  expectConfigError([&] { cfg.finish(); },
+                    {"t.yaml", "top level", "line 2", "a key must be a plain name"});
+}
+
 TEST(ConfigReader, RejectsWrongTypesAndRanges) {
   ConfigReader cfg =
       ConfigReader::parse("n: abc\nr: 12\nf: .nan\nlist: [1, 2]\nm: {k: 1}\n", "t.yaml");

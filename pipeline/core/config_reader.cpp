@@ -26,6 +26,11 @@ void checkUnread(const YAML::Node& node, const std::string& path, const std::set
                  const std::string& source) {
   if (!node.IsMap()) return;
   for (const auto& kv : node) {
+    if (!kv.first.IsScalar()) {  // a YAML complex key ("? ..."): no option is named so
+      throw ConfigError(source + ": " + (path.empty() ? "top level" : path) + ": line " +
+                        std::to_string(kv.first.Mark().line + 1) +
+                        ": a key must be a plain name, not a list or a map");
+    }
     const std::string key = kv.first.as<std::string>();
     const std::string full = path.empty() ? key : path + "." + key;
     if (!read.count(full)) throw ConfigError(source + ": " + full + ": unknown key");
