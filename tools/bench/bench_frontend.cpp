@@ -76,9 +76,11 @@ void dumpMat(const std::string& path, const cv::Mat& m) {
   std::FILE* f = std::fopen(path.c_str(), "wb");
   if (!f) throw std::runtime_error("cannot write " + path);
   const int header[3] = {m.type(), m.rows, m.cols};
-  std::fwrite(header, sizeof header, 1, f);
-  for (int r = 0; r < m.rows; ++r) std::fwrite(m.ptr(r), m.elemSize(), m.cols, f);
-  std::fclose(f);
+  bool ok = std::fwrite(header, sizeof header, 1, f) == 1;
+  for (int r = 0; r < m.rows && ok; ++r)
+    ok = std::fwrite(m.ptr(r), m.elemSize(), m.cols, f) == static_cast<size_t>(m.cols);
+  // A short dump (a full disk) would compare unequal for the wrong reason: it is an error.
+  if (std::fclose(f) != 0 || !ok) throw std::runtime_error("write failed: " + path);
 }
 
 // What the front-end computed for one snapshot, for a byte-for-byte comparison of two builds.
@@ -138,6 +140,15 @@ int main(int argc, char** argv) {
       dump_dir = v;
     else {
       std::fprintf(stderr, "unknown option %s\n", a.c_str());
+      return 2;
+    }
+  }
+  if (!dump_dir.empty()) {
+    std::error_code error;
+    std::filesystem::create_directories(dump_dir, error);
+    if (error || !std::filesystem::is_directory(dump_dir)) {
+      std::fprintf(stderr, "bench_frontend: --dump %s: cannot create the folder\n",
+                   dump_dir.c_str());
       return 2;
     }
   }
@@ -211,9 +222,13 @@ int main(int argc, char** argv) {
             segmenter ? segmenter->dynamicProbability(truth.snapshot) : truth.masks;
         const FrontEndOutput out = frontend->process(in);
         if (!dump_dir.empty()) {
-          std::filesystem::create_directories(dump_dir);
-          dumpOutput(dump_dir + "/" + preset + "_" + backend + "_" + std::to_string(index) + "_",
-                     out);
+          try {
+            dumpOutput(dump_dir + "/" + preset + "_" + backend + "_" + std::to_string(index) + "_",
+                       out);
+          } catch (const std::exception& e) {
+            std::fprintf(stderr, "bench_frontend: --dump: %s\n", e.what());
+            return 1;
+          }
         }
         const FrontEndTimings& t = out.timings;
         const double stages[8] = {t.undistort, t.masks, t.descriptors, t.support,
