@@ -300,6 +300,91 @@ TEST(SeeThroughRefocus, MeanOfTheCountedRaysRoundedHalfUp) {
   EXPECT_EQ(cv::norm(three.image, expected, cv::NORM_INF), 0);
 }
 
+// A static box nearer than the background, beside the reference's person: view 2 (right of the
+// reference) sees the box where it would see part of the person's background. Camera 1 is the
+// reference; a point at disparity d lands at u + d in view 0 and at u - d in view 2.
+struct StaticOccluderCase {
+  ArrayGeometry geometry{makeArray(3), 1};
+  std::vector<cv::Mat> images, masks;
+  cv::Mat disparity = constantDisparity({320, 240}, 5);
+  StaticOccluderCase() {
+    const double grey[3] = {60, 90, 200};
+    for (int k = 0; k < 3; ++k) {
+      images.emplace_back(240, 320, CV_8UC3, cv::Scalar::all(grey[k]));
+      masks.emplace_back(240, 320, CV_8UC1, cv::Scalar(255));
+    }
+    masks[1].colRange(100, 150) = 0;       // the person, background at d = 5
+    disparity.colRange(150, 200) = 15.0f;  // the box: in view 2 at [135, 185)
+  }
+};
+
+TEST(SeeThroughRefocus, NearestDisparitiesAreAForwardZBuffer) {
+  const StaticOccluderCase c;
+  const std::vector<cv::Mat> nearest = nearestDisparities(c.geometry, c.disparity);
+  ASSERT_EQ(nearest.size(), 3u);
+  EXPECT_TRUE(nearest[1].empty());  // the reference
+  ASSERT_EQ(nearest[2].type(), CV_32FC1);
+  // View 2: the box's 15 where it lands, the background's 5 elsewhere, -1 where nothing lands
+  // (the 15 px that the box's shift uncovers on the right, minus the 2x2 splat).
+  EXPECT_EQ(nearest[2].at<float>(120, 160), 15.0f);
+  EXPECT_EQ(nearest[2].at<float>(120, 100), 5.0f);
+  EXPECT_EQ(nearest[2].at<float>(120, 190), -1.0f);
+  EXPECT_EQ(nearest[0].at<float>(120, 190), 15.0f);  // view 0: the box at [165, 215)
+  EXPECT_EQ(nearest[0].at<float>(120, 150), 5.0f);
+  EXPECT_THROW(nearestDisparities(c.geometry, cv::Mat(10, 10, CV_32FC1, cv::Scalar(1))),
+               std::invalid_argument);
+}
+
+TEST(SeeThroughRefocus, VisibilityTestDropsTheRaysAStaticOccluderHides) {
+  const StaticOccluderCase c;
+  SeeThroughOptions options;
+  options.nearest = nearestDisparities(c.geometry, c.disparity);
+  const SeeThroughImage with =
+      refocusSeeThroughCpu(c.geometry, c.images, c.masks, c.disparity, options);
+  const SeeThroughImage without = refocusSeeThroughCpu(c.geometry, c.images, c.masks, c.disparity);
+  expectConsistent(with, c.images[1], c.masks[1], 2);
+  for (int u = 100; u < 150; ++u) {
+    SCOPED_TRACE(u);
+    EXPECT_EQ(without.rays.at<uchar>(120, u), 2);  // mean of 60 and 200
+    EXPECT_EQ(without.image.at<cv::Vec3b>(120, u)[0], 130);
+    if (u < 139) {  // view 2 sees the background: both rays
+      EXPECT_EQ(with.rays.at<uchar>(120, u), 2);
+      EXPECT_EQ(with.image.at<cv::Vec3b>(120, u)[0], 130);
+    } else if (u >= 141) {  // view 2 sees the box there: view 0 only
+      EXPECT_EQ(with.rays.at<uchar>(120, u), 1);
+      EXPECT_EQ(with.image.at<cv::Vec3b>(120, u)[0], 60);
+    }
+  }
+  // A margin as large as the box's lead keeps every ray.
+  options.occlusion_margin = 10.5f;
+  EXPECT_EQ(cv::norm(refocusSeeThroughCpu(c.geometry, c.images, c.masks, c.disparity, options).rays,
+                     without.rays, cv::NORM_INF),
+            0);
+  // Misuse: counts and buffer types.
+  SeeThroughOptions bad;
+  bad.gains.assign(2, cv::Scalar::all(1));
+  EXPECT_THROW(refocusSeeThroughCpu(c.geometry, c.images, c.masks, c.disparity, bad),
+               std::invalid_argument);
+  bad.gains.clear();
+  bad.nearest = options.nearest;
+  bad.nearest[0] = cv::Mat(240, 320, CV_8UC1, cv::Scalar(0));
+  EXPECT_THROW(refocusSeeThroughCpu(c.geometry, c.images, c.masks, c.disparity, bad),
+               std::invalid_argument);
+}
+
+TEST(SeeThroughRefocus, GainsScaleEachViewsColours) {
+  const StaticOccluderCase c;
+  SeeThroughOptions options;
+  options.gains = {cv::Scalar(0.5, 1, 1), cv::Scalar::all(1), cv::Scalar(1, 1, 0.5)};
+  const SeeThroughImage out =
+      refocusSeeThroughCpu(c.geometry, c.images, c.masks, c.disparity, options);
+  const cv::Vec3b p = out.image.at<cv::Vec3b>(120, 110);
+  EXPECT_EQ(p[0], 115);  // (0.5 * 60 + 200) / 2
+  EXPECT_EQ(p[1], 130);
+  EXPECT_EQ(p[2], 80);  // (60 + 0.5 * 200) / 2
+  EXPECT_EQ(out.image.at<cv::Vec3b>(120, 20), c.images[1].at<cv::Vec3b>(120, 20));  // static
+}
+
 TEST(SeeThroughRefocus, GrayImages) {
   const Calibration calib = makeArray();
   const ArrayGeometry geometry(calib, 2);
@@ -406,15 +491,29 @@ TEST_F(SeeThroughRefocusOpenCl, AgreesWithTheCpuOnViewsOfDifferentSizes) {
   EXPECT_GT(cv::countNonZero(cpu.unseen), 0);
   EXPECT_GT(cv::countNonZero((cpu.rays >= 2) & (lf.masks[2] == 0)), 1000);
 
+  // With gains and the visibility test (from the same noisy disparity).
+  SeeThroughOptions options;
+  options.gains = {cv::Scalar(0.9, 1.1, 1), cv::Scalar(1, 1, 1.2), cv::Scalar::all(1),
+                   cv::Scalar(1.05, 0.95, 1), cv::Scalar(0.8, 0.8, 0.8)};
+  options.nearest = nearestDisparities(geometry, disparity);
+  const SeeThroughImage cpu_options =
+      refocusSeeThroughCpu(geometry, lf.images, lf.masks, disparity, options);
+  expectAgree(cpu_options, kernel_->refocus(geometry, lf.images, lf.masks, disparity, options));
+  EXPECT_GT(cv::norm(cpu_options.rays, cpu.rays, cv::NORM_L1), 100);  // the test drops rays
+
   // Gray, and a second call reusing the buffers with a missing view and fewer dynamic pixels.
   std::vector<cv::Mat> gray(5);
   for (size_t k = 0; k < 5; ++k) cv::cvtColor(lf.images[k], gray[k], cv::COLOR_BGR2GRAY);
   expectAgree(refocusSeeThroughCpu(geometry, gray, lf.masks, disparity),
               kernel_->refocus(geometry, gray, lf.masks, disparity));
+  expectAgree(refocusSeeThroughCpu(geometry, gray, lf.masks, disparity, options),
+              kernel_->refocus(geometry, gray, lf.masks, disparity, options));
   lf.images[4] = cv::Mat();
   lf.masks[4] = cv::Mat();
   expectAgree(refocusSeeThroughCpu(geometry, lf.images, lf.masks, disparity),
               kernel_->refocus(geometry, lf.images, lf.masks, disparity));
+  expectAgree(refocusSeeThroughCpu(geometry, lf.images, lf.masks, disparity, options),
+              kernel_->refocus(geometry, lf.images, lf.masks, disparity, options));
 }
 
 TEST_F(SeeThroughRefocusOpenCl, OccluderDisappears) {

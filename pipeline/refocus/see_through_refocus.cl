@@ -11,9 +11,11 @@
 #if CHANNELS == 3
 typedef float3 pixel_t;
 #define LOAD_PIXEL(base, index) convert_float3(vload3((index), (base)))
+#define GAIN(g) ((g).xyz)
 #else
 typedef float pixel_t;
 #define LOAD_PIXEL(base, index) convert_float((base)[(index)])
+#define GAIN(g) ((g).x)
 #endif
 
 // One work item per dynamic reference pixel (the static ones are the reference's own values,
@@ -21,10 +23,13 @@ typedef float pixel_t;
 // disparity. images, masks: the views packed one after another; layout[k] = (byte offset of view
 // k's image, byte offset of its mask, width, height); the reference and missing views have
 // width = height = 0 (never read). warps: 12 floats per view, A row-major then c, of
-// geometry.warp(k, reference). Out: CHANNELS bytes of colour and the ray count per item.
+// geometry.warp(k, reference); gains: per view, its colour gain per channel (4th unused);
+// nearest: with visibility, the views' nearestDisparities() packed like the masks, a ray counts
+// only where it is at most d + margin. Out: CHANNELS bytes of colour and the ray count per item.
 __kernel void see_through(__global const uchar* images, __global const uchar* masks,
                           __global const int4* layout, __global const float* warps,
-                          int view_count, int reference_view, int ref_width,
+                          __global const float4* gains, __global const float* nearest,
+                          int visibility, float margin, int view_count, int reference_view, int ref_width,
                           __global const int* pixels, __global const float* disparities,
                           int count, __global uchar* out_colour, __global uchar* out_rays) {
   const int j = get_global_id(0);
@@ -50,6 +55,7 @@ __kernel void see_through(__global const uchar* images, __global const uchar* ma
       // Non-negative, so truncation is floor.
       const int mx = (int)(xk + 0.5f), my = (int)(yk + 0.5f);
       if (masks[view.y + my * view.z + mx] == 0) continue;
+      if (visibility && nearest[view.y + my * view.z + mx] > d + margin) continue;  // occluded
       const int x0 = (int)xk, y0 = (int)yk;
       const int x1 = min(x0 + 1, view.z - 1), y1 = min(y0 + 1, view.w - 1);
       const float fx = xk - (float)x0, fy = yk - (float)y0;
@@ -60,7 +66,7 @@ __kernel void see_through(__global const uchar* images, __global const uchar* ma
       const pixel_t p11 = LOAD_PIXEL(img, y1 * view.z + x1);
       const pixel_t top = p00 + fx * (p10 - p00);
       const pixel_t bottom = p01 + fx * (p11 - p01);
-      sum += top + fy * (bottom - top);
+      sum += GAIN(gains[k]) * (top + fy * (bottom - top));
       ++rays;
     }
   }

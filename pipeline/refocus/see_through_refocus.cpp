@@ -51,17 +51,36 @@ int validateInputs(const ArrayGeometry& geometry, const std::vector<cv::Mat>& im
   return CV_MAT_CN(type);
 }
 
+// Checks `options` against the views (std::invalid_argument on misuse).
+void validateOptions(const ArrayGeometry& geometry, const SeeThroughOptions& options) {
+  const size_t view_count = static_cast<size_t>(geometry.viewCount());
+  if ((!options.gains.empty() && options.gains.size() != view_count) ||
+      (!options.nearest.empty() && options.nearest.size() != view_count))
+    throw std::invalid_argument("see-through refocus: " + std::to_string(options.gains.size()) +
+                                " gains and " + std::to_string(options.nearest.size()) +
+                                " visibility buffers for " + std::to_string(view_count) + " views");
+  for (size_t k = 0; k < options.nearest.size(); ++k) {
+    const cv::Mat& nearest = options.nearest[k];
+    if (static_cast<int>(k) != geometry.referenceView() &&
+        (nearest.type() != CV_32FC1 || nearest.size() != geometry.size(static_cast<int>(k))))
+      throw std::invalid_argument("see-through refocus: view " + std::to_string(k) +
+                                  "'s visibility buffer must be CV_32FC1 of its size");
+  }
+}
+
 // What the per-pixel loop needs of one view.
 struct ViewSource {
   const cv::Mat* image = nullptr;
   const cv::Mat* mask = nullptr;
   const ViewWarp* warp = nullptr;
-  int width = 0, height = 0;  // 0 for a missing view: no position is inside.
+  int width = 0, height = 0;         // 0 for a missing view: no position is inside.
+  const cv::Mat* nearest = nullptr;  // nearestDisparities() of the view, or none
+  float gain[3] = {1, 1, 1};
 };
 
 template <int kChannels>
 void refocusRows(const std::vector<ViewSource>& views, int ref, const cv::Mat& disparity,
-                 const cv::Range& rows, SeeThroughImage& out) {
+                 float margin, const cv::Range& rows, SeeThroughImage& out) {
   using Pixel = cv::Vec<uchar, kChannels>;
   const ViewSource& reference = views[static_cast<size_t>(ref)];
   for (int y = rows.start; y < rows.end; ++y) {
@@ -94,6 +113,7 @@ void refocusRows(const std::vector<ViewSource>& views, int ref, const cv::Mat& d
           // Non-negative, so truncation is floor (the kernel does the same).
           const int mx = static_cast<int>(p.x + 0.5f), my = static_cast<int>(p.y + 0.5f);
           if (view.mask->ptr<uchar>(my)[mx] == 0) continue;
+          if (view.nearest && view.nearest->ptr<float>(my)[mx] > d + margin) continue;  // occluded
           const int x0 = static_cast<int>(p.x), y0 = static_cast<int>(p.y);
           const int x1 = std::min(x0 + 1, view.width - 1), y1 = std::min(y0 + 1, view.height - 1);
           const float fx = p.x - static_cast<float>(x0), fy = p.y - static_cast<float>(y0);
@@ -103,7 +123,7 @@ void refocusRows(const std::vector<ViewSource>& views, int ref, const cv::Mat& d
             const float p00 = r0[x0][c], p10 = r0[x1][c], p01 = r1[x0][c], p11 = r1[x1][c];
             const float top = p00 + fx * (p10 - p00);
             const float bottom = p01 + fx * (p11 - p01);
-            sum[static_cast<size_t>(c)] += top + fy * (bottom - top);
+            sum[static_cast<size_t>(c)] += view.gain[c] * (top + fy * (bottom - top));
           }
           ++rays;
         }
@@ -129,11 +149,53 @@ SeeThroughImage allocateOutput(cv::Size size, int type) {
 
 }  // namespace
 
+std::vector<cv::Mat> nearestDisparities(const ArrayGeometry& geometry, const cv::Mat& disparity) {
+  const int view_count = geometry.viewCount();
+  const int ref = geometry.referenceView();
+  if (disparity.type() != CV_32FC1 || disparity.size() != geometry.size(ref))
+    throw std::invalid_argument(
+        "nearestDisparities: the disparity must be CV_32FC1 of the reference's size");
+  std::vector<cv::Mat> nearest(static_cast<size_t>(view_count));
+  cv::parallel_for_(cv::Range(0, view_count), [&](const cv::Range& range) {
+    for (int k = range.start; k < range.end; ++k) {
+      if (k == ref) continue;
+      cv::Mat& buffer = nearest[static_cast<size_t>(k)];
+      buffer.create(geometry.size(k), CV_32FC1);
+      buffer.setTo(-1.0f);
+      const ViewWarp& w = geometry.warp(k, ref);
+      const int w1 = buffer.cols - 1, h1 = buffer.rows - 1;
+      for (int y = 0; y < disparity.rows; ++y) {
+        const float* d = disparity.ptr<float>(y);
+        for (int x = 0; x < disparity.cols; ++x) {
+          if (!(d[x] >= 0)) continue;
+          const float u = static_cast<float>(x), v = static_cast<float>(y);
+          if (!(w.depthRatio(u, v, d[x]) > 0)) continue;
+          const cv::Point2f p = w.apply(u, v, d[x]);
+          if (!(p.x >= 0 && p.y >= 0 && p.x <= static_cast<float>(w1) &&
+                p.y <= static_cast<float>(h1)))
+            continue;
+          // The 2x2 pixels around the point: a surface that the warp stretches leaves no holes.
+          const int x0 = static_cast<int>(p.x), y0 = static_cast<int>(p.y);
+          const int x1 = std::min(x0 + 1, w1), y1 = std::min(y0 + 1, h1);
+          float* r0 = buffer.ptr<float>(y0);
+          float* r1 = buffer.ptr<float>(y1);
+          r0[x0] = std::max(r0[x0], d[x]);
+          r0[x1] = std::max(r0[x1], d[x]);
+          r1[x0] = std::max(r1[x0], d[x]);
+          r1[x1] = std::max(r1[x1], d[x]);
+        }
+      }
+    }
+  });
+  return nearest;
+}
+
 SeeThroughImage refocusSeeThroughCpu(const ArrayGeometry& geometry,
                                      const std::vector<cv::Mat>& images,
                                      const std::vector<cv::Mat>& static_masks,
-                                     const cv::Mat& disparity) {
+                                     const cv::Mat& disparity, const SeeThroughOptions& options) {
   const int channels = validateInputs(geometry, images, static_masks, disparity);
+  validateOptions(geometry, options);
   const int ref = geometry.referenceView();
   std::vector<ViewSource> views(images.size());
   for (size_t k = 0; k < images.size(); ++k) {
@@ -143,14 +205,18 @@ SeeThroughImage refocusSeeThroughCpu(const ArrayGeometry& geometry,
     views[k].mask = &static_masks[k];
     views[k].width = images[k].cols;
     views[k].height = images[k].rows;
+    if (!options.nearest.empty() && static_cast<int>(k) != ref)
+      views[k].nearest = &options.nearest[k];
+    if (!options.gains.empty())
+      for (int c = 0; c < 3; ++c) views[k].gain[c] = static_cast<float>(options.gains[k][c]);
   }
   const cv::Mat& reference = images[static_cast<size_t>(ref)];
   SeeThroughImage out = allocateOutput(reference.size(), reference.type());
   cv::parallel_for_(cv::Range(0, reference.rows), [&](const cv::Range& rows) {
     if (channels == 3)
-      refocusRows<3>(views, ref, disparity, rows, out);
+      refocusRows<3>(views, ref, disparity, options.occlusion_margin, rows, out);
     else
-      refocusRows<1>(views, ref, disparity, rows, out);
+      refocusRows<1>(views, ref, disparity, options.occlusion_margin, rows, out);
   });
   return out;
 }
@@ -183,8 +249,10 @@ const cl::Buffer& SeeThroughRefocusKernel::scratch(Scratch& s, size_t bytes) {
 SeeThroughImage SeeThroughRefocusKernel::refocus(const ArrayGeometry& geometry,
                                                  const std::vector<cv::Mat>& images,
                                                  const std::vector<cv::Mat>& static_masks,
-                                                 const cv::Mat& disparity) {
+                                                 const cv::Mat& disparity,
+                                                 const SeeThroughOptions& options) {
   const int channels = validateInputs(geometry, images, static_masks, disparity);
+  validateOptions(geometry, options);
   cl::Kernel& kernel = kernelFor(channels);
   const int view_count = geometry.viewCount();
   const int ref = geometry.referenceView();
@@ -216,9 +284,14 @@ SeeThroughImage SeeThroughRefocusKernel::refocus(const ArrayGeometry& geometry,
   // reference is never sampled (its dynamic pixels are what is refocused), so it is left out.
   std::vector<cl_int4> layout(static_cast<size_t>(view_count));
   std::vector<float> warps(static_cast<size_t>(view_count) * 12);
+  std::vector<float> gains(static_cast<size_t>(view_count) * 4, 1.0f);
   size_t image_bytes = 0, mask_bytes = 0;
   for (int k = 0; k < view_count; ++k) {
     const cv::Mat& image = k == ref ? cv::Mat() : images[static_cast<size_t>(k)];
+    if (!options.gains.empty())
+      for (int c = 0; c < 3; ++c)
+        gains[static_cast<size_t>(k) * 4 + static_cast<size_t>(c)] =
+            static_cast<float>(options.gains[static_cast<size_t>(k)][c]);
     layout[static_cast<size_t>(k)] = {{static_cast<cl_int>(image_bytes),
                                        static_cast<cl_int>(mask_bytes), image.cols, image.rows}};
     image_bytes += image.total() * image.elemSize();
@@ -238,6 +311,10 @@ SeeThroughImage SeeThroughRefocusKernel::refocus(const ArrayGeometry& geometry,
   const cl::Buffer& mask_buf = scratch(masks_, mask_bytes);
   const cl::Buffer& layout_buf = scratch(layout_, layout.size() * sizeof(cl_int4));
   const cl::Buffer& warp_buf = scratch(warps_, warps.size() * sizeof(float));
+  const cl::Buffer& gain_buf = scratch(gains_, gains.size() * sizeof(float));
+  // The visibility buffers, packed like the masks (one float per mask byte); one float when unused.
+  const bool visibility = !options.nearest.empty();
+  const cl::Buffer& nearest_buf = scratch(nearest_, (visibility ? mask_bytes : 1) * sizeof(float));
   const cl::Buffer& pixel_buf = scratch(pixels_, count * sizeof(cl_int));
   const cl::Buffer& disp_buf = scratch(disparities_, count * sizeof(float));
   const cl::Buffer& colour_buf = scratch(colours_, count * static_cast<size_t>(channels));
@@ -265,15 +342,21 @@ SeeThroughImage SeeThroughRefocusKernel::refocus(const ArrayGeometry& geometry,
     if (l.s[2] == 0) continue;  // the reference or a missing view
     writeMat(image_buf, static_cast<size_t>(l.s[0]), images[static_cast<size_t>(k)]);
     writeMat(mask_buf, static_cast<size_t>(l.s[1]), static_masks[static_cast<size_t>(k)]);
+    if (visibility)
+      writeMat(nearest_buf, static_cast<size_t>(l.s[1]) * sizeof(float),
+               options.nearest[static_cast<size_t>(k)]);
   }
   write(layout_buf, 0, layout.data(), layout.size() * sizeof(cl_int4));
   write(warp_buf, 0, warps.data(), warps.size() * sizeof(float));
+  write(gain_buf, 0, gains.data(), gains.size() * sizeof(float));
   write(pixel_buf, 0, pixels.data(), count * sizeof(cl_int));
   write(disp_buf, 0, disparities.data(), count * sizeof(float));
 
-  setArgs(kernel, image_buf, mask_buf, layout_buf, warp_buf, static_cast<cl_int>(view_count),
-          static_cast<cl_int>(ref), static_cast<cl_int>(reference.cols), pixel_buf, disp_buf,
-          static_cast<cl_int>(count), colour_buf, rays_buf);
+  setArgs(kernel, image_buf, mask_buf, layout_buf, warp_buf, gain_buf, nearest_buf,
+          static_cast<cl_int>(visibility ? 1 : 0), options.occlusion_margin,
+          static_cast<cl_int>(view_count), static_cast<cl_int>(ref),
+          static_cast<cl_int>(reference.cols), pixel_buf, disp_buf, static_cast<cl_int>(count),
+          colour_buf, rays_buf);
   const size_t local = std::max<size_t>(
       1,
       std::min(kWorkGroup, kernel.getWorkGroupInfo<CL_KERNEL_WORK_GROUP_SIZE>(context_.device())));

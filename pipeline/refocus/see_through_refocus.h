@@ -12,6 +12,24 @@
 
 namespace lfslam {
 
+/// Optional inputs of the see-through refocus.
+struct SeeThroughOptions {
+  /// Per view, a gain per channel applied to its colours in float (photometric compensation
+  /// without rounding the views to 8 bits first); empty: 1.
+  std::vector<cv::Scalar> gains;
+  /// Per view, nearestDisparities() of the reference's disparity map: a ray is not counted when
+  /// something of the reference nearer than its point by more than occlusion_margin lands on its
+  /// pixel (the view sees that instead: a static occluder such as furniture); empty: no test.
+  std::vector<cv::Mat> nearest;
+  float occlusion_margin = 1;  ///< Disparity margin of the visibility test, px.
+};
+
+/// Per view k (empty for the reference), CV_32FC1 of its size: the
+/// largest reference disparity that lands on each pixel of view k when every reference pixel
+/// with a valid disparity is warped there (the 2x2 pixels around its position each take it),
+/// -1 where none lands. A forward z-buffer, for SeeThroughOptions::nearest.
+std::vector<cv::Mat> nearestDisparities(const ArrayGeometry& geometry, const cv::Mat& disparity);
+
 struct SeeThroughImage {
   cv::Mat image;   ///< CV_8UC3 (or CV_8UC1 like the inputs), the reference pinhole geometry.
   cv::Mat unseen;  ///< CV_8UC1, 255 where the reference pixel is dynamic and no view sees its
@@ -35,10 +53,16 @@ struct SeeThroughImage {
 /// contributes no rays. Misuse throws std::invalid_argument: image or mask count != viewCount(),
 /// a size other than geometry.size(k), an empty reference, mixed or unsupported image types,
 /// a mask that is not CV_8UC1, a disparity that is not CV_32FC1 of the reference's size.
+///
+/// With `options`: each ray's colour is multiplied by gains[k]; with `nearest`, a ray also needs
+/// nearest[k] at the mask pixel nearest to x_k to be at most d + occlusion_margin. Misuse of
+/// `options` (counts other than viewCount(), a buffer not CV_32FC1 of the view's size) throws
+/// std::invalid_argument too.
 SeeThroughImage refocusSeeThroughCpu(const ArrayGeometry& geometry,
                                      const std::vector<cv::Mat>& images,
                                      const std::vector<cv::Mat>& static_masks,
-                                     const cv::Mat& disparity);
+                                     const cv::Mat& disparity,
+                                     const SeeThroughOptions& options = {});
 
 /// The OpenCL version; agrees with the CPU reference to +-1 grey level (rounding of the
 /// bilinear weights) and exactly in `unseen` and `rays`. Not thread-safe.
@@ -53,7 +77,8 @@ class SeeThroughRefocusKernel {
   explicit SeeThroughRefocusKernel(ComputeContext& context);
   /// Same inputs, outputs and errors as refocusSeeThroughCpu().
   SeeThroughImage refocus(const ArrayGeometry& geometry, const std::vector<cv::Mat>& images,
-                          const std::vector<cv::Mat>& static_masks, const cv::Mat& disparity);
+                          const std::vector<cv::Mat>& static_masks, const cv::Mat& disparity,
+                          const SeeThroughOptions& options = {});
 
  private:
   /// A device buffer that is reused while it is large enough.
@@ -71,7 +96,8 @@ class SeeThroughRefocusKernel {
   ComputeContext& context_;
   cl::Kernel kernel_;       ///< CV_8UC3.
   cl::Kernel gray_kernel_;  ///< CV_8UC1, built on first use.
-  Scratch images_, masks_, layout_, warps_, pixels_, disparities_, colours_, rays_;
+  Scratch images_, masks_, layout_, warps_, gains_, nearest_, pixels_, disparities_, colours_,
+      rays_;
 };
 
 }  // namespace lfslam
