@@ -214,6 +214,8 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
   p.readChoice("backend", o.pipeline.backend, {"opencl", "cpu"});
   p.read("device", o.pipeline.device);
   p.read("focal_depth_m", o.pipeline.focal_depth_m, 0.1, 1000.0);
+  p.read("visibility_test", o.pipeline.visibility_test);
+  p.read("visibility_margin", o.pipeline.visibility_margin, 0.0, 1000.0);
   p.read("reference_camera", o.pipeline.reference_camera, -1, 63);
   int capacity = static_cast<int>(o.pipeline.queue_capacity);
   p.read("queue_capacity", capacity, 1, 1024);
@@ -381,6 +383,8 @@ pipeline:
   backend: opencl           # opencl (PoCL on the CPU, or a GPU) or cpu (the reference code)
   device: auto              # OpenCL device: auto (a GPU if any), cpu, gpu or a name substring
   focal_depth_m: 3.0        # focal plane of focal_plane mode, m from the reference camera
+  visibility_test: true     # see_through: leave out the rays that a nearer static object hides
+  visibility_margin: 1.0    #   from the view (a z-buffer per view), with this disparity margin, px
   reference_camera: -1      # -1: the centre camera
   queue_capacity: 4         # snapshots between acquisition and the pipeline
   overflow: drop_oldest     # drop_oldest or drop_newest when the pipeline falls behind

@@ -66,6 +66,8 @@ struct PipelineOptions {
   std::string backend = "opencl";    ///< opencl (PoCL on the CPU, or a GPU) or cpu.
   std::string device = "auto";       ///< OpenCL device: auto, cpu, gpu or a name substring.
   double focal_depth_m = 3.0;        ///< Focal plane distance from the reference camera, m.
+  bool visibility_test = true;       ///< see_through: drop the rays a nearer static object hides.
+  double visibility_margin = 1.0;    ///< Disparity margin of that test, px.
   int reference_camera = -1;         ///< -1: the centre camera.
   size_t queue_capacity = 4;         ///< Ring buffer between acquisition and the pipeline.
   OverflowPolicy overflow = OverflowPolicy::kDropOldest;  ///< What a full ring buffer drops.

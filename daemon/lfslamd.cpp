@@ -207,6 +207,8 @@ class Daemon {
     fo.refocus = options_.pipeline.mode == "focal_plane" ? RefocusMode::kFocalPlane
                                                          : RefocusMode::kSeeThrough;
     fo.focal_depth_m = options_.pipeline.focal_depth_m;
+    fo.visibility_test = options_.pipeline.visibility_test;
+    fo.visibility_margin = static_cast<float>(options_.pipeline.visibility_margin);
     frontend_ = std::make_unique<LightFieldFrontEnd>(ArrayGeometry(calib, reference_), fo);
     if (options_.tracking.enabled) {
       // The front-end's images are pinhole with the reference camera's own matrix.

@@ -117,9 +117,11 @@ TEST(FrontEnd, PeopleDisappearAndTheirBackgroundGetsItsDepth) {
       " people %.1f dB; depth error > 5 %%: %.1f %% of %d px\n",
       100.0 * cv::countNonZero(scene.dynamic) / scene.dynamic.total(), 100 * recovered,
       psnr_see_through, psnr_plane, psnr_person, 100 * bad_share, total);
-  // Measured at this quarter size: recovered 84 %, 26.1 dB, depth error > 5 % on 32 % (the
-  // full-size figures are in docs/benchmarks.md); the bounds leave room for noise.
-  EXPECT_GT(recovered, 0.75);
+  // Measured at this quarter size: recovered 70 %, 24.2 dB, depth error > 5 % on 34 % (without
+  // the visibility test 82 %, 22.8 dB, 43 %: it makes the pixels whose only ray a static object
+  // hides unseen; the full-size figures are in docs/benchmarks.md); the bounds leave room for
+  // noise.
+  EXPECT_GT(recovered, 0.65);
   EXPECT_GT(psnr_see_through, 22.0);
   EXPECT_GT(psnr_see_through, psnr_plane + 6.0);
   EXPECT_GT(psnr_see_through, psnr_person + 10.0);

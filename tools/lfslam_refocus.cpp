@@ -53,8 +53,8 @@ post-processing, see-through refocus) on one snapshot of a calibrated camera arr
   --config FILE      YAML with any of: backend (opencl|cpu), opencl_device (auto|cpu|gpu|name),
                      mask_threshold, mask_dilation_px, cross_view (true: carry each view's
                      people into the others, for masks of a per-view segmenter),
-                     refocus (see_through|focal_plane),
-                     focal_depth_m, and a depth: section with the DepthOptions keys (disp_min,
+                     refocus (see_through|focal_plane), visibility_test (true|false),
+                     visibility_margin (px), focal_depth_m, and a depth: section with the DepthOptions keys (disp_min,
                      disp_max, disp_step, sampling, beta, ...; docs/method.md).
   --backend B        opencl or cpu; overrides the config (default opencl).
   --out DIR          Output folder (created):
@@ -243,6 +243,8 @@ FrontEndOptions readOptions(const std::string& file) {
   cfg.readChoice("refocus", refocus, {"see_through", "focal_plane"});
   o.refocus = refocus == "focal_plane" ? RefocusMode::kFocalPlane : RefocusMode::kSeeThrough;
   cfg.read("focal_depth_m", o.focal_depth_m, 1e-6, 1e6);
+  cfg.read("visibility_test", o.visibility_test);
+  cfg.read("visibility_margin", o.visibility_margin, 0.0f, 1000.0f);
   ConfigReader depth = cfg.child("depth");
   o.depth = readDepthOptions(depth);
   cfg.finish();

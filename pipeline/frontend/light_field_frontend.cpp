@@ -99,6 +99,8 @@ LightFieldFrontEnd::LightFieldFrontEnd(ArrayGeometry geometry, FrontEndOptions o
     throw std::invalid_argument("mask_threshold must be in (0, 1]");
   if (options_.mask_dilation_px < 0) throw std::invalid_argument("mask_dilation_px must be >= 0");
   if (!(options_.focal_depth_m > 0)) throw std::invalid_argument("focal_depth_m must be > 0");
+  if (!(options_.visibility_margin >= 0))
+    throw std::invalid_argument("visibility_margin must be >= 0");
   if (options_.refocus == RefocusMode::kFocalPlane) {
     focal_plane_ = std::make_unique<FocalPlaneRefocus>(
         geometry_.subsetCalibration(), geometry_.referenceView(),
@@ -303,23 +305,27 @@ FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
   if (valid == 0) out.conditions |= kNoValidDepth;
   out.timings.postprocess = msSince(t);
 
-  // Missing views take part as black images with all-zero masks: they contribute no ray.
+  // Missing views take part as black images with all-zero masks: they contribute no ray. The
+  // gains scale the colours in float, inside the refocus.
+  SeeThroughOptions see;
+  see.gains.assign(static_cast<size_t>(K), cv::Scalar::all(1));
   for (int k = 0; k < K; ++k) {
     cv::Mat& view = views[static_cast<size_t>(k)];
     if (view.empty()) {
       view = cv::Mat::zeros(geometry_.size(k), type);
     } else if (k != ref && options_.photometric_compensation) {
-      const cv::Scalar gain = relativeGain(geometry_, k, out.reference, view,
-                                           out.static_masks[static_cast<size_t>(ref)],
-                                           out.static_masks[static_cast<size_t>(k)], out.disparity);
-      cv::Mat scaled;
-      cv::multiply(view, gain, scaled);
-      view = scaled;
+      see.gains[static_cast<size_t>(k)] = relativeGain(
+          geometry_, k, out.reference, view, out.static_masks[static_cast<size_t>(ref)],
+          out.static_masks[static_cast<size_t>(k)], out.disparity);
     }
   }
+  if (options_.visibility_test) {
+    see.nearest = nearestDisparities(geometry_, out.disparity);
+    see.occlusion_margin = options_.visibility_margin;
+  }
   SeeThroughImage refocused =
-      kernels_ ? kernels_->refocus.refocus(geometry_, views, out.static_masks, out.disparity)
-               : refocusSeeThroughCpu(geometry_, views, out.static_masks, out.disparity);
+      kernels_ ? kernels_->refocus.refocus(geometry_, views, out.static_masks, out.disparity, see)
+               : refocusSeeThroughCpu(geometry_, views, out.static_masks, out.disparity, see);
   out.refocused = std::move(refocused.image);
   out.unseen = std::move(refocused.unseen);
   if (cv::countNonZero(out.unseen) > 0) out.conditions |= kUnseenBackground;

@@ -41,6 +41,9 @@ struct FrontEndOptions {
                                 ///< people's blended edge pixels otherwise leak into the refocus).
   bool photometric_compensation = true;  ///< Match each view's gain to the reference's from
                                          ///< static pixels before refocusing.
+  bool visibility_test = true;     ///< Refocus without the rays that a static object nearer than
+                                   ///< the background hides (a forward z-buffer per view).
+  float visibility_margin = 1.0f;  ///< Disparity margin of that test, px.
   ComputeBackend backend = ComputeBackend::kOpenCl;  ///< Hot stages on OpenCL or the CPU.
   ComputeOptions compute;                            ///< OpenCL device choice.
   RefocusMode refocus = RefocusMode::kSeeThrough;    ///< Output image mode.

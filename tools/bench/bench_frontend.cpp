@@ -253,6 +253,14 @@ int main(int argc, char** argv) {
         cv::remap(truth.background, background, mx, my, cv::INTER_LINEAR);
         cv::remap(truth.background_depth, background_depth, mx, my, cv::INTER_NEAREST);
         cv::remap(truth.masks[static_cast<size_t>(ref)], dynamic, mx, my, cv::INTER_NEAREST);
+        if (!dump_dir.empty()) {
+          // The truth beside the outputs, for analyses of the dumps.
+          const std::string stem =
+              dump_dir + "/" + preset + "_" + backend + "_" + std::to_string(index) + "_truth_";
+          dumpMat(stem + "depth.bin", background_depth);
+          dumpMat(stem + "dynamic.bin", dynamic);
+          dumpMat(stem + "background.bin", background);
+        }
         const cv::Mat seen = dynamic & ~out.unseen;
         q.coverage.push_back(coverage);
         q.dynamic += cv::countNonZero(dynamic);
@@ -274,8 +282,13 @@ int main(int argc, char** argv) {
             geometry.undistortMaps(static_cast<int>(k), kx, ky);
             cv::remap(in.images[k], views[k], kx, ky, cv::INTER_LINEAR);
           }
+          SeeThroughOptions see;
+          if (fo.visibility_test) {
+            see.nearest = nearestDisparities(geometry, true_disparity);
+            see.occlusion_margin = fo.visibility_margin;
+          }
           const SeeThroughImage ideal =
-              refocusSeeThroughCpu(geometry, views, out.static_masks, true_disparity);
+              refocusSeeThroughCpu(geometry, views, out.static_masks, true_disparity, see);
           q.sse_true += sumSquaredError(ideal.image, background, seen & ~ideal.unseen, &n);
           q.recoverable += cv::countNonZero(dynamic & ~ideal.unseen);
         }
