@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <optional>
 
@@ -333,6 +334,37 @@ TEST(SeeThroughRefocus, NearestDisparitiesAreAForwardZBuffer) {
   EXPECT_EQ(nearest[0].at<float>(120, 150), 5.0f);
   EXPECT_THROW(nearestDisparities(c.geometry, cv::Mat(10, 10, CV_32FC1, cv::Scalar(1))),
                std::invalid_argument);
+}
+
+TEST(SeeThroughRefocus, NearestDisparitiesMatchTheirDefinition) {
+  // Random disparities with invalid and non-finite ones, on a width that is no multiple of 4
+  // (the vectorised loop and its scalar tail), and views of other sizes.
+  const Calibration calib = makeArray({{333, 201}, {321, 203}, {318, 199}});
+  const ArrayGeometry geometry(calib, 1);
+  cv::Mat disparity(geometry.size(1), CV_32FC1);
+  cv::RNG rng(5);
+  rng.fill(disparity, cv::RNG::UNIFORM, -2.0, 40.0);
+  disparity.at<float>(7, 320) = std::numeric_limits<float>::quiet_NaN();
+  disparity.at<float>(9, 3) = std::numeric_limits<float>::infinity();
+  const std::vector<cv::Mat> nearest = nearestDisparities(geometry, disparity);
+  for (int k : {0, 2}) {
+    const ViewWarp& w = geometry.warp(k, 1);
+    cv::Mat expected(geometry.size(k), CV_32FC1, cv::Scalar(-1));
+    for (int v = 0; v < disparity.rows; ++v)
+      for (int u = 0; u < disparity.cols; ++u) {
+        const float d = disparity.at<float>(v, u);
+        const float fu = static_cast<float>(u), fv = static_cast<float>(v);
+        if (!(d >= 0) || !(w.depthRatio(fu, fv, d) > 0)) continue;
+        const cv::Point2f p = w.apply(fu, fv, d);
+        if (!(p.x >= 0 && p.y >= 0 && p.x <= expected.cols - 1 && p.y <= expected.rows - 1))
+          continue;
+        const int x0 = static_cast<int>(p.x), y0 = static_cast<int>(p.y);
+        for (int y = y0; y <= std::min(y0 + 1, expected.rows - 1); ++y)
+          for (int x = x0; x <= std::min(x0 + 1, expected.cols - 1); ++x)
+            expected.at<float>(y, x) = std::max(expected.at<float>(y, x), d);
+      }
+    EXPECT_EQ(cv::norm(nearest[static_cast<size_t>(k)], expected, cv::NORM_INF), 0) << k;
+  }
 }
 
 TEST(SeeThroughRefocus, VisibilityTestDropsTheRaysAStaticOccluderHides) {

@@ -8,6 +8,10 @@
 
 #include <opencv2/core/utility.hpp>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "see_through_refocus_cl.h"
 
 namespace lfslam {
@@ -163,20 +167,57 @@ std::vector<cv::Mat> nearestDisparities(const ArrayGeometry& geometry, const cv:
       buffer.create(geometry.size(k), CV_32FC1);
       buffer.setTo(-1.0f);
       const ViewWarp& w = geometry.warp(k, ref);
-      const int w1 = buffer.cols - 1, h1 = buffer.rows - 1;
+      const float w1 = static_cast<float>(buffer.cols - 1),
+                  h1 = static_cast<float>(buffer.rows - 1);
+      std::vector<float> xs(static_cast<size_t>(disparity.cols)),
+          ys(static_cast<size_t>(disparity.cols));
       for (int y = 0; y < disparity.rows; ++y) {
         const float* d = disparity.ptr<float>(y);
-        for (int x = 0; x < disparity.cols; ++x) {
-          if (!(d[x] >= 0)) continue;
-          const float u = static_cast<float>(x), v = static_cast<float>(y);
-          if (!(w.depthRatio(u, v, d[x]) > 0)) continue;
-          const cv::Point2f p = w.apply(u, v, d[x]);
-          if (!(p.x >= 0 && p.y >= 0 && p.x <= static_cast<float>(w1) &&
-                p.y <= static_cast<float>(h1)))
-            continue;
+        const float v = static_cast<float>(y);
+        const float bx = w.A(0, 1) * v + w.A(0, 2), by = w.A(1, 1) * v + w.A(1, 2),
+                    bz = w.A(2, 1) * v + w.A(2, 2);
+        // Positions first (four at a time with SSE2); outside, behind or invalid: -1.
+        int x = 0;
+#if defined(__SSE2__)
+        const __m128 a0 = _mm_set1_ps(w.A(0, 0)), a3 = _mm_set1_ps(w.A(1, 0)),
+                     a6 = _mm_set1_ps(w.A(2, 0)), c0 = _mm_set1_ps(w.c[0]),
+                     c1 = _mm_set1_ps(w.c[1]), c2 = _mm_set1_ps(w.c[2]), vbx = _mm_set1_ps(bx),
+                     vby = _mm_set1_ps(by), vbz = _mm_set1_ps(bz), zero = _mm_setzero_ps(),
+                     right = _mm_set1_ps(w1), bottom = _mm_set1_ps(h1), none = _mm_set1_ps(-1.0f),
+                     four = _mm_set1_ps(4.0f);
+        __m128 u = _mm_setr_ps(0, 1, 2, 3);
+        for (; x + 4 <= disparity.cols; x += 4, u = _mm_add_ps(u, four)) {
+          const __m128 dv = _mm_loadu_ps(d + x);
+          const __m128 hz = _mm_add_ps(_mm_add_ps(_mm_mul_ps(a6, u), vbz), _mm_mul_ps(dv, c2));
+          const __m128 px =
+              _mm_div_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(a0, u), vbx), _mm_mul_ps(dv, c0)), hz);
+          const __m128 py =
+              _mm_div_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(a3, u), vby), _mm_mul_ps(dv, c1)), hz);
+          // NaN disparities fail the ordered comparisons, as in the scalar loop.
+          const __m128 inside =
+              _mm_and_ps(_mm_and_ps(_mm_and_ps(_mm_cmpge_ps(dv, zero), _mm_cmpgt_ps(hz, zero)),
+                                    _mm_and_ps(_mm_cmpge_ps(px, zero), _mm_cmpge_ps(py, zero))),
+                         _mm_and_ps(_mm_cmple_ps(px, right), _mm_cmple_ps(py, bottom)));
+          _mm_storeu_ps(&xs[static_cast<size_t>(x)],
+                        _mm_or_ps(_mm_and_ps(inside, px), _mm_andnot_ps(inside, none)));
+          _mm_storeu_ps(&ys[static_cast<size_t>(x)], py);
+        }
+#endif
+        for (; x < disparity.cols; ++x) {
+          const float u = static_cast<float>(x);
+          const float hz = w.A(2, 0) * u + bz + d[x] * w.c[2];
+          const float px = (w.A(0, 0) * u + bx + d[x] * w.c[0]) / hz;
+          const float py = (w.A(1, 0) * u + by + d[x] * w.c[1]) / hz;
+          const bool inside = d[x] >= 0 && hz > 0 && px >= 0 && py >= 0 && px <= w1 && py <= h1;
+          xs[static_cast<size_t>(x)] = inside ? px : -1.0f;
+          ys[static_cast<size_t>(x)] = py;
+        }
+        for (x = 0; x < disparity.cols; ++x) {
+          const float px = xs[static_cast<size_t>(x)];
+          if (px < 0) continue;
           // The 2x2 pixels around the point: a surface that the warp stretches leaves no holes.
-          const int x0 = static_cast<int>(p.x), y0 = static_cast<int>(p.y);
-          const int x1 = std::min(x0 + 1, w1), y1 = std::min(y0 + 1, h1);
+          const int x0 = static_cast<int>(px), y0 = static_cast<int>(ys[static_cast<size_t>(x)]);
+          const int x1 = std::min(x0 + 1, buffer.cols - 1), y1 = std::min(y0 + 1, buffer.rows - 1);
           float* r0 = buffer.ptr<float>(y0);
           float* r1 = buffer.ptr<float>(y1);
           r0[x0] = std::max(r0[x0], d[x]);

@@ -90,6 +90,15 @@ int main(int argc, char** argv) {
       kViews, size.width, size.height, 100 * dynamic, 100 * unseen, n);
   std::printf("cpu reference      %7.2f ms/call (%d OpenCV threads, %u cores)\n", cpu_ms,
               cv::getNumThreads(), std::thread::hardware_concurrency());
+  // The visibility test (the front-end's default): its z-buffers, and the refocus with them.
+  lfslam::SeeThroughOptions visibility;
+  const double nearest_ms =
+      medianMs(n, [&] { visibility.nearest = lfslam::nearestDisparities(geometry, disparity); });
+  const double cpu_visibility_ms = medianMs(n, [&] {
+    out = lfslam::refocusSeeThroughCpu(geometry, images, masks, disparity, visibility);
+  });
+  std::printf("z-buffers          %7.2f ms/call (nearestDisparities, every view)\n", nearest_ms);
+  std::printf("cpu, visibility    %7.2f ms/call (the refocus alone)\n", cpu_visibility_ms);
   try {
     lfslam::ComputeOptions co;
     co.device = device;
@@ -98,8 +107,11 @@ int main(int argc, char** argv) {
     lfslam::SeeThroughImage cl_out;
     const double cl_ms =
         medianMs(n, [&] { cl_out = kernel.refocus(geometry, images, masks, disparity); });
-    std::printf("opencl             %7.2f ms/call (%s), max |cpu - opencl| %.0f\n", cl_ms,
-                context->deviceName().c_str(), cv::norm(cl_out.image, out.image, cv::NORM_INF));
+    std::printf("opencl             %7.2f ms/call (%s)\n", cl_ms, context->deviceName().c_str());
+    const double cl_visibility_ms = medianMs(
+        n, [&] { cl_out = kernel.refocus(geometry, images, masks, disparity, visibility); });
+    std::printf("opencl, visibility %7.2f ms/call, max |cpu - opencl| %.0f\n", cl_visibility_ms,
+                cv::norm(cl_out.image, out.image, cv::NORM_INF));
   } catch (const lfslam::ComputeError& e) {
     std::printf("opencl             unavailable: %s\n", e.what());
   }
