@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <stdexcept>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 
@@ -37,15 +40,18 @@ cv::Mat toGray(const cv::Mat& image) {
 
 // Per-channel gain that maps view k's colours onto the reference's, from static pixels seen by
 // both at the estimated disparity (sparse grid). Cameras differ in gain and exposure; averaging
-// their rays without this leaves seams and a colour bias in the see-through image.
+// their rays without this leaves seams and a colour bias in the see-through image. The ratio of
+// sums is taken twice: the second time without the pixels that the first gain leaves more than
+// kGainOutlier apart in a channel, the background pixels beside a nearer surface that hides them
+// in view k (their depth right, their colours not of one point).
 cv::Scalar relativeGain(const ArrayGeometry& geometry, int k, const cv::Mat& reference,
                         const cv::Mat& view, const cv::Mat& ref_static, const cv::Mat& view_static,
                         const cv::Mat& disparity) {
+  constexpr double kGainOutlier = 24;
   const int ref = geometry.referenceView();
   const ViewWarp& w = geometry.warp(k, ref);
   const int channels = reference.channels();
-  double sum_ref[3] = {0, 0, 0}, sum_view[3] = {0, 0, 0};
-  int count = 0;
+  std::vector<std::pair<const uchar*, const uchar*>> pairs;  // (reference, view k) pixels
   for (int v = 2; v < reference.rows - 2; v += 4) {
     for (int u = 2; u < reference.cols - 2; u += 4) {
       const float d = disparity.at<float>(v, u);
@@ -54,17 +60,28 @@ cv::Scalar relativeGain(const ArrayGeometry& geometry, int k, const cv::Mat& ref
       const int x = cvRound(p.x), y = cvRound(p.y);
       if (x < 0 || y < 0 || x >= view.cols || y >= view.rows || !view_static.at<uchar>(y, x))
         continue;
-      for (int c = 0; c < channels; ++c) {
-        sum_ref[c] += reference.ptr<uchar>(v)[u * channels + c];
-        sum_view[c] += view.ptr<uchar>(y)[x * channels + c];
-      }
-      ++count;
+      pairs.emplace_back(reference.ptr<uchar>(v) + u * channels, view.ptr<uchar>(y) + x * channels);
     }
   }
   cv::Scalar gain = cv::Scalar::all(1);
-  if (count < 200) return gain;  // too little overlap to say
-  for (int c = 0; c < channels; ++c)
-    if (sum_view[c] > 0) gain[c] = std::clamp(sum_ref[c] / sum_view[c], 0.5, 2.0);
+  for (const bool trimmed : {false, true}) {
+    double sum_ref[3] = {0, 0, 0}, sum_view[3] = {0, 0, 0};
+    int count = 0;
+    for (const auto& [a, b] : pairs) {
+      bool inlier = true;
+      for (int c = 0; c < channels && trimmed; ++c)
+        inlier = inlier && std::abs(a[c] - gain[c] * b[c]) <= kGainOutlier;
+      if (!inlier) continue;
+      for (int c = 0; c < channels; ++c) {
+        sum_ref[c] += a[c];
+        sum_view[c] += b[c];
+      }
+      ++count;
+    }
+    if (count < 200) return gain;  // too little overlap to say
+    for (int c = 0; c < channels; ++c)
+      if (sum_view[c] > 0) gain[c] = std::clamp(sum_ref[c] / sum_view[c], 0.5, 2.0);
+  }
   return gain;
 }
 
