@@ -435,6 +435,10 @@ depth:                      # static-background depth (docs/method.md; ELAS name
   ipol_gap_width: 30        # post: gaps up to this width (px) are interpolated
   filter_adaptive_mean: true  # post: adaptive mean filter
   filter_median: false      # post: 3x3 median filter
+  edge_radius: 7            # post: window of the colour-guided vote that gives the pixels beside a
+                            #   depth step the far side's disparity where their colour is the far
+                            #   side's (against foreground fattening); 0: off
+  edge_sigma: 10            # post: its colour difference of weight 1/e, grey levels
 lcm:
   url: "udpm://239.255.76.67:7667?ttl=0"  # or file:///path/run.lcmlog?mode=w, memq://
   image_encoding: jpeg      # jpeg or raw

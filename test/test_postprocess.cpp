@@ -1,4 +1,5 @@
-// postProcessDisparity: speckles, gap interpolation, adaptive mean and median (ELAS-style).
+// postProcessDisparity: speckles, gap interpolation, adaptive mean and median (ELAS-style);
+// refineDisparityEdges: the colour-guided vote against foreground fattening at depth steps.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -21,6 +22,7 @@ DepthOptions nothingOn() {
   o.ipol_gap_width = 0;
   o.filter_adaptive_mean = false;
   o.filter_median = false;
+  o.edge_radius = 0;
   return o;
 }
 
@@ -268,6 +270,88 @@ TEST(PostProcess, WorksInPlaceOnAView) {
   EXPECT_EQ(big.at<float>(3, 7), 4.0f);                // filled inside the view
   EXPECT_EQ(big.at<float>(3, 12), kInvalidDisparity);  // 5 px gap to the view's border: open
   EXPECT_EQ(big.at<float>(0, 0), 99.0f);               // outside untouched
+}
+
+// A fronto-parallel step: a bright textured surface (disparity 12) right of x = 40 in front of a
+// dark textured wall (disparity 4), with the matcher's foreground fattening: the near disparity
+// reaches kEdgeBand px onto the wall. The guided vote gives the wall back; the surface keeps
+// its edge.
+TEST(PostProcess, EdgeRefinementUndoesForegroundFattening) {
+  constexpr int kEdge = 40;
+  cv::Mat image(60, 80, CV_8UC3), truth(60, 80, CV_32FC1);
+  cv::RNG rng(5);
+  for (int y = 0; y < image.rows; ++y)
+    for (int x = 0; x < image.cols; ++x) {
+      const bool near = x >= kEdge;
+      const int base = near ? 200 : 50;
+      image.at<cv::Vec3b>(y, x) = cv::Vec3b::all(static_cast<uchar>(base + rng.uniform(-20, 21)));
+      truth.at<float>(y, x) = near ? 12.0f : 4.0f;
+    }
+  cv::Mat fat = truth.clone();
+  fat.colRange(kEdge - kEdgeBand, kEdge) = 12.0f;
+  const cv::Mat all_static(image.size(), CV_8UC1, cv::Scalar(255));
+  DepthOptions o = nothingOn();
+  o.edge_radius = 7;
+  cv::Mat out = fat.clone();
+  refineDisparityEdges(out, image, all_static, o);
+  EXPECT_EQ(cv::norm(out, truth, cv::NORM_INF), 0.0);
+
+  // Off, nothing changes.
+  DepthOptions off = o;
+  off.edge_radius = 0;
+  out = fat.clone();
+  refineDisparityEdges(out, image, all_static, off);
+  EXPECT_EQ(cv::norm(out, fat, cv::NORM_INF), 0.0);
+
+  // Pixels not static in the reference (a person, whose disparity comes from the other views)
+  // neither vote nor change; invalid pixels stay invalid.
+  cv::Mat mask = all_static.clone();
+  mask(cv::Rect(kEdge - 2, 10, 2, 10)) = 0;  // inside the fattened band
+  out = fat.clone();
+  out.at<float>(30, kEdge - 1) = kInvalidDisparity;
+  cv::Mat before = out.clone();
+  refineDisparityEdges(out, image, mask, o);
+  EXPECT_EQ(out.at<float>(30, kEdge - 1), kInvalidDisparity);
+  for (int y = 0; y < out.rows; ++y)
+    for (int x = 0; x < out.cols; ++x) {
+      if (!mask.at<uchar>(y, x))
+        EXPECT_EQ(out.at<float>(y, x), before.at<float>(y, x)) << x << "," << y;
+      else if (out.at<float>(y, x) >= 0)
+        EXPECT_EQ(out.at<float>(y, x), truth.at<float>(y, x)) << x << "," << y;
+    }
+
+  cv::Mat gray(10, 10, CV_8UC1, cv::Scalar(0)), wrong(10, 10, CV_8UC1, cv::Scalar(0));
+  cv::Mat d(10, 10, CV_32FC1, cv::Scalar(1.0f));
+  EXPECT_THROW(refineDisparityEdges(wrong, gray, gray, o), std::invalid_argument);
+  EXPECT_THROW(refineDisparityEdges(d, image, gray, o), std::invalid_argument);
+  EXPECT_THROW(refineDisparityEdges(d, gray, d, o), std::invalid_argument);
+}
+
+TEST(PostProcess, EdgeRefinementKeepsSmoothSurfacesAndThinStructures) {
+  // A slanted plane, 0.5 px per column (3 px across the band, but no step between neighbours
+  // larger than speckle_sim_threshold), is left as it is, whatever its texture.
+  cv::Mat image(40, 60, CV_8UC1), ramp(40, 60, CV_32FC1);
+  cv::RNG rng(7);
+  for (int y = 0; y < image.rows; ++y)
+    for (int x = 0; x < image.cols; ++x) {
+      image.at<uchar>(y, x) = static_cast<uchar>(rng.uniform(0, 256));
+      ramp.at<float>(y, x) = 5.0f + 0.5f * static_cast<float>(x);
+    }
+  const cv::Mat all_static(image.size(), CV_8UC1, cv::Scalar(255));
+  DepthOptions o = nothingOn();
+  o.edge_radius = 7;
+  cv::Mat out = ramp.clone();
+  refineDisparityEdges(out, image, all_static, o);
+  EXPECT_EQ(cv::norm(out, ramp, cv::NORM_INF), 0.0);
+
+  // A 3 px wide bright pole in front of a dark wall keeps its disparity: its own colour outweighs
+  // the wall inside the window.
+  cv::Mat pole_image(40, 60, CV_8UC1, cv::Scalar(40)), pole(40, 60, CV_32FC1, cv::Scalar(3.0f));
+  pole_image.colRange(30, 33) = 220;
+  pole.colRange(30, 33) = 9.0f;
+  out = pole.clone();
+  refineDisparityEdges(out, pole_image, all_static, o);
+  EXPECT_EQ(cv::norm(out, pole, cv::NORM_INF), 0.0);
 }
 
 }  // namespace

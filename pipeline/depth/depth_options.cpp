@@ -58,6 +58,9 @@ void DepthOptions::validate() const {
   if (!(gamma > 0)) fail("gamma", "must be > 0");
   if (!(sigma > 0)) fail("sigma", "must be > 0");
   if (!(sradius > 0)) fail("sradius", "must be > 0");
+  if (edge_radius < 0 || edge_radius > kMaxEdgeRadius)
+    fail("edge_radius", "must be in [0, " + std::to_string(kMaxEdgeRadius) + "]");
+  if (!(edge_sigma > 0)) fail("edge_sigma", "must be > 0");
   if (min_support_points < 3) fail("min_support_points", "must be >= 3 (a triangle)");
 }
 
@@ -95,6 +98,8 @@ DepthOptions readDepthOptions(ConfigReader& cfg) {
   cfg.read("ipol_gap_width", o.ipol_gap_width, 0, 100000);
   cfg.read("filter_adaptive_mean", o.filter_adaptive_mean);
   cfg.read("filter_median", o.filter_median);
+  cfg.read("edge_radius", o.edge_radius, 0, kMaxEdgeRadius);
+  cfg.read("edge_sigma", o.edge_sigma, 1e-3f, 1000.0f);
   try {
     o.validate();
   } catch (const std::invalid_argument& e) {

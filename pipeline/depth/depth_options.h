@@ -33,6 +33,9 @@ const char* toString(MatchCost cost);
 const char* toString(Sampling sampling);
 const char* toString(OcclusionHandling occlusion);
 
+/// Largest DepthOptions::edge_radius (the cost per refined pixel grows with its square).
+inline constexpr int kMaxEdgeRadius = 15;
+
 struct DepthOptions {
   // Disparity range and resolution.
   float disp_min = 0;    ///< Smallest disparity searched, px (generalized).
@@ -72,6 +75,9 @@ struct DepthOptions {
   int ipol_gap_width = 30;           ///< Gaps up to this width (px) are interpolated.
   bool filter_adaptive_mean = true;  ///< ELAS' adaptive mean filter.
   bool filter_median = false;        ///< 3x3 median filter.
+  int edge_radius = 7;               ///< Window half-size (px) of the colour-guided vote against
+                                     ///< foreground fattening (refineDisparityEdges); 0: off.
+  float edge_sigma = 10;             ///< Colour difference (grey levels) of weight 1/e there.
 
   /// Number of candidate labels: disparity of label l is disp_min + l * disp_step.
   int labelCount() const;

@@ -4,10 +4,12 @@
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <limits>
 #include <stdexcept>
 #include <vector>
 
 #include <opencv2/core/utility.hpp>
+#include <opencv2/imgproc.hpp>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -239,6 +241,14 @@ void median3x3(cv::Mat& disparity) {
   });
 }
 
+// Weight of a colour difference by its channel sum s: exp(-(s / channels) / sigma).
+std::vector<float> edgeWeights(int channels, float sigma) {
+  std::vector<float> weight(static_cast<size_t>(255 * channels + 1));
+  for (size_t s = 0; s < weight.size(); ++s)
+    weight[s] = std::exp(-static_cast<float>(s) / (static_cast<float>(channels) * sigma));
+  return weight;
+}
+
 }  // namespace
 
 void postProcessDisparity(cv::Mat& disparity, const DepthOptions& options) {
@@ -253,6 +263,95 @@ void postProcessDisparity(cv::Mat& disparity, const DepthOptions& options) {
   if (options.filter_adaptive_mean) adaptiveMean(work);
   if (options.filter_median) median3x3(work);
   if (work.data != disparity.data) work.copyTo(disparity);
+}
+
+void refineDisparityEdges(cv::Mat& disparity, const cv::Mat& reference, const cv::Mat& static_mask,
+                          const DepthOptions& options) {
+  if (options.edge_radius == 0 || disparity.empty()) return;
+  if (disparity.type() != CV_32FC1)
+    throw std::invalid_argument("refineDisparityEdges needs a CV_32FC1 disparity");
+  if (reference.size() != disparity.size() ||
+      (reference.type() != CV_8UC1 && reference.type() != CV_8UC3))
+    throw std::invalid_argument("refineDisparityEdges needs an 8-bit reference of its size");
+  if (static_mask.size() != disparity.size() || static_mask.type() != CV_8UC1)
+    throw std::invalid_argument("refineDisparityEdges needs a CV_8UC1 mask of its size");
+  const int w = disparity.cols, h = disparity.rows;
+  // The votes: valid static pixels; lo / hi are them with +-inf elsewhere, for the band's range
+  // (its mid-range parts the near side from the far one).
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  cv::Mat votes(disparity.size(), CV_32FC1), lo(disparity.size(), CV_32FC1),
+      hi(disparity.size(), CV_32FC1);
+  for (int y = 0; y < h; ++y) {
+    const float* d = disparity.ptr<float>(y);
+    const uchar* m = static_mask.ptr<uchar>(y);
+    float *o = votes.ptr<float>(y), *l = lo.ptr<float>(y), *u = hi.ptr<float>(y);
+    for (int x = 0; x < w; ++x) {
+      const bool vote = valid(d[x]) && m[x] == 255;
+      o[x] = vote ? d[x] : kInvalidDisparity;
+      l[x] = vote ? d[x] : kInf;
+      u[x] = vote ? d[x] : -kInf;
+    }
+  }
+  // Steps: pixels whose right or lower neighbour differs by more than speckle_sim_threshold (a
+  // boundary between speckle segments; a slanted surface has none), then the band around them.
+  cv::Mat steps = cv::Mat::zeros(disparity.size(), CV_8UC1);
+  for (int y = 0; y < h; ++y) {
+    const float* v = votes.ptr<float>(y);
+    const float* below = votes.ptr<float>(std::min(y + 1, h - 1));
+    uchar* s = steps.ptr<uchar>(y);
+    for (int x = 0; x < w; ++x) {
+      if (!valid(v[x])) continue;
+      const float right = v[std::min(x + 1, w - 1)];
+      s[x] = (valid(right) && std::abs(right - v[x]) > options.speckle_sim_threshold) ||
+             (valid(below[x]) && std::abs(below[x] - v[x]) > options.speckle_sim_threshold);
+    }
+  }
+  const cv::Mat band =
+      cv::getStructuringElement(cv::MORPH_RECT, {2 * kEdgeBand + 1, 2 * kEdgeBand + 1});
+  cv::dilate(steps, steps, band);
+  cv::erode(lo, lo, band);
+  cv::dilate(hi, hi, band);
+  const int channels = reference.channels(), r = options.edge_radius;
+  const std::vector<float> weight = edgeWeights(channels, options.edge_sigma);
+  cv::parallel_for_(cv::Range(0, h), [&](const cv::Range& range) {
+    for (int y = range.start; y < range.end; ++y) {
+      const float *v0 = votes.ptr<float>(y), *l = lo.ptr<float>(y), *u = hi.ptr<float>(y);
+      const uchar* in_band = steps.ptr<uchar>(y);
+      const uchar* c0 = reference.ptr<uchar>(y);
+      float* out = disparity.ptr<float>(y);
+      for (int x = 0; x < w; ++x) {
+        // Only the near side of a step: the fattening spreads the nearer surface, which every
+        // view sees, onto the farther one, which some views miss.
+        const float dp = v0[x], mid = 0.5f * (l[x] + u[x]);
+        if (!valid(dp) || !in_band[x] || dp <= mid) continue;
+        const uchar* cp = c0 + x * channels;
+        float weight_near = 0, weight_far = 0, sum_far = 0;
+        // Half the window, the pixels q with (q - p) even in x + y (a checkerboard): the vote is a
+        // majority of the many pixels beyond the spread band, which every row and column of the
+        // window still has its share of.
+        for (int dy = std::max(-r, -y); dy <= std::min(r, h - 1 - y); ++dy) {
+          const float* v = votes.ptr<float>(y + dy);
+          const uchar* c = reference.ptr<uchar>(y + dy);
+          const int dx0 = std::max(-r, -x);
+          for (int xx = x + dx0 + ((dx0 + dy) & 1); xx <= std::min(x + r, w - 1); xx += 2) {
+            const float dq = v[xx];
+            if (!valid(dq)) continue;
+            int sad = 0;
+            for (int k = 0; k < channels; ++k) sad += std::abs(c[xx * channels + k] - cp[k]);
+            const float wq = weight[static_cast<size_t>(sad)];
+            if (dq > mid) {
+              weight_near += wq;
+            } else {
+              weight_far += wq;
+              sum_far += wq * dq;
+            }
+          }
+        }
+        // On the far side by its colour: the far side's colour-weighted mean.
+        if (weight_far > weight_near) out[x] = sum_far / weight_far;
+      }
+    }
+  });
 }
 
 }  // namespace lfslam

@@ -16,6 +16,10 @@ inline constexpr int kAdaptiveMeanRadius = 3;
 /// Adaptive mean weight of a neighbour j of pixel p: max(0, kAdaptiveMeanRange - |d_j - d_p|)
 /// (ELAS' bilateral-like weight), so neighbours across a step of 4 px or more do not count.
 inline constexpr float kAdaptiveMeanRange = 4.0f;
+/// Half-size (px) of the band around depth steps that refineDisparityEdges() redecides: the
+/// descriptors' footprint (pattern +-2 px plus the Sobel's +-1), how far a nearer surface's
+/// disparity spreads onto the farther one beside it.
+inline constexpr int kEdgeBand = 3;
 
 /// In place on a CV_32FC1 disparity whose invalid pixels are kInvalidDisparity (-1; any negative
 /// or NaN value counts as invalid and comes out as -1), in this order:
@@ -30,5 +34,21 @@ inline constexpr float kAdaptiveMeanRange = 4.0f;
 /// Invalid pixels that no gap fill reaches stay invalid; the filters never make a pixel valid.
 /// An empty Mat is left as is; another type throws std::invalid_argument.
 void postProcessDisparity(cv::Mat& disparity, const DepthOptions& options);
+
+/// Undoes foreground fattening at depth steps, in place on a disparity as above, with the
+/// reference image as the guide. Votes: the valid pixels static in the reference (static_mask
+/// 255). Steps: votes whose right or lower neighbour vote differs by more than
+/// speckle_sim_threshold (a slanted surface has none). A vote p within kEdgeBand px of a step and
+/// above the mid-range of the votes there (the near side: the spread is always of the nearer
+/// surface, which every view sees, onto the farther one, which some views miss) is compared with
+/// the votes q within edge_radius px whose offset from p is even in x + y: weight exp(-c /
+/// edge_sigma), c the mean absolute difference of q's and p's colours over the channels of
+/// `reference` (CV_8UC1 or CV_8UC3, the disparity's size). When the far side's weight is the
+/// larger, p takes its weighted mean disparity. The window reaches past the spread band and a
+/// depth step is usually a colour edge, so p follows the surface whose colour it has. Reads the
+/// input only (the pixels are independent); other pixels are left as they are. Nothing happens
+/// with edge_radius 0 or an empty disparity; other types or sizes throw std::invalid_argument.
+void refineDisparityEdges(cv::Mat& disparity, const cv::Mat& reference, const cv::Mat& static_mask,
+                          const DepthOptions& options);
 
 }  // namespace lfslam

@@ -304,6 +304,8 @@ FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
 
   out.disparity = std::move(dense.disparity);
   postProcessDisparity(out.disparity, depth);
+  refineDisparityEdges(out.disparity, out.reference, out.static_masks[static_cast<size_t>(ref)],
+                       depth);
   out.depth = cv::Mat::zeros(ref_size, CV_32FC1);
   const float scale = static_cast<float>(geometry_.disparityScale());
   int valid = 0;
