@@ -314,10 +314,11 @@ TEST(PostProcess, EdgeRefinementUndoesForegroundFattening) {
   EXPECT_EQ(out.at<float>(30, kEdge - 1), kInvalidDisparity);
   for (int y = 0; y < out.rows; ++y)
     for (int x = 0; x < out.cols; ++x) {
-      if (!mask.at<uchar>(y, x))
+      if (!mask.at<uchar>(y, x)) {
         EXPECT_EQ(out.at<float>(y, x), before.at<float>(y, x)) << x << "," << y;
-      else if (out.at<float>(y, x) >= 0)
+      } else if (out.at<float>(y, x) >= 0) {
         EXPECT_EQ(out.at<float>(y, x), truth.at<float>(y, x)) << x << "," << y;
+      }
     }
 
   cv::Mat gray(10, 10, CV_8UC1, cv::Scalar(0)), wrong(10, 10, CV_8UC1, cv::Scalar(0));
