@@ -76,9 +76,17 @@ TEST(SupportPoints, FrontoParallelPlaneGivesItsDisparity) {
     if (p.source == SupportSource::kReference) worst = std::max(worst, std::abs(p.d - d_true));
   }
   EXPECT_LT(worst, 0.5);
-  // The border points span the image.
-  const int corners = countSource(set, SupportSource::kCorner);
-  EXPECT_GE(corners, 4);
+  // The four corners span the image; border points between them on request.
+  EXPECT_EQ(countSource(set, SupportSource::kCorner), 4);
+  DepthOptions bordered;
+  bordered.support_border_cells = 10;  // every 50 px: 7 + 5 + 7 + 5 segments on 320 x 240
+  const SupportPointSet with_border = support(s, bordered);
+  EXPECT_EQ(countSource(with_border, SupportSource::kCorner), 24);
+  for (const SupportPoint& p : with_border.points) {
+    if (p.source == SupportSource::kCorner) {
+      EXPECT_TRUE(p.u == 0 || p.v == 0 || p.u == 319 || p.v == 239) << p.u << "," << p.v;
+    }
+  }
   for (const cv::Point2f c :
        {cv::Point2f(0, 0), cv::Point2f(319, 0), cv::Point2f(0, 239), cv::Point2f(319, 239)}) {
     EXPECT_TRUE(std::any_of(set.points.begin(), set.points.end(),

@@ -53,6 +53,9 @@ struct DepthOptions {
   bool support_from_other_views = true;  ///< Add support points behind the reference's people,
                                          ///< matched between the other views.
   int min_support_points = 3;            ///< Fewer: the coarse plane-sweep prior is used instead.
+  int support_border_cells = 0;  ///< Border points every this many candidate cells along the
+                                 ///< image edges besides the four corners; 0: the corners only,
+                                 ///< as libelas (measured better here, docs/method.md).
 
   // Prior (Delaunay triangulation, grid, uniform + Gaussian).
   int grid_size = 20;   ///< Cell size of the candidate grid, px.
@@ -63,8 +66,8 @@ struct DepthOptions {
 
   // Dense matching.
   int match_texture = 1;                   ///< Min. texture of a static reference pixel matched.
-  MatchCost cost = MatchCost::kMedian;  ///< Data term across the static rays (median: measured
-                                        ///< better than the variance, docs/method.md).
+  MatchCost cost = MatchCost::kMedian;     ///< Data term across the static rays (median: measured
+                                           ///< better than the variance, docs/method.md).
   Sampling sampling = Sampling::kNearest;  ///< Descriptor reads at warped positions.
   bool subpixel = true;                    ///< Parabola through the costs of d-1, d, d+1.
   OcclusionHandling occlusion = OcclusionHandling::kHalves;  ///< Rays of the data term.

@@ -35,8 +35,6 @@ struct Offset {
   int x, y;
 };
 constexpr std::array<Offset, 4> kSampleOffsets = {{{-2, -2}, {2, -2}, {-2, 2}, {2, 2}}};
-// Border points are spaced this many candidate cells apart along each image edge.
-constexpr int kBorderSpacingCells = 10;
 
 // One view's inputs, with "usable" false for a missing view (empty descriptors or no static pixel).
 struct ViewInput {
@@ -698,12 +696,17 @@ void addBorderPoints(std::vector<SupportPoint>& points, int width, int height,
                      const DepthOptions& options) {
   if (points.empty()) return;
   const float right = static_cast<float>(width - 1), bottom = static_cast<float>(height - 1);
-  const float spacing = static_cast<float>(kBorderSpacingCells * options.candidate_stepsize);
+  // The corners only: one segment per edge.
+  const float spacing =
+      options.support_border_cells > 0
+          ? static_cast<float>(options.support_border_cells * options.candidate_stepsize)
+          : std::numeric_limits<float>::infinity();
   std::vector<cv::Point2f> border;
   // Each edge from its first corner up to, not including, the next (where the next edge starts).
   auto along = [&](cv::Point2f a, cv::Point2f b) {
     const float length = static_cast<float>(cv::norm(b - a));
-    const int segments = std::max(1, static_cast<int>(std::ceil(length / spacing)));
+    const int segments =
+        std::isfinite(spacing) ? std::max(1, static_cast<int>(std::ceil(length / spacing))) : 1;
     for (int i = 0; i < segments; ++i)
       border.push_back(a + (b - a) * (static_cast<float>(i) / static_cast<float>(segments)));
   };

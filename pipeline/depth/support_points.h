@@ -80,8 +80,9 @@ void checkDepthInputs(const ArrayGeometry& geometry,
 ///     the reference and kept where they land on a dynamic reference pixel. Only candidates
 ///     that land on one at some label are matched, and left-right checks that cannot change
 ///     whether a point lands are skipped (same result, less work).
-///  3. filterSupportPoints(), then kCorner points: the four corners and border points every
-///     10 candidate cells, with the disparity of the nearest kept point (none if nothing kept).
+///  3. filterSupportPoints(), then kCorner points: the four corners and, with
+///     support_border_cells > 0, border points every that many candidate cells, with the
+///     disparity of the nearest kept point (none if nothing kept).
 /// Deterministic: the rows of all views run in one parallel loop but the result does not depend
 /// on the threads. On x86-64 the label scans use SSE2 (continuous 16-byte aligned descriptor
 /// images, sizes below 32768) and give bit for bit the results of the portable scans, which
