@@ -8,6 +8,7 @@
 #include <cstring>
 #include <limits>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "pipeline/depth/descriptors.h"
@@ -400,18 +401,23 @@ TEST(SupportPoints, VectorisedScansAreThePortableOnesBitForBit) {
     descriptors.push_back(inLargerImage(s.descriptors[k]));
     masks.push_back(inLargerImage(s.light_field.static_masks[k] / 255));
   }
-  for (const Sampling sampling : {Sampling::kNearest, Sampling::kBilinear}) {
-    for (const float step : {0.37f, 0.5f, 1.3f}) {
-      DepthOptions o;
-      o.sampling = sampling;
-      o.disp_step = step;
-      o.disp_max = 40;
-      const SupportPointSet direct = support(s, o);
-      EXPECT_GT(direct.points.size(), 50u) << toString(sampling) << " step " << step;
-      expectSamePoints(direct, findSupportPoints(s.geometry, descriptors, masks, o),
-                       toString(sampling));
+  // With AVX2 on the machine, both the AVX2 and the SSE2 scans.
+  for (const bool avx2 : {true, false}) {
+    allowSupportPointAvx2(avx2);
+    for (const Sampling sampling : {Sampling::kNearest, Sampling::kBilinear}) {
+      for (const float step : {0.37f, 0.5f, 1.3f}) {
+        DepthOptions o;
+        o.sampling = sampling;
+        o.disp_step = step;
+        o.disp_max = 40;
+        const SupportPointSet direct = support(s, o);
+        EXPECT_GT(direct.points.size(), 50u) << toString(sampling) << " step " << step;
+        expectSamePoints(direct, findSupportPoints(s.geometry, descriptors, masks, o),
+                         (toString(sampling) + std::string(avx2 ? ", avx2" : ", sse2")).c_str());
+      }
     }
   }
+  allowSupportPointAvx2(true);
 }
 
 TEST(SupportPoints, BilinearReadsAtSubPixelSteps) {

@@ -25,9 +25,19 @@
 #else
 #define LFSLAM_SUPPORT_SSE2 0
 #endif
+// AVX2 versions of the nearest scans, chosen at run time (the build targets baseline x86-64).
+#if LFSLAM_SUPPORT_SSE2 && defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#define LFSLAM_SUPPORT_AVX2 1
+#define LFSLAM_TARGET_AVX2 __attribute__((target("avx2")))
+#else
+#define LFSLAM_SUPPORT_AVX2 0
+#endif
 
 namespace lfslam {
 namespace {
+
+std::atomic<bool> avx2_allowed{true};  // allowSupportPointAvx2()
 
 // The four descriptors a support match compares sit at (+-2, +-2) around the pixel (ELAS).
 constexpr int kSampleReach = 2;
@@ -153,6 +163,19 @@ inline void bytesToFloats(const uchar* p, __m128 out[4]) {
   out[1] = _mm_cvtepi32_ps(_mm_unpackhi_epi16(lo, zero));
   out[2] = _mm_cvtepi32_ps(_mm_unpacklo_epi16(hi, zero));
   out[3] = _mm_cvtepi32_ps(_mm_unpackhi_epi16(hi, zero));
+}
+#endif
+
+#if LFSLAM_SUPPORT_AVX2
+// Four floats at p (lanes 0-3) and the four 12 floats on (lanes 4-7): one LabelTerms term of two
+// consecutive labels.
+LFSLAM_TARGET_AVX2 inline __m256 labelPair(const float* p) {
+  return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_load_ps(p)), _mm_load_ps(p + 12), 1);
+}
+// psadbw of `source` against the descriptor of pixel `pixel`.
+LFSLAM_TARGET_AVX2 inline __m128i sadAt(__m128i source, const uchar* descriptors, int pixel) {
+  return _mm_sad_epu8(source, _mm_load_si128(reinterpret_cast<const __m128i*>(
+                                  descriptors + static_cast<size_t>(pixel) * kDescriptorBytes)));
 }
 #endif
 
@@ -329,6 +352,9 @@ class EpipolarMatcher {
         fy_(fx_.size()),
         inside_(costs_.size()),
 #endif
+#if LFSLAM_SUPPORT_AVX2
+        avx2_(avx2_allowed && __builtin_cpu_supports("avx2")),
+#endif
         // Labels within 1 px of disparity of the best are not its competitors (with sub-pixel
         // steps nearest reads make them nearly equal to it).
         exclude_(std::max(1, static_cast<int>(std::ceil(1.0f / options.disp_step - 1e-4f)))) {
@@ -447,6 +473,9 @@ class EpipolarMatcher {
     return static_cast<int>(found - costs);
   }
   int leastCost(int begin, int end) const {
+#if LFSLAM_SUPPORT_AVX2
+    if (avx2_) return leastCostAvx2(begin, end);
+#endif
     const int* costs = costs_.data();
     int least = kSkipped;
     int l = begin;
@@ -490,28 +519,34 @@ class EpipolarMatcher {
   // `unrounded` also the positions into fx_, fy_.
   void positions(const Warp4& k, bool unrounded) {
     const int labels = static_cast<int>(costs_.size());
+    const Outputs out = outputs();
+    for (int l = 0; l < labels; ++l) position(k, l, unrounded, out);
+  }
+  // Where positions() writes (locals, so that its byte stores do not make the compiler reload).
+  struct Outputs {
+    int* index;
+    uint8_t* inside;
+    float* fx;
+    float* fy;
+  };
+  Outputs outputs() { return {index_.data(), inside_.data(), fx_.data(), fy_.data()}; }
+  static void position(const Warp4& k, int l, bool unrounded, const Outputs& out) {
     const __m128i bias = _mm_set1_epi32(std::numeric_limits<int>::min());
-    int* index = index_.data();
-    uint8_t* inside = inside_.data();
-    float* fx = fx_.data();
-    float* fy = fy_.data();
-    for (int l = 0; l < labels; ++l) {
-      const float* dc = k.dc + 12 * static_cast<size_t>(l);
-      const __m128 z = _mm_add_ps(k.bz, _mm_load_ps(dc + 8));
-      const __m128 px = _mm_div_ps(_mm_add_ps(k.bx, _mm_load_ps(dc)), z);
-      const __m128 py = _mm_div_ps(_mm_add_ps(k.by, _mm_load_ps(dc + 4)), z);
-      const __m128i x = _mm_cvtps_epi32(px), y = _mm_cvtps_epi32(py);
-      const __m128i ok =
-          _mm_and_si128(_mm_and_si128(_mm_cmplt_epi32(_mm_xor_si128(x, bias), k.width_biased),
-                                      _mm_cmplt_epi32(_mm_xor_si128(y, bias), k.height_biased)),
-                        _mm_castps_si128(_mm_cmpgt_ps(z, _mm_setzero_ps())));
-      _mm_store_si128(reinterpret_cast<__m128i*>(index + 4 * static_cast<size_t>(l)),
-                      _mm_and_si128(ok, _mm_add_epi32(_mm_madd_epi16(y, k.width), x)));
-      inside[l] = static_cast<uint8_t>(-static_cast<int>(_mm_movemask_epi8(ok) == 0xFFFF));
-      if (unrounded) {
-        _mm_store_ps(fx + 4 * static_cast<size_t>(l), px);
-        _mm_store_ps(fy + 4 * static_cast<size_t>(l), py);
-      }
+    const float* dc = k.dc + 12 * static_cast<size_t>(l);
+    const __m128 z = _mm_add_ps(k.bz, _mm_load_ps(dc + 8));
+    const __m128 px = _mm_div_ps(_mm_add_ps(k.bx, _mm_load_ps(dc)), z);
+    const __m128 py = _mm_div_ps(_mm_add_ps(k.by, _mm_load_ps(dc + 4)), z);
+    const __m128i x = _mm_cvtps_epi32(px), y = _mm_cvtps_epi32(py);
+    const __m128i ok =
+        _mm_and_si128(_mm_and_si128(_mm_cmplt_epi32(_mm_xor_si128(x, bias), k.width_biased),
+                                    _mm_cmplt_epi32(_mm_xor_si128(y, bias), k.height_biased)),
+                      _mm_castps_si128(_mm_cmpgt_ps(z, _mm_setzero_ps())));
+    _mm_store_si128(reinterpret_cast<__m128i*>(out.index + 4 * static_cast<size_t>(l)),
+                    _mm_and_si128(ok, _mm_add_epi32(_mm_madd_epi16(y, k.width), x)));
+    out.inside[l] = static_cast<uint8_t>(-static_cast<int>(_mm_movemask_epi8(ok) == 0xFFFF));
+    if (unrounded) {
+      _mm_store_ps(out.fx + 4 * static_cast<size_t>(l), px);
+      _mm_store_ps(out.fy + 4 * static_cast<size_t>(l), py);
     }
   }
   // 0xFF when label l's samples are in front, inside and static (the masks are 0 or 255).
@@ -522,8 +557,91 @@ class EpipolarMatcher {
   }
 #endif
 
+#if LFSLAM_SUPPORT_AVX2
+  // positions() two labels at a time (eight lanes: label l's samples, then label l + 1's), the
+  // same operations lane by lane.
+  LFSLAM_TARGET_AVX2 void positionsAvx2(const Warp4& k, bool unrounded) {
+    const int labels = static_cast<int>(costs_.size());
+    const Outputs out = outputs();
+    const __m256 bx = _mm256_set_m128(k.bx, k.bx), by = _mm256_set_m128(k.by, k.by);
+    const __m256 bz = _mm256_set_m128(k.bz, k.bz);
+    const __m256i width_biased = _mm256_set_m128i(k.width_biased, k.width_biased);
+    const __m256i height_biased = _mm256_set_m128i(k.height_biased, k.height_biased);
+    const __m256i width = _mm256_set_m128i(k.width, k.width);
+    const __m256i bias = _mm256_set1_epi32(std::numeric_limits<int>::min());
+    int l = 0;
+    for (; l + 2 <= labels; l += 2) {
+      const float* dc = k.dc + 12 * static_cast<size_t>(l);
+      const __m256 z = _mm256_add_ps(bz, labelPair(dc + 8));
+      const __m256 px = _mm256_div_ps(_mm256_add_ps(bx, labelPair(dc)), z);
+      const __m256 py = _mm256_div_ps(_mm256_add_ps(by, labelPair(dc + 4)), z);
+      const __m256i x = _mm256_cvtps_epi32(px), y = _mm256_cvtps_epi32(py);
+      const __m256i ok = _mm256_and_si256(
+          _mm256_and_si256(_mm256_cmpgt_epi32(width_biased, _mm256_xor_si256(x, bias)),
+                           _mm256_cmpgt_epi32(height_biased, _mm256_xor_si256(y, bias))),
+          _mm256_castps_si256(_mm256_cmp_ps(z, _mm256_setzero_ps(), _CMP_GT_OQ)));
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(out.index + 4 * static_cast<size_t>(l)),
+                          _mm256_and_si256(ok, _mm256_add_epi32(_mm256_madd_epi16(y, width), x)));
+      const unsigned all = static_cast<unsigned>(_mm256_movemask_epi8(ok));
+      out.inside[l] = static_cast<uint8_t>(-static_cast<int>((all & 0xFFFFu) == 0xFFFFu));
+      out.inside[l + 1] = static_cast<uint8_t>(-static_cast<int>((all >> 16) == 0xFFFFu));
+      if (unrounded) {
+        _mm256_storeu_ps(out.fx + 4 * static_cast<size_t>(l), px);
+        _mm256_storeu_ps(out.fy + 4 * static_cast<size_t>(l), py);
+      }
+    }
+    if (l < labels) position(k, l, unrounded, out);
+  }
+
+  // scanNearestSse2() with positionsAvx2(), its SAD pass compiled for AVX2 (three-operand forms).
+  LFSLAM_TARGET_AVX2 void scanNearestAvx2(int to, int from, const ViewInput& dst,
+                                          const Samples& s) {
+    positionsAvx2(warp4(to, from, dst, s), false);
+    __m128i source[4];
+    for (int i = 0; i < 4; ++i)
+      source[i] = _mm_loadu_si128(reinterpret_cast<const __m128i*>(s.source[i]));
+    const int labels = static_cast<int>(costs_.size());
+    const int* index = index_.data();
+    const uint8_t* inside = inside_.data();
+    const uchar* mask = dst.mask_data;
+    const uchar* descriptors = dst.descriptors;
+    int* costs = costs_.data();
+    for (int l = 0; l < labels; ++l, index += 4) {
+      if (!(inside[l] & mask[index[0]] & mask[index[1]] & mask[index[2]] & mask[index[3]])) {
+        costs[l] = kSkipped;
+        continue;
+      }
+      const __m128i sum = _mm_add_epi64(_mm_add_epi64(sadAt(source[0], descriptors, index[0]),
+                                                      sadAt(source[1], descriptors, index[1])),
+                                        _mm_add_epi64(sadAt(source[2], descriptors, index[2]),
+                                                      sadAt(source[3], descriptors, index[3])));
+      costs[l] = 16 * (_mm_cvtsi128_si32(sum) + _mm_cvtsi128_si32(_mm_unpackhi_epi64(sum, sum)));
+    }
+  }
+
+  // leastCost() eight labels at a time (a last overlapping load covers the rest).
+  LFSLAM_TARGET_AVX2 int leastCostAvx2(int begin, int end) const {
+    const int* costs = costs_.data();
+    if (end - begin < 8) {
+      int least = kSkipped;
+      for (int l = begin; l < end; ++l) least = std::min(least, costs[l]);
+      return least;
+    }
+    __m256i m = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(costs + end - 8));
+    for (int l = begin; l + 8 <= end; l += 8)
+      m = _mm256_min_epi32(m, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(costs + l)));
+    __m128i h = _mm_min_epi32(_mm256_castsi256_si128(m), _mm256_extracti128_si256(m, 1));
+    h = _mm_min_epi32(h, _mm_shuffle_epi32(h, _MM_SHUFFLE(1, 0, 3, 2)));
+    h = _mm_min_epi32(h, _mm_shuffle_epi32(h, _MM_SHUFFLE(2, 3, 0, 1)));
+    return _mm_cvtsi128_si32(h);
+  }
+#endif
+
   // The SAD costs of all labels into costs_ (kSkipped: a sample behind, outside or dynamic).
   void scanNearest(int to, int from, const ViewInput& dst, const Samples& s) {
+#if LFSLAM_SUPPORT_AVX2
+    if (dst.simd && avx2_) return scanNearestAvx2(to, from, dst, s);
+#endif
 #if LFSLAM_SUPPORT_SSE2
     if (dst.simd) return scanNearestSse2(to, from, dst, s);
 #endif
@@ -675,6 +793,9 @@ class EpipolarMatcher {
   std::vector<float, AlignedAllocator<float>> fx_, fy_;
   std::vector<uint8_t> inside_;  // Per label.
 #endif
+#if LFSLAM_SUPPORT_AVX2
+  bool avx2_;  // The CPU has AVX2.
+#endif
   int exclude_;
 };
 
@@ -730,6 +851,8 @@ void addBorderPoints(std::vector<SupportPoint>& points, int width, int height,
 }
 
 }  // namespace
+
+void allowSupportPointAvx2(bool allowed) { avx2_allowed = allowed; }
 
 void checkDepthInputs(const ArrayGeometry& geometry,
                       const std::vector<DescriptorImage>& descriptors,

@@ -85,11 +85,17 @@ void checkDepthInputs(const ArrayGeometry& geometry,
 /// Deterministic: the rows of all views run in one parallel loop but the result does not depend
 /// on the threads. On x86-64 the label scans use SSE2 (continuous 16-byte aligned descriptor
 /// images, sizes below 32768) and give bit for bit the results of the portable scans, which
-/// other inputs (views into larger images) take.
+/// other inputs (views into larger images) take; with AVX2 (checked at run time) the nearest
+/// scans use it, with the same results.
 SupportPointSet findSupportPoints(const ArrayGeometry& geometry,
                                   const std::vector<DescriptorImage>& descriptors,
                                   const std::vector<cv::Mat>& static_masks,
                                   const DepthOptions& options);
+
+/// For tests: false keeps findSupportPoints() on its SSE2 scans on a CPU with AVX2, where it
+/// otherwise uses AVX2 versions of the nearest scans (same results bit for bit). Not to be called
+/// while findSupportPoints() runs.
+void allowSupportPointAvx2(bool allowed);
 
 /// The filtering step of findSupportPoints() on its own, on non-corner points in reference pixel
 /// coordinates (exposed for tests). Cells are those of the candidate grid (candidate_stepsize px,
