@@ -88,8 +88,12 @@ std::vector<ViewInput> viewInputs(const ArrayGeometry& geometry,
   std::vector<ViewInput> views(static_cast<size_t>(geometry.viewCount()));
   for (size_t k = 0; k < views.size(); ++k) {
     ViewInput& v = views[k];
-    // 0 or 255 (any non-zero value is static) and continuous, for the SSE2 scans.
-    cv::compare(static_masks[k], 0, v.mask, cv::CMP_NE);
+    // 0 or 255 (any non-zero value is static) and continuous, for the SSE2 scans, followed by a
+    // dynamic pixel that the AVX2 scans point samples outside the image at.
+    const cv::Mat& in = static_masks[k];
+    const cv::Mat storage(1, static_cast<int>(in.total()) + 1, CV_8UC1, cv::Scalar(0));
+    v.mask = storage.colRange(0, static_cast<int>(in.total())).reshape(1, in.rows);
+    cv::compare(in, 0, v.mask, cv::CMP_NE);
     v.mask_data = v.mask.data;
     v.mask_step = v.mask.step[0];
     v.width = v.mask.cols;
@@ -559,16 +563,18 @@ class EpipolarMatcher {
 
 #if LFSLAM_SUPPORT_AVX2
   // positions() two labels at a time (eight lanes: label l's samples, then label l + 1's), the
-  // same operations lane by lane.
-  LFSLAM_TARGET_AVX2 void positionsAvx2(const Warp4& k, bool unrounded) {
+  // same operations lane by lane, except that a sample behind or outside gets the index of the
+  // dynamic pixel after the mask (so no inside_ flags are needed).
+  LFSLAM_TARGET_AVX2 void positionsAvx2(const Warp4& k, int outside_index) {
     const int labels = static_cast<int>(costs_.size());
-    const Outputs out = outputs();
+    int* index = index_.data();
     const __m256 bx = _mm256_set_m128(k.bx, k.bx), by = _mm256_set_m128(k.by, k.by);
     const __m256 bz = _mm256_set_m128(k.bz, k.bz);
     const __m256i width_biased = _mm256_set_m128i(k.width_biased, k.width_biased);
     const __m256i height_biased = _mm256_set_m128i(k.height_biased, k.height_biased);
     const __m256i width = _mm256_set_m128i(k.width, k.width);
     const __m256i bias = _mm256_set1_epi32(std::numeric_limits<int>::min());
+    const __m256i outside = _mm256_set1_epi32(outside_index);
     int l = 0;
     for (; l + 2 <= labels; l += 2) {
       const float* dc = k.dc + 12 * static_cast<size_t>(l);
@@ -580,34 +586,42 @@ class EpipolarMatcher {
           _mm256_and_si256(_mm256_cmpgt_epi32(width_biased, _mm256_xor_si256(x, bias)),
                            _mm256_cmpgt_epi32(height_biased, _mm256_xor_si256(y, bias))),
           _mm256_castps_si256(_mm256_cmp_ps(z, _mm256_setzero_ps(), _CMP_GT_OQ)));
-      _mm256_storeu_si256(reinterpret_cast<__m256i*>(out.index + 4 * static_cast<size_t>(l)),
-                          _mm256_and_si256(ok, _mm256_add_epi32(_mm256_madd_epi16(y, width), x)));
-      const unsigned all = static_cast<unsigned>(_mm256_movemask_epi8(ok));
-      out.inside[l] = static_cast<uint8_t>(-static_cast<int>((all & 0xFFFFu) == 0xFFFFu));
-      out.inside[l + 1] = static_cast<uint8_t>(-static_cast<int>((all >> 16) == 0xFFFFu));
-      if (unrounded) {
-        _mm256_storeu_ps(out.fx + 4 * static_cast<size_t>(l), px);
-        _mm256_storeu_ps(out.fy + 4 * static_cast<size_t>(l), py);
-      }
+      const __m256i pixel = _mm256_add_epi32(_mm256_madd_epi16(y, width), x);
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(index + 4 * static_cast<size_t>(l)),
+                          _mm256_blendv_epi8(outside, pixel, ok));
     }
-    if (l < labels) position(k, l, unrounded, out);
+    if (l < labels) {  // An odd label count: the last one in four lanes.
+      const float* dc = k.dc + 12 * static_cast<size_t>(l);
+      const __m128 z = _mm_add_ps(k.bz, _mm_load_ps(dc + 8));
+      const __m128 px = _mm_div_ps(_mm_add_ps(k.bx, _mm_load_ps(dc)), z);
+      const __m128 py = _mm_div_ps(_mm_add_ps(k.by, _mm_load_ps(dc + 4)), z);
+      const __m128i x = _mm_cvtps_epi32(px), y = _mm_cvtps_epi32(py);
+      const __m128i ok = _mm_and_si128(
+          _mm_and_si128(
+              _mm_cmpgt_epi32(k.width_biased, _mm_xor_si128(x, _mm256_castsi256_si128(bias))),
+              _mm_cmpgt_epi32(k.height_biased, _mm_xor_si128(y, _mm256_castsi256_si128(bias)))),
+          _mm_castps_si128(_mm_cmpgt_ps(z, _mm_setzero_ps())));
+      const __m128i pixel = _mm_add_epi32(_mm_madd_epi16(y, k.width), x);
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(index + 4 * static_cast<size_t>(l)),
+                       _mm_blendv_epi8(_mm256_castsi256_si128(outside), pixel, ok));
+    }
   }
 
   // scanNearestSse2() with positionsAvx2(), its SAD pass compiled for AVX2 (three-operand forms).
   LFSLAM_TARGET_AVX2 void scanNearestAvx2(int to, int from, const ViewInput& dst,
                                           const Samples& s) {
-    positionsAvx2(warp4(to, from, dst, s), false);
+    const int outside = dst.width * dst.height;
+    positionsAvx2(warp4(to, from, dst, s), outside);
     __m128i source[4];
     for (int i = 0; i < 4; ++i)
       source[i] = _mm_loadu_si128(reinterpret_cast<const __m128i*>(s.source[i]));
     const int labels = static_cast<int>(costs_.size());
     const int* index = index_.data();
-    const uint8_t* inside = inside_.data();
     const uchar* mask = dst.mask_data;
     const uchar* descriptors = dst.descriptors;
     int* costs = costs_.data();
     for (int l = 0; l < labels; ++l, index += 4) {
-      if (!(inside[l] & mask[index[0]] & mask[index[1]] & mask[index[2]] & mask[index[3]])) {
+      if (!(mask[index[0]] & mask[index[1]] & mask[index[2]] & mask[index[3]])) {
         costs[l] = kSkipped;
         continue;
       }
