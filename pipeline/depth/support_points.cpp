@@ -171,11 +171,6 @@ inline void bytesToFloats(const uchar* p, __m128 out[4]) {
 #endif
 
 #if LFSLAM_SUPPORT_AVX2
-// Four floats at p (lanes 0-3) and the four 12 floats on (lanes 4-7): one LabelTerms term of two
-// consecutive labels.
-LFSLAM_TARGET_AVX2 inline __m256 labelPair(const float* p) {
-  return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_load_ps(p)), _mm_load_ps(p + 12), 1);
-}
 // psadbw of `source` against the descriptor of pixel `pixel`.
 LFSLAM_TARGET_AVX2 inline __m128i sadAt(__m128i source, const uchar* descriptors, int pixel) {
   return _mm_sad_epu8(source, _mm_load_si128(reinterpret_cast<const __m128i*>(
@@ -309,9 +304,25 @@ class LabelTerms {
         }
       }
     }
+    // The same floats by label pair, so that the AVX2 scans load each term of two labels at once.
+    pairs_.resize(static_cast<size_t>(slots) * static_cast<size_t>(labels_ / 2) * 24);
+    for (int slot = 0; slot < slots; ++slot) {
+      const float* t = &terms_[static_cast<size_t>(slot) * static_cast<size_t>(labels_) * 12];
+      float* p = &pairs_[static_cast<size_t>(slot) * static_cast<size_t>(labels_ / 2) * 24];
+      for (int l = 0; l + 1 < labels_; l += 2, t += 24, p += 24)
+        for (int j = 0; j < 3; ++j)
+          for (int half = 0; half < 2; ++half)
+            std::copy(t + 12 * half + 4 * j, t + 12 * half + 4 * j + 4, p + 8 * j + 4 * half);
+    }
   }
   // 12 floats per label: d * c[0] four times, then c[1], c[2]. Only for the pairs given.
   const float* of(int to, int from) const { return &terms_[offset(to, from)]; }
+  // 24 floats per label pair (l, l + 1), l even: d * c[0] of l four times and of l + 1 four
+  // times, then c[1], c[2]; labelCount() / 2 pairs.
+  const float* pairsOf(int to, int from) const {
+    return &pairs_[static_cast<size_t>(slot_[static_cast<size_t>(to * views_ + from)]) *
+                   static_cast<size_t>(labels_ / 2) * 24];
+  }
 
  private:
   size_t offset(int to, int from) const {
@@ -321,7 +332,7 @@ class LabelTerms {
 
   int views_, labels_;
   std::vector<int> slot_;  // Per (to, from): where its terms are, -1 for none.
-  std::vector<float, AlignedAllocator<float>> terms_;
+  std::vector<float, AlignedAllocator<float>> terms_, pairs_;
 };
 
 // ELAS support matching of pixel (u, v) of view `from` (its patch static) along its epipolar line
@@ -565,7 +576,7 @@ class EpipolarMatcher {
   // positions() two labels at a time (eight lanes: label l's samples, then label l + 1's), the
   // same operations lane by lane, except that a sample behind or outside gets the index of the
   // dynamic pixel after the mask (so no inside_ flags are needed).
-  LFSLAM_TARGET_AVX2 void positionsAvx2(const Warp4& k, int outside_index) {
+  LFSLAM_TARGET_AVX2 void positionsAvx2(const Warp4& k, const float* pairs, int outside_index) {
     const int labels = static_cast<int>(costs_.size());
     int* index = index_.data();
     const __m256 bx = _mm256_set_m128(k.bx, k.bx), by = _mm256_set_m128(k.by, k.by);
@@ -577,10 +588,10 @@ class EpipolarMatcher {
     const __m256i outside = _mm256_set1_epi32(outside_index);
     int l = 0;
     for (; l + 2 <= labels; l += 2) {
-      const float* dc = k.dc + 12 * static_cast<size_t>(l);
-      const __m256 z = _mm256_add_ps(bz, labelPair(dc + 8));
-      const __m256 px = _mm256_div_ps(_mm256_add_ps(bx, labelPair(dc)), z);
-      const __m256 py = _mm256_div_ps(_mm256_add_ps(by, labelPair(dc + 4)), z);
+      const float* dc = pairs + 12 * static_cast<size_t>(l);
+      const __m256 z = _mm256_add_ps(bz, _mm256_loadu_ps(dc + 16));
+      const __m256 px = _mm256_div_ps(_mm256_add_ps(bx, _mm256_loadu_ps(dc)), z);
+      const __m256 py = _mm256_div_ps(_mm256_add_ps(by, _mm256_loadu_ps(dc + 8)), z);
       const __m256i x = _mm256_cvtps_epi32(px), y = _mm256_cvtps_epi32(py);
       const __m256i ok = _mm256_and_si256(
           _mm256_and_si256(_mm256_cmpgt_epi32(width_biased, _mm256_xor_si256(x, bias)),
@@ -611,7 +622,7 @@ class EpipolarMatcher {
   LFSLAM_TARGET_AVX2 void scanNearestAvx2(int to, int from, const ViewInput& dst,
                                           const Samples& s) {
     const int outside = dst.width * dst.height;
-    positionsAvx2(warp4(to, from, dst, s), outside);
+    positionsAvx2(warp4(to, from, dst, s), terms_->pairsOf(to, from), outside);
     __m128i source[4];
     for (int i = 0; i < 4; ++i)
       source[i] = _mm_loadu_si128(reinterpret_cast<const __m128i*>(s.source[i]));
