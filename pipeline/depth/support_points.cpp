@@ -483,9 +483,15 @@ class EpipolarMatcher {
     const int least = std::min(leastCost(begin0, end0), leastCost(begin1, end1));
     if (least == kSkipped) return -1;
     const int* costs = costs_.data();
-    const int* found = std::find(costs + begin0, costs + end0, least);
-    if (found == costs + end0) found = std::find(costs + begin1, costs + end1, least);
+    const int* found = findCost(costs + begin0, costs + end0, least);
+    if (found == costs + end0) found = findCost(costs + begin1, costs + end1, least);
     return static_cast<int>(found - costs);
+  }
+  const int* findCost(const int* first, const int* last, int cost) const {
+#if LFSLAM_SUPPORT_AVX2
+    if (avx2_) return findCostAvx2(first, last, cost);
+#endif
+    return std::find(first, last, cost);
   }
   int leastCost(int begin, int end) const {
 #if LFSLAM_SUPPORT_AVX2
@@ -642,6 +648,18 @@ class EpipolarMatcher {
                                                       sadAt(source[3], descriptors, index[3])));
       costs[l] = 16 * (_mm_cvtsi128_si32(sum) + _mm_cvtsi128_si32(_mm_unpackhi_epi64(sum, sum)));
     }
+  }
+
+  // std::find() eight labels at a time.
+  LFSLAM_TARGET_AVX2 static const int* findCostAvx2(const int* first, const int* last, int cost) {
+    const __m256i value = _mm256_set1_epi32(cost);
+    for (; last - first >= 8; first += 8) {
+      const __m256i equal =
+          _mm256_cmpeq_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(first)), value);
+      if (const int bits = _mm256_movemask_ps(_mm256_castsi256_ps(equal)))
+        return first + __builtin_ctz(static_cast<unsigned>(bits));
+    }
+    return std::find(first, last, cost);
   }
 
   // leastCost() eight labels at a time (a last overlapping load covers the rest).
