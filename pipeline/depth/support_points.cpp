@@ -945,20 +945,23 @@ std::vector<SupportPoint> filterSupportPoints(std::vector<SupportPoint> points,
   });
 
   // Duplicates: group by cell; within a cell reference points first, then by disparity.
+  // The cells once, not per comparison.
+  std::vector<Cell> cells(points.size());
   std::vector<size_t> order(points.size());
-  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  for (size_t i = 0; i < order.size(); ++i) {
+    order[i] = i;
+    cells[i] = cellOf(points[i]);
+  }
   auto key = [&](size_t i) {
-    const Cell c = cellOf(points[i]);
-    return std::make_tuple(c.v, c.u, points[i].source != SupportSource::kReference, points[i].d);
+    return std::make_tuple(cells[i].v, cells[i].u, points[i].source != SupportSource::kReference,
+                           points[i].d);
   };
   std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return key(a) < key(b); });
   int duplicates = 0;
   for (size_t begin = 0; begin < order.size();) {
-    const Cell c = cellOf(points[order[begin]]);
+    const Cell c = cells[order[begin]];
     size_t end = begin;
-    while (end < order.size() && cellOf(points[order[end]]).u == c.u &&
-           cellOf(points[order[end]]).v == c.v)
-      ++end;
+    while (end < order.size() && cells[order[end]].u == c.u && cells[order[end]].v == c.v) ++end;
     size_t others_begin = begin;
     while (others_begin < end && points[order[others_begin]].source == SupportSource::kReference)
       kept.push_back(points[order[others_begin++]]);
@@ -985,34 +988,39 @@ std::vector<SupportPoint> filterSupportPoints(std::vector<SupportPoint> points,
       min_v = std::min(min_v, c.v), max_v = std::max(max_v, c.v);
     }
     const long long cols = max_u - min_u + 1, rows = max_v - min_v + 1;
-    std::vector<int> head(static_cast<size_t>(cols * rows), -1), next(kept.size(), -1);
+    auto cellIndex = [&](const Cell& c) {
+      return static_cast<size_t>((c.v - min_v) * cols + (c.u - min_u));
+    };
+    // The disparities sorted by cell (counting sort), so that the cells of a window row are one
+    // run of them: first[c] is where cell c's run starts.
+    std::vector<Cell> kept_cells(kept.size());
+    std::vector<int> first(static_cast<size_t>(cols * rows) + 1, 0);
     for (size_t i = 0; i < kept.size(); ++i) {
-      const Cell c = cellOf(kept[i]);
-      int& h = head[static_cast<size_t>((c.v - min_v) * cols + (c.u - min_u))];
-      next[i] = h;
-      h = static_cast<int>(i);
+      kept_cells[i] = cellOf(kept[i]);
+      ++first[cellIndex(kept_cells[i]) + 1];
     }
+    for (size_t c = 1; c < first.size(); ++c) first[c] += first[c - 1];
+    std::vector<float> by_cell(kept.size());
+    std::vector<int> fill(first.begin(), first.end() - 1);
+    for (size_t i = 0; i < kept.size(); ++i)
+      by_cell[static_cast<size_t>(fill[cellIndex(kept_cells[i])]++)] = kept[i].d;
     const long long window = options.incon_window_size;
-    // Points in parallel (each reads only the cell lists), kept in their order.
+    const float threshold = static_cast<float>(options.incon_threshold);
+    // Points in parallel (each reads only the runs), kept in their order.
     std::vector<uint8_t> is_consistent(kept.size(), 0);
     cv::parallel_for_(
         cv::Range(0, static_cast<int>(kept.size())),
         [&](const cv::Range& range) {
           for (int i = range.start; i < range.end; ++i) {
-            const SupportPoint& p = kept[static_cast<size_t>(i)];
-            const Cell c = cellOf(p);
+            const float d = kept[static_cast<size_t>(i)].d;
+            const Cell c = kept_cells[static_cast<size_t>(i)];
+            const long long u0 = std::max(min_u, c.u - window), u1 = std::min(max_u, c.u + window);
             int support = 0;
             for (long long v = std::max(min_v, c.v - window); v <= std::min(max_v, c.v + window);
                  ++v) {
-              for (long long u = std::max(min_u, c.u - window); u <= std::min(max_u, c.u + window);
-                   ++u) {
-                for (int j = head[static_cast<size_t>((v - min_v) * cols + (u - min_u))]; j >= 0;
-                     j = next[static_cast<size_t>(j)]) {
-                  if (std::abs(kept[static_cast<size_t>(j)].d - p.d) <=
-                      static_cast<float>(options.incon_threshold))
-                    ++support;
-                }
-              }
+              const int end = first[cellIndex({u1, v}) + 1];
+              for (int j = first[cellIndex({u0, v})]; j < end; ++j)
+                if (std::abs(by_cell[static_cast<size_t>(j)] - d) <= threshold) ++support;
             }
             is_consistent[static_cast<size_t>(i)] = support >= options.incon_min_support;
           }
