@@ -383,10 +383,11 @@ class EpipolarMatcher {
     for (size_t s = 0; s < kSampleOffsets.size(); ++s) {
       const float x = static_cast<float>(u + kSampleOffsets[s].x);
       const float y = static_cast<float>(v + kSampleOffsets[s].y);
-      const cv::Vec3f base = w.A * cv::Vec3f(x, y, 1.f);
-      samples.x[s] = base[0];
-      samples.y[s] = base[1];
-      samples.z[s] = base[2];
+      // w.A * cv::Vec3f(x, y, 1) in cv::Matx's operations (each row summed from 0), written out
+      // because the generic product costs ~80 instructions here.
+      samples.x[s] = 0.f + w.A(0, 0) * x + w.A(0, 1) * y + w.A(0, 2) * 1.f;
+      samples.y[s] = 0.f + w.A(1, 0) * x + w.A(1, 1) * y + w.A(1, 2) * 1.f;
+      samples.z[s] = 0.f + w.A(2, 0) * x + w.A(2, 1) * y + w.A(2, 2) * 1.f;
       samples.source[s] = src.descriptorAt(u + kSampleOffsets[s].x, v + kSampleOffsets[s].y);
     }
     if (options_.sampling == Sampling::kBilinear)
