@@ -647,7 +647,8 @@ class EpipolarMatcher {
                                                       sadAt(source[1], descriptors, index[1])),
                                         _mm_add_epi64(sadAt(source[2], descriptors, index[2]),
                                                       sadAt(source[3], descriptors, index[3])));
-      costs[l] = 16 * (_mm_cvtsi128_si32(sum) + _mm_cvtsi128_si32(_mm_unpackhi_epi64(sum, sum)));
+      // The two halves' sums are below 2^32: adding their low words adds them.
+      costs[l] = 16 * _mm_cvtsi128_si32(_mm_add_epi32(sum, _mm_unpackhi_epi64(sum, sum)));
     }
   }
 
