@@ -25,9 +25,19 @@
 #else
 #define LFSLAM_SUPPORT_SSE2 0
 #endif
+// AVX2 versions of the nearest scans, chosen at run time (the build targets baseline x86-64).
+#if LFSLAM_SUPPORT_SSE2 && defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#define LFSLAM_SUPPORT_AVX2 1
+#define LFSLAM_TARGET_AVX2 __attribute__((target("avx2")))
+#else
+#define LFSLAM_SUPPORT_AVX2 0
+#endif
 
 namespace lfslam {
 namespace {
+
+std::atomic<bool> avx2_allowed{true};  // allowSupportPointAvx2()
 
 // The four descriptors a support match compares sit at (+-2, +-2) around the pixel (ELAS).
 constexpr int kSampleReach = 2;
@@ -76,8 +86,12 @@ std::vector<ViewInput> viewInputs(const ArrayGeometry& geometry,
   std::vector<ViewInput> views(static_cast<size_t>(geometry.viewCount()));
   for (size_t k = 0; k < views.size(); ++k) {
     ViewInput& v = views[k];
-    // 0 or 255 (any non-zero value is static) and continuous, for the SSE2 scans.
-    cv::compare(static_masks[k], 0, v.mask, cv::CMP_NE);
+    // 0 or 255 (any non-zero value is static) and continuous, for the SSE2 scans, followed by a
+    // dynamic pixel that the AVX2 scans point samples outside the image at.
+    const cv::Mat& in = static_masks[k];
+    const cv::Mat storage(1, static_cast<int>(in.total()) + 1, CV_8UC1, cv::Scalar(0));
+    v.mask = storage.colRange(0, static_cast<int>(in.total())).reshape(1, in.rows);
+    cv::compare(in, 0, v.mask, cv::CMP_NE);
     v.mask_data = v.mask.data;
     v.mask_step = v.mask.step[0];
     v.width = v.mask.cols;
@@ -151,6 +165,14 @@ inline void bytesToFloats(const uchar* p, __m128 out[4]) {
   out[1] = _mm_cvtepi32_ps(_mm_unpackhi_epi16(lo, zero));
   out[2] = _mm_cvtepi32_ps(_mm_unpacklo_epi16(hi, zero));
   out[3] = _mm_cvtepi32_ps(_mm_unpackhi_epi16(hi, zero));
+}
+#endif
+
+#if LFSLAM_SUPPORT_AVX2
+// psadbw of `source` against the descriptor of pixel `pixel`.
+LFSLAM_TARGET_AVX2 inline __m128i sadAt(__m128i source, const uchar* descriptors, int pixel) {
+  return _mm_sad_epu8(source, _mm_load_si128(reinterpret_cast<const __m128i*>(
+                                  descriptors + static_cast<size_t>(pixel) * kDescriptorBytes)));
 }
 #endif
 
@@ -280,9 +302,25 @@ class LabelTerms {
         }
       }
     }
+    // The same floats by label pair, so that the AVX2 scans load each term of two labels at once.
+    pairs_.resize(static_cast<size_t>(slots) * static_cast<size_t>(labels_ / 2) * 24);
+    for (int slot = 0; slot < slots; ++slot) {
+      const float* t = &terms_[static_cast<size_t>(slot) * static_cast<size_t>(labels_) * 12];
+      float* p = &pairs_[static_cast<size_t>(slot) * static_cast<size_t>(labels_ / 2) * 24];
+      for (int l = 0; l + 1 < labels_; l += 2, t += 24, p += 24)
+        for (int j = 0; j < 3; ++j)
+          for (int half = 0; half < 2; ++half)
+            std::copy(t + 12 * half + 4 * j, t + 12 * half + 4 * j + 4, p + 8 * j + 4 * half);
+    }
   }
   // 12 floats per label: d * c[0] four times, then c[1], c[2]. Only for the pairs given.
   const float* of(int to, int from) const { return &terms_[offset(to, from)]; }
+  // 24 floats per label pair (l, l + 1), l even: d * c[0] of l four times and of l + 1 four
+  // times, then c[1], c[2]; labelCount() / 2 pairs.
+  const float* pairsOf(int to, int from) const {
+    return &pairs_[static_cast<size_t>(slot_[static_cast<size_t>(to * views_ + from)]) *
+                   static_cast<size_t>(labels_ / 2) * 24];
+  }
 
  private:
   size_t offset(int to, int from) const {
@@ -292,7 +330,7 @@ class LabelTerms {
 
   int views_, labels_;
   std::vector<int> slot_;  // Per (to, from): where its terms are, -1 for none.
-  std::vector<float, AlignedAllocator<float>> terms_;
+  std::vector<float, AlignedAllocator<float>> terms_, pairs_;
 };
 
 // ELAS support matching of pixel (u, v) of view `from` (its patch static) along its epipolar line
@@ -327,6 +365,9 @@ class EpipolarMatcher {
         fy_(fx_.size()),
         inside_(costs_.size()),
 #endif
+#if LFSLAM_SUPPORT_AVX2
+        avx2_(avx2_allowed && __builtin_cpu_supports("avx2")),
+#endif
         // Labels within 1 px of disparity of the best are not its competitors (with sub-pixel
         // steps nearest reads make them nearly equal to it).
         exclude_(std::max(1, static_cast<int>(std::ceil(1.0f / options.disp_step - 1e-4f)))) {
@@ -340,10 +381,11 @@ class EpipolarMatcher {
     for (size_t s = 0; s < kSampleOffsets.size(); ++s) {
       const float x = static_cast<float>(u + kSampleOffsets[s].x);
       const float y = static_cast<float>(v + kSampleOffsets[s].y);
-      const cv::Vec3f base = w.A * cv::Vec3f(x, y, 1.f);
-      samples.x[s] = base[0];
-      samples.y[s] = base[1];
-      samples.z[s] = base[2];
+      // w.A * cv::Vec3f(x, y, 1) in cv::Matx's operations (each row summed from 0), written out
+      // because the generic product costs ~80 instructions here.
+      samples.x[s] = 0.f + w.A(0, 0) * x + w.A(0, 1) * y + w.A(0, 2) * 1.f;
+      samples.y[s] = 0.f + w.A(1, 0) * x + w.A(1, 1) * y + w.A(1, 2) * 1.f;
+      samples.z[s] = 0.f + w.A(2, 0) * x + w.A(2, 1) * y + w.A(2, 2) * 1.f;
       samples.source[s] = src.descriptorAt(u + kSampleOffsets[s].x, v + kSampleOffsets[s].y);
     }
     if (options_.sampling == Sampling::kBilinear)
@@ -440,11 +482,20 @@ class EpipolarMatcher {
     const int least = std::min(leastCost(begin0, end0), leastCost(begin1, end1));
     if (least == kSkipped) return -1;
     const int* costs = costs_.data();
-    const int* found = std::find(costs + begin0, costs + end0, least);
-    if (found == costs + end0) found = std::find(costs + begin1, costs + end1, least);
+    const int* found = findCost(costs + begin0, costs + end0, least);
+    if (found == costs + end0) found = findCost(costs + begin1, costs + end1, least);
     return static_cast<int>(found - costs);
   }
+  const int* findCost(const int* first, const int* last, int cost) const {
+#if LFSLAM_SUPPORT_AVX2
+    if (avx2_) return findCostAvx2(first, last, cost);
+#endif
+    return std::find(first, last, cost);
+  }
   int leastCost(int begin, int end) const {
+#if LFSLAM_SUPPORT_AVX2
+    if (avx2_) return leastCostAvx2(begin, end);
+#endif
     const int* costs = costs_.data();
     int least = kSkipped;
     int l = begin;
@@ -488,28 +539,34 @@ class EpipolarMatcher {
   // `unrounded` also the positions into fx_, fy_.
   void positions(const Warp4& k, bool unrounded) {
     const int labels = static_cast<int>(costs_.size());
+    const Outputs out = outputs();
+    for (int l = 0; l < labels; ++l) position(k, l, unrounded, out);
+  }
+  // Where positions() writes (locals, so that its byte stores do not make the compiler reload).
+  struct Outputs {
+    int* index;
+    uint8_t* inside;
+    float* fx;
+    float* fy;
+  };
+  Outputs outputs() { return {index_.data(), inside_.data(), fx_.data(), fy_.data()}; }
+  static void position(const Warp4& k, int l, bool unrounded, const Outputs& out) {
     const __m128i bias = _mm_set1_epi32(std::numeric_limits<int>::min());
-    int* index = index_.data();
-    uint8_t* inside = inside_.data();
-    float* fx = fx_.data();
-    float* fy = fy_.data();
-    for (int l = 0; l < labels; ++l) {
-      const float* dc = k.dc + 12 * static_cast<size_t>(l);
-      const __m128 z = _mm_add_ps(k.bz, _mm_load_ps(dc + 8));
-      const __m128 px = _mm_div_ps(_mm_add_ps(k.bx, _mm_load_ps(dc)), z);
-      const __m128 py = _mm_div_ps(_mm_add_ps(k.by, _mm_load_ps(dc + 4)), z);
-      const __m128i x = _mm_cvtps_epi32(px), y = _mm_cvtps_epi32(py);
-      const __m128i ok =
-          _mm_and_si128(_mm_and_si128(_mm_cmplt_epi32(_mm_xor_si128(x, bias), k.width_biased),
-                                      _mm_cmplt_epi32(_mm_xor_si128(y, bias), k.height_biased)),
-                        _mm_castps_si128(_mm_cmpgt_ps(z, _mm_setzero_ps())));
-      _mm_store_si128(reinterpret_cast<__m128i*>(index + 4 * static_cast<size_t>(l)),
-                      _mm_and_si128(ok, _mm_add_epi32(_mm_madd_epi16(y, k.width), x)));
-      inside[l] = static_cast<uint8_t>(-static_cast<int>(_mm_movemask_epi8(ok) == 0xFFFF));
-      if (unrounded) {
-        _mm_store_ps(fx + 4 * static_cast<size_t>(l), px);
-        _mm_store_ps(fy + 4 * static_cast<size_t>(l), py);
-      }
+    const float* dc = k.dc + 12 * static_cast<size_t>(l);
+    const __m128 z = _mm_add_ps(k.bz, _mm_load_ps(dc + 8));
+    const __m128 px = _mm_div_ps(_mm_add_ps(k.bx, _mm_load_ps(dc)), z);
+    const __m128 py = _mm_div_ps(_mm_add_ps(k.by, _mm_load_ps(dc + 4)), z);
+    const __m128i x = _mm_cvtps_epi32(px), y = _mm_cvtps_epi32(py);
+    const __m128i ok =
+        _mm_and_si128(_mm_and_si128(_mm_cmplt_epi32(_mm_xor_si128(x, bias), k.width_biased),
+                                    _mm_cmplt_epi32(_mm_xor_si128(y, bias), k.height_biased)),
+                      _mm_castps_si128(_mm_cmpgt_ps(z, _mm_setzero_ps())));
+    _mm_store_si128(reinterpret_cast<__m128i*>(out.index + 4 * static_cast<size_t>(l)),
+                    _mm_and_si128(ok, _mm_add_epi32(_mm_madd_epi16(y, k.width), x)));
+    out.inside[l] = static_cast<uint8_t>(-static_cast<int>(_mm_movemask_epi8(ok) == 0xFFFF));
+    if (unrounded) {
+      _mm_store_ps(out.fx + 4 * static_cast<size_t>(l), px);
+      _mm_store_ps(out.fy + 4 * static_cast<size_t>(l), py);
     }
   }
   // 0xFF when label l's samples are in front, inside and static (the masks are 0 or 255).
@@ -520,8 +577,114 @@ class EpipolarMatcher {
   }
 #endif
 
+#if LFSLAM_SUPPORT_AVX2
+  // positions() two labels at a time (eight lanes: label l's samples, then label l + 1's), the
+  // same operations lane by lane, except that a sample behind or outside gets the index of the
+  // dynamic pixel after the mask (so no inside_ flags are needed).
+  LFSLAM_TARGET_AVX2 void positionsAvx2(const Warp4& k, const float* pairs, int outside_index) {
+    const int labels = static_cast<int>(costs_.size());
+    int* index = index_.data();
+    const __m256 bx = _mm256_set_m128(k.bx, k.bx), by = _mm256_set_m128(k.by, k.by);
+    const __m256 bz = _mm256_set_m128(k.bz, k.bz);
+    const __m256i width_biased = _mm256_set_m128i(k.width_biased, k.width_biased);
+    const __m256i height_biased = _mm256_set_m128i(k.height_biased, k.height_biased);
+    const __m256i width = _mm256_set_m128i(k.width, k.width);
+    const __m256i bias = _mm256_set1_epi32(std::numeric_limits<int>::min());
+    const __m256i outside = _mm256_set1_epi32(outside_index);
+    int l = 0;
+    for (; l + 2 <= labels; l += 2) {
+      const float* dc = pairs + 12 * static_cast<size_t>(l);
+      const __m256 z = _mm256_add_ps(bz, _mm256_loadu_ps(dc + 16));
+      const __m256 px = _mm256_div_ps(_mm256_add_ps(bx, _mm256_loadu_ps(dc)), z);
+      const __m256 py = _mm256_div_ps(_mm256_add_ps(by, _mm256_loadu_ps(dc + 8)), z);
+      const __m256i x = _mm256_cvtps_epi32(px), y = _mm256_cvtps_epi32(py);
+      const __m256i ok = _mm256_and_si256(
+          _mm256_and_si256(_mm256_cmpgt_epi32(width_biased, _mm256_xor_si256(x, bias)),
+                           _mm256_cmpgt_epi32(height_biased, _mm256_xor_si256(y, bias))),
+          _mm256_castps_si256(_mm256_cmp_ps(z, _mm256_setzero_ps(), _CMP_GT_OQ)));
+      const __m256i pixel = _mm256_add_epi32(_mm256_madd_epi16(y, width), x);
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(index + 4 * static_cast<size_t>(l)),
+                          _mm256_blendv_epi8(outside, pixel, ok));
+    }
+    if (l < labels) {  // An odd label count: the last one in four lanes.
+      const float* dc = k.dc + 12 * static_cast<size_t>(l);
+      const __m128 z = _mm_add_ps(k.bz, _mm_load_ps(dc + 8));
+      const __m128 px = _mm_div_ps(_mm_add_ps(k.bx, _mm_load_ps(dc)), z);
+      const __m128 py = _mm_div_ps(_mm_add_ps(k.by, _mm_load_ps(dc + 4)), z);
+      const __m128i x = _mm_cvtps_epi32(px), y = _mm_cvtps_epi32(py);
+      const __m128i ok = _mm_and_si128(
+          _mm_and_si128(
+              _mm_cmpgt_epi32(k.width_biased, _mm_xor_si128(x, _mm256_castsi256_si128(bias))),
+              _mm_cmpgt_epi32(k.height_biased, _mm_xor_si128(y, _mm256_castsi256_si128(bias)))),
+          _mm_castps_si128(_mm_cmpgt_ps(z, _mm_setzero_ps())));
+      const __m128i pixel = _mm_add_epi32(_mm_madd_epi16(y, k.width), x);
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(index + 4 * static_cast<size_t>(l)),
+                       _mm_blendv_epi8(_mm256_castsi256_si128(outside), pixel, ok));
+    }
+  }
+
+  // scanNearestSse2() with positionsAvx2(), its SAD pass compiled for AVX2 (three-operand forms).
+  LFSLAM_TARGET_AVX2 void scanNearestAvx2(int to, int from, const ViewInput& dst,
+                                          const Samples& s) {
+    const int outside = dst.width * dst.height;
+    positionsAvx2(warp4(to, from, dst, s), terms_->pairsOf(to, from), outside);
+    __m128i source[4];
+    for (int i = 0; i < 4; ++i)
+      source[i] = _mm_loadu_si128(reinterpret_cast<const __m128i*>(s.source[i]));
+    const int labels = static_cast<int>(costs_.size());
+    const int* index = index_.data();
+    const uchar* mask = dst.mask_data;
+    const uchar* descriptors = dst.descriptors;
+    int* costs = costs_.data();
+    for (int l = 0; l < labels; ++l, index += 4) {
+      if (!(mask[index[0]] & mask[index[1]] & mask[index[2]] & mask[index[3]])) {
+        costs[l] = kSkipped;
+        continue;
+      }
+      const __m128i sum = _mm_add_epi64(_mm_add_epi64(sadAt(source[0], descriptors, index[0]),
+                                                      sadAt(source[1], descriptors, index[1])),
+                                        _mm_add_epi64(sadAt(source[2], descriptors, index[2]),
+                                                      sadAt(source[3], descriptors, index[3])));
+      // The two halves' sums are below 2^32: adding their low words adds them.
+      costs[l] = 16 * _mm_cvtsi128_si32(_mm_add_epi32(sum, _mm_unpackhi_epi64(sum, sum)));
+    }
+  }
+
+  // std::find() eight labels at a time.
+  LFSLAM_TARGET_AVX2 static const int* findCostAvx2(const int* first, const int* last, int cost) {
+    const __m256i value = _mm256_set1_epi32(cost);
+    for (; last - first >= 8; first += 8) {
+      const __m256i equal =
+          _mm256_cmpeq_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(first)), value);
+      if (const int bits = _mm256_movemask_ps(_mm256_castsi256_ps(equal)))
+        return first + __builtin_ctz(static_cast<unsigned>(bits));
+    }
+    return std::find(first, last, cost);
+  }
+
+  // leastCost() eight labels at a time (a last overlapping load covers the rest).
+  LFSLAM_TARGET_AVX2 int leastCostAvx2(int begin, int end) const {
+    const int* costs = costs_.data();
+    if (end - begin < 8) {
+      int least = kSkipped;
+      for (int l = begin; l < end; ++l) least = std::min(least, costs[l]);
+      return least;
+    }
+    __m256i m = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(costs + end - 8));
+    for (int l = begin; l + 8 <= end; l += 8)
+      m = _mm256_min_epi32(m, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(costs + l)));
+    __m128i h = _mm_min_epi32(_mm256_castsi256_si128(m), _mm256_extracti128_si256(m, 1));
+    h = _mm_min_epi32(h, _mm_shuffle_epi32(h, _MM_SHUFFLE(1, 0, 3, 2)));
+    h = _mm_min_epi32(h, _mm_shuffle_epi32(h, _MM_SHUFFLE(2, 3, 0, 1)));
+    return _mm_cvtsi128_si32(h);
+  }
+#endif
+
   // The SAD costs of all labels into costs_ (kSkipped: a sample behind, outside or dynamic).
   void scanNearest(int to, int from, const ViewInput& dst, const Samples& s) {
+#if LFSLAM_SUPPORT_AVX2
+    if (dst.simd && avx2_) return scanNearestAvx2(to, from, dst, s);
+#endif
 #if LFSLAM_SUPPORT_SSE2
     if (dst.simd) return scanNearestSse2(to, from, dst, s);
 #endif
@@ -673,6 +836,9 @@ class EpipolarMatcher {
   std::vector<float, AlignedAllocator<float>> fx_, fy_;
   std::vector<uint8_t> inside_;  // Per label.
 #endif
+#if LFSLAM_SUPPORT_AVX2
+  bool avx2_;  // The CPU has AVX2.
+#endif
   int exclude_;
 };
 
@@ -734,6 +900,8 @@ void addBorderPoints(std::vector<SupportPoint>& points, int width, int height,
 
 }  // namespace
 
+void allowSupportPointAvx2(bool allowed) { avx2_allowed = allowed; }
+
 void checkDepthInputs(const ArrayGeometry& geometry,
                       const std::vector<DescriptorImage>& descriptors,
                       const std::vector<cv::Mat>& static_masks) {
@@ -782,20 +950,23 @@ std::vector<SupportPoint> filterSupportPoints(std::vector<SupportPoint> points,
   });
 
   // Duplicates: group by cell; within a cell reference points first, then by disparity.
+  // The cells once, not per comparison.
+  std::vector<Cell> cells(points.size());
   std::vector<size_t> order(points.size());
-  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  for (size_t i = 0; i < order.size(); ++i) {
+    order[i] = i;
+    cells[i] = cellOf(points[i]);
+  }
   auto key = [&](size_t i) {
-    const Cell c = cellOf(points[i]);
-    return std::make_tuple(c.v, c.u, points[i].source != SupportSource::kReference, points[i].d);
+    return std::make_tuple(cells[i].v, cells[i].u, points[i].source != SupportSource::kReference,
+                           points[i].d);
   };
   std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return key(a) < key(b); });
   int duplicates = 0;
   for (size_t begin = 0; begin < order.size();) {
-    const Cell c = cellOf(points[order[begin]]);
+    const Cell c = cells[order[begin]];
     size_t end = begin;
-    while (end < order.size() && cellOf(points[order[end]]).u == c.u &&
-           cellOf(points[order[end]]).v == c.v)
-      ++end;
+    while (end < order.size() && cells[order[end]].u == c.u && cells[order[end]].v == c.v) ++end;
     size_t others_begin = begin;
     while (others_begin < end && points[order[others_begin]].source == SupportSource::kReference)
       kept.push_back(points[order[others_begin++]]);
@@ -822,34 +993,39 @@ std::vector<SupportPoint> filterSupportPoints(std::vector<SupportPoint> points,
       min_v = std::min(min_v, c.v), max_v = std::max(max_v, c.v);
     }
     const long long cols = max_u - min_u + 1, rows = max_v - min_v + 1;
-    std::vector<int> head(static_cast<size_t>(cols * rows), -1), next(kept.size(), -1);
+    auto cellIndex = [&](const Cell& c) {
+      return static_cast<size_t>((c.v - min_v) * cols + (c.u - min_u));
+    };
+    // The disparities sorted by cell (counting sort), so that the cells of a window row are one
+    // run of them: first[c] is where cell c's run starts.
+    std::vector<Cell> kept_cells(kept.size());
+    std::vector<int> first(static_cast<size_t>(cols * rows) + 1, 0);
     for (size_t i = 0; i < kept.size(); ++i) {
-      const Cell c = cellOf(kept[i]);
-      int& h = head[static_cast<size_t>((c.v - min_v) * cols + (c.u - min_u))];
-      next[i] = h;
-      h = static_cast<int>(i);
+      kept_cells[i] = cellOf(kept[i]);
+      ++first[cellIndex(kept_cells[i]) + 1];
     }
+    for (size_t c = 1; c < first.size(); ++c) first[c] += first[c - 1];
+    std::vector<float> by_cell(kept.size());
+    std::vector<int> fill(first.begin(), first.end() - 1);
+    for (size_t i = 0; i < kept.size(); ++i)
+      by_cell[static_cast<size_t>(fill[cellIndex(kept_cells[i])]++)] = kept[i].d;
     const long long window = options.incon_window_size;
-    // Points in parallel (each reads only the cell lists), kept in their order.
+    const float threshold = static_cast<float>(options.incon_threshold);
+    // Points in parallel (each reads only the runs), kept in their order.
     std::vector<uint8_t> is_consistent(kept.size(), 0);
     cv::parallel_for_(
         cv::Range(0, static_cast<int>(kept.size())),
         [&](const cv::Range& range) {
           for (int i = range.start; i < range.end; ++i) {
-            const SupportPoint& p = kept[static_cast<size_t>(i)];
-            const Cell c = cellOf(p);
+            const float d = kept[static_cast<size_t>(i)].d;
+            const Cell c = kept_cells[static_cast<size_t>(i)];
+            const long long u0 = std::max(min_u, c.u - window), u1 = std::min(max_u, c.u + window);
             int support = 0;
             for (long long v = std::max(min_v, c.v - window); v <= std::min(max_v, c.v + window);
                  ++v) {
-              for (long long u = std::max(min_u, c.u - window); u <= std::min(max_u, c.u + window);
-                   ++u) {
-                for (int j = head[static_cast<size_t>((v - min_v) * cols + (u - min_u))]; j >= 0;
-                     j = next[static_cast<size_t>(j)]) {
-                  if (std::abs(kept[static_cast<size_t>(j)].d - p.d) <=
-                      static_cast<float>(options.incon_threshold))
-                    ++support;
-                }
-              }
+              const int end = first[cellIndex({u1, v}) + 1];
+              for (int j = first[cellIndex({u0, v})]; j < end; ++j)
+                if (std::abs(by_cell[static_cast<size_t>(j)] - d) <= threshold) ++support;
             }
             is_consistent[static_cast<size_t>(i)] = support >= options.incon_min_support;
           }
