@@ -423,6 +423,7 @@ depth:                      # static-background depth (docs/method.md; ELAS name
   lr_threshold: 2           # left-right check: max. disparity difference, px
   support_from_other_views: true  # support points behind people, from the other views
   min_support_points: 3     # fewer: a coarse plane-sweep prior instead of the triangulation
+  support_edge_threshold: 1 # near people, drop support points beside a disparity step > this, px
   support_border_cells: 0   # border points every N candidate cells besides the four corners
                             #   (0: the corners only, as libelas), the nearest point's disparity
   grid_size: 20             # prior: candidate grid cell, px

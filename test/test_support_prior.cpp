@@ -555,7 +555,8 @@ TEST(DisparityPrior, PlaneSweepFallbackFindsThePlane) {
 }
 
 TEST(SupportPoints, FilterMergesDuplicatesAndDropsOutliers) {
-  DepthOptions options;  // step 5, window 5 cells, threshold 5 px, min support 5
+  DepthOptions options;                // step 5, window 5 cells, threshold 5 px, min support 5
+  options.support_edge_threshold = 0;  // the depth-edge step on its own below
   std::vector<SupportPoint> points;
   for (int v = 0; v < 10; ++v)
     for (int u = 0; u < 10; ++u)
@@ -580,6 +581,37 @@ TEST(SupportPoints, FilterMergesDuplicatesAndDropsOutliers) {
   EXPECT_EQ(merged->d, 21.5f) << "the median of 19, 21.5, 40";
   EXPECT_EQ(merged->u, 36.f);
   EXPECT_EQ(countSource({kept, 0, 0, 0, 0, 0}, SupportSource::kCorner), 1);
+}
+
+TEST(SupportPoints, FilterDropsPointsBesideDepthEdgesNearPeople) {
+  // A wall at d = 20 with a step to d = 30 at u >= 50, on the 5 px grid; behind a person at
+  // u = 20..30 the points come from the other views, and one more at (45, 25), beside the step.
+  DepthOptions options;  // support_edge_threshold 1 px, radius 2 cells = 10 px
+  std::vector<SupportPoint> wall;
+  for (int v = 0; v < 12; ++v)
+    for (int u = 0; u < 16; ++u)
+      wall.push_back({u * 5.f, v * 5.f, u >= 10 ? 30.f : 20.f, SupportSource::kReference});
+  SupportPointSet counts;
+  EXPECT_EQ(filterSupportPoints(wall, options, &counts).size(), wall.size())
+      << "no people: nothing dropped";
+  EXPECT_EQ(counts.removed_at_edges, 0);
+
+  std::vector<SupportPoint> points = wall;
+  for (SupportPoint& p : points)
+    if ((p.u >= 20 && p.u <= 30) || (p.u == 45 && p.v == 25)) p.source = SupportSource::kOtherViews;
+  const std::vector<SupportPoint> kept = filterSupportPoints(points, options, &counts);
+  auto has = [&](float u, float v) {
+    return std::any_of(kept.begin(), kept.end(),
+                       [&](const SupportPoint& p) { return p.u == u && p.v == v; });
+  };
+  EXPECT_FALSE(has(45, 25)) << "beside the step, near people";
+  EXPECT_FALSE(has(50, 25)) << "across the step from it";
+  EXPECT_TRUE(has(45, 45)) << "beside the step, no people within 10 px";
+  EXPECT_TRUE(has(25, 25)) << "behind the person, on the smooth wall";
+  EXPECT_TRUE(has(35, 25)) << "near people, 15 px from the step";
+  EXPECT_EQ(counts.removed_at_edges, static_cast<int>(points.size() - kept.size()));
+  options.support_edge_threshold = 10;  // above the step: nothing dropped
+  EXPECT_EQ(filterSupportPoints(points, options, nullptr).size(), points.size());
 }
 
 TEST(DisparityPrior, PriorEnergy) {

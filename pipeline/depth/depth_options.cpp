@@ -54,6 +54,7 @@ void DepthOptions::validate() const {
     fail("support_threshold", "must be in (0, 1]");
   if (candidate_stepsize < 1) fail("candidate_stepsize", "must be >= 1");
   if (support_border_cells < 0) fail("support_border_cells", "must be >= 0");
+  if (!(support_edge_threshold >= 0)) fail("support_edge_threshold", "must be >= 0");
   if (grid_size < 1) fail("grid_size", "must be >= 1");
   if (!(beta > 0)) fail("beta", "must be > 0");
   if (!(gamma > 0)) fail("gamma", "must be > 0");
@@ -80,6 +81,7 @@ DepthOptions readDepthOptions(ConfigReader& cfg) {
   cfg.read("support_from_other_views", o.support_from_other_views);
   cfg.read("min_support_points", o.min_support_points, 3, 1000000);
   cfg.read("support_border_cells", o.support_border_cells, 0, 100000);
+  cfg.read("support_edge_threshold", o.support_edge_threshold, 0.0f, 10000.0f);
   cfg.read("grid_size", o.grid_size, 1, 10000);
   cfg.read("beta", o.beta, 1e-9f, 1e9f);
   cfg.read("gamma", o.gamma, 1e-9f, 1e9f);

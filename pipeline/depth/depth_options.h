@@ -53,9 +53,12 @@ struct DepthOptions {
   bool support_from_other_views = true;  ///< Add support points behind the reference's people,
                                          ///< matched between the other views.
   int min_support_points = 3;            ///< Fewer: the coarse plane-sweep prior is used instead.
-  int support_border_cells = 0;  ///< Border points every this many candidate cells along the
-                                 ///< image edges besides the four corners; 0: the corners only,
-                                 ///< as libelas (measured better here, docs/method.md).
+  float support_edge_threshold = 1;  ///< Near people, drop support points with a neighbour within
+                                     ///< 2 cells differing by more than this, px (0: off;
+                                     ///< measured, docs/method.md).
+  int support_border_cells = 0;      ///< Border points every this many candidate cells along the
+                                     ///< image edges besides the four corners; 0: the corners only,
+                                     ///< as libelas (measured better here, docs/method.md).
 
   // Prior (Delaunay triangulation, grid, uniform + Gaussian).
   int grid_size = 20;   ///< Cell size of the candidate grid, px.

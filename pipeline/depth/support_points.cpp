@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <cstdlib>
 #include <limits>
+#include <map>
 #include <new>
 #include <optional>
 #include <stdexcept>
@@ -44,6 +45,8 @@ constexpr int kSampleReach = 2;
 struct Offset {
   int x, y;
 };
+// The depth-edge step of filterSupportPoints() looks this many candidate cells around a point.
+constexpr int kEdgeRadiusCells = 2;
 constexpr std::array<Offset, 4> kSampleOffsets = {{{-2, -2}, {2, -2}, {-2, 2}, {2, 2}}};
 
 // One view's inputs, with "usable" false for a missing view (empty descriptors or no static pixel).
@@ -931,6 +934,49 @@ void checkDepthInputs(const ArrayGeometry& geometry,
   }
 }
 
+namespace {
+
+// The depth-edge step of filterSupportPoints(): a point matched beside a nearer surface often
+// takes that surface's disparity (the descriptors' footprint spans both), and the triangulation
+// carries it into the regions behind people, which have no points of their own. Drops the points
+// near people (of kOtherViews, or with one of those within the radius) that have another point
+// within kEdgeRadiusCells cells differing by more than `threshold` px; the planes of the points
+// farther from the edge span it instead. Without people (no kOtherViews point) nothing changes.
+std::vector<SupportPoint> dropDepthEdgePoints(const std::vector<SupportPoint>& points,
+                                              float threshold, float step) {
+  // Points bucketed by cell of kEdgeRadiusCells * step px: the radius is within the 3 x 3
+  // buckets around a point's own.
+  const float bucket = static_cast<float>(kEdgeRadiusCells) * step;
+  std::map<std::pair<long long, long long>, std::vector<size_t>> buckets;
+  auto bucketOf = [&](const SupportPoint& p) {
+    return std::make_pair(static_cast<long long>(std::floor(p.u / bucket)),
+                          static_cast<long long>(std::floor(p.v / bucket)));
+  };
+  for (size_t i = 0; i < points.size(); ++i) buckets[bucketOf(points[i])].push_back(i);
+  std::vector<SupportPoint> out;
+  out.reserve(points.size());
+  for (const SupportPoint& p : points) {
+    const auto [bu, bv] = bucketOf(p);
+    bool edge = false, near_people = p.source == SupportSource::kOtherViews;
+    for (long long v = bv - 1; v <= bv + 1; ++v)
+      for (long long u = bu - 1; u <= bu + 1; ++u) {
+        const auto it = buckets.find({u, v});
+        if (it == buckets.end()) continue;
+        for (const size_t j : it->second) {
+          const SupportPoint& q = points[j];
+          const float du = q.u - p.u, dv = q.v - p.v;
+          if (du * du + dv * dv > bucket * bucket) continue;
+          edge = edge || std::abs(q.d - p.d) > threshold;
+          near_people = near_people || q.source == SupportSource::kOtherViews;
+        }
+      }
+    if (!(edge && near_people)) out.push_back(p);
+  }
+  return out;
+}
+
+}  // namespace
+
 std::vector<SupportPoint> filterSupportPoints(std::vector<SupportPoint> points,
                                               const DepthOptions& options,
                                               SupportPointSet* counts) {
@@ -1034,9 +1080,13 @@ std::vector<SupportPoint> filterSupportPoints(std::vector<SupportPoint> points,
     for (size_t i = 0; i < kept.size(); ++i)
       if (is_consistent[i]) consistent.push_back(kept[i]);
   }
+  const size_t before_edges = consistent.size();
+  if (options.support_edge_threshold > 0)
+    consistent = dropDepthEdgePoints(consistent, options.support_edge_threshold, step);
   if (counts) {
     counts->removed_duplicate += duplicates;
-    counts->removed_inconsistent += static_cast<int>(kept.size() - consistent.size());
+    counts->removed_inconsistent += static_cast<int>(kept.size() - before_edges);
+    counts->removed_at_edges += static_cast<int>(before_edges - consistent.size());
   }
   consistent.insert(consistent.end(), corners.begin(), corners.end());
   return consistent;

@@ -37,6 +37,7 @@ struct SupportPointSet {
   int from_other_views = 0;  ///< Kept from the other views.
   int removed_inconsistent = 0;  ///< Dropped by the consistency filter.
   int removed_duplicate = 0;     ///< Dropped as duplicates (same place, other views).
+  int removed_at_edges = 0;      ///< Dropped beside a depth edge (support_edge_threshold).
 };
 
 /// Descriptor texture of one 16-byte descriptor: the sum over its bytes of |b - 128|, i.e. the
@@ -105,7 +106,10 @@ void allowSupportPointAvx2(bool allowed);
 /// for an even count), and kOtherViews points in a cell that holds a kReference point are dropped
 /// (the reference observed it directly). Then ELAS' consistency test: a point is kept when at
 /// least incon_min_support points, itself included as libelas counts, lie within
-/// incon_window_size cells and incon_threshold px of its disparity. Adds to the removal counts.
+/// incon_window_size cells and incon_threshold px of its disparity. Then, with
+/// support_edge_threshold > 0, the points near people (kOtherViews, or with such a point within
+/// the radius) that have another kept point within 2 cells (Euclidean, 2 * candidate_stepsize
+/// px) whose disparity differs by more than it are dropped. Adds to the removal counts.
 std::vector<SupportPoint> filterSupportPoints(std::vector<SupportPoint> points,
                                               const DepthOptions& options, SupportPointSet* counts);
 
