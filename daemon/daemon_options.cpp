@@ -419,7 +419,7 @@ depth:                      # static-background depth (docs/method.md; ELAS name
   candidate_stepsize: 5     # support points: grid step, px
   incon_window_size: 5      # consistency filter: window, grid cells
   incon_threshold: 5        # consistency filter: max. disparity difference, px
-  incon_min_support: 5      # consistency filter: min. agreeing neighbours
+  incon_min_support: 8      # consistency filter: min. agreeing neighbours
   lr_threshold: 2           # left-right check: max. disparity difference, px
   support_from_other_views: true  # support points behind people, from the other views
   min_support_points: 3     # fewer: a coarse plane-sweep prior instead of the triangulation
@@ -430,7 +430,7 @@ depth:                      # static-background depth (docs/method.md; ELAS name
   beta: 0.001               # prior: data-term weight
   gamma: 3                  # prior: uniform part
   sigma: 1                  # prior: Gaussian width, px
-  sradius: 3                # prior: candidates within max(ceil(sigma*sradius), 2) px
+  sradius: 2                # prior: candidates within max(ceil(sigma*sradius), 2) px
   match_texture: 1          # dense: min. texture of a static reference pixel
   cost: median              # dense: median (robust, measured better) or variance (the paper)
   occlusion: halves         # dense: halves (better of left and right views, robust at static

@@ -48,7 +48,8 @@ struct DepthOptions {
   int candidate_stepsize = 5;            ///< Grid step of the support candidates, px.
   int incon_window_size = 5;             ///< Half-size, in grid cells, of the consistency window.
   int incon_threshold = 5;               ///< Max. disparity difference of agreeing neighbours, px.
-  int incon_min_support = 5;             ///< Min. agreeing neighbours to keep a support point.
+  int incon_min_support = 8;             ///< Min. agreeing neighbours to keep a support point
+                                         ///< (libelas 5; 8 measured better, docs/method.md).
   float lr_threshold = 2;                ///< Max. disparity difference of the left-right check, px.
   bool support_from_other_views = true;  ///< Add support points behind the reference's people,
                                          ///< matched between the other views.
@@ -65,7 +66,8 @@ struct DepthOptions {
   float beta = 0.001f;  ///< Weight of the data term against the prior.
   float gamma = 3;      ///< Uniform part of the prior.
   float sigma = 1;      ///< Width of the Gaussian part of the prior, px.
-  float sradius = 3;    ///< Candidates within max(ceil(sigma * sradius), 2) px of the plane.
+  float sradius = 2;    ///< Candidates within max(ceil(sigma * sradius), 2) px of the plane
+                        ///< (libelas' robotics setting; 3, its Middlebury one, measured worse).
 
   // Dense matching.
   int match_texture = 1;                   ///< Min. texture of a static reference pixel matched.
