@@ -388,7 +388,7 @@ TEST(SeeThroughRefocus, VisibilityTestDropsTheRaysAStaticOccluderHides) {
     }
   }
   // A margin as large as the box's lead keeps every ray.
-  options.occlusion_margin = 10.5f;
+  options.visibility_margin = 10.5f;
   EXPECT_EQ(cv::norm(refocusSeeThroughCpu(c.geometry, c.images, c.masks, c.disparity, options).rays,
                      without.rays, cv::NORM_INF),
             0);

@@ -54,8 +54,9 @@ post-processing, see-through refocus) on one snapshot of a calibrated camera arr
                      mask_threshold, mask_dilation_px, cross_view (true: carry each view's
                      people into the others, for masks of a per-view segmenter),
                      refocus (see_through|focal_plane), visibility_test (true|false),
-                     visibility_margin (px), focal_depth_m, and a depth: section with the DepthOptions keys (disp_min,
-                     disp_max, disp_step, sampling, beta, ...; docs/method.md).
+                     visibility_margin (px), focal_depth_m, and a depth: section with the
+                     DepthOptions keys (disp_min, disp_max, disp_step, sampling, beta, ...;
+                     docs/method.md).
   --backend B        opencl or cpu; overrides the config (default opencl).
   --out DIR          Output folder (created):
                        disparity.pfm      static-background disparity of the reference, px

@@ -340,7 +340,7 @@ FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
   }
   if (options_.visibility_test) {
     see.nearest = nearestDisparities(geometry_, out.disparity);
-    see.occlusion_margin = options_.visibility_margin;
+    see.visibility_margin = options_.visibility_margin;
   }
   SeeThroughImage refocused =
       kernels_ ? kernels_->refocus.refocus(geometry_, views, out.static_masks, out.disparity, see)

@@ -29,7 +29,8 @@ typedef float pixel_t;
 __kernel void see_through(__global const uchar* images, __global const uchar* masks,
                           __global const int4* layout, __global const float* warps,
                           __global const float4* gains, __global const float* nearest,
-                          int visibility, float margin, int view_count, int reference_view, int ref_width,
+                          int visibility, float margin, int view_count, int reference_view,
+                          int ref_width,
                           __global const int* pixels, __global const float* disparities,
                           int count, __global uchar* out_colour, __global uchar* out_rays) {
   const int j = get_global_id(0);

@@ -255,9 +255,9 @@ SeeThroughImage refocusSeeThroughCpu(const ArrayGeometry& geometry,
   SeeThroughImage out = allocateOutput(reference.size(), reference.type());
   cv::parallel_for_(cv::Range(0, reference.rows), [&](const cv::Range& rows) {
     if (channels == 3)
-      refocusRows<3>(views, ref, disparity, options.occlusion_margin, rows, out);
+      refocusRows<3>(views, ref, disparity, options.visibility_margin, rows, out);
     else
-      refocusRows<1>(views, ref, disparity, options.occlusion_margin, rows, out);
+      refocusRows<1>(views, ref, disparity, options.visibility_margin, rows, out);
   });
   return out;
 }
@@ -394,7 +394,7 @@ SeeThroughImage SeeThroughRefocusKernel::refocus(const ArrayGeometry& geometry,
   write(disp_buf, 0, disparities.data(), count * sizeof(float));
 
   setArgs(kernel, image_buf, mask_buf, layout_buf, warp_buf, gain_buf, nearest_buf,
-          static_cast<cl_int>(visibility ? 1 : 0), options.occlusion_margin,
+          static_cast<cl_int>(visibility ? 1 : 0), options.visibility_margin,
           static_cast<cl_int>(view_count), static_cast<cl_int>(ref),
           static_cast<cl_int>(reference.cols), pixel_buf, disp_buf, static_cast<cl_int>(count),
           colour_buf, rays_buf);

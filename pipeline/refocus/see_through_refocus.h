@@ -18,10 +18,10 @@ struct SeeThroughOptions {
   /// without rounding the views to 8 bits first); empty: 1.
   std::vector<cv::Scalar> gains;
   /// Per view, nearestDisparities() of the reference's disparity map: a ray is not counted when
-  /// something of the reference nearer than its point by more than occlusion_margin lands on its
+  /// something of the reference nearer than its point by more than visibility_margin lands on its
   /// pixel (the view sees that instead: a static occluder such as furniture); empty: no test.
   std::vector<cv::Mat> nearest;
-  float occlusion_margin = 1;  ///< Disparity margin of the visibility test, px.
+  float visibility_margin = 1;  ///< Disparity margin of the visibility test, px.
 };
 
 /// Per view k (empty for the reference), CV_32FC1 of its size: the
@@ -55,7 +55,7 @@ struct SeeThroughImage {
 /// a mask that is not CV_8UC1, a disparity that is not CV_32FC1 of the reference's size.
 ///
 /// With `options`: each ray's colour is multiplied by gains[k]; with `nearest`, a ray also needs
-/// nearest[k] at the mask pixel nearest to x_k to be at most d + occlusion_margin. Misuse of
+/// nearest[k] at the mask pixel nearest to x_k to be at most d + visibility_margin. Misuse of
 /// `options` (counts other than viewCount(), a buffer not CV_32FC1 of the view's size) throws
 /// std::invalid_argument too.
 SeeThroughImage refocusSeeThroughCpu(const ArrayGeometry& geometry,

@@ -285,7 +285,7 @@ int main(int argc, char** argv) {
           SeeThroughOptions see;
           if (fo.visibility_test) {
             see.nearest = nearestDisparities(geometry, true_disparity);
-            see.occlusion_margin = fo.visibility_margin;
+            see.visibility_margin = fo.visibility_margin;
           }
           const SeeThroughImage ideal =
               refocusSeeThroughCpu(geometry, views, out.static_masks, true_disparity, see);
