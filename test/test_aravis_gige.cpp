@@ -378,11 +378,16 @@ class AravisGige : public ::testing::Test {
                 spread.size(), describe(spread).c_str());
   }
 
-  // The triggers whose frame some camera stamped a quarter period or more off its usual
-  // latency (a fake or the host stalled: two loaded cores): the Synchronizer rightly refuses to
-  // attribute such a frame. Every camera sends one frame per trigger here, in order.
+  // The triggers whose frame some camera stamped a quarter period or more off (a fake or the host
+  // stalled: two loaded cores): the Synchronizer rightly refuses to attribute such a frame. Off
+  // what: the camera's usual latency, or the Synchronizer's clock estimate, which starts at the
+  // second frame's latency (the one it arms on: when that frame stalled, on-time frames look off
+  // until the estimate follows) and moves 1/8 of each attributed frame's error. Every camera sends
+  // one frame per trigger here, in order.
   std::vector<size_t> stalledTriggers() {
     std::lock_guard lock(mutex_);
+    constexpr int64_t kSlackNs = 20000000;
+    auto off = [](int64_t error) { return std::abs(error) * 4 >= kPeriod - kSlackNs; };
     std::vector<size_t> stalled;
     for (auto& [camera, stamps] : stamps_) {
       std::vector<int64_t> latency;
@@ -392,8 +397,15 @@ class AravisGige : public ::testing::Test {
       std::vector<int64_t> sorted = latency;
       std::sort(sorted.begin(), sorted.end());
       const int64_t usual = sorted[sorted.size() / 2];
-      for (size_t j = 0; j < latency.size(); ++j)
-        if (std::abs(latency[j] - usual) * 4 >= kPeriod - 20000000) stalled.push_back(j);
+      int64_t estimate = latency[std::min<size_t>(1, latency.size() - 1)];
+      for (size_t j = 0; j < latency.size(); ++j) {
+        const int64_t error = latency[j] - estimate;
+        if (off(latency[j] - usual) || off(error)) {
+          stalled.push_back(j);
+        } else {
+          estimate += error / 8;
+        }
+      }
     }
     std::sort(stalled.begin(), stalled.end());
     stalled.erase(std::unique(stalled.begin(), stalled.end()), stalled.end());
