@@ -446,6 +446,9 @@ depth:                      # static-background depth (docs/method.md; ELAS name
                             #   depth step the far side's disparity where their colour is the far
                             #   side's (against foreground fattening); 0: off
   edge_sigma: 10            # post: its colour difference of weight 1/e, grey levels
+  single_ray_sigma: 20      # post: Gaussian (px) over which the dynamic pixels that one other
+                            #   view sees take the prior corrected by the measured pixels'
+                            #   residuals (they have no data term); 0: off
 lcm:
   url: "udpm://239.255.76.67:7667?ttl=0"  # or file:///path/run.lcmlog?mode=w, memq://
   image_encoding: jpeg      # jpeg or raw

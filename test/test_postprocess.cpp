@@ -1,5 +1,6 @@
 // postProcessDisparity: speckles, gap interpolation, adaptive mean and median (ELAS-style);
-// refineDisparityEdges: the colour-guided vote against foreground fattening at depth steps.
+// refineDisparityEdges: the colour-guided vote against foreground fattening at depth steps;
+// fillSingleRayDisparities: the prior corrected by the measured residuals where one view sees.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -353,6 +354,94 @@ TEST(PostProcess, EdgeRefinementKeepsSmoothSurfacesAndThinStructures) {
   out = pole.clone();
   refineDisparityEdges(out, pole_image, all_static, o);
   EXPECT_EQ(cv::norm(out, pole, cv::NORM_INF), 0.0);
+}
+
+// A slanted plane seen by every view, except a 24 x 24 block of dynamic reference pixels that one
+// other view sees (rays 1): the dense matcher left the prior's value there.
+struct SingleRayScene {
+  cv::Mat truth, prior, disparity, rays, static_mask;
+  cv::Rect block{30, 20, 24, 24};
+  explicit SingleRayScene(float prior_offset)
+      : truth(60, 80, CV_32FC1),
+        rays(60, 80, CV_8UC1, cv::Scalar(3)),
+        static_mask(60, 80, CV_8UC1, cv::Scalar(255)) {
+    for (int y = 0; y < truth.rows; ++y)
+      for (int x = 0; x < truth.cols; ++x)
+        truth.at<float>(y, x) =
+            10.0f + 0.05f * static_cast<float>(x) + 0.02f * static_cast<float>(y);
+    prior = truth + prior_offset;
+    disparity = truth.clone();
+    prior(block).copyTo(disparity(block));
+    static_mask(block) = 0;
+    rays(block) = 1;
+  }
+};
+
+DepthOptions singleRayOn(float sigma = 8) {
+  DepthOptions o = nothingOn();
+  o.single_ray_sigma = sigma;
+  return o;
+}
+
+TEST(PostProcess, SingleRayPixelsTakeThePriorCorrectedByTheMeasuredResiduals) {
+  SingleRayScene scene(1.5f);  // the prior is off by 1.5 px everywhere
+  cv::Mat out = scene.disparity.clone();
+  fillSingleRayDisparities(out, scene.rays, scene.static_mask, scene.prior, singleRayOn());
+  EXPECT_LT(cv::norm(out(scene.block), scene.truth(scene.block), cv::NORM_INF), 1e-3);
+  cv::Mat outside = out != scene.disparity;
+  outside(scene.block) = 0;
+  EXPECT_EQ(cv::countNonZero(outside), 0) << "only the 1-ray pixels change";
+}
+
+TEST(PostProcess, SingleRayFillKeepsAPriorThatIsRight) {
+  // A plain mean of the measured disparities would bend the slanted plane towards the side the
+  // measured pixels are on (0.05 px per px, 12 px in: 0.6 px); the residuals are all zero.
+  SingleRayScene scene(0.0f);
+  cv::Mat out = scene.disparity.clone();
+  fillSingleRayDisparities(out, scene.rays, scene.static_mask, scene.prior, singleRayOn());
+  EXPECT_LT(cv::norm(out, scene.truth, cv::NORM_INF), 1e-3);
+}
+
+TEST(PostProcess, SingleRayFillLeavesOtherPixelsAndUnsupportedOnes) {
+  SingleRayScene scene(1.5f);
+  // Inside the block: a pixel with two rays (measured: the truth), one with none, one without a
+  // prior.
+  scene.rays.at<uchar>(25, 35) = 2;
+  scene.disparity.at<float>(25, 35) = scene.truth.at<float>(25, 35);
+  scene.rays.at<uchar>(26, 35) = 0;
+  scene.prior.at<float>(27, 35) = std::numeric_limits<float>::quiet_NaN();
+  cv::Mat out = scene.disparity.clone();
+  fillSingleRayDisparities(out, scene.rays, scene.static_mask, scene.prior, singleRayOn());
+  for (const cv::Point p : {cv::Point(35, 25), cv::Point(35, 26), cv::Point(35, 27)})
+    EXPECT_EQ(out.at<float>(p), scene.disparity.at<float>(p)) << p;
+  EXPECT_NEAR(out.at<float>(28, 35), scene.truth.at<float>(28, 35), 1e-3);
+
+  // All dynamic, all 1-ray: nothing is measured, nothing changes; sigma 0 is off.
+  SingleRayScene alone(1.5f);
+  alone.static_mask = 0;
+  alone.rays = 1;
+  out = alone.disparity.clone();
+  fillSingleRayDisparities(out, alone.rays, alone.static_mask, alone.prior, singleRayOn());
+  EXPECT_EQ(cv::norm(out, alone.disparity, cv::NORM_INF), 0.0);
+  out = scene.disparity.clone();
+  fillSingleRayDisparities(out, scene.rays, scene.static_mask, scene.prior, singleRayOn(0));
+  EXPECT_EQ(cv::norm(out, scene.disparity, cv::NORM_INF), 0.0);
+}
+
+TEST(PostProcess, SingleRayFillRejectsMismatchedInputs) {
+  SingleRayScene scene(1.5f);
+  cv::Mat out = scene.disparity.clone();
+  const DepthOptions o = singleRayOn();
+  EXPECT_THROW(fillSingleRayDisparities(out, scene.rays(cv::Rect(0, 0, 10, 10)), scene.static_mask,
+                                        scene.prior, o),
+               std::invalid_argument);
+  cv::Mat prior16;
+  scene.prior.convertTo(prior16, CV_16SC1);
+  EXPECT_THROW(fillSingleRayDisparities(out, scene.rays, scene.static_mask, prior16, o),
+               std::invalid_argument);
+  DepthOptions bad;
+  bad.single_ray_sigma = -1;
+  EXPECT_THROW(bad.validate(), std::invalid_argument);
 }
 
 }  // namespace

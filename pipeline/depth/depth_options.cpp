@@ -63,6 +63,8 @@ void DepthOptions::validate() const {
   if (edge_radius < 0 || edge_radius > kMaxEdgeRadius)
     fail("edge_radius", "must be in [0, " + std::to_string(kMaxEdgeRadius) + "]");
   if (!(edge_sigma > 0)) fail("edge_sigma", "must be > 0");
+  if (!(single_ray_sigma >= 0 && single_ray_sigma <= kMaxSingleRaySigma))
+    fail("single_ray_sigma", "must be in [0, " + std::to_string(kMaxSingleRaySigma) + "]");
   if (min_support_points < 3) fail("min_support_points", "must be >= 3 (a triangle)");
 }
 
@@ -104,6 +106,7 @@ DepthOptions readDepthOptions(ConfigReader& cfg) {
   cfg.read("filter_median", o.filter_median);
   cfg.read("edge_radius", o.edge_radius, 0, kMaxEdgeRadius);
   cfg.read("edge_sigma", o.edge_sigma, 1e-3f, 1000.0f);
+  cfg.read("single_ray_sigma", o.single_ray_sigma, 0.0f, static_cast<float>(kMaxSingleRaySigma));
   try {
     o.validate();
   } catch (const std::invalid_argument& e) {

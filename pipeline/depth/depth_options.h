@@ -35,6 +35,8 @@ const char* toString(OcclusionHandling occlusion);
 
 /// Largest DepthOptions::edge_radius (the cost per refined pixel grows with its square).
 inline constexpr int kMaxEdgeRadius = 15;
+/// Largest single_ray_sigma (px): its window is 6 sigma wide.
+inline constexpr int kMaxSingleRaySigma = 100;
 
 struct DepthOptions {
   // Disparity range and resolution.
@@ -86,6 +88,8 @@ struct DepthOptions {
   int edge_radius = 7;               ///< Window half-size (px) of the colour-guided vote against
                                      ///< foreground fattening (refineDisparityEdges); 0: off.
   float edge_sigma = 10;             ///< Colour difference (grey levels) of weight 1/e there.
+  float single_ray_sigma = 20;       ///< Gaussian (px) of the fill of the dynamic pixels that only
+                                     ///< one other view sees (fillSingleRayDisparities); 0: off.
 
   /// Number of candidate labels: disparity of label l is disp_min + l * disp_step.
   int labelCount() const;

@@ -354,4 +354,55 @@ void refineDisparityEdges(cv::Mat& disparity, const cv::Mat& reference, const cv
   });
 }
 
+void fillSingleRayDisparities(cv::Mat& disparity, const cv::Mat& rays, const cv::Mat& static_mask,
+                              const cv::Mat& prior_mean, const DepthOptions& options) {
+  if (options.single_ray_sigma <= 0 || disparity.empty()) return;
+  if (disparity.type() != CV_32FC1 || rays.type() != CV_8UC1 || static_mask.type() != CV_8UC1 ||
+      prior_mean.type() != CV_32FC1 || rays.size() != disparity.size() ||
+      static_mask.size() != disparity.size() || prior_mean.size() != disparity.size())
+    throw std::invalid_argument(
+        "fillSingleRayDisparities: disparity and prior_mean CV_32FC1, rays and static_mask "
+        "CV_8UC1, all of one size");
+  const cv::Size size = disparity.size();
+  cv::Mat weight(size, CV_32FC1), weighted(size, CV_32FC1);
+  for (int v = 0; v < size.height; ++v) {
+    const float* d = disparity.ptr<float>(v);
+    const uchar* r = rays.ptr<uchar>(v);
+    const uchar* s = static_mask.ptr<uchar>(v);
+    const float* mu = prior_mean.ptr<float>(v);
+    float* w = weight.ptr<float>(v);
+    float* wd = weighted.ptr<float>(v);
+    for (int u = 0; u < size.width; ++u) {
+      const bool measured = d[u] > 0 && std::isfinite(mu[u]) && (s[u] != 0 || r[u] >= 2);
+      w[u] = measured ? 1.0f : 0.0f;
+      wd[u] = measured ? d[u] - mu[u] : 0.0f;
+    }
+  }
+  // The mean is smooth at this scale: computed on an image 1/scale the size (area sums) and read
+  // back bilinearly, it gives the same figures on preset C for a small part of the cost.
+  const int scale = std::clamp(static_cast<int>(options.single_ray_sigma / 3), 1, 4);
+  const double sigma = options.single_ray_sigma / scale;
+  const int half = static_cast<int>(std::ceil(3 * sigma));
+  const cv::Size window(2 * half + 1, 2 * half + 1);
+  const cv::Size small((size.width + scale - 1) / scale, (size.height + scale - 1) / scale);
+  for (cv::Mat* m : {&weight, &weighted}) {
+    cv::Mat reduced;
+    cv::resize(*m, reduced, small, 0, 0, cv::INTER_AREA);
+    // Zero outside the image: the normalization leaves out what is not there.
+    cv::GaussianBlur(reduced, reduced, window, sigma, sigma, cv::BORDER_CONSTANT);
+    cv::resize(reduced, *m, size, 0, 0, cv::INTER_LINEAR);
+  }
+  for (int v = 0; v < size.height; ++v) {
+    float* d = disparity.ptr<float>(v);
+    const uchar* r = rays.ptr<uchar>(v);
+    const uchar* s = static_mask.ptr<uchar>(v);
+    const float* mu = prior_mean.ptr<float>(v);
+    const float* w = weight.ptr<float>(v);
+    const float* wd = weighted.ptr<float>(v);
+    for (int u = 0; u < size.width; ++u)
+      if (s[u] == 0 && r[u] == 1 && std::isfinite(mu[u]) && w[u] >= kSingleRayMinWeight)
+        d[u] = std::max(mu[u] + wd[u] / w[u], kMinFilledDisparity);
+  }
+}
+
 }  // namespace lfslam

@@ -20,6 +20,11 @@ inline constexpr float kAdaptiveMeanRange = 4.0f;
 /// descriptors' footprint (pattern +-2 px plus the Sobel's +-1), how far a nearer surface's
 /// disparity spreads onto the farther one beside it.
 inline constexpr int kEdgeBand = 3;
+/// Least Gaussian weight sum of measured pixels (of 1 for a window full of them) for which
+/// fillSingleRayDisparities() replaces a pixel's disparity.
+inline constexpr float kSingleRayMinWeight = 1e-4f;
+/// Smallest disparity (px) fillSingleRayDisparities() writes: valid, at a finite depth.
+inline constexpr float kMinFilledDisparity = 1e-3f;
 
 /// In place on a CV_32FC1 disparity whose invalid pixels are kInvalidDisparity (-1; any negative
 /// or NaN value counts as invalid and comes out as -1), in this order:
@@ -50,5 +55,21 @@ void postProcessDisparity(cv::Mat& disparity, const DepthOptions& options);
 /// with edge_radius 0 or an empty disparity; other types or sizes throw std::invalid_argument.
 void refineDisparityEdges(cv::Mat& disparity, const cv::Mat& reference, const cv::Mat& static_mask,
                           const DepthOptions& options);
+
+/// The dynamic reference pixels that exactly one other view sees (`rays` == 1: the static rays
+/// of a see-through refocus at this disparity, its visibility test included) have no data term:
+/// the dense matcher leaves them the prior's plane `prior_mean` (DisparityPrior::mean), which
+/// is off where its support points are. The measured pixels around them say by how much: valid
+/// pixels with a finite prior that are static in the reference (`static_mask` 255) or have >= 2
+/// rays. A 1-ray pixel takes the prior plus the normalized Gaussian mean (sigma
+/// single_ray_sigma px) of their residuals (disparity - prior), so a plane the prior has right
+/// stays exactly so and one it has off by a smooth offset is corrected (preset C: 1-ray pixels
+/// within 0.5 px of the truth, 63 -> 74 %, docs/method.md). Pixels with too little measured
+/// support nearby (weight sum < kSingleRayMinWeight) or no prior keep their value; a filled
+/// value is at least kMinFilledDisparity. Nothing happens with single_ray_sigma 0 or an empty
+/// disparity; other types or sizes (disparity and prior_mean CV_32FC1, rays and static_mask
+/// CV_8UC1) throw std::invalid_argument.
+void fillSingleRayDisparities(cv::Mat& disparity, const cv::Mat& rays, const cv::Mat& static_mask,
+                              const cv::Mat& prior_mean, const DepthOptions& options);
 
 }  // namespace lfslam

@@ -308,20 +308,6 @@ FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
   postProcessDisparity(out.disparity, depth);
   refineDisparityEdges(out.disparity, out.reference, out.static_masks[static_cast<size_t>(ref)],
                        depth);
-  out.depth = cv::Mat::zeros(ref_size, CV_32FC1);
-  const float scale = static_cast<float>(geometry_.disparityScale());
-  int valid = 0;
-  for (int v = 0; v < ref_size.height; ++v) {
-    const float* d = out.disparity.ptr<float>(v);
-    float* z = out.depth.ptr<float>(v);
-    for (int u = 0; u < ref_size.width; ++u) {
-      if (d[u] > 0) {
-        z[u] = scale / d[u];
-        ++valid;
-      }
-    }
-  }
-  if (valid == 0) out.conditions |= kNoValidDepth;
   out.timings.postprocess = msSince(t);
 
   // Missing views take part as black images with all-zero masks: they contribute no ray. The
@@ -338,16 +324,42 @@ FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
           out.static_masks[static_cast<size_t>(k)], out.disparity);
     }
   }
-  if (options_.visibility_test) {
-    see.nearest = nearestDisparities(geometry_, out.disparity);
-    see.visibility_margin = options_.visibility_margin;
-  }
-  SeeThroughImage refocused =
-      kernels_ ? kernels_->refocus.refocus(geometry_, views, out.static_masks, out.disparity, see)
+  auto refocus = [&] {
+    if (options_.visibility_test) {
+      see.nearest = nearestDisparities(geometry_, out.disparity);
+      see.visibility_margin = options_.visibility_margin;
+    }
+    return kernels_
+               ? kernels_->refocus.refocus(geometry_, views, out.static_masks, out.disparity, see)
                : refocusSeeThroughCpu(geometry_, views, out.static_masks, out.disparity, see);
+  };
+  SeeThroughImage refocused = refocus();
+  if (depth.single_ray_sigma > 0) {
+    // The refocus counted each dynamic pixel's visible static rays: those with one get their
+    // disparity from the measured pixels around them, and the refocus runs again with it.
+    fillSingleRayDisparities(out.disparity, refocused.rays,
+                             out.static_masks[static_cast<size_t>(ref)], out.prior.mean, depth);
+    refocused = refocus();
+  }
   out.refocused = std::move(refocused.image);
   out.unseen = std::move(refocused.unseen);
+  out.rays = std::move(refocused.rays);
   if (cv::countNonZero(out.unseen) > 0) out.conditions |= kUnseenBackground;
+
+  out.depth = cv::Mat::zeros(ref_size, CV_32FC1);
+  const float scale = static_cast<float>(geometry_.disparityScale());
+  int valid = 0;
+  for (int v = 0; v < ref_size.height; ++v) {
+    const float* d = out.disparity.ptr<float>(v);
+    float* z = out.depth.ptr<float>(v);
+    for (int u = 0; u < ref_size.width; ++u) {
+      if (d[u] > 0) {
+        z[u] = scale / d[u];
+        ++valid;
+      }
+    }
+  }
+  if (valid == 0) out.conditions |= kNoValidDepth;
   out.timings.refocus = msSince(t);
   return out;
 }

@@ -90,6 +90,7 @@ struct FrontEndOutput {
   cv::Mat depth;      ///< CV_32FC1 z-depth, m; 0 where invalid.
   cv::Mat refocused;  ///< Refocused image of the static background (type of the inputs).
   cv::Mat unseen;     ///< CV_8UC1 255: dynamic and no view sees the background.
+  cv::Mat rays;       ///< CV_8UC1: static rays averaged per pixel (SeeThroughImage::rays).
   std::vector<cv::Mat> static_masks;     ///< Per view, pinhole geometry, 255 = static.
   SupportPointSet support;               ///< The support points (reference pixel coordinates).
   DisparityPrior prior;                  ///< The prior used.

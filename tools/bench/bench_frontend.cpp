@@ -89,6 +89,7 @@ void dumpOutput(const std::string& stem, const FrontEndOutput& out) {
   dumpMat(stem + "depth.bin", out.depth);
   dumpMat(stem + "refocused.bin", out.refocused);
   dumpMat(stem + "unseen.bin", out.unseen);
+  dumpMat(stem + "rays.bin", out.rays);
   for (size_t k = 0; k < out.static_masks.size(); ++k)
     dumpMat(stem + "static" + std::to_string(k) + ".bin", out.static_masks[k]);
   dumpMat(stem + "prior_mean.bin", out.prior.mean);
@@ -289,6 +290,14 @@ int main(int argc, char** argv) {
           }
           const SeeThroughImage ideal =
               refocusSeeThroughCpu(geometry, views, out.static_masks, true_disparity, see);
+          if (!dump_dir.empty())
+            dumpMat(dump_dir + "/" + preset + "_" + backend + "_" + std::to_string(index) +
+                        "_truth_rays.bin",
+                    ideal.rays);
+          if (!dump_dir.empty())
+            dumpMat(dump_dir + "/" + preset + "_" + backend + "_" + std::to_string(index) +
+                        "_truth_refocused.bin",
+                    ideal.image);
           q.sse_true += sumSquaredError(ideal.image, background, seen & ~ideal.unseen, &n);
           q.recoverable += cv::countNonZero(dynamic & ~ideal.unseen);
         }
