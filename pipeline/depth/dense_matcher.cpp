@@ -603,6 +603,11 @@ class CpuMatcher {
       const float mu = mean[u];
       const bool has_mu = std::isfinite(mu);
 
+      // The prior energy of label l at this pixel (has_mu).
+      auto priorOf = [&](int l) __attribute__((always_inline)) {
+        const float d = o_.disp_min + static_cast<float>(l) * o_.disp_step;
+        return table_[static_cast<size_t>(priorIndex(d - mu, tableSize()))];
+      };
       // Energy of label l (cached for this pixel); false when it has no data term.
       auto energy = [&](int l, float& e, int& n) __attribute__((always_inline)) {
         const size_t i = static_cast<size_t>(l);
@@ -613,8 +618,7 @@ class CpuMatcher {
           float value = count >= 2 ? dataTerm<kCost, kSampling, kOcclusion>(views_, valid, count,
                                                                             rays_at, left_, right_)
                                    : 0.0f;
-          if (count >= 2 && has_mu)
-            value += table_[static_cast<size_t>(priorIndex(d - mu, tableSize()))];
+          if (count >= 2 && has_mu) value += priorOf(l);
           s.stamp[i] = id;
           s.energy[i] = value;
           s.rays[i] = count;
@@ -625,7 +629,12 @@ class CpuMatcher {
       };
       int best = -1, best_rays = 0;
       float best_e = std::numeric_limits<float>::infinity();
+      // The winner is the least (energy, label) of the candidates, whatever their order. The
+      // data term is >= 0, so a label's energy is at least its prior energy (float addition is
+      // monotonic): a label whose prior energy alone exceeds the best so far cannot win and is
+      // not evaluated (the sub-pixel step below evaluates the best's neighbours as needed).
       auto consider = [&](int l) {
+        if (has_mu && priorOf(l) > best_e) return;
         float e;
         int n;
         if (energy(l, e, n) && (e < best_e || (e == best_e && l < best))) {
@@ -636,7 +645,22 @@ class CpuMatcher {
       };
       int lo, hi;
       windowLabels(mu, radius_, o_, labels_, lo, hi);
-      for (int l = lo; l <= hi; ++l) consider(l);
+      if (lo <= hi) {
+        // The label of the least prior energy first (the nearest to mu): its energy bounds the
+        // others' best.
+        int first = lo;
+        float first_prior = priorOf(lo);
+        for (int l = lo + 1; l <= hi; ++l) {
+          const float p = priorOf(l);
+          if (p < first_prior) {
+            first = l;
+            first_prior = p;
+          }
+        }
+        consider(first);
+        for (int l = lo; l <= hi; ++l)
+          if (l != first) consider(l);
+      }
       if (grid_cols > 0) {
         const int cell = cell_row * grid_cols + std::min(u / o_.grid_size, grid_cols - 1);
         const short* g = prior_.grid.ptr<short>(cell);
