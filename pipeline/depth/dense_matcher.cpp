@@ -163,6 +163,13 @@ struct MovingLanes {
   int view[kMaxDenseViews] = {};
   alignas(16) float cx[kMaxDenseViews] = {}, cy[kMaxDenseViews] = {}, cz[kMaxDenseViews] = {};
   alignas(16) float width[kMaxDenseViews] = {}, height[kMaxDenseViews] = {};  // (float) size
+  // The lanes' masks, their row steps, and per group of four lanes the view bits of each
+  // 4-bit set of its lanes. With row_offsets (every moving view's ny * step fits 32 bits),
+  // castRays() computes the mask offsets four at a time.
+  const uchar* mask[kMaxDenseViews] = {};
+  alignas(16) int mask_step[kMaxDenseViews] = {};
+  unsigned view_bits[kMaxDenseViews / 4][16] = {};
+  int offset_groups_end = 0;  // with row_offsets, the lanes of the full groups; else 0
 };
 
 // A p per moving lane for the current pixel (see staticRay()).
@@ -176,8 +183,9 @@ struct LaneBase {
 // written as t in [0, w), where (int)t is floor(t): the same answer for every t, NaN included.
 // kPositions: also the positions x, y (bilinear sampling); nearest needs only the pixels.
 template <bool kPositions>
-inline unsigned castRays(const View* views, const MovingLanes& lanes, const LaneBase& b, float d,
-                         unsigned fixed, Ray* rays) {
+inline __attribute__((always_inline)) unsigned castRays(const View* views, const MovingLanes& lanes,
+                                                        const LaneBase& b, float d, unsigned fixed,
+                                                        Ray* rays) {
   unsigned valid = fixed;
 #if LFSLAM_DENSE_SSE2
   const __m128 dv = _mm_set1_ps(d), zero = _mm_setzero_ps(), half = _mm_set1_ps(0.5f);
@@ -203,8 +211,41 @@ inline unsigned castRays(const View* views, const MovingLanes& lanes, const Lane
       _mm_store_ps(ys, y);
     }
     const __m128i in_i = _mm_castps_si128(in);
-    _mm_store_si128(reinterpret_cast<__m128i*>(nx), _mm_and_si128(_mm_cvttps_epi32(tx), in_i));
-    _mm_store_si128(reinterpret_cast<__m128i*>(ny), _mm_and_si128(_mm_cvttps_epi32(ty), in_i));
+    const __m128i nxv = _mm_and_si128(_mm_cvttps_epi32(tx), in_i);
+    const __m128i nyv = _mm_and_si128(_mm_cvttps_epi32(ty), in_i);
+    _mm_store_si128(reinterpret_cast<__m128i*>(nx), nxv);
+    _mm_store_si128(reinterpret_cast<__m128i*>(ny), nyv);
+    if (j0 < lanes.offset_groups_end) {
+      // A full group: the mask offsets ny * step + nx four at a time (SSE2 multiplies the even
+      // 32-bit lanes; the odd ones shifted down), then one table lookup for the view bits.
+      const __m128i step = _mm_load_si128(reinterpret_cast<const __m128i*>(lanes.mask_step + j0));
+      const __m128i even = _mm_mul_epu32(nyv, step);
+      const __m128i odd = _mm_mul_epu32(_mm_srli_epi64(nyv, 32), _mm_srli_epi64(step, 32));
+      const __m128i rows = _mm_unpacklo_epi32(_mm_shuffle_epi32(even, _MM_SHUFFLE(3, 1, 2, 0)),
+                                              _mm_shuffle_epi32(odd, _MM_SHUFFLE(3, 1, 2, 0)));
+      alignas(16) int offset[4];
+      _mm_store_si128(reinterpret_cast<__m128i*>(offset), _mm_add_epi32(rows, nxv));
+      const uchar* const* mask = lanes.mask + j0;
+      const unsigned statics = static_cast<unsigned>(mask[0][offset[0]] == kStatic) |
+                               static_cast<unsigned>(mask[1][offset[1]] == kStatic) << 1 |
+                               static_cast<unsigned>(mask[2][offset[2]] == kStatic) << 2 |
+                               static_cast<unsigned>(mask[3][offset[3]] == kStatic) << 3;
+      auto store = [&](int j) __attribute__((always_inline)) {
+        Ray& r = rays[lanes.view[j0 + j]];
+        r.nx = nx[j];
+        r.ny = ny[j];
+        if constexpr (kPositions) {
+          r.x = xs[j];
+          r.y = ys[j];
+        }
+      };
+      store(0);
+      store(1);
+      store(2);
+      store(3);
+      valid |= lanes.view_bits[j0 / 4][statics & static_cast<unsigned>(inside)];
+      continue;
+    }
     auto lane = [&](int j) {
       const int k = lanes.view[j0 + j];
       const View& w = views[k];
@@ -509,7 +550,23 @@ class CpuMatcher {
       lanes_.cz[j] = w.c[2];
       lanes_.width[j] = static_cast<float>(w.width);
       lanes_.height[j] = static_cast<float>(w.height);
+      lanes_.mask[j] = w.mask;
+      lanes_.mask_step[j] = static_cast<int>(w.mask_step);
     }
+    // Offsets in int32: every moving view's last row start plus its width fits.
+    bool row_offsets = true;
+    for (int j = 0; j < lanes_.count; ++j) {
+      const View& w = views_[lanes_.view[j]];
+      row_offsets &= w.mask_step <= static_cast<size_t>(std::numeric_limits<int>::max()) &&
+                     static_cast<double>(w.height) * static_cast<double>(w.mask_step) <=
+                         static_cast<double>(std::numeric_limits<int>::max());
+    }
+    lanes_.offset_groups_end = row_offsets ? lanes_.count / 4 * 4 : 0;
+    for (int g = 0; g < kMaxDenseViews / 4; ++g)
+      for (unsigned set = 0; set < 16; ++set)
+        for (int j = 0; j < 4; ++j)
+          if (set >> j & 1u && 4 * g + j < lanes_.count)
+            lanes_.view_bits[g][set] |= 1u << lanes_.view[4 * g + j];
   }
 
   void run(DenseDisparity& out) const {
