@@ -170,6 +170,8 @@ struct MovingLanes {
   alignas(16) int mask_step[kMaxDenseViews] = {};
   unsigned view_bits[kMaxDenseViews / 4][16] = {};
   int offset_groups_end = 0;  // with row_offsets, the lanes of the full groups; else 0
+  // The warps' A columns 0 and 2 by row (x, y, z), for the lanes' A p (column 1 per image row).
+  alignas(16) float a0[3][kMaxDenseViews] = {}, a2[3][kMaxDenseViews] = {};
 };
 
 // A p per moving lane for the current pixel (see staticRay()).
@@ -541,9 +543,15 @@ class CpuMatcher {
       left_ |= w.halves & kLeftHalf ? 1u << k : 0u;
       right_ |= w.halves & kRightHalf ? 1u << k : 0u;
       w.fixed = w.c[0] == 0.0f && w.c[1] == 0.0f && w.c[2] == 0.0f;
-      if (w.fixed) continue;
+      if (w.fixed) {
+        fixed_views_[fixed_count_++] = k;
+        continue;
+      }
       const int j = lanes_.count++;
-      lane_[k] = j;
+      for (int r = 0; r < 3; ++r) {
+        lanes_.a0[r][j] = warps_[k].A(r, 0);
+        lanes_.a2[r][j] = warps_[k].A(r, 2);
+      }
       lanes_.view[j] = k;
       lanes_.cx[j] = w.c[0];
       lanes_.cy[j] = w.c[1];
@@ -622,7 +630,14 @@ class CpuMatcher {
     const int cell_row =
         prior_.grid_rows > 0 ? std::min(v / o_.grid_size, prior_.grid_rows - 1) : 0;
     const float fv = static_cast<float>(v);
-    LaneBase lanes;  // the moving views' A p (lanes past lanes_.count stay 0)
+    LaneBase lanes;    // the moving views' A p (lanes past lanes_.count stay 0)
+    LaneBase column1;  // A(r, 1) * v per moving lane: x, y, z for r = 0, 1, 2
+    for (int j = 0; j < lanes_.count; ++j) {
+      const cv::Matx33f& A = warps_[lanes_.view[j]].A;
+      column1.x[j] = A(0, 1) * fv;
+      column1.y[j] = A(1, 1) * fv;
+      column1.z[j] = A(2, 1) * fv;
+    }
     Ray rays_at[kMaxDenseViews];
 
     for (int u = 0; u < width; ++u) {
@@ -637,23 +652,37 @@ class CpuMatcher {
           continue;
         }
       }
-      // A p per view; the fixed views' rays (the same at every d: d * 0 adds a zero) once here.
+      // A p per view, (A(r, 0) u + A(r, 1) v) + A(r, 2) as written; the fixed views' rays (the
+      // same at every d: d * 0 adds a zero) once here.
       const float fu = static_cast<float>(u);
       unsigned fixed = 0;
-      for (int k = 0; k < K_; ++k) {
+      for (int i = 0; i < fixed_count_; ++i) {
+        const int k = fixed_views_[i];
         const cv::Matx33f& A = warps_[k].A;
         const float base[3] = {A(0, 0) * fu + A(0, 1) * fv + A(0, 2),
                                A(1, 0) * fu + A(1, 1) * fv + A(1, 2),
                                A(2, 0) * fu + A(2, 1) * fv + A(2, 2)};
-        if (views_[k].fixed) {
-          fixed |= staticRay(views_[k], base, 0.0f, rays_at[k]) ? 1u << k : 0u;
-        } else {
-          const int j = lane_[k];
-          lanes.x[j] = base[0];
-          lanes.y[j] = base[1];
-          lanes.z[j] = base[2];
-        }
+        fixed |= staticRay(views_[k], base, 0.0f, rays_at[k]) ? 1u << k : 0u;
       }
+#if LFSLAM_DENSE_SSE2
+      const __m128 vu = _mm_set1_ps(fu);
+      auto basis = [&](const float* a0, const float* a1v, const float* a2, float* out, int j0) {
+        _mm_store_ps(out + j0, _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_load_ps(a0 + j0), vu),
+                                                     _mm_load_ps(a1v + j0)),
+                                          _mm_load_ps(a2 + j0)));
+      };
+      for (int j0 = 0; j0 < lanes_.count; j0 += 4) {
+        basis(lanes_.a0[0], column1.x, lanes_.a2[0], lanes.x, j0);
+        basis(lanes_.a0[1], column1.y, lanes_.a2[1], lanes.y, j0);
+        basis(lanes_.a0[2], column1.z, lanes_.a2[2], lanes.z, j0);
+      }
+#else
+      for (int j = 0; j < lanes_.count; ++j) {
+        lanes.x[j] = lanes_.a0[0][j] * fu + column1.x[j] + lanes_.a2[0][j];
+        lanes.y[j] = lanes_.a0[1][j] * fu + column1.y[j] + lanes_.a2[1][j];
+        lanes.z[j] = lanes_.a0[2][j] * fu + column1.z[j] + lanes_.a2[2][j];
+      }
+#endif
       auto cast = [&](float d) {
         return castRays<kSampling == Sampling::kBilinear>(views_, lanes_, lanes, d, fixed, rays_at);
       };
@@ -758,7 +787,7 @@ class CpuMatcher {
   ViewWarp warps_[kMaxDenseViews];
   unsigned left_ = 0, right_ = 0;  // the halves' views as bits (also set with kAll)
   MovingLanes lanes_;              // the views that are not fixed
-  int lane_[kMaxDenseViews] = {};  // view -> its lane in lanes_
+  int fixed_views_[kMaxDenseViews] = {}, fixed_count_ = 0;  // the fixed views, ascending
 };
 
 void checkCl(cl_int err) {
