@@ -592,10 +592,12 @@ class CpuMatcher {
     std::vector<float> energy;
     std::vector<int> rays;
     std::vector<int> stamp;
+    std::vector<int> candidates;  // the current pixel's, in the order evaluated
     explicit Scratch(int labels)
         : energy(static_cast<size_t>(labels)),
           rays(static_cast<size_t>(labels)),
-          stamp(static_cast<size_t>(labels), -1) {}
+          stamp(static_cast<size_t>(labels), -1),
+          candidates(static_cast<size_t>(labels + kMaxGridCandidates)) {}
   };
 
   template <OcclusionHandling kOcclusion>
@@ -729,11 +731,14 @@ class CpuMatcher {
           best_rays = n;
         }
       };
+      // The candidates in one list (so that consider() is inlined once): the window's label of
+      // the least prior energy first (the nearest to mu), then the window's others outwards by
+      // their prior energy, so that the best so far bounds early; then the grid's.
+      int* candidates = s.candidates.data();
+      int n_candidates = 0;
       int lo, hi;
       windowLabels(mu, radius_, o_, labels_, lo, hi);
       if (lo <= hi) {
-        // The label of the least prior energy first (the nearest to mu): its energy bounds the
-        // others' best.
         int first = lo;
         float first_prior = priorOf(lo);
         for (int l = lo + 1; l <= hi; ++l) {
@@ -743,19 +748,25 @@ class CpuMatcher {
             first_prior = p;
           }
         }
-        consider(first);
-        for (int l = lo; l <= hi; ++l)
-          if (l != first) consider(l);
+        candidates[n_candidates++] = first;
+        int below = first - 1, above = first + 1;
+        while (below >= lo || above <= hi) {
+          if (above > hi || (below >= lo && priorOf(below) <= priorOf(above)))
+            candidates[n_candidates++] = below--;
+          else
+            candidates[n_candidates++] = above++;
+        }
       }
       if (grid_cols > 0) {
         const int cell = cell_row * grid_cols + std::min(u / o_.grid_size, grid_cols - 1);
         const short* g = prior_.grid.ptr<short>(cell);
-        const int count = std::clamp<int>(g[0], 0, kMaxGridCandidates);
-        for (int i = 1; i <= count; ++i) {
+        const int n = std::clamp<int>(g[0], 0, kMaxGridCandidates);
+        for (int i = 1; i <= n; ++i) {
           const int l = g[i];
-          if (l >= 0 && l < labels_ && (l < lo || l > hi)) consider(l);
+          if (l >= 0 && l < labels_ && (l < lo || l > hi)) candidates[n_candidates++] = l;
         }
       }
+      for (int i = 0; i < n_candidates; ++i) consider(candidates[i]);
 
       if (best < 0) {  // no data term anywhere: the prior alone
         disparity[u] = has_mu ? mu : kInvalidDisparity;
