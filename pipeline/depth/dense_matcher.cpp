@@ -593,11 +593,15 @@ class CpuMatcher {
     std::vector<int> rays;
     std::vector<int> stamp;
     std::vector<int> candidates;  // the current pixel's, in the order evaluated
+    std::vector<float> priors;    // their prior energies (with a finite mu)
+    std::vector<float> window;    // the prior energies of the window's labels lo..hi
     explicit Scratch(int labels)
         : energy(static_cast<size_t>(labels)),
           rays(static_cast<size_t>(labels)),
           stamp(static_cast<size_t>(labels), -1),
-          candidates(static_cast<size_t>(labels + kMaxGridCandidates)) {}
+          candidates(static_cast<size_t>(labels + kMaxGridCandidates)),
+          priors(candidates.size()),
+          window(static_cast<size_t>(labels)) {}
   };
 
   template <OcclusionHandling kOcclusion>
@@ -696,21 +700,24 @@ class CpuMatcher {
         const float d = o_.disp_min + static_cast<float>(l) * o_.disp_step;
         return table_[static_cast<size_t>(priorIndex(d - mu, tableSize()))];
       };
+      // Evaluates label l into the cache, `prior` its prior energy (used with a finite mu).
+      auto evaluate = [&](int l, float prior) __attribute__((always_inline)) {
+        const size_t i = static_cast<size_t>(l);
+        const float d = o_.disp_min + static_cast<float>(l) * o_.disp_step;
+        const unsigned valid = cast(d);
+        const int count = bitCount(valid);
+        float value = count >= 2 ? dataTerm<kCost, kSampling, kOcclusion>(views_, valid, count,
+                                                                          rays_at, left_, right_)
+                                 : 0.0f;
+        if (count >= 2 && has_mu) value += prior;
+        s.stamp[i] = id;
+        s.energy[i] = value;
+        s.rays[i] = count;
+      };
       // Energy of label l (cached for this pixel); false when it has no data term.
       auto energy = [&](int l, float& e, int& n) __attribute__((always_inline)) {
         const size_t i = static_cast<size_t>(l);
-        if (s.stamp[i] != id) {
-          const float d = o_.disp_min + static_cast<float>(l) * o_.disp_step;
-          const unsigned valid = cast(d);
-          const int count = bitCount(valid);
-          float value = count >= 2 ? dataTerm<kCost, kSampling, kOcclusion>(views_, valid, count,
-                                                                            rays_at, left_, right_)
-                                   : 0.0f;
-          if (count >= 2 && has_mu) value += priorOf(l);
-          s.stamp[i] = id;
-          s.energy[i] = value;
-          s.rays[i] = count;
-        }
+        if (s.stamp[i] != id) evaluate(l, has_mu ? priorOf(l) : 0.0f);
         e = s.energy[i];
         n = s.rays[i];
         return n >= 2;
@@ -721,11 +728,13 @@ class CpuMatcher {
       // data term is >= 0, so a label's energy is at least its prior energy (float addition is
       // monotonic): a label whose prior energy alone exceeds the best so far cannot win and is
       // not evaluated (the sub-pixel step below evaluates the best's neighbours as needed).
-      auto consider = [&](int l) {
-        if (has_mu && priorOf(l) > best_e) return;
-        float e;
-        int n;
-        if (energy(l, e, n) && (e < best_e || (e == best_e && l < best))) {
+      auto consider = [&](int l, float prior) {
+        if (has_mu && prior > best_e) return;
+        const size_t i = static_cast<size_t>(l);
+        if (s.stamp[i] != id) evaluate(l, prior);
+        const float e = s.energy[i];
+        const int n = s.rays[i];
+        if (n >= 2 && (e < best_e || (e == best_e && l < best))) {
           best = l;
           best_e = e;
           best_rays = n;
@@ -735,26 +744,28 @@ class CpuMatcher {
       // the least prior energy first (the nearest to mu), then the window's others outwards by
       // their prior energy, so that the best so far bounds early; then the grid's.
       int* candidates = s.candidates.data();
+      float* priors = s.priors.data();
       int n_candidates = 0;
       int lo, hi;
       windowLabels(mu, radius_, o_, labels_, lo, hi);
-      if (lo <= hi) {
+      if (lo <= hi) {                     // then mu is finite
+        float* window = s.window.data();  // window[l - lo], l = lo..hi
         int first = lo;
-        float first_prior = priorOf(lo);
-        for (int l = lo + 1; l <= hi; ++l) {
-          const float p = priorOf(l);
-          if (p < first_prior) {
-            first = l;
-            first_prior = p;
-          }
+        for (int l = lo; l <= hi; ++l) {
+          window[l - lo] = priorOf(l);
+          if (window[l - lo] < window[first - lo]) first = l;
         }
-        candidates[n_candidates++] = first;
+        auto add = [&](int l) {
+          candidates[n_candidates] = l;
+          priors[n_candidates++] = window[l - lo];
+        };
+        add(first);
         int below = first - 1, above = first + 1;
         while (below >= lo || above <= hi) {
-          if (above > hi || (below >= lo && priorOf(below) <= priorOf(above)))
-            candidates[n_candidates++] = below--;
+          if (above > hi || (below >= lo && window[below - lo] <= window[above - lo]))
+            add(below--);
           else
-            candidates[n_candidates++] = above++;
+            add(above++);
         }
       }
       if (grid_cols > 0) {
@@ -763,10 +774,13 @@ class CpuMatcher {
         const int n = std::clamp<int>(g[0], 0, kMaxGridCandidates);
         for (int i = 1; i <= n; ++i) {
           const int l = g[i];
-          if (l >= 0 && l < labels_ && (l < lo || l > hi)) candidates[n_candidates++] = l;
+          if (l >= 0 && l < labels_ && (l < lo || l > hi)) {
+            candidates[n_candidates] = l;
+            priors[n_candidates++] = has_mu ? priorOf(l) : 0.0f;
+          }
         }
       }
-      for (int i = 0; i < n_candidates; ++i) consider(candidates[i]);
+      for (int i = 0; i < n_candidates; ++i) consider(candidates[i], priors[i]);
 
       if (best < 0) {  // no data term anywhere: the prior alone
         disparity[u] = has_mu ? mu : kInvalidDisparity;
