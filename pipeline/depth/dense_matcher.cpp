@@ -689,7 +689,7 @@ class CpuMatcher {
         lanes.z[j] = lanes_.a0[2][j] * fu + column1.z[j] + lanes_.a2[2][j];
       }
 #endif
-      auto cast = [&](float d) {
+      auto cast = [&](float d) __attribute__((always_inline)) {
         return castRays<kSampling == Sampling::kBilinear>(views_, lanes_, lanes, d, fixed, rays_at);
       };
       const float mu = mean[u];
