@@ -991,6 +991,32 @@ TEST(DenseMatchKernel, EqualsTheCpuWithNineViews) {
       });
 }
 
+// Six views: five move with d, one full group of four and a partial group of one, which the CPU
+// matcher casts on separate paths (the full group's mask offsets and view bits four at a time).
+TEST(DenseMatchKernel, EqualsTheCpuWithSixViews) {
+  SKIP_WITHOUT_OPENCL();
+  const Calibration calib = rectifiedArray(6);
+  const ArrayGeometry g(calib, 2);
+  Scene scene;
+  scene.background = slantedPlane(3.0, 0.3, -0.1, 13);
+  Surface strip = plane(1.4, 14);
+  strip.extent = cv::Rect2d(-6, -8, 9, 10);
+  scene.occluder = strip;
+  LightField lf = render(calib, scene);
+  lf.masks[1](cv::Rect(40, 60, 70, 50)).setTo(0);  // dynamic patches of static background
+  lf.masks[5](cv::Rect(200, 100, 60, 80)).setTo(0);
+  DepthOptions o = testOptions();
+  const cv::Mat truth = trueDisparity(calib, g, scene.background);
+  cv::Mat mean = truth + 0.35f;
+  mean(cv::Rect(0, 0, 80, 120)).setTo(kNaN);
+  const DisparityPrior prior = cellPrior(truth, o, mean);
+  DenseMatchKernel kernel(*sharedContext());
+  expectKernelEqualsCpuInEveryMode(
+      kernel, g, lf, prior, o, "six views", [](const DenseDisparity& cpu, const std::string& what) {
+        EXPECT_GT(cv::countNonZero(cpu.rays >= 4), static_cast<int>(cpu.rays.total() / 2)) << what;
+      });
+}
+
 TEST(DenseMatchKernel, EqualsTheCpuOnDegenerateInput) {
   SKIP_WITHOUT_OPENCL();
   DenseMatchKernel kernel(*sharedContext());
