@@ -163,6 +163,15 @@ struct MovingLanes {
   int view[kMaxDenseViews] = {};
   alignas(16) float cx[kMaxDenseViews] = {}, cy[kMaxDenseViews] = {}, cz[kMaxDenseViews] = {};
   alignas(16) float width[kMaxDenseViews] = {}, height[kMaxDenseViews] = {};  // (float) size
+  // The lanes' masks, their row steps, and per group of four lanes the view bits of each
+  // 4-bit set of its lanes. With row_offsets (every moving view's ny * step fits 32 bits),
+  // castRays() computes the mask offsets four at a time.
+  const uchar* mask[kMaxDenseViews] = {};
+  alignas(16) int mask_step[kMaxDenseViews] = {};
+  unsigned view_bits[kMaxDenseViews / 4][16] = {};
+  int offset_groups_end = 0;  // with row_offsets, the lanes of the full groups; else 0
+  // The warps' A columns 0 and 2 by row (x, y, z), for the lanes' A p (column 1 per image row).
+  alignas(16) float a0[3][kMaxDenseViews] = {}, a2[3][kMaxDenseViews] = {};
 };
 
 // A p per moving lane for the current pixel (see staticRay()).
@@ -176,8 +185,9 @@ struct LaneBase {
 // written as t in [0, w), where (int)t is floor(t): the same answer for every t, NaN included.
 // kPositions: also the positions x, y (bilinear sampling); nearest needs only the pixels.
 template <bool kPositions>
-inline unsigned castRays(const View* views, const MovingLanes& lanes, const LaneBase& b, float d,
-                         unsigned fixed, Ray* rays) {
+inline __attribute__((always_inline)) unsigned castRays(const View* views, const MovingLanes& lanes,
+                                                        const LaneBase& b, float d, unsigned fixed,
+                                                        Ray* rays) {
   unsigned valid = fixed;
 #if LFSLAM_DENSE_SSE2
   const __m128 dv = _mm_set1_ps(d), zero = _mm_setzero_ps(), half = _mm_set1_ps(0.5f);
@@ -203,8 +213,41 @@ inline unsigned castRays(const View* views, const MovingLanes& lanes, const Lane
       _mm_store_ps(ys, y);
     }
     const __m128i in_i = _mm_castps_si128(in);
-    _mm_store_si128(reinterpret_cast<__m128i*>(nx), _mm_and_si128(_mm_cvttps_epi32(tx), in_i));
-    _mm_store_si128(reinterpret_cast<__m128i*>(ny), _mm_and_si128(_mm_cvttps_epi32(ty), in_i));
+    const __m128i nxv = _mm_and_si128(_mm_cvttps_epi32(tx), in_i);
+    const __m128i nyv = _mm_and_si128(_mm_cvttps_epi32(ty), in_i);
+    _mm_store_si128(reinterpret_cast<__m128i*>(nx), nxv);
+    _mm_store_si128(reinterpret_cast<__m128i*>(ny), nyv);
+    if (j0 < lanes.offset_groups_end) {
+      // A full group: the mask offsets ny * step + nx four at a time (SSE2 multiplies the even
+      // 32-bit lanes; the odd ones shifted down), then one table lookup for the view bits.
+      const __m128i step = _mm_load_si128(reinterpret_cast<const __m128i*>(lanes.mask_step + j0));
+      const __m128i even = _mm_mul_epu32(nyv, step);
+      const __m128i odd = _mm_mul_epu32(_mm_srli_epi64(nyv, 32), _mm_srli_epi64(step, 32));
+      const __m128i rows = _mm_unpacklo_epi32(_mm_shuffle_epi32(even, _MM_SHUFFLE(3, 1, 2, 0)),
+                                              _mm_shuffle_epi32(odd, _MM_SHUFFLE(3, 1, 2, 0)));
+      alignas(16) int offset[4];
+      _mm_store_si128(reinterpret_cast<__m128i*>(offset), _mm_add_epi32(rows, nxv));
+      const uchar* const* mask = lanes.mask + j0;
+      const unsigned statics = static_cast<unsigned>(mask[0][offset[0]] == kStatic) |
+                               static_cast<unsigned>(mask[1][offset[1]] == kStatic) << 1 |
+                               static_cast<unsigned>(mask[2][offset[2]] == kStatic) << 2 |
+                               static_cast<unsigned>(mask[3][offset[3]] == kStatic) << 3;
+      auto store = [&](int j) __attribute__((always_inline)) {
+        Ray& r = rays[lanes.view[j0 + j]];
+        r.nx = nx[j];
+        r.ny = ny[j];
+        if constexpr (kPositions) {
+          r.x = xs[j];
+          r.y = ys[j];
+        }
+      };
+      store(0);
+      store(1);
+      store(2);
+      store(3);
+      valid |= lanes.view_bits[j0 / 4][statics & static_cast<unsigned>(inside)];
+      continue;
+    }
     auto lane = [&](int j) {
       const int k = lanes.view[j0 + j];
       const View& w = views[k];
@@ -500,16 +543,38 @@ class CpuMatcher {
       left_ |= w.halves & kLeftHalf ? 1u << k : 0u;
       right_ |= w.halves & kRightHalf ? 1u << k : 0u;
       w.fixed = w.c[0] == 0.0f && w.c[1] == 0.0f && w.c[2] == 0.0f;
-      if (w.fixed) continue;
+      if (w.fixed) {
+        fixed_views_[fixed_count_++] = k;
+        continue;
+      }
       const int j = lanes_.count++;
-      lane_[k] = j;
+      for (int r = 0; r < 3; ++r) {
+        lanes_.a0[r][j] = warps_[k].A(r, 0);
+        lanes_.a2[r][j] = warps_[k].A(r, 2);
+      }
       lanes_.view[j] = k;
       lanes_.cx[j] = w.c[0];
       lanes_.cy[j] = w.c[1];
       lanes_.cz[j] = w.c[2];
       lanes_.width[j] = static_cast<float>(w.width);
       lanes_.height[j] = static_cast<float>(w.height);
+      lanes_.mask[j] = w.mask;
+      lanes_.mask_step[j] = static_cast<int>(w.mask_step);
     }
+    // Offsets in int32: every moving view's last row start plus its width fits.
+    bool row_offsets = true;
+    for (int j = 0; j < lanes_.count; ++j) {
+      const View& w = views_[lanes_.view[j]];
+      row_offsets &= w.mask_step <= static_cast<size_t>(std::numeric_limits<int>::max()) &&
+                     static_cast<double>(w.height) * static_cast<double>(w.mask_step) <=
+                         static_cast<double>(std::numeric_limits<int>::max());
+    }
+    lanes_.offset_groups_end = row_offsets ? lanes_.count / 4 * 4 : 0;
+    for (int g = 0; g < kMaxDenseViews / 4; ++g)
+      for (unsigned set = 0; set < 16; ++set)
+        for (int j = 0; j < 4; ++j)
+          if (set >> j & 1u && 4 * g + j < lanes_.count)
+            lanes_.view_bits[g][set] |= 1u << lanes_.view[4 * g + j];
   }
 
   void run(DenseDisparity& out) const {
@@ -527,10 +592,16 @@ class CpuMatcher {
     std::vector<float> energy;
     std::vector<int> rays;
     std::vector<int> stamp;
+    std::vector<int> candidates;  // the current pixel's, in the order evaluated
+    std::vector<float> priors;    // their prior energies (with a finite mu)
+    std::vector<float> window;    // the prior energies of the window's labels lo..hi
     explicit Scratch(int labels)
         : energy(static_cast<size_t>(labels)),
           rays(static_cast<size_t>(labels)),
-          stamp(static_cast<size_t>(labels), -1) {}
+          stamp(static_cast<size_t>(labels), -1),
+          candidates(static_cast<size_t>(labels + kMaxGridCandidates)),
+          priors(candidates.size()),
+          window(static_cast<size_t>(labels)) {}
   };
 
   template <OcclusionHandling kOcclusion>
@@ -565,7 +636,14 @@ class CpuMatcher {
     const int cell_row =
         prior_.grid_rows > 0 ? std::min(v / o_.grid_size, prior_.grid_rows - 1) : 0;
     const float fv = static_cast<float>(v);
-    LaneBase lanes;  // the moving views' A p (lanes past lanes_.count stay 0)
+    LaneBase lanes;    // the moving views' A p (lanes past lanes_.count stay 0)
+    LaneBase column1;  // A(r, 1) * v per moving lane: x, y, z for r = 0, 1, 2
+    for (int j = 0; j < lanes_.count; ++j) {
+      const cv::Matx33f& A = warps_[lanes_.view[j]].A;
+      column1.x[j] = A(0, 1) * fv;
+      column1.y[j] = A(1, 1) * fv;
+      column1.z[j] = A(2, 1) * fv;
+    }
     Ray rays_at[kMaxDenseViews];
 
     for (int u = 0; u < width; ++u) {
@@ -580,72 +658,129 @@ class CpuMatcher {
           continue;
         }
       }
-      // A p per view; the fixed views' rays (the same at every d: d * 0 adds a zero) once here.
+      // A p per view, (A(r, 0) u + A(r, 1) v) + A(r, 2) as written; the fixed views' rays (the
+      // same at every d: d * 0 adds a zero) once here.
       const float fu = static_cast<float>(u);
       unsigned fixed = 0;
-      for (int k = 0; k < K_; ++k) {
+      for (int i = 0; i < fixed_count_; ++i) {
+        const int k = fixed_views_[i];
         const cv::Matx33f& A = warps_[k].A;
         const float base[3] = {A(0, 0) * fu + A(0, 1) * fv + A(0, 2),
                                A(1, 0) * fu + A(1, 1) * fv + A(1, 2),
                                A(2, 0) * fu + A(2, 1) * fv + A(2, 2)};
-        if (views_[k].fixed) {
-          fixed |= staticRay(views_[k], base, 0.0f, rays_at[k]) ? 1u << k : 0u;
-        } else {
-          const int j = lane_[k];
-          lanes.x[j] = base[0];
-          lanes.y[j] = base[1];
-          lanes.z[j] = base[2];
-        }
+        fixed |= staticRay(views_[k], base, 0.0f, rays_at[k]) ? 1u << k : 0u;
       }
-      auto cast = [&](float d) {
+#if LFSLAM_DENSE_SSE2
+      const __m128 vu = _mm_set1_ps(fu);
+      auto basis = [&](const float* a0, const float* a1v, const float* a2, float* out, int j0) {
+        _mm_store_ps(out + j0, _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_load_ps(a0 + j0), vu),
+                                                     _mm_load_ps(a1v + j0)),
+                                          _mm_load_ps(a2 + j0)));
+      };
+      for (int j0 = 0; j0 < lanes_.count; j0 += 4) {
+        basis(lanes_.a0[0], column1.x, lanes_.a2[0], lanes.x, j0);
+        basis(lanes_.a0[1], column1.y, lanes_.a2[1], lanes.y, j0);
+        basis(lanes_.a0[2], column1.z, lanes_.a2[2], lanes.z, j0);
+      }
+#else
+      for (int j = 0; j < lanes_.count; ++j) {
+        lanes.x[j] = lanes_.a0[0][j] * fu + column1.x[j] + lanes_.a2[0][j];
+        lanes.y[j] = lanes_.a0[1][j] * fu + column1.y[j] + lanes_.a2[1][j];
+        lanes.z[j] = lanes_.a0[2][j] * fu + column1.z[j] + lanes_.a2[2][j];
+      }
+#endif
+      auto cast = [&](float d) __attribute__((always_inline)) {
         return castRays<kSampling == Sampling::kBilinear>(views_, lanes_, lanes, d, fixed, rays_at);
       };
       const float mu = mean[u];
       const bool has_mu = std::isfinite(mu);
 
+      // The prior energy of label l at this pixel (has_mu).
+      auto priorOf = [&](int l) __attribute__((always_inline)) {
+        const float d = o_.disp_min + static_cast<float>(l) * o_.disp_step;
+        return table_[static_cast<size_t>(priorIndex(d - mu, tableSize()))];
+      };
+      // Evaluates label l into the cache, `prior` its prior energy (used with a finite mu).
+      auto evaluate = [&](int l, float prior) __attribute__((always_inline)) {
+        const size_t i = static_cast<size_t>(l);
+        const float d = o_.disp_min + static_cast<float>(l) * o_.disp_step;
+        const unsigned valid = cast(d);
+        const int count = bitCount(valid);
+        float value = count >= 2 ? dataTerm<kCost, kSampling, kOcclusion>(views_, valid, count,
+                                                                          rays_at, left_, right_)
+                                 : 0.0f;
+        if (count >= 2 && has_mu) value += prior;
+        s.stamp[i] = id;
+        s.energy[i] = value;
+        s.rays[i] = count;
+      };
       // Energy of label l (cached for this pixel); false when it has no data term.
       auto energy = [&](int l, float& e, int& n) __attribute__((always_inline)) {
         const size_t i = static_cast<size_t>(l);
-        if (s.stamp[i] != id) {
-          const float d = o_.disp_min + static_cast<float>(l) * o_.disp_step;
-          const unsigned valid = cast(d);
-          const int count = bitCount(valid);
-          float value = count >= 2 ? dataTerm<kCost, kSampling, kOcclusion>(views_, valid, count,
-                                                                            rays_at, left_, right_)
-                                   : 0.0f;
-          if (count >= 2 && has_mu)
-            value += table_[static_cast<size_t>(priorIndex(d - mu, tableSize()))];
-          s.stamp[i] = id;
-          s.energy[i] = value;
-          s.rays[i] = count;
-        }
+        if (s.stamp[i] != id) evaluate(l, has_mu ? priorOf(l) : 0.0f);
         e = s.energy[i];
         n = s.rays[i];
         return n >= 2;
       };
       int best = -1, best_rays = 0;
       float best_e = std::numeric_limits<float>::infinity();
-      auto consider = [&](int l) {
-        float e;
-        int n;
-        if (energy(l, e, n) && (e < best_e || (e == best_e && l < best))) {
+      // The winner is the least (energy, label) of the candidates, whatever their order. The
+      // data term is >= 0, so a label's energy is at least its prior energy (float addition is
+      // monotonic): a label whose prior energy alone exceeds the best so far cannot win and is
+      // not evaluated (the sub-pixel step below evaluates the best's neighbours as needed).
+      auto consider = [&](int l, float prior) {
+        if (has_mu && prior > best_e) return;
+        const size_t i = static_cast<size_t>(l);
+        if (s.stamp[i] != id) evaluate(l, prior);
+        const float e = s.energy[i];
+        const int n = s.rays[i];
+        if (n >= 2 && (e < best_e || (e == best_e && l < best))) {
           best = l;
           best_e = e;
           best_rays = n;
         }
       };
+      // The candidates in one list (so that consider() is inlined once): the window's label of
+      // the least prior energy first (the nearest to mu), then the window's others outwards by
+      // their prior energy, so that the best so far bounds early; then the grid's.
+      int* candidates = s.candidates.data();
+      float* priors = s.priors.data();
+      int n_candidates = 0;
       int lo, hi;
       windowLabels(mu, radius_, o_, labels_, lo, hi);
-      for (int l = lo; l <= hi; ++l) consider(l);
+      if (lo <= hi) {                     // then mu is finite
+        float* window = s.window.data();  // window[l - lo], l = lo..hi
+        int first = lo;
+        for (int l = lo; l <= hi; ++l) {
+          window[l - lo] = priorOf(l);
+          if (window[l - lo] < window[first - lo]) first = l;
+        }
+        auto add = [&](int l) {
+          candidates[n_candidates] = l;
+          priors[n_candidates++] = window[l - lo];
+        };
+        add(first);
+        int below = first - 1, above = first + 1;
+        while (below >= lo || above <= hi) {
+          if (above > hi || (below >= lo && window[below - lo] <= window[above - lo]))
+            add(below--);
+          else
+            add(above++);
+        }
+      }
       if (grid_cols > 0) {
         const int cell = cell_row * grid_cols + std::min(u / o_.grid_size, grid_cols - 1);
         const short* g = prior_.grid.ptr<short>(cell);
-        const int count = std::clamp<int>(g[0], 0, kMaxGridCandidates);
-        for (int i = 1; i <= count; ++i) {
+        const int n = std::clamp<int>(g[0], 0, kMaxGridCandidates);
+        for (int i = 1; i <= n; ++i) {
           const int l = g[i];
-          if (l >= 0 && l < labels_ && (l < lo || l > hi)) consider(l);
+          if (l >= 0 && l < labels_ && (l < lo || l > hi)) {
+            candidates[n_candidates] = l;
+            priors[n_candidates++] = has_mu ? priorOf(l) : 0.0f;
+          }
         }
       }
+      for (int i = 0; i < n_candidates; ++i) consider(candidates[i], priors[i]);
 
       if (best < 0) {  // no data term anywhere: the prior alone
         disparity[u] = has_mu ? mu : kInvalidDisparity;
@@ -677,7 +812,7 @@ class CpuMatcher {
   ViewWarp warps_[kMaxDenseViews];
   unsigned left_ = 0, right_ = 0;  // the halves' views as bits (also set with kAll)
   MovingLanes lanes_;              // the views that are not fixed
-  int lane_[kMaxDenseViews] = {};  // view -> its lane in lanes_
+  int fixed_views_[kMaxDenseViews] = {}, fixed_count_ = 0;  // the fixed views, ascending
 };
 
 void checkCl(cl_int err) {
