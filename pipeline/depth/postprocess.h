@@ -60,9 +60,8 @@ void refineDisparityEdges(cv::Mat& disparity, const cv::Mat& reference, const cv
 /// of a see-through refocus at this disparity, its visibility test included) have no data term:
 /// the dense matcher leaves them the prior's plane `prior_mean` (DisparityPrior::mean), which is
 /// off where its support points lie on other surfaces. The measured pixels around them say by
-/// how much: valid
-/// pixels with a finite prior that are static in the reference (`static_mask` 255) or have >= 2
-/// rays. A 1-ray pixel takes the prior plus the normalized Gaussian mean (sigma
+/// how much: valid pixels with a finite prior that are static in the reference (`static_mask`
+/// 255) or have >= 2 rays. A 1-ray pixel takes the prior plus the normalized Gaussian mean (sigma
 /// single_ray_sigma px) of their residuals (disparity - prior), so a plane the prior has right
 /// stays exactly so and one it has off by a smooth offset is corrected (preset C: 1-ray pixels
 /// within 0.5 px of the truth, 63 -> 69 %, docs/method.md). Pixels with too little measured
