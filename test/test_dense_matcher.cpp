@@ -964,20 +964,21 @@ TEST(DenseMatchKernel, EqualsTheCpuBesideAStaticOccluder) {
   }
 }
 
-// Nine views: the CPU matcher warps the views that move with d four at a time (here two groups),
-// and the halves hold five rays each, so that the median's general path (a sort) runs too.
-TEST(DenseMatchKernel, EqualsTheCpuWithNineViews) {
-  SKIP_WITHOUT_OPENCL();
-  const Calibration calib = rectifiedArray(9);
-  const ArrayGeometry g(calib, 4);
+// A slanted plane with a strip in front, seen by `views` cameras, dynamic patches of static
+// background in two views: the kernel must equal the CPU in every mode, and at least half of the
+// pixels must have `min_rays` static rays (so that the path named in the test is taken).
+void expectKernelEqualsCpuOnAnArray(int views, int reference, int patched_a, int patched_b,
+                                    uint64_t seed, int min_rays, const std::string& what) {
+  const Calibration calib = rectifiedArray(views);
+  const ArrayGeometry g(calib, reference);
   Scene scene;
-  scene.background = slantedPlane(3.0, 0.3, -0.1, 11);
-  Surface strip = plane(1.4, 12);
+  scene.background = slantedPlane(3.0, 0.3, -0.1, seed);
+  Surface strip = plane(1.4, seed + 1);
   strip.extent = cv::Rect2d(-6, -8, 9, 10);
   scene.occluder = strip;
   LightField lf = render(calib, scene);
-  lf.masks[2](cv::Rect(40, 60, 70, 50)).setTo(0);  // dynamic patches of static background
-  lf.masks[7](cv::Rect(200, 100, 60, 80)).setTo(0);
+  lf.masks[static_cast<size_t>(patched_a)](cv::Rect(40, 60, 70, 50)).setTo(0);
+  lf.masks[static_cast<size_t>(patched_b)](cv::Rect(200, 100, 60, 80)).setTo(0);
   DepthOptions o = testOptions();
   const cv::Mat truth = trueDisparity(calib, g, scene.background);
   cv::Mat mean = truth + 0.35f;
@@ -985,36 +986,24 @@ TEST(DenseMatchKernel, EqualsTheCpuWithNineViews) {
   const DisparityPrior prior = cellPrior(truth, o, mean);
   DenseMatchKernel kernel(*sharedContext());
   expectKernelEqualsCpuInEveryMode(
-      kernel, g, lf, prior, o, "nine views",
-      [](const DenseDisparity& cpu, const std::string& what) {
-        EXPECT_GT(cv::countNonZero(cpu.rays >= 5), static_cast<int>(cpu.rays.total() / 2)) << what;
+      kernel, g, lf, prior, o, what, [min_rays](const DenseDisparity& cpu, const std::string& w) {
+        EXPECT_GT(cv::countNonZero(cpu.rays >= min_rays), static_cast<int>(cpu.rays.total() / 2))
+            << w;
       });
+}
+
+// Nine views: the CPU matcher warps the views that move with d four at a time (here two groups),
+// and the halves hold five rays each, so that the median's general path (a sort) runs too.
+TEST(DenseMatchKernel, EqualsTheCpuWithNineViews) {
+  SKIP_WITHOUT_OPENCL();
+  expectKernelEqualsCpuOnAnArray(9, 4, 2, 7, 11, 5, "nine views");
 }
 
 // Six views: five move with d, one full group of four and a partial group of one, which the CPU
 // matcher casts on separate paths (the full group's mask offsets and view bits four at a time).
 TEST(DenseMatchKernel, EqualsTheCpuWithSixViews) {
   SKIP_WITHOUT_OPENCL();
-  const Calibration calib = rectifiedArray(6);
-  const ArrayGeometry g(calib, 2);
-  Scene scene;
-  scene.background = slantedPlane(3.0, 0.3, -0.1, 13);
-  Surface strip = plane(1.4, 14);
-  strip.extent = cv::Rect2d(-6, -8, 9, 10);
-  scene.occluder = strip;
-  LightField lf = render(calib, scene);
-  lf.masks[1](cv::Rect(40, 60, 70, 50)).setTo(0);  // dynamic patches of static background
-  lf.masks[5](cv::Rect(200, 100, 60, 80)).setTo(0);
-  DepthOptions o = testOptions();
-  const cv::Mat truth = trueDisparity(calib, g, scene.background);
-  cv::Mat mean = truth + 0.35f;
-  mean(cv::Rect(0, 0, 80, 120)).setTo(kNaN);
-  const DisparityPrior prior = cellPrior(truth, o, mean);
-  DenseMatchKernel kernel(*sharedContext());
-  expectKernelEqualsCpuInEveryMode(
-      kernel, g, lf, prior, o, "six views", [](const DenseDisparity& cpu, const std::string& what) {
-        EXPECT_GT(cv::countNonZero(cpu.rays >= 4), static_cast<int>(cpu.rays.total() / 2)) << what;
-      });
+  expectKernelEqualsCpuOnAnArray(6, 2, 1, 5, 13, 4, "six views");
 }
 
 TEST(DenseMatchKernel, EqualsTheCpuOnDegenerateInput) {
