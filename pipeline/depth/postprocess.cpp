@@ -354,9 +354,9 @@ void refineDisparityEdges(cv::Mat& disparity, const cv::Mat& reference, const cv
   });
 }
 
-void fillSingleRayDisparities(cv::Mat& disparity, const cv::Mat& rays, const cv::Mat& static_mask,
-                              const cv::Mat& prior_mean, const DepthOptions& options) {
-  if (options.single_ray_sigma <= 0 || disparity.empty()) return;
+int fillSingleRayDisparities(cv::Mat& disparity, const cv::Mat& rays, const cv::Mat& static_mask,
+                             const cv::Mat& prior_mean, const DepthOptions& options) {
+  if (options.single_ray_sigma <= 0 || disparity.empty()) return 0;
   if (disparity.type() != CV_32FC1 || rays.type() != CV_8UC1 || static_mask.type() != CV_8UC1 ||
       prior_mean.type() != CV_32FC1 || rays.size() != disparity.size() ||
       static_mask.size() != disparity.size() || prior_mean.size() != disparity.size())
@@ -392,6 +392,7 @@ void fillSingleRayDisparities(cv::Mat& disparity, const cv::Mat& rays, const cv:
     cv::GaussianBlur(reduced, reduced, window, sigma, sigma, cv::BORDER_CONSTANT);
     cv::resize(reduced, *m, size, 0, 0, cv::INTER_LINEAR);
   }
+  int filled = 0;
   for (int v = 0; v < size.height; ++v) {
     float* d = disparity.ptr<float>(v);
     const uchar* r = rays.ptr<uchar>(v);
@@ -400,9 +401,12 @@ void fillSingleRayDisparities(cv::Mat& disparity, const cv::Mat& rays, const cv:
     const float* w = weight.ptr<float>(v);
     const float* wd = weighted.ptr<float>(v);
     for (int u = 0; u < size.width; ++u)
-      if (s[u] == 0 && r[u] == 1 && std::isfinite(mu[u]) && w[u] >= kSingleRayMinWeight)
+      if (s[u] == 0 && r[u] == 1 && std::isfinite(mu[u]) && w[u] >= kSingleRayMinWeight) {
         d[u] = std::max(mu[u] + wd[u] / w[u], kMinFilledDisparity);
+        ++filled;
+      }
   }
+  return filled;
 }
 
 }  // namespace lfslam

@@ -68,8 +68,9 @@ void refineDisparityEdges(cv::Mat& disparity, const cv::Mat& reference, const cv
 /// support nearby (weight sum < kSingleRayMinWeight) or no prior keep their value; a filled
 /// value is at least kMinFilledDisparity. Nothing happens with single_ray_sigma 0 or an empty
 /// disparity; other types or sizes (disparity and prior_mean CV_32FC1, rays and static_mask
-/// CV_8UC1) throw std::invalid_argument.
-void fillSingleRayDisparities(cv::Mat& disparity, const cv::Mat& rays, const cv::Mat& static_mask,
-                              const cv::Mat& prior_mean, const DepthOptions& options);
+/// CV_8UC1) throw std::invalid_argument. Returns the number of pixels it set (0: the disparity
+/// is as it was, and a refocus at it need not run again).
+int fillSingleRayDisparities(cv::Mat& disparity, const cv::Mat& rays, const cv::Mat& static_mask,
+                             const cv::Mat& prior_mean, const DepthOptions& options);
 
 }  // namespace lfslam

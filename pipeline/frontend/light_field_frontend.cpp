@@ -334,13 +334,13 @@ FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
                : refocusSeeThroughCpu(geometry_, views, out.static_masks, out.disparity, see);
   };
   SeeThroughImage refocused = refocus();
-  if (depth.single_ray_sigma > 0) {
-    // The refocus counted each dynamic pixel's visible static rays: those with one get their
-    // disparity from the measured pixels around them, and the refocus runs again with it.
-    fillSingleRayDisparities(out.disparity, refocused.rays,
-                             out.static_masks[static_cast<size_t>(ref)], out.prior.mean, depth);
+  // The refocus counted each dynamic pixel's visible static rays: those with one get their
+  // disparity from the measured pixels around them, and the refocus runs again with it (not
+  // when there were none, e.g. nobody in view).
+  if (fillSingleRayDisparities(out.disparity, refocused.rays,
+                               out.static_masks[static_cast<size_t>(ref)], out.prior.mean,
+                               depth) > 0)
     refocused = refocus();
-  }
   out.refocused = std::move(refocused.image);
   out.unseen = std::move(refocused.unseen);
   out.rays = std::move(refocused.rays);

@@ -254,13 +254,13 @@ int main(int argc, char** argv) {
         cv::remap(truth.background, background, mx, my, cv::INTER_LINEAR);
         cv::remap(truth.background_depth, background_depth, mx, my, cv::INTER_NEAREST);
         cv::remap(truth.masks[static_cast<size_t>(ref)], dynamic, mx, my, cv::INTER_NEAREST);
+        // The truth beside the outputs, for analyses of the dumps.
+        const std::string truth_stem =
+            dump_dir + "/" + preset + "_" + backend + "_" + std::to_string(index) + "_truth_";
         if (!dump_dir.empty()) {
-          // The truth beside the outputs, for analyses of the dumps.
-          const std::string stem =
-              dump_dir + "/" + preset + "_" + backend + "_" + std::to_string(index) + "_truth_";
-          dumpMat(stem + "depth.bin", background_depth);
-          dumpMat(stem + "dynamic.bin", dynamic);
-          dumpMat(stem + "background.bin", background);
+          dumpMat(truth_stem + "depth.bin", background_depth);
+          dumpMat(truth_stem + "dynamic.bin", dynamic);
+          dumpMat(truth_stem + "background.bin", background);
         }
         const cv::Mat seen = dynamic & ~out.unseen;
         q.coverage.push_back(coverage);
@@ -290,14 +290,10 @@ int main(int argc, char** argv) {
           }
           const SeeThroughImage ideal =
               refocusSeeThroughCpu(geometry, views, out.static_masks, true_disparity, see);
-          if (!dump_dir.empty())
-            dumpMat(dump_dir + "/" + preset + "_" + backend + "_" + std::to_string(index) +
-                        "_truth_rays.bin",
-                    ideal.rays);
-          if (!dump_dir.empty())
-            dumpMat(dump_dir + "/" + preset + "_" + backend + "_" + std::to_string(index) +
-                        "_truth_refocused.bin",
-                    ideal.image);
+          if (!dump_dir.empty()) {  // the refocus at the true depth
+            dumpMat(truth_stem + "rays.bin", ideal.rays);
+            dumpMat(truth_stem + "refocused.bin", ideal.image);
+          }
           q.sse_true += sumSquaredError(ideal.image, background, seen & ~ideal.unseen, &n);
           q.recoverable += cv::countNonZero(dynamic & ~ideal.unseen);
         }
