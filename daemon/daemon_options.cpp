@@ -437,6 +437,7 @@ depth:                      # static-background depth (docs/method.md; ELAS name
                             #   occlusions) or all rays
   sampling: nearest         # dense: nearest or bilinear descriptor reads
   subpixel: true            # dense: parabola refinement
+  subsampling: true         # dense: match every 2nd pixel in u and v, interpolate the rest
   speckle_size: 200         # post: segments smaller than this (px) are removed
   speckle_sim_threshold: 1  # post: max. disparity step inside a segment, px
   ipol_gap_width: 30        # post: gaps up to this width (px) are interpolated

@@ -137,16 +137,16 @@ cv::Mat trueDisparity(const Calibration& calib, const ArrayGeometry& g, const Su
 }
 
 // The 5-camera rectified array of the tests: 320x240, f 300 px, 0.1 m apart (S = 30 px m).
-Calibration rectifiedArray(int K = 5) {
+Calibration rectifiedArray(int K = 5, cv::Size size = {320, 240}) {
   std::vector<CameraModel> cams(static_cast<size_t>(K));
   std::vector<Eigen::Isometry3d> T(static_cast<size_t>(K), Eigen::Isometry3d::Identity());
   for (int k = 0; k < K; ++k) {
     CameraModel& c = cams[static_cast<size_t>(k)];
     c.label = "cam" + std::to_string(k);
-    c.resolution = {320, 240};
+    c.resolution = size;
     c.fx = c.fy = 300;
-    c.cx = 159.5;
-    c.cy = 119.5;
+    c.cx = (size.width - 1) / 2.0;
+    c.cy = (size.height - 1) / 2.0;
     T[static_cast<size_t>(k)].translation() = Eigen::Vector3d(-0.1 * k, 0, 0);
   }
   return Calibration(cams, T);
@@ -284,8 +284,15 @@ int differingPixels(const cv::Mat& a, const cv::Mat& b) {
   return n;
 }
 
-DepthOptions testOptions() {
+// The per-pixel rule of dense_matcher.h: every pixel matched (subsampling has its own tests).
+DepthOptions perPixelOptions() {
   DepthOptions o;
+  o.subsampling = false;
+  return o;
+}
+
+DepthOptions testOptions() {
+  DepthOptions o = perPixelOptions();
   o.disp_min = 0;
   o.disp_max = 40;
   o.disp_step = 1;
@@ -373,6 +380,72 @@ TEST(DenseMatcher, SlantedPlaneWithOtherLabelSpacing) {
                   toString(occlusion), error);
     }
   }
+}
+
+// Subsampling: the matched pixels (even u and v) are the full-resolution result bit for bit; on
+// a slanted plane the others are its plane too; across the edge of a nearer static strip no pixel
+// takes a disparity between the two surfaces, and the last row and column, odd (322 x 242 px),
+// copy their matched neighbours.
+TEST(DenseMatcher, SubsamplingKeepsTheMatchedPixelsAndInterpolatesTheRest) {
+  const Calibration calib = rectifiedArray(5, {322, 242});
+  const ArrayGeometry g(calib, 2);
+  Scene scene;
+  scene.background = slantedPlane(3.0, 0.5, 0.2, 2);
+  Surface strip = plane(1.5, 4);
+  strip.extent = cv::Rect2d(-6, -8, 9, 10);
+  scene.occluder = strip;
+  scene.occluder_static = true;
+  const LightField lf = render(calib, scene);
+  const cv::Mat truth = trueDisparity(calib, g, scene.background);
+  DepthOptions o = testOptions();
+  const DisparityPrior prior =
+      gridPrior(truth.size(), o, cv::Mat(truth.size(), CV_32FC1, kNaN), allLabels(o));
+  const DenseDisparity full = matchDenseCpu(g, lf.descriptors, lf.masks, prior, o);
+  o.subsampling = true;
+  const DenseDisparity sub = matchDenseCpu(g, lf.descriptors, lf.masks, prior, o);
+  ASSERT_EQ(sub.disparity.size(), cv::Size(322, 242));
+
+  const cv::Mat& d = sub.disparity;
+  int matched_differing = 0, between = 0, interpolated = 0, copied = 0;
+  for (int v = 0; v < d.rows; ++v) {
+    for (int u = 0; u < d.cols; ++u) {
+      const float value = d.at<float>(v, u);
+      if (u % 2 == 0 && v % 2 == 0) {
+        matched_differing += std::memcmp(&value, &full.disparity.at<float>(v, u), 4) != 0;
+        continue;
+      }
+      const int u0 = u & ~1, v0 = v & ~1;
+      const int u1 = std::min(u0 + 2, 320), v1 = std::min(v0 + 2, 240);  // last matched
+      const float a = d.at<float>(v0, u0), b = d.at<float>(v0, u1);
+      const float c = d.at<float>(v1, u0), e = d.at<float>(v1, u1);
+      const float low = std::min({a, b, c, e}), high = std::max({a, b, c, e});
+      if (low >= 0 && high - low <= kSubsamplingAgreement) {
+        ++interpolated;
+        between += value >= low && value <= high;
+      } else {
+        ++copied;
+        EXPECT_EQ(value, a) << u << "," << v << ": across an edge, the matched pixel's value";
+      }
+      EXPECT_EQ(sub.rays.at<uchar>(v, u), sub.rays.at<uchar>(v0, u0)) << u << "," << v;
+    }
+  }
+  EXPECT_EQ(matched_differing, 0);
+  EXPECT_EQ(between, interpolated) << "interpolated values lie between their neighbours";
+  EXPECT_GT(interpolated, static_cast<int>(d.total() / 2));
+  EXPECT_GT(copied, 100) << "the strip's edges";
+  for (int v = 0; v < d.rows; v += 2) EXPECT_EQ(d.at<float>(v, 321), d.at<float>(v, 320)) << v;
+  for (int u = 0; u < d.cols; ++u) EXPECT_EQ(d.at<float>(241, u), d.at<float>(240, u)) << u;
+
+  // The plane beside the strip: as good as matching every pixel.
+  cv::Mat strip_halo;
+  cv::dilate(full.disparity > truth + 2.0f, strip_halo, cv::Mat::ones(5, 5, CV_8UC1));
+  const cv::Mat plane_only = interior(truth.size(), 6) & ~strip_halo;
+  const double full_error = medianError(full.disparity, truth, plane_only);
+  const double sub_error = medianError(sub.disparity, truth, plane_only);
+  EXPECT_LT(sub_error, 0.25);
+  EXPECT_LT(sub_error, full_error + 0.05);
+  std::printf("slanted plane median error: every pixel %.4f px, subsampled %.4f px\n", full_error,
+              sub_error);
 }
 
 // A nearer textured strip, dynamic in every view, covers the reference's centre: there the
@@ -580,7 +653,7 @@ struct HandCase {
 TEST(DenseMatcher, VarianceAndMedianCostsByHand) {
   HandCase c;
   ASSERT_FLOAT_EQ(c.g->warp(2, 0).apply(12, 1, 2).x, 8.0f);
-  DepthOptions o;
+  DepthOptions o = perPixelOptions();
   o.disp_max = 7;
   o.subpixel = false;
   const DisparityPrior prior = c.prior(o, kNaN, {2, 4});
@@ -652,7 +725,7 @@ struct HalvesHandCase {
 };
 
 TEST(DenseMatcher, HalvesKeepTheCleanSideByHand) {
-  DepthOptions o;
+  DepthOptions o = perPixelOptions();
   o.disp_max = 7;
   o.subpixel = false;
   for (const int occluded : {0, 2}) {  // the left and the right view
@@ -679,7 +752,7 @@ TEST(DenseMatcher, HalvesKeepTheCleanSideByHand) {
 TEST(DenseMatcher, TiesGoToTheSmallerLabelAndThePriorPulls) {
   HandCase c;
   for (auto& d : c.desc) d.reshape(1).setTo(100);  // zero variance at every label
-  DepthOptions o;
+  DepthOptions o = perPixelOptions();
   o.disp_max = 7;
   o.subpixel = false;
   EXPECT_EQ(matchDenseCpu(*c.g, c.desc, c.masks, c.prior(o, kNaN, {4, 2, 6}), o)
@@ -870,29 +943,32 @@ void expectClose(const DenseDisparity& cl, const DenseDisparity& cpu, const std:
 constexpr OcclusionHandling kOcclusionModes[] = {OcclusionHandling::kAll,
                                                  OcclusionHandling::kHalves};
 
-// The kernel against the CPU reference in every occlusion mode, sampling and cost: bit for bit
-// with nearest sampling, within expectClose() with bilinear; `check(cpu, what)` sees each CPU
-// result.
+// The kernel against the CPU reference in every occlusion mode, sampling and cost, with and
+// without subsampling: bit for bit with nearest sampling, within expectClose() with bilinear;
+// `check(cpu, what)` sees each CPU result.
 template <typename Check>
 void expectKernelEqualsCpuInEveryMode(DenseMatchKernel& kernel, const ArrayGeometry& g,
                                       const LightField& lf, const DisparityPrior& prior,
                                       DepthOptions o, const std::string& label, Check&& check) {
-  for (const OcclusionHandling occlusion : kOcclusionModes) {
-    for (const Sampling sampling : {Sampling::kNearest, Sampling::kBilinear}) {
-      for (const MatchCost cost : {MatchCost::kVariance, MatchCost::kMedian}) {
-        o.occlusion = occlusion;
-        o.sampling = sampling;
-        o.cost = cost;
-        const std::string what =
-            label + ", " + toString(sampling) + " " + toString(cost) + " " + toString(occlusion);
-        const DenseDisparity cpu = matchDenseCpu(g, lf.descriptors, lf.masks, prior, o);
-        const DenseDisparity cl = kernel.match(g, lf.descriptors, lf.masks, prior, o);
-        if (sampling == Sampling::kNearest) {
-          expectBitExact(cl, cpu, what.c_str());
-        } else {
-          expectClose(cl, cpu, what);
+  for (const bool subsampling : {false, true}) {
+    for (const OcclusionHandling occlusion : kOcclusionModes) {
+      for (const Sampling sampling : {Sampling::kNearest, Sampling::kBilinear}) {
+        for (const MatchCost cost : {MatchCost::kVariance, MatchCost::kMedian}) {
+          o.subsampling = subsampling;
+          o.occlusion = occlusion;
+          o.sampling = sampling;
+          o.cost = cost;
+          const std::string what = label + ", " + toString(sampling) + " " + toString(cost) + " " +
+                                   toString(occlusion) + (subsampling ? ", subsampled" : "");
+          const DenseDisparity cpu = matchDenseCpu(g, lf.descriptors, lf.masks, prior, o);
+          const DenseDisparity cl = kernel.match(g, lf.descriptors, lf.masks, prior, o);
+          if (sampling == Sampling::kNearest) {
+            expectBitExact(cl, cpu, what.c_str());
+          } else {
+            expectClose(cl, cpu, what);
+          }
+          check(cpu, what);
         }
-        check(cpu, what);
       }
     }
   }
@@ -922,6 +998,9 @@ TEST(DenseMatchKernel, EqualsTheCpuBitForBitWithNearestSampling) {
   c.prior = cellPrior(trueDisparity(c.calib, c.g, c.scene.background), c.o, c.prior.mean);
   expectBitExact(kernel.match(c.g, c.lf.descriptors, c.lf.masks, c.prior, c.o),
                  matchDenseCpu(c.g, c.lf.descriptors, c.lf.masks, c.prior, c.o), "step 0.5");
+  c.o.subsampling = true;
+  expectBitExact(kernel.match(c.g, c.lf.descriptors, c.lf.masks, c.prior, c.o),
+                 matchDenseCpu(c.g, c.lf.descriptors, c.lf.masks, c.prior, c.o), "subsampled");
 }
 
 TEST(DenseMatchKernel, EqualsTheCpuWithBilinearSampling) {

@@ -247,9 +247,11 @@ __kernel void match_dense(__global const uchar* descriptors, __global const ucha
                           __global const short* grid, int grid_cols, int grid_rows, int grid_size,
                           float disp_min, float disp_step, int label_count, float radius,
                           __global const float* table, int table_size, int match_texture,
-                          int subpixel, __global float* disparity, __global uchar* rays) {
-  const int u = get_global_id(0);
-  const int v = get_global_id(1);
+                          int subpixel, int step, __global float* disparity,
+                          __global uchar* rays) {
+  // With subsampling (step 2) only every other pixel of every other row; the host fills the rest.
+  const int u = get_global_id(0) * step;
+  const int v = get_global_id(1) * step;
   if (u >= width || v >= height) return;
   const int out = v * width + u;
 

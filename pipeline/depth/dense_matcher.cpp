@@ -82,6 +82,43 @@ float candidateRadius(const DepthOptions& o) {
   return static_cast<float>(std::max(static_cast<int>(std::ceil(o.sigma * o.sradius)), 2));
 }
 
+// Every how many pixels (in u and in v) the matchers match: 2 with subsampling.
+int matchStep(const DepthOptions& o) { return o.subsampling ? kSubsamplingStep : 1; }
+
+// With subsampling, the pixels that were not matched (u or v odd): the bilinear interpolation of
+// the (up to) four matched pixels around them where all four are valid and within
+// kSubsamplingAgreement px of each other (a smooth surface), else the value and rays of the
+// matched pixel at (u & ~1, v & ~1) (across a depth edge, no mixed disparity). At the last row
+// or column of an even size the missing neighbours are the matched pixel itself.
+void interpolateSubsampled(DenseDisparity& out) {
+  cv::Mat& disparity = out.disparity;
+  const int width = disparity.cols, height = disparity.rows;
+  const int last_u = (width - 1) & ~1, last_v = (height - 1) & ~1;  // last matched column, row
+  cv::parallel_for_(cv::Range(0, height), [&](const cv::Range& range) {
+    for (int v = range.start; v < range.end; ++v) {
+      const int v0 = v & ~1, v1 = std::min(v0 + 2, last_v);
+      const float fy = v == v0 ? 0.0f : 0.5f;
+      const float* top = disparity.ptr<float>(v0);
+      const float* bottom = disparity.ptr<float>(v1);
+      const uchar* top_rays = out.rays.ptr<uchar>(v0);
+      float* row = disparity.ptr<float>(v);
+      uchar* rays = out.rays.ptr<uchar>(v);
+      for (int u = v == v0 ? 1 : 0; u < width; u += v == v0 ? 2 : 1) {
+        const int u0 = u & ~1, u1 = std::min(u0 + 2, last_u);
+        const float fx = u == u0 ? 0.0f : 0.5f;
+        const float a = top[u0], b = top[u1], c = bottom[u0], e = bottom[u1];
+        const float low = std::min(std::min(a, b), std::min(c, e));
+        const float high = std::max(std::max(a, b), std::max(c, e));
+        rays[u] = top_rays[u0];
+        if (low >= 0 && high - low <= kSubsamplingAgreement)
+          row[u] = (a + fx * (b - a)) + fy * ((c + fx * (e - c)) - (a + fx * (b - a)));
+        else
+          row[u] = a;
+      }
+    }
+  });
+}
+
 // The window of labels within `radius` of mu, clipped to [0, labels); empty: lo > hi.
 void windowLabels(float mu, float radius, const DepthOptions& o, int labels, int& lo, int& hi) {
   lo = 0;
@@ -617,11 +654,13 @@ class CpuMatcher {
 
   template <MatchCost kCost, Sampling kSampling, OcclusionHandling kOcclusion>
   void rows(DenseDisparity& out) const {
-    cv::parallel_for_(cv::Range(0, views_[ref_].height), [&](const cv::Range& range) {
-      Scratch scratch(labels_);
-      for (int v = range.start; v < range.end; ++v)
-        row<kCost, kSampling, kOcclusion>(v, scratch, out);
-    });
+    const int step = matchStep(o_);
+    cv::parallel_for_(cv::Range(0, (views_[ref_].height + step - 1) / step),
+                      [&](const cv::Range& range) {
+                        Scratch scratch(labels_);
+                        for (int i = range.start; i < range.end; ++i)
+                          row<kCost, kSampling, kOcclusion>(i * step, scratch, out);
+                      });
   }
 
   template <MatchCost kCost, Sampling kSampling, OcclusionHandling kOcclusion>
@@ -646,7 +685,7 @@ class CpuMatcher {
     }
     Ray rays_at[kMaxDenseViews];
 
-    for (int u = 0; u < width; ++u) {
+    for (int u = 0; u < width; u += matchStep(o_)) {
       const int id = v * width + u;
       if (ref_mask[u] == kStatic) {
         const uchar* f = descriptorAt(ref, u, v);
@@ -849,6 +888,7 @@ DenseDisparity matchDenseCpu(const ArrayGeometry& geometry,
   checkInputs(geometry, descriptors, static_masks, prior, options);
   DenseDisparity out;
   CpuMatcher(geometry, descriptors, static_masks, prior, options).run(out);
+  if (options.subsampling) interpolateSubsampled(out);
   return out;
 }
 
@@ -955,19 +995,21 @@ DenseDisparity DenseMatchKernel::match(const ArrayGeometry& geometry,
   cl::Buffer& disp_buf = reserve(disparity_, ref_pixels * sizeof(float));
   cl::Buffer& rays_buf = reserve(rays_, ref_pixels);
 
+  const int step = matchStep(options);
   setArgs(kernel, desc_buf, mask_buf, info_buf, warp_buf, cl_int(ref), cl_int(size.width),
           cl_int(size.height), mean_buf, grid_buf, cl_int(prior.grid_cols), cl_int(prior.grid_rows),
           cl_int(options.grid_size), cl_float(options.disp_min), cl_float(options.disp_step),
           cl_int(options.labelCount()), cl_float(candidateRadius(options)), table_buf,
           cl_int(table_host_.size()), cl_int(options.match_texture),
-          cl_int(options.subpixel ? 1 : 0), disp_buf, rays_buf);
-  context_.enqueue(kernel,
-                   cl::NDRange(static_cast<size_t>(size.width), static_cast<size_t>(size.height)));
+          cl_int(options.subpixel ? 1 : 0), cl_int(step), disp_buf, rays_buf);
+  context_.enqueue(kernel, cl::NDRange(static_cast<size_t>((size.width + step - 1) / step),
+                                       static_cast<size_t>((size.height + step - 1) / step)));
   DenseDisparity out;
   out.disparity.create(size, CV_32FC1);
   out.rays.create(size, CV_8UC1);
   context_.download(disp_buf, out.disparity);
   context_.download(rays_buf, out.rays);
+  if (options.subsampling) interpolateSubsampled(out);  // the pixels it did not match
   return out;
 }
 

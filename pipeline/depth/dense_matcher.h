@@ -34,6 +34,10 @@
 //  - a static reference pixel whose descriptor texture (sum_b |f_b - 128|) is below
 //    match_texture is invalid; with no candidate with data the disparity is mu when finite
 //    (rays: the static rays at mu), else kInvalidDisparity.
+//  - subsampling (libelas' option): only pixels with even u and v are matched as above; each
+//    other one is the bilinear interpolation of the matched pixels around it when all of them
+//    are valid and within kSubsamplingAgreement px of each other, else the matched pixel at
+//    (u & ~1, v & ~1) (its rays too). A matched pixel's result is the same as without it.
 // The CPU and OpenCL versions evaluate these float expressions in the same order (no
 // contraction, correctly rounded division), so they agree bit for bit on every input we test.
 #pragma once
@@ -59,6 +63,10 @@ inline constexpr float kInvalidDisparity = -1.0f;
 inline constexpr int kPriorTableStepsPerPx = 64;
 /// Most views the dense matcher takes (its per-pixel arrays are sized by it).
 inline constexpr int kMaxDenseViews = 32;
+/// With DepthOptions::subsampling, the pixels matched: every this many in u and in v.
+inline constexpr int kSubsamplingStep = 2;
+/// ... and the others interpolated where the matched ones around agree within this, px.
+inline constexpr float kSubsamplingAgreement = 1.0f;
 
 struct DenseDisparity {
   cv::Mat disparity;  ///< CV_32FC1, px; kInvalidDisparity where no candidate had data or prior.

@@ -96,6 +96,7 @@ DepthOptions readDepthOptions(ConfigReader& cfg) {
   cfg.readChoice("sampling", sampling, {"nearest", "bilinear"});
   o.sampling = sampling == "bilinear" ? Sampling::kBilinear : Sampling::kNearest;
   cfg.read("subpixel", o.subpixel);
+  cfg.read("subsampling", o.subsampling);
   std::string occlusion = toString(o.occlusion);
   cfg.readChoice("occlusion", occlusion, {"all", "halves"});
   o.occlusion = occlusion == "all" ? OcclusionHandling::kAll : OcclusionHandling::kHalves;

@@ -77,6 +77,8 @@ struct DepthOptions {
                                            ///< better than the variance, docs/method.md).
   Sampling sampling = Sampling::kNearest;  ///< Descriptor reads at warped positions.
   bool subpixel = true;                    ///< Parabola through the costs of d-1, d, d+1.
+  bool subsampling = true;  ///< Match every 2nd pixel in u and v, interpolate the rest (libelas'
+                            ///< option; 4x cheaper, measured as good, docs/method.md).
   OcclusionHandling occlusion = OcclusionHandling::kHalves;  ///< Rays of the data term.
 
   // Post-processing.
