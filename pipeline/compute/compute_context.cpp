@@ -236,6 +236,15 @@ void ComputeContext::downloadImage(const cl::Image2D& image, cv::Mat& mat) {
         "clEnqueueReadImage");
 }
 
+cl::Buffer& DeviceBuffer::reserve(ComputeContext& context, size_t bytes) {
+  bytes = std::max<size_t>(bytes, 1);
+  if (bytes_ < bytes) {
+    buffer_ = context.allocate(bytes);
+    bytes_ = bytes;
+  }
+  return buffer_;
+}
+
 void ComputeContext::enqueue(const cl::Kernel& kernel, const cl::NDRange& global) {
   check(queue_.enqueueNDRangeKernel(kernel, cl::NullRange, global, cl::NullRange),
         "clEnqueueNDRangeKernel '" + trimmed(kernel.getInfo<CL_KERNEL_FUNCTION_NAME>()) + "'");

@@ -82,6 +82,18 @@ class ComputeContext {
   std::map<std::pair<std::string, std::string>, cl::Program> programs_;  ///< (source, options).
 };
 
+/// A device buffer kept between a kernel's calls: reallocated only when a call needs more bytes
+/// than it holds (allocation and first touch cost milliseconds per call on PoCL).
+class DeviceBuffer {
+ public:
+  /// The buffer, at least `bytes` (>= 1) large; its contents are undefined after a regrowth.
+  cl::Buffer& reserve(ComputeContext& context, size_t bytes);
+
+ private:
+  cl::Buffer buffer_;
+  size_t bytes_ = 0;
+};
+
 /// "CL_OUT_OF_RESOURCES (-5)" and so on, for messages.
 std::string clErrorName(cl_int err);
 

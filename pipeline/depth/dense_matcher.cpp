@@ -894,15 +894,6 @@ DenseDisparity matchDenseCpu(const ArrayGeometry& geometry,
 
 DenseMatchKernel::DenseMatchKernel(ComputeContext& context) : context_(context) {}
 
-cl::Buffer& DenseMatchKernel::reserve(DeviceBuffer& b, size_t bytes) {
-  bytes = std::max<size_t>(bytes, 1);
-  if (b.bytes < bytes) {
-    b.buffer = context_.allocate(bytes);
-    b.bytes = bytes;
-  }
-  return b.buffer;
-}
-
 cl::Kernel& DenseMatchKernel::kernelFor(const ArrayGeometry& geometry, const DepthOptions& o) {
   const int K = geometry.viewCount();
   // The halves as build constants (so the unrolled loops keep to their slots); 0 with kAll.
@@ -952,8 +943,8 @@ DenseDisparity DenseMatchKernel::match(const ArrayGeometry& geometry,
   if (pixels > static_cast<size_t>(std::numeric_limits<cl_int>::max()) / kBytes) {
     throw std::invalid_argument("dense matching: the views hold too many pixels for the kernel");
   }
-  cl::Buffer& desc_buf = reserve(descriptors_, pixels * kBytes);
-  cl::Buffer& mask_buf = reserve(masks_, pixels);
+  cl::Buffer& desc_buf = descriptors_.reserve(context_, pixels * kBytes);
+  cl::Buffer& mask_buf = masks_.reserve(context_, pixels);
   std::vector<cv::Mat> keep;  // continuous copies, alive until the queue has read them
   auto write = [&](cl::Buffer& buffer, size_t offset, const cv::Mat& mat) {
     const cv::Mat& m = mat.isContinuous() ? mat : keep.emplace_back(mat.clone());
@@ -972,28 +963,28 @@ DenseDisparity DenseMatchKernel::match(const ArrayGeometry& geometry,
     for (int i = 0; i < 9; ++i) dst[i] = w.A.val[i];
     for (int i = 0; i < 3; ++i) dst[9 + i] = w.c[i];
   }
-  cl::Buffer& info_buf = reserve(views_, info.size() * sizeof(cl_int4));
+  cl::Buffer& info_buf = views_.reserve(context_, info.size() * sizeof(cl_int4));
   checkCl(
       queue.enqueueWriteBuffer(info_buf, CL_FALSE, 0, info.size() * sizeof(cl_int4), info.data()));
-  cl::Buffer& warp_buf = reserve(warps_, warps.size() * sizeof(float));
+  cl::Buffer& warp_buf = warps_.reserve(context_, warps.size() * sizeof(float));
   checkCl(
       queue.enqueueWriteBuffer(warp_buf, CL_FALSE, 0, warps.size() * sizeof(float), warps.data()));
 
   const cv::Size size = geometry.size(ref);
   const size_t ref_pixels = static_cast<size_t>(size.area());
-  cl::Buffer& mean_buf = reserve(mean_, ref_pixels * sizeof(float));
+  cl::Buffer& mean_buf = mean_.reserve(context_, ref_pixels * sizeof(float));
   write(mean_buf, 0, prior.mean);
-  cl::Buffer& grid_buf = reserve(grid_, prior.grid.total() * sizeof(short));
+  cl::Buffer& grid_buf = grid_.reserve(context_, prior.grid.total() * sizeof(short));
   write(grid_buf, 0, prior.grid);
   std::vector<float> table = priorEnergyTable(options);
-  cl::Buffer& table_buf = reserve(table_, table.size() * sizeof(float));
+  cl::Buffer& table_buf = table_.reserve(context_, table.size() * sizeof(float));
   if (table != table_host_) {  // (a larger table also means a new buffer)
     table_host_ = std::move(table);
     checkCl(queue.enqueueWriteBuffer(table_buf, CL_FALSE, 0, table_host_.size() * sizeof(float),
                                      table_host_.data()));
   }
-  cl::Buffer& disp_buf = reserve(disparity_, ref_pixels * sizeof(float));
-  cl::Buffer& rays_buf = reserve(rays_, ref_pixels);
+  cl::Buffer& disp_buf = disparity_.reserve(context_, ref_pixels * sizeof(float));
+  cl::Buffer& rays_buf = rays_.reserve(context_, ref_pixels);
 
   const int step = matchStep(options);
   setArgs(kernel, desc_buf, mask_buf, info_buf, warp_buf, cl_int(ref), cl_int(size.width),

@@ -104,12 +104,6 @@ class DenseMatchKernel {
                        const DepthOptions& options);
 
  private:
-  /// A device buffer that grows as needed and is kept between calls.
-  struct DeviceBuffer {
-    cl::Buffer buffer;
-    size_t bytes = 0;
-  };
-  cl::Buffer& reserve(DeviceBuffer& b, size_t bytes);
   /// (K, cost, sampling, left half, right half): the views of each half as bits, 0 with kAll.
   using KernelKey = std::tuple<int, int, int, unsigned, unsigned>;
   cl::Kernel& kernelFor(const ArrayGeometry& geometry, const DepthOptions& options);

@@ -24,12 +24,22 @@ __constant int2 kDuPattern[12] = {(int2)(0, -2), (int2)(-1, -1), (int2)(0, -1), 
                                   (int2)(-1, 1), (int2)(0, 1),   (int2)(1, 1),  (int2)(0, 2)};
 __constant int2 kDvPattern[4] = {(int2)(0, -1), (int2)(-1, 0), (int2)(1, 0), (int2)(0, 1)};
 
-// 16 bytes per pixel: grad_u at kDuPattern then grad_v at kDvPattern, positions clamped.
+// 16 bytes per pixel: grad_u at kDuPattern then grad_v at kDvPattern, positions clamped. Pixels
+// 2 or more from the border read without clamping (the same positions), written as one uchar16.
 __kernel void describe(__global const uchar* grad_u, __global const uchar* grad_v, int width,
                        int height, __global uchar* descriptors) {
   const int x = get_global_id(0);
   const int y = get_global_id(1);
   if (x >= width || y >= height) return;
+  if (x >= 2 && y >= 2 && x < width - 2 && y < height - 2) {
+    __global const uchar* u0 = grad_u + y * width + x;
+    __global const uchar* v0 = grad_v + y * width + x;
+    const uchar16 d = (uchar16)(u0[-2 * width], u0[-width - 1], u0[-width], u0[-width + 1], u0[-2],
+                                u0[-1], u0[1], u0[2], u0[width - 1], u0[width], u0[width + 1],
+                                u0[2 * width], v0[-width], v0[-1], v0[1], v0[width]);
+    vstore16(d, y * width + x, descriptors);
+    return;
+  }
   uchar d[16];
   for (int i = 0; i < 12; ++i) {
     const int u = clamp(x + kDuPattern[i].x, 0, width - 1);

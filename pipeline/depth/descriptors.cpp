@@ -187,10 +187,16 @@ DescriptorImage DescriptorKernel::compute(const cv::Mat& gray) {
   CV_Assert(gray.type() == CV_8UC1 && !gray.empty());
   const cl_int w = gray.cols, h = gray.rows;
   const size_t pixels = gray.total();
-  cl::Buffer image = context_.upload(gray);
-  cl::Buffer grad_u = context_.allocate(pixels);
-  cl::Buffer grad_v = context_.allocate(pixels);
-  cl::Buffer descriptors = context_.allocate(pixels * kDescriptorBytes);
+  const cv::Mat continuous = gray.isContinuous() ? gray : gray.clone();
+  cl::Buffer& image = image_.reserve(context_, pixels);
+  if (const cl_int err =
+          context_.queue().enqueueWriteBuffer(image, CL_FALSE, 0, pixels, continuous.ptr());
+      err != CL_SUCCESS) {
+    throw ComputeError("descriptors: clEnqueueWriteBuffer failed: " + clErrorName(err));
+  }
+  cl::Buffer& grad_u = grad_u_.reserve(context_, pixels);
+  cl::Buffer& grad_v = grad_v_.reserve(context_, pixels);
+  cl::Buffer& descriptors = descriptors_.reserve(context_, pixels * kDescriptorBytes);
 
   setArgs(sobel_, image, w, h, grad_u, grad_v);
   setArgs(describe_, grad_u, grad_v, w, h, descriptors);

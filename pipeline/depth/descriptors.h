@@ -68,6 +68,7 @@ class DescriptorKernel {
   ComputeContext& context_;
   cl::Kernel sobel_;
   cl::Kernel describe_;
+  DeviceBuffer image_, grad_u_, grad_v_, descriptors_;  ///< Kept between calls.
 };
 
 }  // namespace lfslam

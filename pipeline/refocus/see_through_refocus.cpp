@@ -278,15 +278,6 @@ cl::Kernel& SeeThroughRefocusKernel::kernelFor(int channels) {
   return kernel;
 }
 
-const cl::Buffer& SeeThroughRefocusKernel::scratch(Scratch& s, size_t bytes) {
-  bytes = std::max<size_t>(bytes, 1);
-  if (s.bytes < bytes) {
-    s.buffer = context_.allocate(bytes);
-    s.bytes = bytes;
-  }
-  return s.buffer;
-}
-
 SeeThroughImage SeeThroughRefocusKernel::refocus(const ArrayGeometry& geometry,
                                                  const std::vector<cv::Mat>& images,
                                                  const std::vector<cv::Mat>& static_masks,
@@ -348,18 +339,19 @@ SeeThroughImage SeeThroughRefocusKernel::refocus(const ArrayGeometry& geometry,
   }
 
   const size_t count = pixels.size();
-  const cl::Buffer& image_buf = scratch(images_, image_bytes);
-  const cl::Buffer& mask_buf = scratch(masks_, mask_bytes);
-  const cl::Buffer& layout_buf = scratch(layout_, layout.size() * sizeof(cl_int4));
-  const cl::Buffer& warp_buf = scratch(warps_, warps.size() * sizeof(float));
-  const cl::Buffer& gain_buf = scratch(gains_, gains.size() * sizeof(float));
+  const cl::Buffer& image_buf = images_.reserve(context_, image_bytes);
+  const cl::Buffer& mask_buf = masks_.reserve(context_, mask_bytes);
+  const cl::Buffer& layout_buf = layout_.reserve(context_, layout.size() * sizeof(cl_int4));
+  const cl::Buffer& warp_buf = warps_.reserve(context_, warps.size() * sizeof(float));
+  const cl::Buffer& gain_buf = gains_.reserve(context_, gains.size() * sizeof(float));
   // The visibility buffers, packed like the masks (one float per mask byte); one float when unused.
   const bool visibility = !options.nearest.empty();
-  const cl::Buffer& nearest_buf = scratch(nearest_, (visibility ? mask_bytes : 1) * sizeof(float));
-  const cl::Buffer& pixel_buf = scratch(pixels_, count * sizeof(cl_int));
-  const cl::Buffer& disp_buf = scratch(disparities_, count * sizeof(float));
-  const cl::Buffer& colour_buf = scratch(colours_, count * static_cast<size_t>(channels));
-  const cl::Buffer& rays_buf = scratch(rays_, count);
+  const cl::Buffer& nearest_buf =
+      nearest_.reserve(context_, (visibility ? mask_bytes : 1) * sizeof(float));
+  const cl::Buffer& pixel_buf = pixels_.reserve(context_, count * sizeof(cl_int));
+  const cl::Buffer& disp_buf = disparities_.reserve(context_, count * sizeof(float));
+  const cl::Buffer& colour_buf = colours_.reserve(context_, count * static_cast<size_t>(channels));
+  const cl::Buffer& rays_buf = rays_.reserve(context_, count);
   cl::CommandQueue& queue = context_.queue();
   auto check = [](cl_int err, const char* what) {
     if (err != CL_SUCCESS)

@@ -81,12 +81,6 @@ class SeeThroughRefocusKernel {
                           const SeeThroughOptions& options = {});
 
  private:
-  /// A device buffer that is reused while it is large enough.
-  struct Scratch {
-    cl::Buffer buffer;
-    size_t bytes = 0;
-  };
-  const cl::Buffer& scratch(Scratch& s, size_t bytes);
   cl::Kernel& kernelFor(int channels);
   /// Work items per group, at most (the kernel's limit on the device may be lower); the global
   /// size is rounded up to it. PoCL runs 64 per group about 1.5x slower than 256; larger groups
@@ -96,7 +90,7 @@ class SeeThroughRefocusKernel {
   ComputeContext& context_;
   cl::Kernel kernel_;       ///< CV_8UC3.
   cl::Kernel gray_kernel_;  ///< CV_8UC1, built on first use.
-  Scratch images_, masks_, layout_, warps_, gains_, nearest_, pixels_, disparities_, colours_,
+  DeviceBuffer images_, masks_, layout_, warps_, gains_, nearest_, pixels_, disparities_, colours_,
       rays_;
 };
 
