@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include <opencv2/imgproc.hpp>
 
@@ -147,6 +148,51 @@ TEST(FrontEnd, OpenClAndCpuAgree) {
   EXPECT_GT(same, 0.999);
   EXPECT_LE(max_diff, 1.0);
   EXPECT_EQ(a.conditions, b.conditions);
+}
+
+// The pixels that one other view sees take a remembered disparity where it is given (here the
+// truth, as a perfect memory would have it): they hold it exactly, the depth inside the people
+// gets better, and a remembered disparity of another size is misuse.
+TEST(FrontEnd, RememberedDisparityGoesToThePixelsThatOneOtherViewSees) {
+  const sim::Simulator simulator(smallPreset("C"));
+  const ArrayGeometry geometry(simulator.calibration(), simulator.referenceCamera());
+  const Scene scene = render(simulator, geometry, findCrowdedSnapshot(simulator));
+  LightFieldFrontEnd frontend(geometry, smallOptions(ComputeBackend::kCpu));
+  const FrontEndOutput alone = frontend.process(scene.input);
+  EXPECT_EQ(alone.remembered, 0);
+
+  cv::Mat truth(scene.background_depth.size(), CV_32FC1,
+                cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  for (int i = 0; i < static_cast<int>(truth.total()); ++i) {
+    const float z = scene.background_depth.at<float>(i);
+    if (z > 0) truth.at<float>(i) = static_cast<float>(geometry.disparityOf(z));
+  }
+  FrontEndInput in = scene.input;
+  in.remembered_disparity = truth;
+  const FrontEndOutput out = frontend.process(in);
+  ASSERT_GT(out.remembered, 1000) << "a crowded snapshot has pixels that one other view sees";
+  const cv::Mat& reference_static = out.static_masks[static_cast<size_t>(geometry.referenceView())];
+  int exact = 0;  // dynamic in the front-end's mask (the people, grown) and the remembered value
+  for (int i = 0; i < static_cast<int>(truth.total()); ++i)
+    exact += !reference_static.at<uchar>(i) && out.disparity.at<float>(i) == truth.at<float>(i);
+  EXPECT_GE(exact, out.remembered);
+
+  auto badShare = [&](const FrontEndOutput& o) {
+    int bad = 0, total = 0;
+    for (int i = 0; i < static_cast<int>(truth.total()); ++i) {
+      const float z = scene.background_depth.at<float>(i), e = o.depth.at<float>(i);
+      if (!scene.dynamic.at<uchar>(i) || o.unseen.at<uchar>(i) || !(z > 0)) continue;
+      ++total;
+      bad += !(e > 0) || std::abs(e - z) > 0.05f * z;
+    }
+    return total ? double(bad) / total : 1.0;
+  };
+  std::printf("%d pixels took the remembered disparity; depth error > 5 %%: %.1f -> %.1f %%\n",
+              out.remembered, 100 * badShare(alone), 100 * badShare(out));
+  EXPECT_LT(badShare(out), badShare(alone));
+
+  in.remembered_disparity = cv::Mat(10, 10, CV_32FC1, cv::Scalar(5));
+  EXPECT_THROW(frontend.process(in), std::invalid_argument);
 }
 
 class FrontEndDegenerate : public ::testing::Test {

@@ -85,6 +85,28 @@ cv::Scalar relativeGain(const ArrayGeometry& geometry, int k, const cv::Mat& ref
   return gain;
 }
 
+// The dynamic pixels with exactly one static ray take the finite `remembered` disparity; their
+// ray count becomes 2 so that fillSingleRayDisparities() leaves them and counts them as measured
+// (the refocus after it counts again). Returns how many.
+int takeRememberedDisparities(const cv::Mat& remembered, cv::Mat& rays, const cv::Mat& static_mask,
+                              cv::Mat& disparity) {
+  if (remembered.empty()) return 0;
+  int taken = 0;
+  for (int v = 0; v < disparity.rows; ++v) {
+    const float* m = remembered.ptr<float>(v);
+    const uchar* s = static_mask.ptr<uchar>(v);
+    uchar* r = rays.ptr<uchar>(v);
+    float* d = disparity.ptr<float>(v);
+    for (int u = 0; u < disparity.cols; ++u)
+      if (s[u] == 0 && r[u] == 1 && std::isfinite(m[u]) && m[u] > 0) {
+        d[u] = m[u];
+        r[u] = 2;
+        ++taken;
+      }
+  }
+  return taken;
+}
+
 }  // namespace
 
 const char* conditionName(int index) {
@@ -180,6 +202,11 @@ FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
     type = image.type();
     ++usable;
   }
+  if (!input.remembered_disparity.empty() &&
+      (input.remembered_disparity.type() != CV_32FC1 ||
+       input.remembered_disparity.size() != geometry_.size(ref)))
+    throw std::invalid_argument(
+        "front-end: the remembered disparity must be CV_32FC1 of the reference's size");
 
   FrontEndOutput out;
   const cv::Size ref_size = geometry_.size(ref);
@@ -334,12 +361,16 @@ FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
                : refocusSeeThroughCpu(geometry_, views, out.static_masks, out.disparity, see);
   };
   SeeThroughImage refocused = refocus();
-  // The refocus counted each dynamic pixel's visible static rays: those with one get their
-  // disparity from the measured pixels around them, and the refocus runs again with it (not
-  // when there were none, e.g. nobody in view).
+  // The refocus counted each dynamic pixel's visible static rays: those with one take the
+  // remembered disparity where there is one, the others theirs from the measured pixels around
+  // them, and the refocus runs again with it (not when nothing changed, e.g. nobody in view).
+  out.remembered =
+      takeRememberedDisparities(input.remembered_disparity, refocused.rays,
+                                out.static_masks[static_cast<size_t>(ref)], out.disparity);
   if (fillSingleRayDisparities(out.disparity, refocused.rays,
-                               out.static_masks[static_cast<size_t>(ref)], out.prior.mean,
-                               depth) > 0)
+                               out.static_masks[static_cast<size_t>(ref)], out.prior.mean, depth) +
+          out.remembered >
+      0)
     refocused = refocus();
   out.refocused = std::move(refocused.image);
   out.unseen = std::move(refocused.unseen);

@@ -73,6 +73,10 @@ struct FrontEndInput {
   std::vector<cv::Mat> images;  ///< Raw images per view (geometry order); empty = missing.
   std::vector<cv::Mat> dynamic_probability;  ///< CV_32FC1 per view in [0,1] or CV_8UC1 masks
                                              ///< (255 = dynamic); empty = nothing dynamic.
+  /// Optional: StaticDepthMemory::predict() at this snapshot's (predicted) reference pose.
+  /// The dynamic reference pixels that exactly one other view sees take it where it is finite,
+  /// instead of the prior's plane; empty: none.
+  cv::Mat remembered_disparity;
 };
 
 /// Milliseconds per stage.
@@ -95,6 +99,7 @@ struct FrontEndOutput {
   SupportPointSet support;               ///< The support points (reference pixel coordinates).
   DisparityPrior prior;                  ///< The prior used.
   uint32_t conditions = kConditionNone;  ///< FrontEndCondition bits.
+  int remembered = 0;                    ///< Pixels that took FrontEndInput::remembered_disparity.
   MaskCompletionStats completion;        ///< What the cross-view mask completion added.
   FrontEndTimings timings;               ///< Per stage, ms.
 };

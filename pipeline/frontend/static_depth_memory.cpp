@@ -1,0 +1,101 @@
+#include "pipeline/frontend/static_depth_memory.h"
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include "pipeline/frontend/light_field_frontend.h"
+
+namespace lfslam {
+
+StaticDepthMemory::StaticDepthMemory(const ArrayGeometry& geometry,
+                                     StaticDepthMemoryOptions options)
+    : geometry_(geometry), options_(options) {
+  if (options_.keyframes < 1)
+    throw std::invalid_argument("static depth memory: keyframes must be >= 1, not " +
+                                std::to_string(options_.keyframes));
+  if (!(options_.keyframe_interval_s >= 0))
+    throw std::invalid_argument("static depth memory: keyframe_interval_s must be >= 0");
+}
+
+bool StaticDepthMemory::remember(const FrontEndOutput& out, const Eigen::Isometry3d& T_world_ref,
+                                 double time_s) {
+  if (!options_.enabled || out.disparity.empty()) return false;
+  if (!keyframes_.empty() && time_s < keyframes_.back().time_s) keyframes_.clear();
+  if (!keyframes_.empty() && time_s - keyframes_.back().time_s < options_.keyframe_interval_s)
+    return false;
+  const int ref = geometry_.referenceView();
+  const CameraModel& m = geometry_.model(ref);
+  const cv::Mat& static_mask = out.static_masks.at(static_cast<size_t>(ref));
+  Keyframe k;
+  k.T_world_ref = T_world_ref;
+  k.time_s = time_s;
+  for (int v = 0; v < out.disparity.rows; v += 2) {
+    const float* d = out.disparity.ptr<float>(v);
+    const uchar* s = static_mask.ptr<uchar>(v);
+    const uchar* r = out.rays.empty() ? nullptr : out.rays.ptr<uchar>(v);
+    for (int u = 0; u < out.disparity.cols; u += 2) {
+      if (!(d[u] > 0) || (s[u] == 0 && (r == nullptr || r[u] < 2))) continue;
+      const double z = geometry_.depthOf(d[u]);
+      k.points.emplace_back(static_cast<float>((u - m.cx) / m.fx * z),
+                            static_cast<float>((v - m.cy) / m.fy * z), static_cast<float>(z));
+    }
+  }
+  keyframes_.push_back(std::move(k));
+  while (static_cast<int>(keyframes_.size()) > options_.keyframes) keyframes_.pop_front();
+  return true;
+}
+
+cv::Mat StaticDepthMemory::predict(const Eigen::Isometry3d& T_world_ref) const {
+  if (keyframes_.empty()) return {};
+  const int ref = geometry_.referenceView();
+  const CameraModel& m = geometry_.model(ref);
+  const cv::Size size = geometry_.size(ref);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  cv::Mat disparity(size, CV_32FC1, cv::Scalar(nan));
+  cv::Mat nearest(size, CV_32FC1);  // this keyframe's z-buffer, m
+  const float fx = static_cast<float>(m.fx), fy = static_cast<float>(m.fy);
+  const float cx = static_cast<float>(m.cx), cy = static_cast<float>(m.cy);
+  constexpr float kNearest = 0.05f;  // m: points closer to the camera are left out
+  for (auto it = keyframes_.rbegin(); it != keyframes_.rend(); ++it) {  // newest first
+    const Eigen::Matrix4f T = (T_world_ref.inverse() * it->T_world_ref).matrix().cast<float>();
+    nearest.setTo(cv::Scalar(std::numeric_limits<float>::infinity()));
+    for (const Eigen::Vector3f& p : it->points) {
+      const Eigen::Vector3f q = T.topLeftCorner<3, 3>() * p + T.topRightCorner<3, 1>();
+      if (!(q.z() > kNearest)) continue;
+      const float x = fx * q.x() / q.z() + cx, y = fy * q.y() / q.z() + cy;
+      if (!(x > -1 && y > -1 && x < static_cast<float>(size.width) &&
+            y < static_cast<float>(size.height)))
+        continue;
+      const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+      for (int yy = std::max(y0, 0); yy <= std::min(y0 + 1, size.height - 1); ++yy) {
+        float* row = nearest.ptr<float>(yy);
+        for (int xx = std::max(x0, 0); xx <= std::min(x0 + 1, size.width - 1); ++xx)
+          row[xx] = std::min(row[xx], q.z());
+      }
+    }
+    for (int v = 0; v < size.height; ++v) {
+      const float* z = nearest.ptr<float>(v);
+      float* d = disparity.ptr<float>(v);
+      for (int u = 0; u < size.width; ++u)
+        if (std::isnan(d[u]) && std::isfinite(z[u]))
+          d[u] = static_cast<float>(geometry_.disparityOf(z[u]));
+    }
+  }
+  return disparity;
+}
+
+Eigen::Isometry3d extrapolatePose(const Eigen::Isometry3d& T_prev, double t_prev,
+                                  const Eigen::Isometry3d& T_last, double t_last, double t_now) {
+  if (!(t_last > t_prev)) return T_last;
+  const double scale = (t_now - t_last) / (t_last - t_prev);
+  const Eigen::Isometry3d step = T_prev.inverse() * T_last;  // in T_prev's frame
+  const Eigen::AngleAxisd rotation(step.rotation());
+  Eigen::Isometry3d scaled = Eigen::Isometry3d::Identity();
+  scaled.linear() = Eigen::AngleAxisd(rotation.angle() * scale, rotation.axis()).toRotationMatrix();
+  scaled.translation() = step.translation() * scale;
+  return T_last * scaled;
+}
+
+}  // namespace lfslam

@@ -1,0 +1,69 @@
+// The static background's depth remembered across snapshots. Behind a person that only one other
+// view sees, a snapshot has no data term and takes a plane of the prior, which is wrong where the
+// plane bridges a crease (wall and floor) behind them; a second earlier, the person stood
+// elsewhere and the reference saw that background itself. The memory keeps the measured static
+// depth of a few earlier snapshots (keyframes) with their poses and predicts the disparity of a
+// new reference pose from them; the front-end gives it to the pixels that one other view sees
+// (FrontEndInput::remembered_disparity).
+#pragma once
+
+#include <cstddef>
+#include <deque>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include "pipeline/depth/array_geometry.h"
+
+namespace lfslam {
+
+struct FrontEndOutput;
+
+struct StaticDepthMemoryOptions {
+  bool enabled = true;               ///< Off: remember() keeps nothing, predict() gives nothing.
+  double keyframe_interval_s = 0.5;  ///< A snapshot becomes a keyframe this long after the last.
+  int keyframes = 4;                 ///< Keyframes kept (the newest): 2 s of history by default.
+};
+
+/// Not thread-safe: one instance beside each front-end.
+class StaticDepthMemory {
+ public:
+  /// Throws std::invalid_argument for a keyframe count < 1 or a negative interval.
+  StaticDepthMemory(const ArrayGeometry& geometry, StaticDepthMemoryOptions options);
+
+  /// Takes `out` as a keyframe when keyframe_interval_s has passed since the last one (or there
+  /// is none): its measured pixels, those with a valid disparity that are static in the
+  /// reference or have >= 2 static rays (not the ones the prior or the memory filled), every
+  /// second one in u and v, as 3D points of the reference camera at `T_world_ref` (camera to
+  /// world). Returns whether it became one. A time before the newest keyframe's restarts the
+  /// memory (a replay that jumped back).
+  bool remember(const FrontEndOutput& out, const Eigen::Isometry3d& T_world_ref, double time_s);
+
+  /// The keyframes' points seen from a reference camera at `T_world_ref`: CV_32FC1 disparity of
+  /// the reference's pinhole geometry, NaN where none lands. A point covers the 2x2 pixels
+  /// around its projection, the nearest point wins within a keyframe and the newest keyframe
+  /// wins over older ones. Empty when there is nothing remembered.
+  cv::Mat predict(const Eigen::Isometry3d& T_world_ref) const;
+
+  /// Forgets everything (tracking lost: the poses no longer relate the keyframes).
+  void clear() { keyframes_.clear(); }
+  size_t keyframeCount() const { return keyframes_.size(); }
+
+ private:
+  struct Keyframe {
+    Eigen::Isometry3d T_world_ref;
+    double time_s = 0;
+    std::vector<Eigen::Vector3f> points;  ///< In the keyframe's reference camera frame, m.
+  };
+  ArrayGeometry geometry_;
+  StaticDepthMemoryOptions options_;
+  std::deque<Keyframe> keyframes_;  ///< Oldest first.
+};
+
+/// The pose at `t_now` if the camera keeps the motion from `T_prev` (at t_prev) to `T_last` (at
+/// t_last), rotation and translation scaled in T_last's frame; T_last when t_last <= t_prev.
+Eigen::Isometry3d extrapolatePose(const Eigen::Isometry3d& T_prev, double t_prev,
+                                  const Eigen::Isometry3d& T_last, double t_last, double t_now);
+
+}  // namespace lfslam
