@@ -216,6 +216,9 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
   p.read("focal_depth_m", o.pipeline.focal_depth_m, 0.1, 1000.0);
   p.read("visibility_test", o.pipeline.visibility_test);
   p.read("visibility_margin", o.pipeline.visibility_margin, 0.0, 1000.0);
+  p.read("memory", o.pipeline.memory);
+  p.read("memory_keyframe_interval_s", o.pipeline.memory_keyframe_interval_s, 0.0, 3600.0);
+  p.read("memory_keyframes", o.pipeline.memory_keyframes, 1, 64);
   p.read("reference_camera", o.pipeline.reference_camera, -1, 63);
   int capacity = static_cast<int>(o.pipeline.queue_capacity);
   p.read("queue_capacity", capacity, 1, 1024);
@@ -385,6 +388,10 @@ pipeline:
   focal_depth_m: 3.0        # focal plane of focal_plane mode, m from the reference camera
   visibility_test: true     # see_through: leave out the rays that a nearer static object hides
   visibility_margin: 1.0    #   from the view (a z-buffer per view), with this disparity margin, px
+  memory: true              # see_through with tracking: the background that one other view sees
+                            #   takes the depth remembered from earlier snapshots (tracked poses)
+  memory_keyframe_interval_s: 0.5  # a snapshot is remembered this often, s
+  memory_keyframes: 4       # remembered snapshots kept (the newest)
   reference_camera: -1      # -1: the centre camera
   queue_capacity: 4         # snapshots between acquisition and the pipeline
   overflow: drop_oldest     # drop_oldest or drop_newest when the pipeline falls behind

@@ -68,8 +68,12 @@ struct PipelineOptions {
   double focal_depth_m = 3.0;        ///< Focal plane distance from the reference camera, m.
   bool visibility_test = true;       ///< see_through: drop the rays a nearer static object hides.
   double visibility_margin = 1.0;    ///< Disparity margin of that test, px.
-  int reference_camera = -1;         ///< -1: the centre camera.
-  size_t queue_capacity = 4;         ///< Ring buffer between acquisition and the pipeline.
+  bool memory = true;  ///< see_through with tracking: remember the static depth of earlier
+                       ///< snapshots at the tracked poses (static_depth_memory.h).
+  double memory_keyframe_interval_s = 0.5;  ///< A remembered snapshot this often, s.
+  int memory_keyframes = 4;                 ///< Remembered snapshots kept (the newest).
+  int reference_camera = -1;                ///< -1: the centre camera.
+  size_t queue_capacity = 4;                ///< Ring buffer between acquisition and the pipeline.
   OverflowPolicy overflow = OverflowPolicy::kDropOldest;  ///< What a full ring buffer drops.
   int stall_after =
       -1;  ///< Fault injection: the pipeline hangs after this many snapshots (-1: never).

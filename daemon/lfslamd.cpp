@@ -36,6 +36,7 @@
 #include "pipeline/core/clock.h"
 #include "pipeline/core/ring_buffer.h"
 #include "pipeline/frontend/light_field_frontend.h"
+#include "pipeline/frontend/static_depth_memory.h"
 #include "pipeline/segmentation/dnn/dnn_segmenter.h"
 #include "pipeline/segmentation/segmenter_factory.h"
 #include "pipeline/tracking/rgbd_tracker.h"
@@ -217,6 +218,13 @@ class Daemon {
       TrackerOptions to = options_.tracking.tracker;
       to.keep_trajectory = false;
       tracker_ = std::make_unique<RgbdTracker>(calib.camera(reference_).cameraMatrix(), to);
+      // The memory needs the tracked poses, and only the see-through pipeline fills from it.
+      if (options_.pipeline.memory && fo.refocus == RefocusMode::kSeeThrough) {
+        StaticDepthMemoryOptions mo;
+        mo.keyframe_interval_s = options_.pipeline.memory_keyframe_interval_s;
+        mo.keyframes = options_.pipeline.memory_keyframes;
+        memory_ = std::make_unique<StaticDepthMemory>(frontend_->geometry(), mo);
+      }
       openTum(options_.tracking.trajectory, "tracking.trajectory", trajectory_);
       openTum(options_.tracking.groundtruth, "tracking.groundtruth", groundtruth_);
     }
@@ -618,6 +626,15 @@ class Daemon {
     const auto t1 = Clock::now();
     input.dynamic_probability = segmenter_->dynamicProbability(usable_frames);
     const auto t2 = Clock::now();
+    // The remembered static depth at the pose the motion so far predicts for this snapshot.
+    // (With one pose so far, that pose.)
+    if (memory_ && memory_->keyframeCount() > 0 && last_pose_ns_ > 0) {
+      const int64_t previous_ns = previous_pose_ns_ > 0 ? previous_pose_ns_ : last_pose_ns_;
+      input.remembered_disparity =
+          memory_->predict(extrapolatePose(previous_pose_, previous_ns * 1e-9, last_pose_,
+                                           last_pose_ns_ * 1e-9, s.trigger_time_ns * 1e-9));
+    }
+    const auto t2m = Clock::now();
     const FrontEndOutput out = frontend_->process(input);
     const auto t3 = Clock::now();
     for (int i = 0; i < kFrontEndConditionCount; ++i)
@@ -639,6 +656,7 @@ class Daemon {
     publisher_->publishTimings(s,
                                {{"gather", ms(t0, t1)},
                                 {"segmentation", ms(t1, t2)},
+                                {"memory", ms(t2, t2m)},
                                 {"undistort", ft.undistort},
                                 {"masks", ft.masks},
                                 {"descriptors", ft.descriptors},
@@ -720,8 +738,16 @@ class Daemon {
     if (last_pose_ns_ > 0 && s.trigger_time_ns > last_pose_ns_)
       velocity = (t.T_world_camera.translation() - last_pose_.translation()) /
                  ((s.trigger_time_ns - last_pose_ns_) * 1e-9);
+    previous_pose_ = last_pose_;
+    previous_pose_ns_ = last_pose_ns_;
     last_pose_ = t.T_world_camera;
     last_pose_ns_ = s.trigger_time_ns;
+    if (memory_) {  // lost: the poses no longer relate the remembered snapshots to the next
+      if (t.state == TrackingState::kLost)
+        memory_->clear();
+      else
+        memory_->remember(out, t.T_world_camera, s.trigger_time_ns * 1e-9);
+    }
     publisher_->publishPose("POSE", t.T_world_camera, velocity, s);
     if (t.state == TrackingState::kLost) return;  // the file holds found poses only
     writeTum(trajectory_, "tracking.trajectory", options_.tracking.trajectory, s.trigger_time_ns,
@@ -968,6 +994,9 @@ class Daemon {
   bool tum_failing_ = false;                // worker thread only
   Eigen::Isometry3d last_pose_ = Eigen::Isometry3d::Identity();
   int64_t last_pose_ns_ = 0;
+  Eigen::Isometry3d previous_pose_ = Eigen::Isometry3d::Identity();  // the pose before last_pose_
+  int64_t previous_pose_ns_ = 0;
+  std::unique_ptr<StaticDepthMemory> memory_;  // pipeline.memory with tracking (worker thread)
   std::unique_ptr<LcmPublisher> publisher_;
   std::unique_ptr<RingBuffer<Snapshot>> ring_;
   std::unique_ptr<Synchronizer> sync_;

@@ -16,6 +16,7 @@
 #include "drivers/dataset/dataset.h"
 #include "pipeline/evaluation/trajectory.h"
 #include "pipeline/frontend/light_field_frontend.h"
+#include "pipeline/frontend/static_depth_memory.h"
 #include "pipeline/segmentation/dnn/dnn_segmenter.h"
 #include "pipeline/tracking/rgbd_odometry_peer.h"
 #include "pipeline/tracking/rgbd_tracker.h"
@@ -40,8 +41,10 @@ world, the world being the first snapshot's camera) in TUM format: t tx ty tz qx
             rgbd-odometry  OpenCV contrib's dense RgbdOdometry, frame to frame (an outside peer;
                            a failed compute() is a loss and keeps the last pose)
   --cache DIR     keep the front-end's outputs (image, depth, mask per snapshot) in DIR and read
-                  them back on a later run: the front-end is deterministic, the tracker is what
-                  is run again (one folder per dataset; lfslam and raw/masked have their own)
+                  them back on a later run: the tracker is what is run again (one folder per
+                  dataset; lfslam and raw/masked have their own). lfslam's outputs depend on the
+                  poses of the run that made them (the static depth memory, as in lfslamd); a
+                  run resumed from a partial cache starts the memory afresh
   --seed N        cv::setRNGSeed(N) before tracking, for RANSAC that draws from cv::theRNG()
   --map-out FILE  also write the features tracker's final map trajectory (local BA and loop
                   closures applied to every snapshot after the fact); --out has the poses as
@@ -132,6 +135,10 @@ int main(int argc, char** argv) {
     fo.backend = backend == "cpu" ? ComputeBackend::kCpu : ComputeBackend::kOpenCl;
     fo.completion.enabled = segmentation == "dnn";
     std::unique_ptr<LightFieldFrontEnd> frontend;  // made on the first cache miss only
+    // lfslam: as in lfslamd, the front-end remembers the static depth at the tracked poses.
+    StaticDepthMemory memory(geometry, StaticDepthMemoryOptions{});
+    Eigen::Isometry3d last_pose = Eigen::Isometry3d::Identity(), previous_pose = last_pose;
+    double last_t = -1, previous_t = -1;
     std::unique_ptr<DnnSegmenter> dnn;
     if (segmentation == "dnn") dnn = std::make_unique<DnnSegmenter>(DnnSegmenterOptions{});
     const CameraModel& model = reader.calibration().camera(reader.reference());
@@ -188,10 +195,13 @@ int main(int argc, char** argv) {
       }
       cv::Mat image, depth, unseen;
       bool missing = false;
+      const double t_s = reader.timestampNs(i) * 1e-9;
+      std::unique_ptr<FrontEndOutput> fresh;  // this snapshot's front-end output, for the memory
       if (!cache_dir.empty() && std::filesystem::exists(missing_file)) {
         missing = true;
         ++cached;
       } else if (!cache_dir.empty() && std::filesystem::exists(image_file)) {
+        memory.clear();  // a resumed cache: what came before was not remembered
         image = cv::imread(image_file.string(), cv::IMREAD_UNCHANGED);
         depth = cv::imread(depth_file.string(), cv::IMREAD_UNCHANGED);
         if (std::filesystem::exists(unseen_file))
@@ -206,7 +216,11 @@ int main(int argc, char** argv) {
         FrontEndInput in;
         for (const Frame& f : s.snapshot.frames) in.images.push_back(f.image);
         if (input == "lfslam") in.dynamic_probability = people;
-        const FrontEndOutput o = frontend->process(in);
+        if (input == "lfslam" && memory.keyframeCount() > 0 && last_t >= 0)
+          in.remembered_disparity = memory.predict(extrapolatePose(
+              previous_pose, previous_t >= 0 ? previous_t : last_t, last_pose, last_t, t_s));
+        fresh = std::make_unique<FrontEndOutput>(frontend->process(in));
+        const FrontEndOutput& o = *fresh;
         frontend_ms.push_back(o.timings.total());
         missing = o.conditions & kReferenceMissing;
         if (!missing) {
@@ -258,13 +272,14 @@ int main(int argc, char** argv) {
           std::filesystem::rename(partial, dynamic_file);
         }
       }
-      const double t_s = reader.timestampNs(i) * 1e-9;
       Eigen::Isometry3d T_world_camera;
+      bool lost = false;
       if (tracker) {
         const TrackingResult t = tracker->track(image, depth, mask, t_s);
         tracker_ms.push_back(t.ms);
         ++states[toString(t.state)];
         if (t.state == TrackingState::kLost) ++losses;
+        lost = t.state == TrackingState::kLost;
         if (t.loop_closed) loop_snapshots.push_back(i);
         if (t.state != TrackingState::kTracking) off_tracking.emplace_back(i, toString(t.state));
         T_world_camera = t.T_world_camera;
@@ -274,8 +289,19 @@ int main(int argc, char** argv) {
         ++states[r.lost ? "lost" : "tracking"];
         if (r.lost) ++losses;
         if (r.lost) off_tracking.emplace_back(i, "lost");
+        lost = r.lost;
         T_world_camera = r.T_world_camera;
       }
+      if (fresh && input == "lfslam") {
+        if (lost)
+          memory.clear();
+        else
+          memory.remember(*fresh, T_world_camera, t_s);
+      }
+      previous_pose = last_pose;
+      previous_t = last_t;
+      last_pose = T_world_camera;
+      last_t = t_s;
       stamps.push_back(t_s);
       const Eigen::Quaterniond q(T_world_camera.rotation());
       const Eigen::Vector3d p = T_world_camera.translation();

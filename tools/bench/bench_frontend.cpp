@@ -6,11 +6,19 @@
 // usage: bench_frontend [--presets A,B,C] [--snapshots N] [--backends opencl,cpu]
 //                       [--config FILE (depth: keys)] [--dilation PX] [--write DIR]
 //                       [--segmentation truth|dnn] [--threshold P] [--dump DIR]
+//                       [--memory tracker|truth|off] [--memory-pose-noise MM,MRAD]
 // --dump DIR: every snapshot's outputs (disparity, depth, refocused image, masks, support points,
 // prior) as raw bytes, one file each per preset, backend and snapshot, so that two builds can be
 // compared with cmp (the pictures of --write quantize the floats).
 // --segmentation dnn: the masks come from the DNN segmenter (its defaults) instead of the
 // simulator's ground truth; the quality figures are still against the true people and background.
+// --memory: lfslamd's static depth memory (static_depth_memory.h) before each measured snapshot.
+// tracker (default): the 20 snapshots (2 s) before it run through the same front-end and the
+// RGB-D tracker, and the memory gets the tracker's poses and constant-velocity predictions, as
+// in lfslamd. truth: only the snapshots 2, 1.5, 1 and 0.5 s before, at the simulator's true
+// poses (with --memory-pose-noise: off by Gaussian noise of MM millimetres and MRAD
+// milliradians per axis, a fixed seed). off: every snapshot alone. "memory" in the timings is
+// the predict() of the measured snapshot.
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -31,8 +39,10 @@
 #include "drivers/sim/simulator.h"
 #include "pipeline/core/config_reader.h"
 #include "pipeline/frontend/light_field_frontend.h"
+#include "pipeline/frontend/static_depth_memory.h"
 #include "pipeline/refocus/see_through_refocus.h"
 #include "pipeline/segmentation/dnn/dnn_segmenter.h"
+#include "pipeline/tracking/rgbd_tracker.h"
 #include "tools/bench/bench_util.h"
 
 namespace lfslam {
@@ -117,8 +127,9 @@ int main(int argc, char** argv) {
   using namespace lfslam;
   std::vector<std::string> presets = {"A", "B", "C"}, backends = {"opencl", "cpu"};
   int snapshots = 10, dilation = FrontEndOptions().mask_dilation_px;
+  double pose_noise_mm = 0, pose_noise_mrad = 0;
   double threshold = FrontEndOptions().mask_threshold;
-  std::string config, write_dir, dump_dir, segmentation = "truth";
+  std::string config, write_dir, dump_dir, segmentation = "truth", memory = "tracker";
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i], v = argv[i + 1];
     if (a == "--presets")
@@ -139,8 +150,13 @@ int main(int argc, char** argv) {
       threshold = std::stod(v);
     else if (a == "--dump")
       dump_dir = v;
+    else if (a == "--memory" && (v == "tracker" || v == "truth" || v == "off"))
+      memory = v;
+    else if (a == "--memory-pose-noise" &&
+             std::sscanf(v.c_str(), "%lf,%lf", &pose_noise_mm, &pose_noise_mrad) == 2)
+      continue;
     else {
-      std::fprintf(stderr, "unknown option %s\n", a.c_str());
+      std::fprintf(stderr, "unknown option or value: %s %s\n", a.c_str(), v.c_str());
       return 2;
     }
   }
@@ -211,7 +227,7 @@ int main(int argc, char** argv) {
         continue;
       }
       Quality q;
-      std::vector<double> t_stage[8], t_total, t_sgbm;
+      std::vector<double> t_stage[8], t_memory, t_total, t_sgbm;
       cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(0, 160, 5, 8 * 5 * 5, 32 * 5 * 5);
       sgbm->setMode(cv::StereoSGBM::MODE_HH);
       int written = 0;
@@ -221,6 +237,75 @@ int main(int argc, char** argv) {
         for (const Frame& f : truth.snapshot.frames) in.images.push_back(f.image);
         in.dynamic_probability =
             segmenter ? segmenter->dynamicProbability(truth.snapshot) : truth.masks;
+        double memory_ms = 0;
+        if (memory != "off") {
+          // lfslamd's memory at 10 Hz: keyframes every 0.5 s, the last four. truth: the
+          // simulator's poses of the snapshots 2, 1.5, 1 and 0.5 s before. tracker: the RGB-D
+          // tracker runs over the 2 s before from its own start, on the front-end's outputs,
+          // and the memory gets its poses and the constant-velocity prediction, as in lfslamd.
+          StaticDepthMemory remembered(geometry, StaticDepthMemoryOptions{});
+          cv::RNG rng(static_cast<uint64_t>(index) + 1);
+          auto noisy = [&](const Eigen::Isometry3d& T) {
+            if (pose_noise_mm <= 0 && pose_noise_mrad <= 0) return T;
+            Eigen::Vector3d w, t;
+            for (int a = 0; a < 3; ++a) {
+              w[a] = rng.gaussian(pose_noise_mrad * 1e-3);
+              t[a] = rng.gaussian(pose_noise_mm * 1e-3);
+            }
+            Eigen::Isometry3d d = Eigen::Isometry3d::Identity();
+            if (w.norm() > 0)
+              d.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+            d.translation() = t;
+            return Eigen::Isometry3d(T * d);
+          };
+          const bool tracked = memory == "tracker";
+          std::unique_ptr<RgbdTracker> tracker;
+          if (tracked) {
+            TrackerOptions to;
+            to.keep_trajectory = false;
+            tracker = std::make_unique<RgbdTracker>(
+                simulator.calibration().camera(simulator.referenceCamera()).cameraMatrix(), to);
+          }
+          Eigen::Isometry3d last = Eigen::Isometry3d::Identity(), previous = last;
+          double last_t = -1, previous_t = -1;
+          auto predicted = [&](const GroundTruthSnapshot& s, int i) {
+            if (!tracked) return noisy(s.T_world_ref);
+            return extrapolatePose(previous, previous_t >= 0 ? previous_t : last_t, last, last_t,
+                                   i * 0.1);
+          };
+          for (int back = 20; back >= 1; back -= tracked ? 1 : 5) {
+            if (index - back < 0) continue;
+            const GroundTruthSnapshot earlier = simulator.render(index - back);
+            FrontEndInput e;
+            for (const Frame& f : earlier.snapshot.frames) e.images.push_back(f.image);
+            e.dynamic_probability =
+                segmenter ? segmenter->dynamicProbability(earlier.snapshot) : earlier.masks;
+            if (remembered.keyframeCount() > 0)
+              e.remembered_disparity = remembered.predict(predicted(earlier, index - back));
+            const FrontEndOutput eo = frontend->process(e);
+            Eigen::Isometry3d pose = noisy(earlier.T_world_ref);
+            if (tracked) {
+              cv::Mat seen;
+              cv::bitwise_not(eo.unseen, seen);
+              const TrackingResult r =
+                  tracker->track(eo.refocused, eo.depth, seen, (index - back) * 0.1);
+              pose = r.T_world_camera;
+              previous = last;
+              previous_t = last_t;
+              last = pose;
+              last_t = (index - back) * 0.1;
+              if (r.state == TrackingState::kLost) {
+                remembered.clear();
+                continue;
+              }
+            }
+            remembered.remember(eo, pose, (index - back) * 0.1);
+          }
+          const auto t0 = Clock::now();
+          if (remembered.keyframeCount() > 0)
+            in.remembered_disparity = remembered.predict(predicted(truth, index));
+          memory_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+        }
         const FrontEndOutput out = frontend->process(in);
         if (!dump_dir.empty()) {
           try {
@@ -235,7 +320,8 @@ int main(int argc, char** argv) {
         const double stages[8] = {t.undistort, t.masks, t.descriptors, t.support,
                                   t.prior,     t.dense, t.postprocess, t.refocus};
         for (int s = 0; s < 8; ++s) t_stage[s].push_back(stages[s]);
-        t_total.push_back(t.total());
+        t_memory.push_back(memory_ms);
+        t_total.push_back(t.total() + memory_ms);
         // StereoSGBM (HH, block 5, 160 disparities) on the reference and its right neighbour,
         // undistorted (not rectified: timing only), in the same run.
         {
@@ -389,13 +475,13 @@ int main(int argc, char** argv) {
       }
       std::printf(
           "%s %s (%s): ms median: undistort %.1f masks %.1f descriptors %.1f support %.1f prior "
-          "%.1f dense %.1f post %.1f refocus %.1f | depth+refocus %.1f | StereoSGBM HH pair "
-          "%.1f | peak RSS %.0f MiB\n",
+          "%.1f dense %.1f post %.1f refocus %.1f memory %.1f | depth+refocus %.1f | StereoSGBM "
+          "HH pair %.1f | peak RSS %.0f MiB\n",
           preset.c_str(), backend.c_str(), frontend->backendName().c_str(),
           bench::median(t_stage[0]), bench::median(t_stage[1]), bench::median(t_stage[2]),
           bench::median(t_stage[3]), bench::median(t_stage[4]), bench::median(t_stage[5]),
-          bench::median(t_stage[6]), bench::median(t_stage[7]), bench::median(t_total),
-          bench::median(t_sgbm), peakRssMiB());
+          bench::median(t_stage[6]), bench::median(t_stage[7]), bench::median(t_memory),
+          bench::median(t_total), bench::median(t_sgbm), peakRssMiB());
       std::fflush(stdout);
     }
   }
