@@ -5,6 +5,8 @@
 #include <stdexcept>
 #include <string>
 
+#include <opencv2/core/utility.hpp>
+
 #include "pipeline/frontend/light_field_frontend.h"
 
 namespace lfslam {
@@ -52,35 +54,42 @@ cv::Mat StaticDepthMemory::predict(const Eigen::Isometry3d& T_world_ref) const {
   const int ref = geometry_.referenceView();
   const CameraModel& m = geometry_.model(ref);
   const cv::Size size = geometry_.size(ref);
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-  cv::Mat disparity(size, CV_32FC1, cv::Scalar(nan));
-  cv::Mat nearest(size, CV_32FC1);  // this keyframe's z-buffer, m
   const float fx = static_cast<float>(m.fx), fy = static_cast<float>(m.fy);
   const float cx = static_cast<float>(m.cx), cy = static_cast<float>(m.cy);
   constexpr float kNearest = 0.05f;  // m: points closer to the camera are left out
-  for (auto it = keyframes_.rbegin(); it != keyframes_.rend(); ++it) {  // newest first
-    const Eigen::Matrix4f T = (T_world_ref.inverse() * it->T_world_ref).matrix().cast<float>();
-    nearest.setTo(cv::Scalar(std::numeric_limits<float>::infinity()));
-    for (const Eigen::Vector3f& p : it->points) {
-      const Eigen::Vector3f q = T.topLeftCorner<3, 3>() * p + T.topRightCorner<3, 1>();
-      if (!(q.z() > kNearest)) continue;
-      const float x = fx * q.x() / q.z() + cx, y = fy * q.y() / q.z() + cy;
-      if (!(x > -1 && y > -1 && x < static_cast<float>(size.width) &&
-            y < static_cast<float>(size.height)))
-        continue;
-      const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
-      for (int yy = std::max(y0, 0); yy <= std::min(y0 + 1, size.height - 1); ++yy) {
-        float* row = nearest.ptr<float>(yy);
-        for (int xx = std::max(x0, 0); xx <= std::min(x0 + 1, size.width - 1); ++xx)
-          row[xx] = std::min(row[xx], q.z());
+  // One z-buffer per keyframe (m), projected in parallel, then merged newest first.
+  std::vector<cv::Mat> nearest(keyframes_.size());
+  cv::parallel_for_(cv::Range(0, static_cast<int>(keyframes_.size())), [&](const cv::Range& r) {
+    for (int i = r.start; i < r.end; ++i) {
+      const Keyframe& k = keyframes_[static_cast<size_t>(i)];
+      const Eigen::Isometry3f T = (T_world_ref.inverse() * k.T_world_ref).cast<float>();
+      cv::Mat& z = nearest[static_cast<size_t>(i)];
+      z.create(size, CV_32FC1);
+      z.setTo(cv::Scalar(std::numeric_limits<float>::infinity()));
+      for (const Eigen::Vector3f& p : k.points) {
+        const Eigen::Vector3f q = T * p;
+        if (!(q.z() > kNearest)) continue;
+        const float x = fx * q.x() / q.z() + cx, y = fy * q.y() / q.z() + cy;
+        if (!(x > -1 && y > -1 && x < static_cast<float>(size.width) &&
+              y < static_cast<float>(size.height)))
+          continue;
+        const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+        for (int yy = std::max(y0, 0); yy <= std::min(y0 + 1, size.height - 1); ++yy) {
+          float* row = z.ptr<float>(yy);
+          for (int xx = std::max(x0, 0); xx <= std::min(x0 + 1, size.width - 1); ++xx)
+            row[xx] = std::min(row[xx], q.z());
+        }
       }
     }
+  });
+  cv::Mat disparity(size, CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  const float scale = static_cast<float>(geometry_.disparityScale());
+  for (auto z = nearest.rbegin(); z != nearest.rend(); ++z) {
     for (int v = 0; v < size.height; ++v) {
-      const float* z = nearest.ptr<float>(v);
+      const float* zr = z->ptr<float>(v);
       float* d = disparity.ptr<float>(v);
       for (int u = 0; u < size.width; ++u)
-        if (std::isnan(d[u]) && std::isfinite(z[u]))
-          d[u] = static_cast<float>(geometry_.disparityOf(z[u]));
+        if (std::isnan(d[u]) && std::isfinite(zr[u])) d[u] = scale / zr[u];
     }
   }
   return disparity;
