@@ -267,6 +267,10 @@ with tempfile.TemporaryDirectory() as tmp:
     timings = [stage_timings_t.decode(d) for d in by_channel.get("LFSLAM_TIMINGS", [])]
     check(timings and {"segmentation", "descriptors", "support", "prior", "dense", "refocus"} <= set(timings[0].stage),
           "timings name every front-end stage")
+    # With tracking on, the static depth memory predicts from the second tracked snapshot on.
+    memory_ms = [dict(zip(t.stage, t.ms)).get("memory", -1) for t in timings]
+    check(len(memory_ms) > 2 and 0 <= memory_ms[0] < 0.05 and all(m > 0.05 for m in memory_ms[2:]),
+          "the static depth memory runs once there is a tracked snapshot: %s" % memory_ms)
 
     # --- raw images: RGB with the row stride of the image ------------------------------------
     path, log = config(tmp, url="file://%s?mode=w" % os.path.join(tmp, "raw.lcmlog"))
