@@ -89,6 +89,11 @@ TEST(StaticDepthMemory, OnlyMeasuredPixelsAndTheNewestKeyframeWins) {
   EXPECT_NEAR(d.at<float>(75, 40), g.disparityOf(3.0), 1e-4);
   EXPECT_TRUE(std::isnan(d.at<float>(75, 120))) << "one ray: not measured";
   EXPECT_NEAR(d.at<float>(75, 160), g.disparityOf(3.0), 1e-4) << "two rays: measured";
+  // The front-end's own mask, where it has one, decides instead (the band was filled).
+  far.measured = far.static_masks[2].clone();
+  StaticDepthMemory by_mask(g, {});
+  ASSERT_TRUE(by_mask.remember(far, Eigen::Isometry3d::Identity(), 0.0));
+  EXPECT_TRUE(std::isnan(by_mask.predict(Eigen::Isometry3d::Identity()).at<float>(75, 160)));
 
   // A newer keyframe with a nearer plane over the top half only.
   FrontEndOutput near = planeOutput(g, 2.0);

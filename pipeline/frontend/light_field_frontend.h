@@ -95,6 +95,8 @@ struct FrontEndOutput {
   cv::Mat refocused;  ///< Refocused image of the static background (type of the inputs).
   cv::Mat unseen;     ///< CV_8UC1 255: dynamic and no view sees the background.
   cv::Mat rays;       ///< CV_8UC1: static rays averaged per pixel (SeeThroughImage::rays).
+  cv::Mat measured;   ///< CV_8UC1 255: the dense matcher's disparity, static in the reference or
+                      ///< seen by >= 2 views (not filled, not remembered); see_through only.
   std::vector<cv::Mat> static_masks;     ///< Per view, pinhole geometry, 255 = static.
   SupportPointSet support;               ///< The support points (reference pixel coordinates).
   DisparityPrior prior;                  ///< The prior used.

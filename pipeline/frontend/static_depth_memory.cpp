@@ -37,8 +37,10 @@ bool StaticDepthMemory::remember(const FrontEndOutput& out, const Eigen::Isometr
     const float* d = out.disparity.ptr<float>(v);
     const uchar* s = static_mask.ptr<uchar>(v);
     const uchar* r = out.rays.empty() ? nullptr : out.rays.ptr<uchar>(v);
+    const uchar* measured = out.measured.empty() ? nullptr : out.measured.ptr<uchar>(v);
     for (int u = 0; u < out.disparity.cols; u += 2) {
-      if (!(d[u] > 0) || (s[u] == 0 && (r == nullptr || r[u] < 2))) continue;
+      if (!(d[u] > 0)) continue;
+      if (measured ? measured[u] == 0 : s[u] == 0 && (r == nullptr || r[u] < 2)) continue;
       const double z = geometry_.depthOf(d[u]);
       k.points.emplace_back(static_cast<float>((u - m.cx) / m.fx * z),
                             static_cast<float>((v - m.cy) / m.fy * z), static_cast<float>(z));

@@ -33,11 +33,11 @@ class StaticDepthMemory {
   StaticDepthMemory(const ArrayGeometry& geometry, StaticDepthMemoryOptions options);
 
   /// Takes `out` as a keyframe when keyframe_interval_s has passed since the last one (or there
-  /// is none): its measured pixels, those with a valid disparity that are static in the
-  /// reference or have >= 2 static rays (not the ones the prior or the memory filled), every
-  /// second one in u and v, as 3D points of the reference camera at `T_world_ref` (camera to
-  /// world). Returns whether it became one. A time before the newest keyframe's restarts the
-  /// memory (a replay that jumped back).
+  /// is none): its measured pixels (FrontEndOutput::measured; without it, those with a valid
+  /// disparity that are static in the reference or have >= 2 rays), every second one in u and
+  /// v, as 3D points of the reference camera at `T_world_ref` (camera to world). Returns whether
+  /// it became one. A time before the newest keyframe's restarts the memory (a replay that
+  /// jumped back).
   bool remember(const FrontEndOutput& out, const Eigen::Isometry3d& T_world_ref, double time_s);
 
   /// The keyframes' points seen from a reference camera at `T_world_ref`: CV_32FC1 disparity of
