@@ -28,7 +28,7 @@ constexpr const char* kUsage = R"(usage:
   lfslam-track --dataset DIR --out TRAJECTORY.txt [--input lfslam|raw|masked]
                [--segmentation files|dnn] [--backend cpu|opencl] [--snapshots N]
                [--tracker features|rgbd-odometry] [--cache DIR] [--seed N]
-               [--map-out TRAJECTORY.txt] [--summary SUMMARY.json]
+               [--map-out TRAJECTORY.txt] [--summary SUMMARY.json] [--memory on|off]
 
 Runs the RGB-D tracker over a dataset folder and writes the reference camera's poses (camera to
 world, the world being the first snapshot's camera) in TUM format: t tx ty tz qx qy qz qw.
@@ -51,6 +51,8 @@ world, the world being the first snapshot's camera) in TUM format: t tx ty tz qx
                   track() returned them
   --summary FILE  a JSON summary: snapshots, losses, states, loops, keyframes, ms, and the
                   snapshots that reported a closed loop or were not tracked from the map
+  --memory on|off lfslam: the static depth memory at the tracked poses, as lfslamd (on, default)
+                  or every snapshot alone (off; give it its own --cache folder)
 Prints the tracking states and the time per snapshot; compare with the dataset's ground truth:
   lfslam-eval --gt DIR/groundtruth.txt --est TRAJECTORY.txt
 )";
@@ -64,7 +66,7 @@ struct UsageError : std::runtime_error {
 int main(int argc, char** argv) {
   using namespace lfslam;
   std::string dataset, out, input = "lfslam", segmentation = "files", backend = "cpu";
-  std::string tracker_kind = "features", cache, map_out, summary;
+  std::string tracker_kind = "features", cache, map_out, summary, memory_mode = "on";
   int limit = -1, seed = -1;
   try {
     for (int i = 1; i < argc; ++i) {
@@ -108,6 +110,8 @@ int main(int argc, char** argv) {
         map_out = v;
       else if (a == "--summary")
         summary = v;
+      else if (a == "--memory")
+        memory_mode = v;
       else
         throw UsageError("unknown option " + a);
     }
@@ -118,6 +122,7 @@ int main(int argc, char** argv) {
       throw UsageError("--segmentation must be files or dnn");
     if (backend != "cpu" && backend != "opencl")
       throw UsageError("--backend must be cpu or opencl");
+    if (memory_mode != "on" && memory_mode != "off") throw UsageError("--memory must be on or off");
     if (tracker_kind != "features" && tracker_kind != "rgbd-odometry")
       throw UsageError("--tracker must be features or rgbd-odometry");
     if (!map_out.empty() && tracker_kind != "features")
@@ -136,7 +141,9 @@ int main(int argc, char** argv) {
     fo.completion.enabled = segmentation == "dnn";
     std::unique_ptr<LightFieldFrontEnd> frontend;  // made on the first cache miss only
     // lfslam: as in lfslamd, the front-end remembers the static depth at the tracked poses.
-    StaticDepthMemory memory(geometry, StaticDepthMemoryOptions{});
+    StaticDepthMemoryOptions memory_options;
+    memory_options.enabled = memory_mode == "on";
+    StaticDepthMemory memory(geometry, memory_options);
     Eigen::Isometry3d last_pose = Eigen::Isometry3d::Identity(), previous_pose = last_pose;
     double last_t = -1, previous_t = -1;
     std::unique_ptr<DnnSegmenter> dnn;
