@@ -101,7 +101,8 @@ TEST_F(TrackerOnTheSimulator, LossIsReportedAndRelocalisationRecovers) {
 
 // Out along the path and back over the same ground (the views replayed in reverse): on the way
 // back the tracker must recognise the keyframes of the way out, outside its local window, and
-// close the loop; with loop closure off it must not report one.
+// close the loop; with loop closure off it must not report one, and with no drift allowed it
+// must reject every loop it finds.
 TEST_F(TrackerOnTheSimulator, RevisitIsDetectedAndClosed) {
   std::vector<View> views;
   for (int i = 0; i <= 48; i += 2) views.push_back(view(i));
@@ -146,6 +147,20 @@ TEST_F(TrackerOnTheSimulator, RevisitIsDetectedAndClosed) {
       EXPECT_EQ(st.loop_checks, 0);
     }
   }
+  // With no drift allowed, every loop's correction is too large: found, rejected, never closed.
+  TrackerOptions strict;
+  strict.loop_min_separation = 6;
+  strict.loop_min_path_m = 1.0;
+  strict.loop_cooldown = 1;
+  strict.loop_max_drift = 0;
+  strict.loop_max_drift_floor_m = 0;
+  RgbdTracker tracker(K_, strict);
+  for (const int i : order)
+    tracker.track(views[static_cast<size_t>(i)].image, views[static_cast<size_t>(i)].depth);
+  const TrackerStats st = tracker.stats();
+  EXPECT_GE(st.loops_rejected, 1);
+  EXPECT_EQ(st.loops_detected, 0);
+  EXPECT_EQ(st.loops_closed, 0);
 }
 
 // A robot that goes up and down the same corridor must not grow its map without end: keyframes

@@ -488,6 +488,14 @@ struct RgbdTracker::Impl {
       Eigen::Isometry3d T_loop = keyframes[static_cast<size_t>(k)].T_wc;
       if (!ransacPose(matches, &T_loop, false) || refinePose(matches, &T_loop) < o.loop_min_inliers)
         continue;
+      // A correction larger than the drift the odometry can have made over the path between
+      // them: a place that looks the same seen at a slant (the end of a turn on the spot).
+      const double path = current.path_m - keyframes[static_cast<size_t>(k)].path_m;
+      if ((T_loop.translation() - current.T_wc.translation()).norm() >
+          std::max(o.loop_max_drift_floor_m, o.loop_max_drift * path)) {
+        ++stats.loops_rejected;
+        continue;
+      }
       ++stats.loops_detected;
       *closed = correctLoop(k, T_loop);
       if (*closed) {
@@ -722,6 +730,7 @@ RgbdTracker::RgbdTracker(const cv::Matx33d& camera_matrix, const TrackerOptions&
       o.local_keyframes < 1 || o.local_ba_keyframes < 1 || o.local_ba_iterations < 1 ||
       !(o.depth_baseline_m >= 0) || o.loop_min_separation < 1 || !(o.loop_min_path_m >= 0) ||
       o.loop_min_inliers < 6 || o.loop_candidates < 1 || o.loop_cooldown < 0 ||
+      !(o.loop_max_drift >= 0) || !(o.loop_max_drift_floor_m >= 0) ||
       (o.max_keyframes != 0 &&
        o.max_keyframes < o.local_ba_keyframes + 2 * o.local_keyframes + 2) ||
       !(camera_matrix(0, 0) > 0) || !(camera_matrix(1, 1) > 0))

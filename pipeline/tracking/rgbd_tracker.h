@@ -23,34 +23,38 @@ namespace lfslam {
 
 /// Parameters of the tracker; ORB-SLAM2's feature settings by default.
 struct TrackerOptions {
-  int features = 1500;                 ///< ORB features per image (ORB-SLAM2: 1000-2000).
-  float scale_factor = 1.2f;           ///< Scale between pyramid levels.
-  int levels = 8;                      ///< Pyramid levels.
-  int fast_threshold = 20;             ///< FAST threshold (ORB-SLAM2's iniThFAST).
-  int fast_min_threshold = 7;          ///< FAST threshold where too few corners (minThFAST).
-  double min_depth_m = 0.2;            ///< Features with depth outside [min, max] get no point.
-  double max_depth_m = 12.0;           ///< Farthest depth that makes a map point, m.
-  double search_radius_px = 12;        ///< Projection search window around a predicted point.
-  int max_descriptor_distance = 60;    ///< Hamming distance a match may have (of 256 bits).
-  float ratio = 0.85f;                 ///< Best / second best distance a match needs.
-  int min_inliers = 25;                ///< Fewer pose inliers: tracking is lost.
-  double inlier_px = 3.0;              ///< Reprojection error of an inlier, px.
-  double keyframe_inlier_share = 0.6;  ///< New keyframe below this share of the last one's
-                                       ///< tracked points.
-  double keyframe_distance_m = 0.3;    ///< ... or this far from it.
-  double keyframe_angle_deg = 10;      ///< ... or turned this much.
-  int local_keyframes = 6;             ///< Keyframes whose points form the local map.
-  bool local_ba = true;                ///< Bundle-adjust the local window at each new keyframe.
-  int local_ba_keyframes = 6;          ///< Keyframes the local BA refines (older ones fixed).
-  int local_ba_iterations = 5;         ///< Levenberg-Marquardt iterations of a local BA.
-  double depth_baseline_m = 0.5;       ///< Weight of depth in the BA: a virtual stereo baseline.
-  bool loop_closure = true;            ///< Detect revisited places and correct the trajectory.
-  int loop_min_separation = 20;        ///< Keyframes between a loop candidate and the newest.
-  double loop_min_path_m = 5.0;        ///< ... and path travelled between them, m.
-  int loop_min_inliers = 60;           ///< PnP inliers that confirm a loop.
-  int loop_candidates = 3;             ///< Best-scoring old keyframes checked geometrically.
-  int loop_cooldown = 5;               ///< Keyframes after a closed loop before the next check.
-  bool cull_revisits = true;           ///< Drop a keyframe made where an older one is (a revisit).
+  int features = 1500;                   ///< ORB features per image (ORB-SLAM2: 1000-2000).
+  float scale_factor = 1.2f;             ///< Scale between pyramid levels.
+  int levels = 8;                        ///< Pyramid levels.
+  int fast_threshold = 20;               ///< FAST threshold (ORB-SLAM2's iniThFAST).
+  int fast_min_threshold = 7;            ///< FAST threshold where too few corners (minThFAST).
+  double min_depth_m = 0.2;              ///< Features with depth outside [min, max] get no point.
+  double max_depth_m = 12.0;             ///< Farthest depth that makes a map point, m.
+  double search_radius_px = 12;          ///< Projection search window around a predicted point.
+  int max_descriptor_distance = 60;      ///< Hamming distance a match may have (of 256 bits).
+  float ratio = 0.85f;                   ///< Best / second best distance a match needs.
+  int min_inliers = 25;                  ///< Fewer pose inliers: tracking is lost.
+  double inlier_px = 3.0;                ///< Reprojection error of an inlier, px.
+  double keyframe_inlier_share = 0.6;    ///< New keyframe below this share of the last one's
+                                         ///< tracked points.
+  double keyframe_distance_m = 0.3;      ///< ... or this far from it.
+  double keyframe_angle_deg = 10;        ///< ... or turned this much.
+  int local_keyframes = 6;               ///< Keyframes whose points form the local map.
+  bool local_ba = true;                  ///< Bundle-adjust the local window at each new keyframe.
+  int local_ba_keyframes = 6;            ///< Keyframes the local BA refines (older ones fixed).
+  int local_ba_iterations = 5;           ///< Levenberg-Marquardt iterations of a local BA.
+  double depth_baseline_m = 0.5;         ///< Weight of depth in the BA: a virtual stereo baseline.
+  bool loop_closure = true;              ///< Detect revisited places and correct the trajectory.
+  int loop_min_separation = 20;          ///< Keyframes between a loop candidate and the newest.
+  double loop_min_path_m = 5.0;          ///< ... and path travelled between them, m.
+  int loop_min_inliers = 60;             ///< PnP inliers that confirm a loop.
+  int loop_candidates = 3;               ///< Best-scoring old keyframes checked geometrically.
+  int loop_cooldown = 5;                 ///< Keyframes after a closed loop before the next check.
+  double loop_max_drift = 0.02;          ///< A loop may move the newest keyframe by at most this
+                                         ///< share of the path since the old one (odometry drift:
+                                         ///< RTE 0.3-0.7 %), ...
+  double loop_max_drift_floor_m = 0.05;  ///< ... or this much, m; a larger move is a wrong match.
+  bool cull_revisits = true;       ///< Drop a keyframe made where an older one is (a revisit).
   int max_keyframes = 400;         ///< Cap on the map; beyond it, thinned where densest (0: none).
   bool keep_trajectory = true;     ///< Record every snapshot for trajectory() (off: O(1) memory).
   bool background_mapping = true;  ///< A keyframe's BA, loop search and culling on a thread,
@@ -90,15 +94,16 @@ struct TrackingResult {
 
 /// Counters over the tracker's life.
 struct TrackerStats {
-  int keyframes = 0;                  ///< Keyframes in the map.
-  int keyframes_culled = 0;           ///< Keyframes removed (revisits and the cap).
-  int map_points = 0;                 ///< Points in the map.
-  int local_ba_runs = 0;              ///< Local bundle adjustments run.
-  double local_ba_ms = 0;             ///< Their total time, ms.
-  int loop_checks = 0;                ///< Keyframes checked for a loop.
-  int loops_detected = 0;             ///< Loops that passed the geometric check.
-  int loops_closed = 0;               ///< Loops the pose-graph optimisation closed.
-  double loop_ms = 0;                 ///< Total time of loop detection and closure, ms.
+  int keyframes = 0;         ///< Keyframes in the map.
+  int keyframes_culled = 0;  ///< Keyframes removed (revisits and the cap).
+  int map_points = 0;        ///< Points in the map.
+  int local_ba_runs = 0;     ///< Local bundle adjustments run.
+  double local_ba_ms = 0;    ///< Their total time, ms.
+  int loop_checks = 0;       ///< Keyframes checked for a loop.
+  int loops_detected = 0;    ///< Loops that passed the geometric check.
+  int loops_rejected = 0;    ///< Loops that passed it but would move the map beyond the drift.
+  int loops_closed = 0;      ///< Loops the pose-graph optimisation closed.
+  double loop_ms = 0;        ///< Total time of loop detection and closure, ms.
   double last_loop_correction_m = 0;  ///< How far the last closure moved the newest keyframe.
 };
 
