@@ -361,11 +361,11 @@ FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
                : refocusSeeThroughCpu(geometry_, views, out.static_masks, out.disparity, see);
   };
   SeeThroughImage refocused = refocus();
-  // The refocus counted each dynamic pixel's visible static rays: those with one take the
-  // remembered disparity where there is one, the others theirs from the measured pixels around
-  // them, and the refocus runs again with it (not when nothing changed, e.g. nobody in view).
-  // What a static depth memory may keep: the matcher's own disparities where the reference or
-  // two views saw the background (not what the memory or the fill below give).
+  // The refocus counted each dynamic pixel's visible static rays. What a static depth memory
+  // may keep is the matcher's own disparity where the reference or two views saw the
+  // background; the pixels with one ray take the remembered disparity where there is one, the
+  // others theirs from the measured pixels around them, and the refocus runs again with it
+  // (not when nothing changed, e.g. nobody in view).
   cv::bitwise_or(refocused.rays >= 2, out.static_masks[static_cast<size_t>(ref)], out.measured);
   out.measured.setTo(0, out.disparity <= 0);
   out.remembered =
