@@ -627,13 +627,7 @@ class Daemon {
     input.dynamic_probability = segmenter_->dynamicProbability(usable_frames);
     const auto t2 = Clock::now();
     // The remembered static depth at the pose the motion so far predicts for this snapshot.
-    // (With one pose so far, that pose.)
-    if (memory_ && memory_->keyframeCount() > 0 && last_pose_ns_ > 0) {
-      const int64_t previous_ns = previous_pose_ns_ > 0 ? previous_pose_ns_ : last_pose_ns_;
-      input.remembered_disparity =
-          memory_->predict(extrapolatePose(previous_pose_, previous_ns * 1e-9, last_pose_,
-                                           last_pose_ns_ * 1e-9, s.trigger_time_ns * 1e-9));
-    }
+    if (memory_) input.remembered_disparity = memory_->predictAt(s.trigger_time_ns * 1e-9);
     const auto t2m = Clock::now();
     const FrontEndOutput out = frontend_->process(input);
     const auto t3 = Clock::now();
@@ -738,16 +732,11 @@ class Daemon {
     if (last_pose_ns_ > 0 && s.trigger_time_ns > last_pose_ns_)
       velocity = (t.T_world_camera.translation() - last_pose_.translation()) /
                  ((s.trigger_time_ns - last_pose_ns_) * 1e-9);
-    previous_pose_ = last_pose_;
-    previous_pose_ns_ = last_pose_ns_;
     last_pose_ = t.T_world_camera;
     last_pose_ns_ = s.trigger_time_ns;
-    if (memory_) {  // lost: the poses no longer relate the remembered snapshots to the next
-      if (t.state == TrackingState::kLost)
-        memory_->clear();
-      else
-        memory_->remember(out, t.T_world_camera, s.trigger_time_ns * 1e-9);
-    }
+    if (memory_)
+      memory_->update(out, t.T_world_camera, s.trigger_time_ns * 1e-9,
+                      t.state == TrackingState::kLost);
     publisher_->publishPose("POSE", t.T_world_camera, velocity, s);
     if (t.state == TrackingState::kLost) return;  // the file holds found poses only
     writeTum(trajectory_, "tracking.trajectory", options_.tracking.trajectory, s.trigger_time_ns,
@@ -994,8 +983,6 @@ class Daemon {
   bool tum_failing_ = false;                // worker thread only
   Eigen::Isometry3d last_pose_ = Eigen::Isometry3d::Identity();
   int64_t last_pose_ns_ = 0;
-  Eigen::Isometry3d previous_pose_ = Eigen::Isometry3d::Identity();  // the pose before last_pose_
-  int64_t previous_pose_ns_ = 0;
   std::unique_ptr<StaticDepthMemory> memory_;  // pipeline.memory with tracking (worker thread)
   std::unique_ptr<LcmPublisher> publisher_;
   std::unique_ptr<RingBuffer<Snapshot>> ring_;

@@ -148,6 +148,25 @@ TEST(StaticDepthMemory, ConstantVelocityPose) {
   EXPECT_TRUE(extrapolatePose(a, 2.0, b, 2.0, 3.0).isApprox(b)) << "no time between them";
 }
 
+// update() and predictAt(), as lfslamd uses them: the prediction is at the constant-velocity pose
+// of the last two updates, and a lost tracking forgets the keyframes.
+TEST(StaticDepthMemory, UpdatesPredictAtTheConstantVelocityPose) {
+  const Calibration calib = pinholeArray();
+  const ArrayGeometry g(calib, 2);
+  StaticDepthMemory memory(g, {});
+  EXPECT_TRUE(memory.predictAt(0.0).empty());
+  const FrontEndOutput plane = planeOutput(g, 3.0);
+  memory.update(plane, Eigen::Isometry3d::Identity(), 0.0, false);
+  // One pose so far: its pose.
+  EXPECT_NEAR(memory.predictAt(0.1).at<float>(75, 100), g.disparityOf(3.0), 1e-4);
+  memory.update(plane, moved(0, 0, -0.2), 0.1, false);  // backing away at 2 m/s
+  EXPECT_EQ(memory.keyframeCount(), 1u) << "0.1 s: no new keyframe";
+  // At 0.2 s the camera is 0.4 m back: 3.4 m from the first keyframe's plane.
+  EXPECT_NEAR(memory.predictAt(0.2).at<float>(75, 100), g.disparityOf(3.4), 1e-4);
+  memory.update(plane, moved(0, 0, -0.4), 0.2, true);
+  EXPECT_TRUE(memory.predictAt(0.3).empty()) << "lost: forgotten";
+}
+
 // The simulator's poses and the front-end's pinhole geometry fit: the memory of a snapshot, at
 // the true poses, gives a snapshot a second later its true background disparity.
 TEST(StaticDepthMemory, PredictsTheSimulatorsBackgroundASecondLater) {

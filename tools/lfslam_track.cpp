@@ -144,8 +144,6 @@ int main(int argc, char** argv) {
     StaticDepthMemoryOptions memory_options;
     memory_options.enabled = memory_mode == "on";
     StaticDepthMemory memory(geometry, memory_options);
-    Eigen::Isometry3d last_pose = Eigen::Isometry3d::Identity(), previous_pose = last_pose;
-    double last_t = -1, previous_t = -1;
     std::unique_ptr<DnnSegmenter> dnn;
     if (segmentation == "dnn") dnn = std::make_unique<DnnSegmenter>(DnnSegmenterOptions{});
     const CameraModel& model = reader.calibration().camera(reader.reference());
@@ -223,9 +221,7 @@ int main(int argc, char** argv) {
         FrontEndInput in;
         for (const Frame& f : s.snapshot.frames) in.images.push_back(f.image);
         if (input == "lfslam") in.dynamic_probability = people;
-        if (input == "lfslam" && memory.keyframeCount() > 0 && last_t >= 0)
-          in.remembered_disparity = memory.predict(extrapolatePose(
-              previous_pose, previous_t >= 0 ? previous_t : last_t, last_pose, last_t, t_s));
+        if (input == "lfslam") in.remembered_disparity = memory.predictAt(t_s);
         fresh = std::make_unique<FrontEndOutput>(frontend->process(in));
         const FrontEndOutput& o = *fresh;
         frontend_ms.push_back(o.timings.total());
@@ -299,16 +295,7 @@ int main(int argc, char** argv) {
         lost = r.lost;
         T_world_camera = r.T_world_camera;
       }
-      if (fresh && input == "lfslam") {
-        if (lost)
-          memory.clear();
-        else
-          memory.remember(*fresh, T_world_camera, t_s);
-      }
-      previous_pose = last_pose;
-      previous_t = last_t;
-      last_pose = T_world_camera;
-      last_t = t_s;
+      if (fresh && input == "lfslam") memory.update(*fresh, T_world_camera, t_s, lost);
       stamps.push_back(t_s);
       const Eigen::Quaterniond q(T_world_camera.rotation());
       const Eigen::Vector3d p = T_world_camera.translation();

@@ -51,6 +51,24 @@ bool StaticDepthMemory::remember(const FrontEndOutput& out, const Eigen::Isometr
   return true;
 }
 
+void StaticDepthMemory::update(const FrontEndOutput& out, const Eigen::Isometry3d& T_world_ref,
+                               double time_s, bool lost) {
+  previous_pose_ = last_pose_;
+  previous_time_s_ = last_time_s_;
+  last_pose_ = T_world_ref;
+  last_time_s_ = time_s;
+  if (lost)
+    clear();
+  else
+    remember(out, T_world_ref, time_s);
+}
+
+cv::Mat StaticDepthMemory::predictAt(double time_s) const {
+  if (keyframes_.empty() || last_time_s_ < 0) return {};
+  const double previous = previous_time_s_ >= 0 ? previous_time_s_ : last_time_s_;
+  return predict(extrapolatePose(previous_pose_, previous, last_pose_, last_time_s_, time_s));
+}
+
 cv::Mat StaticDepthMemory::predict(const Eigen::Isometry3d& T_world_ref) const {
   if (keyframes_.empty()) return {};
   const int ref = geometry_.referenceView();

@@ -46,6 +46,15 @@ class StaticDepthMemory {
   /// wins over older ones. Empty when there is nothing remembered.
   cv::Mat predict(const Eigen::Isometry3d& T_world_ref) const;
 
+  /// What a caller with a tracker does after tracking a snapshot: records its pose for
+  /// predictAt(), then remember() it, or clear() when the tracking was lost.
+  void update(const FrontEndOutput& out, const Eigen::Isometry3d& T_world_ref, double time_s,
+              bool lost);
+  /// ... and before the next one's front-end: predict() at the pose the last two update()s
+  /// extrapolate to `time_s` (constant velocity; with one so far, its pose). Empty when nothing
+  /// is remembered.
+  cv::Mat predictAt(double time_s) const;
+
   /// Forgets everything (tracking lost: the poses no longer relate the keyframes).
   void clear() { keyframes_.clear(); }
   size_t keyframeCount() const { return keyframes_.size(); }
@@ -59,6 +68,9 @@ class StaticDepthMemory {
   ArrayGeometry geometry_;
   StaticDepthMemoryOptions options_;
   std::deque<Keyframe> keyframes_;  ///< Oldest first.
+  /// The poses and times of the last two update()s (time < 0: none yet).
+  Eigen::Isometry3d last_pose_ = Eigen::Isometry3d::Identity(), previous_pose_ = last_pose_;
+  double last_time_s_ = -1, previous_time_s_ = -1;
 };
 
 /// The pose at `t_now` if the camera keeps the motion from `T_prev` (at t_prev) to `T_last` (at

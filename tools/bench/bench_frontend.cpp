@@ -266,12 +266,9 @@ int main(int argc, char** argv) {
             tracker = std::make_unique<RgbdTracker>(
                 simulator.calibration().camera(simulator.referenceCamera()).cameraMatrix(), to);
           }
-          Eigen::Isometry3d last = Eigen::Isometry3d::Identity(), previous = last;
-          double last_t = -1, previous_t = -1;
           auto predicted = [&](const GroundTruthSnapshot& s, int i) {
-            if (!tracked) return noisy(s.T_world_ref);
-            return extrapolatePose(previous, previous_t >= 0 ? previous_t : last_t, last, last_t,
-                                   i * 0.1);
+            return tracked ? remembered.predictAt(i * 0.1)
+                           : remembered.predict(noisy(s.T_world_ref));
           };
           for (int back = 20; back >= 1; back -= tracked ? 1 : 5) {
             if (index - back < 0) continue;
@@ -281,29 +278,21 @@ int main(int argc, char** argv) {
             e.dynamic_probability =
                 segmenter ? segmenter->dynamicProbability(earlier.snapshot) : earlier.masks;
             if (remembered.keyframeCount() > 0)
-              e.remembered_disparity = remembered.predict(predicted(earlier, index - back));
+              e.remembered_disparity = predicted(earlier, index - back);
             const FrontEndOutput eo = frontend->process(e);
-            Eigen::Isometry3d pose = noisy(earlier.T_world_ref);
             if (tracked) {
               cv::Mat seen;
               cv::bitwise_not(eo.unseen, seen);
               const TrackingResult r =
                   tracker->track(eo.refocused, eo.depth, seen, (index - back) * 0.1);
-              pose = r.T_world_camera;
-              previous = last;
-              previous_t = last_t;
-              last = pose;
-              last_t = (index - back) * 0.1;
-              if (r.state == TrackingState::kLost) {
-                remembered.clear();
-                continue;
-              }
+              remembered.update(eo, r.T_world_camera, (index - back) * 0.1,
+                                r.state == TrackingState::kLost);
+            } else {
+              remembered.remember(eo, noisy(earlier.T_world_ref), (index - back) * 0.1);
             }
-            remembered.remember(eo, pose, (index - back) * 0.1);
           }
           const auto t0 = Clock::now();
-          if (remembered.keyframeCount() > 0)
-            in.remembered_disparity = remembered.predict(predicted(truth, index));
+          if (remembered.keyframeCount() > 0) in.remembered_disparity = predicted(truth, index);
           memory_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
         }
         const FrontEndOutput out = frontend->process(in);
