@@ -52,7 +52,7 @@ world, the world being the first snapshot's camera) in TUM format: t tx ty tz qx
   --summary FILE  a JSON summary: snapshots, losses, states, loops, keyframes, ms, and the
                   snapshots that reported a closed loop or were not tracked from the map
   --memory on|off lfslam: the static depth memory at the tracked poses, as lfslamd (on, default)
-                  or every snapshot alone (off; give it its own --cache folder)
+                  or every snapshot alone (off; cached in a folder of its own)
 Prints the tracking states and the time per snapshot; compare with the dataset's ground truth:
   lfslam-eval --gt DIR/groundtruth.txt --est TRAJECTORY.txt
 )";
@@ -160,8 +160,11 @@ int main(int argc, char** argv) {
     // raw and masked share one front-end pass (no people given to it); lfslam has its own.
     std::filesystem::path cache_dir;
     if (!cache.empty()) {
-      cache_dir = std::filesystem::path(cache) /
-                  ((input == "lfslam" ? "lfslam-" : "raw-") + segmentation + "-" + backend);
+      // lfslam without the memory gives other outputs: a folder of its own.
+      const std::string kind = input != "lfslam"      ? "raw-"
+                               : memory_mode == "off" ? "lfslam-nomemory-"
+                                                      : "lfslam-";
+      cache_dir = std::filesystem::path(cache) / (kind + segmentation + "-" + backend);
       std::filesystem::create_directories(cache_dir);
     }
     std::ofstream trajectory(out);
