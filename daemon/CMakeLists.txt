@@ -5,5 +5,5 @@ target_link_libraries(lfslam_daemon PUBLIC lfslam_core lfslam_drivers lfslam_fak
   lfslam_aravis lfslam_refocus lfslam_depth lfslam_segmenters lfslam_tracking lfslam_lcmtypes
   lfslam_dataset opencv_imgcodecs)
 add_executable(lfslamd lfslamd.cpp)
-target_link_libraries(lfslamd PRIVATE lfslam_daemon lfslam_frontend lfslam_sim PkgConfig::SYSTEMD
+target_link_libraries(lfslamd PRIVATE lfslam_daemon lfslam_snapshot_pipeline lfslam_sim PkgConfig::SYSTEMD
   Threads::Threads)

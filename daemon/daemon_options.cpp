@@ -230,7 +230,8 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
   p.read("stall_after", o.pipeline.stall_after, -1, 1 << 30);
 
   ConfigReader seg = cfg.child("segmentation");
-  seg.readChoice("kind", o.segmentation.kind, {"ground_truth", "dnn", "mask_files", "none"});
+  seg.readChoice("kind", o.segmentation.kind,
+                 {"ground_truth", "dnn", "fused", "mask_files", "none"});
   seg.read("threshold", o.segmentation.threshold, 0.001, 1.0);
   seg.read("dilation_px", o.segmentation.dilation_px, 0, 200);
   seg.read("mask_folder", o.segmentation.mask_folder);
@@ -253,6 +254,20 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
   dnn.read("batch", net.batch);
   if (!net.full_frame && net.detector == "none")
     dnn.fail("full_frame", "false with detector none would segment nothing");
+  ConfigReader fused = seg.child("fused");
+  FusedSegmenterOptions& fu = o.segmentation.fused;
+  fused.read("scale", fu.scale, 1, 8);
+  fused.read("window_px", fu.window_px, 1, 31);
+  if (fu.window_px % 2 == 0) fused.fail("window_px", "must be odd");
+  fused.read("agree_grey", fu.agree_grey, 0.1, 255.0);
+  fused.read("disagree_grey", fu.disagree_grey, 0.1, 255.0);
+  if (fu.disagree_grey <= fu.agree_grey) fused.fail("disagree_grey", "must exceed agree_grey");
+  fused.read("texture_grey", fu.texture_grey, 0.0, 128.0);
+  fused.read("close_px", fu.close_px, 0, 100);
+  fused.read("min_region_px", fu.min_region_px, 0, 1000000);
+  fused.read("carry", fu.carry);
+  fused.read("carry_snapshots", fu.carry_snapshots, 1, 254);
+  fused.read("veto", fu.veto);
   ConfigReader depth = cfg.child("depth");
   o.depth = readDepthOptions(depth);
 
@@ -290,6 +305,10 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
   if (to.max_keyframes != 0 && to.max_keyframes < window)
     tr.fail("max_keyframes", "must be 0 (no cap) or at least " + std::to_string(window) +
                                  " (the local window, 3 x local_keyframes, and two more)");
+  if (o.segmentation.kind == "fused" && !(o.tracking.enabled && o.pipeline.memory))
+    seg.fail("kind",
+             "fused needs tracking.enabled and pipeline.memory (its background comes "
+             "from the static depth memory at the tracked poses)");
   ConfigReader r = cfg.child("run");
   r.read("duration_s", o.run.duration_s, 0.0, 1e9);
   r.read("max_snapshots", o.run.max_snapshots, int64_t{0}, int64_t{1} << 40);
@@ -398,7 +417,9 @@ pipeline:
   stall_after: -1           # fault injection: hang the pipeline after N snapshots (-1: never)
 segmentation:
   kind: ground_truth        # ground_truth: the simulator's person masks; dnn: the person
-                            #   network (docs/segmentation.md); mask_files; none: nothing dynamic
+                            #   network (docs/segmentation.md); fused: the network, the
+                            #   remembered background's geometry and the last snapshots' people
+                            #   (needs tracking); mask_files; none: nothing dynamic
   threshold: 0.7            # dynamic probability >= threshold is dynamic
   dilation_px: 3            # grow the dynamic regions by this radius, px (docs/method.md)
   mask_folder: ""           # mask_files: a dataset folder with segmasks/camN/<sec>.<nsec>.bmp
@@ -417,6 +438,17 @@ segmentation:
     crop_margin: 0.2        # crops are (1 + 2 x margin) x the person's box height
     max_crops_per_view: 4   # strongest detections used per view
     batch: true             # one network call per snapshot (false: one per input; same result)
+  fused:                    # kind fused: the cues beside the network (docs/segmentation.md)
+    scale: 2                # the cues work at 1/scale of the reference's resolution
+    window_px: 5            # odd window of the grey differences, working px
+    agree_grey: 10          # mean |grey difference| at or below which two views see one point
+    disagree_grey: 22       # ... at or above which the reference sees something else
+    texture_grey: 4         # mean |grey gradient| along the baseline a window needs to verify
+    close_px: 10            # the fused mask is closed by this radius, working px
+    min_region_px: 60       # smaller fused regions are dropped, working px
+    carry: true             # carry the people of earlier snapshots
+    carry_snapshots: 3      # ... for at most this many snapshots without evidence
+    veto: true              # verified background vetoes the geometric and carried cues
 depth:                      # static-background depth (docs/method.md; ELAS names)
   disp_min: 0               # disparity range searched, px (generalized disparity,
   disp_max: 150             #   S / depth with S = f * nearest baseline)

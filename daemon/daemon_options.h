@@ -121,7 +121,11 @@ struct DaemonOptions {
   SyncOptions sync;
   PipelineOptions pipeline;
   /// Segmenter and static masks; the dilation defaults to the front-end's measured 3 px.
-  SegmentationOptions segmentation{"ground_truth", 0.7, 3, "auto", {}, {}};
+  SegmentationOptions segmentation = [] {
+    SegmentationOptions s;
+    s.dilation_px = 3;
+    return s;
+  }();
   DepthOptions depth;
   LcmOptions lcm;
   TrackingOptions tracking;

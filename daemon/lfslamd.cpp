@@ -39,6 +39,7 @@
 #include "pipeline/frontend/static_depth_memory.h"
 #include "pipeline/segmentation/dnn/dnn_segmenter.h"
 #include "pipeline/segmentation/segmenter_factory.h"
+#include "pipeline/snapshot/snapshot_pipeline.h"
 #include "pipeline/tracking/rgbd_tracker.h"
 
 namespace lfslam {
@@ -70,7 +71,8 @@ struct Counters {
   std::atomic<uint64_t> triggers{0};
   std::atomic<uint64_t> processed{0};
   std::atomic<uint64_t> errors{0};
-  std::atomic<uint64_t> tum_lines_lost{0};   // trajectory lines that could not be written
+  std::atomic<uint64_t> tum_lines_lost{0};  // trajectory lines that could not be written
+  std::atomic<uint64_t> mask_intersection{0}, mask_union{0};  // segmenter vs simulator, px
   std::atomic<uint64_t> dropped_at_stop{0};  // queued snapshots left after the stop budget
   std::array<std::atomic<uint64_t>, kFrontEndConditionCount> conditions{};  // snapshots with it
   std::array<std::atomic<uint64_t>, 4> tracking{};           // snapshots per TrackingState
@@ -197,11 +199,9 @@ class Daemon {
       throw ConfigError(
           config_name_ + ": pipeline.reference_camera: " + std::to_string(reference_) +
           " is not a camera of the array (" + std::to_string(calib.size()) + " cameras)");
-    FrontEndOptions fo;
+    SnapshotPipelineOptions po;
+    FrontEndOptions& fo = po.frontend;
     fo.depth = options_.depth;
-    fo.mask_threshold = options_.segmentation.threshold;
-    fo.mask_dilation_px = options_.segmentation.dilation_px;
-    fo.completion.enabled = crossViewCompletion(options_.segmentation);
     fo.backend =
         options_.pipeline.backend == "cpu" ? ComputeBackend::kCpu : ComputeBackend::kOpenCl;
     fo.compute.device = options_.pipeline.device;
@@ -210,30 +210,26 @@ class Daemon {
     fo.focal_depth_m = options_.pipeline.focal_depth_m;
     fo.visibility_test = options_.pipeline.visibility_test;
     fo.visibility_margin = static_cast<float>(options_.pipeline.visibility_margin);
-    frontend_ = std::make_unique<LightFieldFrontEnd>(ArrayGeometry(calib, reference_), fo);
+    po.segmentation = options_.segmentation;
+    po.tracking = options_.tracking.enabled;
+    po.tracker = options_.tracking.tracker;
+    // The daemon never asks for the whole trajectory: without it the tracker's memory is the
+    // bounded map alone.
+    po.tracker.keep_trajectory = false;
+    // The memory needs the tracked poses.
+    po.memory = options_.pipeline.memory && options_.tracking.enabled;
+    po.memory_options.keyframe_interval_s = options_.pipeline.memory_keyframe_interval_s;
+    po.memory_options.keyframes = options_.pipeline.memory_keyframes;
+    pipeline_ = std::make_unique<SnapshotPipeline>(calib, reference_, po);
     if (options_.tracking.enabled) {
-      // The front-end's images are pinhole with the reference camera's own matrix.
-      // The daemon never asks for the whole trajectory: without it the tracker's memory is the
-      // bounded map alone.
-      TrackerOptions to = options_.tracking.tracker;
-      to.keep_trajectory = false;
-      tracker_ = std::make_unique<RgbdTracker>(calib.camera(reference_).cameraMatrix(), to);
-      // The memory needs the tracked poses, and only the see-through pipeline fills from it.
-      if (options_.pipeline.memory && fo.refocus == RefocusMode::kSeeThrough) {
-        StaticDepthMemoryOptions mo;
-        mo.keyframe_interval_s = options_.pipeline.memory_keyframe_interval_s;
-        mo.keyframes = options_.pipeline.memory_keyframes;
-        memory_ = std::make_unique<StaticDepthMemory>(frontend_->geometry(), mo);
-      }
       openTum(options_.tracking.trajectory, "tracking.trajectory", trajectory_);
       openTum(options_.tracking.groundtruth, "tracking.groundtruth", groundtruth_);
     }
-    segmenter_ = makeSegmenter(options_.segmentation);
-    std::string segmentation = segmenter_->name();
-    if (const auto* dnn = dynamic_cast<const DnnSegmenter*>(segmenter_.get()))
+    std::string segmentation = pipeline_->segmenter().name();
+    if (const auto* dnn = dynamic_cast<const DnnSegmenter*>(&pipeline_->segmenter()))
       segmentation += " (" + dnn->modelPath() + ")";
-    logLine(SD_INFO, "pipeline: " + options_.pipeline.mode + " on " + frontend_->backendName() +
-                         ", segmentation " + segmentation);
+    logLine(SD_INFO, "pipeline: " + options_.pipeline.mode + " on " +
+                         pipeline_->frontend().backendName() + ", segmentation " + segmentation);
     publisher_ = std::make_unique<LcmPublisher>(options_.lcm);
     ring_ = std::make_unique<RingBuffer<Snapshot>>(options_.pipeline.queue_capacity,
                                                    options_.pipeline.overflow);
@@ -610,29 +606,12 @@ class Daemon {
   void processOne(const Snapshot& s) {
     const int64_t popped_ns = monotonicNs();
     const auto t0 = Clock::now();
-    // A frame with a problem is left out (empty): the stages count it as a missing view.
-    Snapshot usable_frames;
-    usable_frames.seq = s.seq;
-    usable_frames.trigger_time_ns = s.trigger_time_ns;  // mask files are found by time
-    usable_frames.assembled_ns = s.assembled_ns;
-    FrontEndInput input;
-    for (const Frame& f : s.frames) {
-      const bool usable = f.problem == FrameProblem::kOk && !f.image.empty();
-      Frame copy = f;
-      if (!usable) copy.image = cv::Mat();
-      input.images.push_back(copy.image);
-      usable_frames.frames.push_back(std::move(copy));
-    }
-    const auto t1 = Clock::now();
-    input.dynamic_probability = segmenter_->dynamicProbability(usable_frames);
-    const auto t2 = Clock::now();
-    // The remembered static depth at the pose the motion so far predicts for this snapshot.
-    if (memory_) input.remembered_disparity = memory_->predictAt(s.trigger_time_ns * 1e-9);
-    const auto t2m = Clock::now();
-    const FrontEndOutput out = frontend_->process(input);
+    const SnapshotResult result = pipeline_->process(s);
+    const FrontEndOutput& out = result.frontend;
     const auto t3 = Clock::now();
     for (int i = 0; i < kFrontEndConditionCount; ++i)
       if (out.conditions & (1u << i)) ++counters_.conditions[static_cast<size_t>(i)];
+    countMaskAgreement(s, result.dynamic_probability);
     if (out.conditions & kReferenceMissing) {
       // Nothing to show for this snapshot; counted above and in the health message.
     } else {
@@ -641,16 +620,17 @@ class Daemon {
       if (options_.lcm.publish_depth) publisher_->publishDepth("DEPTH", out.depth, s);
     }
     const auto t4 = Clock::now();
-    if (tracker_ && !(out.conditions & kReferenceMissing)) track(out, s);
-    const auto t5 = Clock::now();
+    if (result.tracked) track(result.tracking, s);
     auto ms = [](auto a, auto b) {
       return std::chrono::duration<double, std::milli>(b - a).count();
     };
     const FrontEndTimings& ft = out.timings;
+    const SnapshotTimings& pt = result.timings;
+    const double total = ms(t0, t4) + pt.tracking;
     publisher_->publishTimings(s,
-                               {{"gather", ms(t0, t1)},
-                                {"segmentation", ms(t1, t2)},
-                                {"memory", ms(t2, t2m)},
+                               {{"gather", pt.gather},
+                                {"segmentation", pt.segmentation},
+                                {"memory", pt.memory},
                                 {"undistort", ft.undistort},
                                 {"masks", ft.masks},
                                 {"descriptors", ft.descriptors},
@@ -660,17 +640,41 @@ class Daemon {
                                 {"postprocess", ft.postprocess},
                                 {"refocus", ft.refocus},
                                 {"publish", ms(t3, t4)},
-                                {"tracking", ms(t4, t5)}},
-                               ms(t0, t5), (monotonicNs() - s.trigger_time_ns) / 1e6);
+                                {"tracking", pt.tracking}},
+                               total, (monotonicNs() - s.trigger_time_ns) / 1e6);
     // The skeleton's own cost per snapshot, stages excluded: waiting in the ring buffer,
     // gathering, publishing (encode + send), and the synchronizer (timed in acquire()).
+    const double stages_ms = pt.segmentation + pt.memory + ft.total() + pt.tracking;
     overhead_.queue_ns += s.assembled_ns > 0 ? popped_ns - s.assembled_ns : 0;
-    overhead_.gather_publish_ns += static_cast<int64_t>((ms(t0, t1) + ms(t3, t4)) * 1e6);
-    overhead_.stage_ns += static_cast<int64_t>((ms(t1, t3) + ms(t4, t5)) * 1e6);
+    overhead_.gather_publish_ns += static_cast<int64_t>((pt.gather + ms(t3, t4)) * 1e6);
+    overhead_.stage_ns += static_cast<int64_t>(stages_ms * 1e6);
     const std::array<double, 8> stage = {
-        ms(t1, t2), ft.undistort + ft.masks, ft.descriptors, ft.support + ft.prior,
-        ft.dense,   ft.postprocess,          ft.refocus,     ms(t4, t5)};
+        pt.segmentation, ft.undistort + ft.masks, ft.descriptors, ft.support + ft.prior,
+        ft.dense,        ft.postprocess,          ft.refocus,     pt.tracking};
     for (size_t i = 0; i < stage_ms_.size(); ++i) stage_ms_[i] += stage[i];
+  }
+
+  // The simulated array's frames carry the true people: how well the segmenter found them (all
+  // views, its thresholded probabilities), for the summary and health.
+  void countMaskAgreement(const Snapshot& s, const std::vector<cv::Mat>& probability) {
+    for (size_t k = 0; k < s.frames.size() && k < probability.size(); ++k) {
+      const Frame& f = s.frames[k];
+      if (f.truth_mask.empty() || f.image.empty()) continue;
+      const cv::Mat truth = f.truth_mask > 0;
+      cv::Mat found = cv::Mat::zeros(truth.size(), CV_8UC1);
+      const cv::Mat& p = probability[k];
+      if (!p.empty() && p.size() == truth.size())
+        found = p.type() == CV_8UC1 ? p >= options_.segmentation.threshold * 255 - 1e-6
+                                    : p >= options_.segmentation.threshold;
+      counters_.mask_intersection += static_cast<uint64_t>(cv::countNonZero(truth & found));
+      counters_.mask_union += static_cast<uint64_t>(cv::countNonZero(truth | found));
+    }
+  }
+
+  /// Mask IoU against the simulator's truth so far, per mille; -1 without truth.
+  int64_t maskIouPermille() const {
+    if (counters_.mask_union == 0) return -1;
+    return static_cast<int64_t>(1000.0 * counters_.mask_intersection / counters_.mask_union);
   }
 
   static void openTum(const std::string& path, const std::string& key, std::ofstream& file) {
@@ -711,11 +715,7 @@ class Daemon {
 
   // Worker thread: the pose of a snapshot, published and written; a lost one is counted and
   // published too (the motion model's prediction), so listeners see every snapshot.
-  void track(const FrontEndOutput& out, const Snapshot& s) {
-    cv::Mat seen;
-    if (!out.unseen.empty()) cv::bitwise_not(out.unseen, seen);
-    const TrackingResult t =
-        tracker_->track(out.refocused, out.depth, seen, s.trigger_time_ns * 1e-9);
+  void track(const TrackingResult& t, const Snapshot& s) {
     ++counters_.tracking[static_cast<size_t>(t.state)];
     if (t.loop_detected) ++counters_.loops_detected;
     // From the result, not stats(): that would wait for the new keyframe's mapping, which runs
@@ -734,9 +734,6 @@ class Daemon {
                  ((s.trigger_time_ns - last_pose_ns_) * 1e-9);
     last_pose_ = t.T_world_camera;
     last_pose_ns_ = s.trigger_time_ns;
-    if (memory_)
-      memory_->update(out, t.T_world_camera, s.trigger_time_ns * 1e-9,
-                      t.state == TrackingState::kLost);
     publisher_->publishPose("POSE", t.T_world_camera, velocity, s);
     if (t.state == TrackingState::kLost) return;  // the file holds found poses only
     writeTum(trajectory_, "tracking.trajectory", options_.tracking.trajectory, s.trigger_time_ns,
@@ -778,7 +775,12 @@ class Daemon {
       h.condition_count.push_back(
           static_cast<int64_t>(counters_.conditions[static_cast<size_t>(i)]));
     }
-    if (tracker_) {
+    // The simulated array's true people against the segmenter's, all views, per mille.
+    if (const int64_t iou = maskIouPermille(); iou >= 0) {
+      h.condition.push_back("segmentation_mask_iou_permille");
+      h.condition_count.push_back(iou);
+    }
+    if (options_.tracking.enabled) {
       for (TrackingState t : {TrackingState::kTracking, TrackingState::kRecovered,
                               TrackingState::kRelocalized, TrackingState::kLost}) {
         h.condition.push_back(std::string("tracking_") + toString(t));
@@ -950,7 +952,7 @@ class Daemon {
     for (size_t i = 0; i < stage_ms_.size(); ++i)
       std::printf(" %s %.1f%s", kStageNames[i], stage_ms_[i] / n,
                   i + 1 < stage_ms_.size() ? "," : "");
-    std::printf(" (%s)\n", frontend_->backendName().c_str());
+    std::printf(" (%s)\n", pipeline_->frontend().backendName().c_str());
   }
 
   SynchronizerStats replayCounts() {
@@ -971,19 +973,16 @@ class Daemon {
   int reference_ = 0;
   std::unique_ptr<sim::Simulator> simulator_;  // driver sim
   Calibration calibration_;
-  std::unique_ptr<LightFieldFrontEnd> frontend_;
-  std::unique_ptr<Segmenter> segmenter_;
+  std::unique_ptr<SnapshotPipeline> pipeline_;  // segmentation, front-end, tracker, memory
   // Per-stage sums (worker thread only) for the summary, in kStageNames order.
   static constexpr const char* kStageNames[8] = {"segmentation",  "undistort+masks", "descriptors",
                                                  "support+prior", "dense",           "postprocess",
                                                  "refocus",       "tracking"};
   std::array<double, 8> stage_ms_{};
-  std::unique_ptr<RgbdTracker> tracker_;    // tracking.enabled
   std::ofstream trajectory_, groundtruth_;  // TUM files (worker thread only)
   bool tum_failing_ = false;                // worker thread only
   Eigen::Isometry3d last_pose_ = Eigen::Isometry3d::Identity();
   int64_t last_pose_ns_ = 0;
-  std::unique_ptr<StaticDepthMemory> memory_;  // pipeline.memory with tracking (worker thread)
   std::unique_ptr<LcmPublisher> publisher_;
   std::unique_ptr<RingBuffer<Snapshot>> ring_;
   std::unique_ptr<Synchronizer> sync_;

@@ -210,6 +210,23 @@ with tempfile.TemporaryDirectory() as tmp:
     check("segmentation " in r.stdout and "errors              0" in r.stdout,
           "no errors with the DNN segmenter: " + r.stdout)
 
+    # --- the fused segmenter end to end: network alone until the memory has a background, then
+    # the cues; the mask IoU against the simulator's truth is in health ------------------------
+    path, log = config(tmp)
+    r = run(["--config", path, "--max-snapshots", "12", "--set", "segmentation.kind=fused"])
+    check(r.returncode == 0, "run with segmentation fused exits 0: " + r.stderr[-500:])
+    check("segmentation fused (dnn" in r.stderr, "the log names the fused segmenter: " + r.stderr[-300:])
+    healths = [health_t.decode(e.data) for e in read_log(log) if e.channel == "LFSLAM_HEALTH"]
+    counts = dict(zip(healths[-1].condition, healths[-1].condition_count)) if healths else {}
+    check(0 < counts.get("segmentation_network_only", 0) < healths[-1].processed,
+          "the first snapshots fall back to the network and say so, the later ones do not (%s of %s)" %
+          (counts.get("segmentation_network_only"), healths[-1].processed if healths else None))
+    check(0 <= counts.get("segmentation_mask_iou_permille", -1) <= 1000,
+          "health reports the mask IoU against the simulator's truth: %s" % counts)
+    r = run(["--check-config", path, "--set", "segmentation.kind=fused", "--set", "tracking.enabled=false"])
+    check(r.returncode == 2 and "segmentation.kind" in r.stderr and "fused needs tracking" in r.stderr,
+          "fused without tracking is refused with the reason: " + r.stderr.strip()[-200:])
+
     # --- a run: every message type on the bus, all snapshots complete ------------------------
     path, log = config(tmp)
     r = run(["--config", path, "--max-snapshots", "25"])

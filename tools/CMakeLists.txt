@@ -17,7 +17,7 @@ add_executable(bench_segmentation bench/bench_segmentation.cpp)
 target_link_libraries(bench_segmentation PRIVATE lfslam_segmentation_dnn lfslam_sim
                       opencv_imgcodecs)
 add_executable(bench_frontend bench/bench_frontend.cpp)
-target_link_libraries(bench_frontend PRIVATE lfslam_frontend lfslam_segmentation_dnn lfslam_sim lfslam_tracking opencv_calib3d
+target_link_libraries(bench_frontend PRIVATE lfslam_snapshot_pipeline lfslam_sim opencv_calib3d
   opencv_photo opencv_imgcodecs)
 
 # lfslam-refocus (the front-end on files) and the HCI real-light-field benchmark.

@@ -21,7 +21,7 @@ namespace {
 
 constexpr const char* kConditionNames[kFrontEndConditionCount] = {
     "reference_missing",     "too_few_views",     "views_missing", "few_support_points",
-    "reference_all_dynamic", "unseen_background", "no_valid_depth"};
+    "reference_all_dynamic", "unseen_background", "no_valid_depth", "segmentation_network_only"};
 
 using Clock = std::chrono::steady_clock;
 double msSince(Clock::time_point& t) {

@@ -61,8 +61,11 @@ enum FrontEndCondition : uint32_t {
   kReferenceAllDynamic = 1u << 4,  ///< No static pixel in the reference view.
   kUnseenBackground = 1u << 5,     ///< Some dynamic pixels whose background no view sees.
   kNoValidDepth = 1u << 6,         ///< The dense stage found no valid disparity at all.
+  /// Set by SnapshotPipeline: a segmenter with history (fused) had no remembered background
+  /// yet (the first snapshots, after a tracking loss) and gave the network's masks alone.
+  kSegmentationNetworkOnly = 1u << 7,
 };
-inline constexpr int kFrontEndConditionCount = 7;
+inline constexpr int kFrontEndConditionCount = 8;
 /// Names of the set bits ("reference_missing", "too_few_views", ...), comma-separated.
 std::string conditionNames(uint32_t conditions);
 /// The name of bit `index` (0..kFrontEndConditionCount-1).

@@ -64,9 +64,18 @@ void StaticDepthMemory::update(const FrontEndOutput& out, const Eigen::Isometry3
 }
 
 cv::Mat StaticDepthMemory::predictAt(double time_s) const {
-  if (keyframes_.empty() || last_time_s_ < 0) return {};
+  Eigen::Isometry3d last, predicted;
+  if (keyframes_.empty() || !predictedMotion(time_s, &last, &predicted)) return {};
+  return predict(predicted);
+}
+
+bool StaticDepthMemory::predictedMotion(double time_s, Eigen::Isometry3d* T_world_last,
+                                        Eigen::Isometry3d* T_world_predicted) const {
+  if (last_time_s_ < 0 || keyframes_.empty()) return false;
   const double previous = previous_time_s_ >= 0 ? previous_time_s_ : last_time_s_;
-  return predict(extrapolatePose(previous_pose_, previous, last_pose_, last_time_s_, time_s));
+  *T_world_last = last_pose_;
+  *T_world_predicted = extrapolatePose(previous_pose_, previous, last_pose_, last_time_s_, time_s);
+  return true;
 }
 
 cv::Mat StaticDepthMemory::predict(const Eigen::Isometry3d& T_world_ref) const {

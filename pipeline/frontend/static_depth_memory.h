@@ -55,6 +55,11 @@ class StaticDepthMemory {
   /// is remembered.
   cv::Mat predictAt(double time_s) const;
 
+  /// The pose predictAt(time_s) predicts at, and the last update()'s pose; false before any
+  /// update() or after a lost one.
+  bool predictedMotion(double time_s, Eigen::Isometry3d* T_world_last,
+                       Eigen::Isometry3d* T_world_predicted) const;
+
   /// Forgets everything (tracking lost: the poses no longer relate the keyframes).
   void clear() { keyframes_.clear(); }
   size_t keyframeCount() const { return keyframes_.size(); }

@@ -9,7 +9,7 @@ namespace lfslam {
 bool crossViewCompletion(const SegmentationOptions& options) {
   if (options.cross_view == "on") return true;
   if (options.cross_view == "off") return false;
-  return options.kind == "dnn" || options.kind == "mask_files";
+  return options.kind == "dnn" || options.kind == "fused" || options.kind == "mask_files";
 }
 
 cv::Mat staticMask(const cv::Mat& probability, cv::Size size, const SegmentationOptions& options) {

@@ -12,6 +12,7 @@
 
 #include "pipeline/core/snapshot.h"
 #include "pipeline/segmentation/dnn/dnn_options.h"
+#include "pipeline/segmentation/fused/fused_options.h"
 
 namespace lfslam {
 
@@ -24,19 +25,33 @@ struct SegmentationError : std::runtime_error {
 /// Options of the masks.
 struct SegmentationOptions {
   std::string kind = "ground_truth";  ///< "ground_truth" (the simulator's masks), "dnn" (the
-                                      ///< person network), "mask_files" or "none".
+                                      ///< person network), "fused" (the network, the remembered
+                                      ///< background's geometry and the last snapshot's
+                                      ///< people), "mask_files" or "none".
   double threshold = 0.7;             ///< Probability >= threshold is dynamic (the authors' 0.7).
   int dilation_px = 0;                ///< Dynamic regions grown by this radius (ellipse), px.
   std::string cross_view = "auto";    ///< Carry each view's people into the other views
                                       ///< (frontend/mask_completion.h): "on", "off", or "auto"
-                                      ///< (on for dnn and mask_files, whose masks miss people
-                                      ///< in some views; off for the simulator's exact ones).
-  DnnSegmenterOptions dnn;            ///< kind "dnn": the model and the person detector.
+                                      ///< (on for dnn, fused and mask_files, whose masks miss
+                                      ///< people in some views; off for the simulator's).
+  DnnSegmenterOptions dnn;            ///< kind "dnn" and "fused": the model and the detector.
+  FusedSegmenterOptions fused;        ///< kind "fused": the geometric and temporal cues.
   std::string mask_folder;            ///< kind "mask_files": a dataset folder with segmasks/.
 };
 
 /// Whether `options` ask for the cross-view completion of the masks.
 bool crossViewCompletion(const SegmentationOptions& options);
+
+/// What the pipeline knows about a snapshot beyond its images, for segmenters with history.
+struct SegmentationContext {
+  /// The static background's predicted disparity in the reference view (pinhole geometry,
+  /// CV_32FC1, NaN where unknown; StaticDepthMemory::predictAt); empty: nothing remembered.
+  cv::Mat background_disparity;
+  /// Rotation of the reference camera from the last segmented snapshot to this one (maps
+  /// directions of the last camera frame into this one's).
+  cv::Matx33d R_now_last = cv::Matx33d::eye();
+  bool continuous = false;  ///< The last segmented snapshot was the one before, tracked.
+};
 
 /// Segments the K frames of a snapshot.
 class Segmenter {
@@ -45,8 +60,16 @@ class Segmenter {
   /// Per frame: CV_32FC1 probability of "dynamic" in [0, 1], the frame's raw image geometry;
   /// empty for a frame that is not usable (missing).
   virtual std::vector<cv::Mat> dynamicProbability(const Snapshot& snapshot) = 0;
+  /// The same with what the pipeline knows (SnapshotPipeline calls this one); segmenters without
+  /// history ignore the context.
+  virtual std::vector<cv::Mat> segment(const Snapshot& snapshot,
+                                       const SegmentationContext& /*context*/) {
+    return dynamicProbability(snapshot);
+  }
   /// For messages.
   virtual std::string name() const = 0;
+  /// The last snapshot was segmented by a fall-back (the network alone, no map yet).
+  virtual bool networkOnly() const { return false; }
 };
 
 /// The static mask S^k of one probability map: CV_8UC1, 255 where probability < threshold

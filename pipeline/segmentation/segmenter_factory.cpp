@@ -3,6 +3,7 @@
 #include <stdexcept>
 
 #include "pipeline/segmentation/dnn/dnn_segmenter.h"
+#include "pipeline/segmentation/fused/fused_segmenter.h"
 #include "pipeline/segmentation/mask_files/mask_file_segmenter.h"
 
 namespace lfslam {
@@ -40,7 +41,16 @@ class NoSegmenter : public Segmenter {
 
 }  // namespace
 
-std::unique_ptr<Segmenter> makeSegmenter(const SegmentationOptions& options) {
+std::unique_ptr<Segmenter> makeSegmenter(const SegmentationOptions& options,
+                                         const ArrayGeometry* geometry) {
+  if (options.kind == "fused") {
+    if (geometry == nullptr)
+      throw std::invalid_argument(
+          "segmentation kind fused needs the array and the pipeline's history (lfslamd, "
+          "lfslam-track, bench_frontend); a single snapshot uses dnn");
+    return std::make_unique<FusedSegmenter>(*geometry, options.fused, options.threshold,
+                                            std::make_unique<DnnSegmenter>(options.dnn));
+  }
   if (options.kind == "ground_truth") return std::make_unique<GroundTruthSegmenter>();
   if (options.kind == "none") return std::make_unique<NoSegmenter>();
   if (options.kind == "dnn") return std::make_unique<DnnSegmenter>(options.dnn);
@@ -50,7 +60,7 @@ std::unique_ptr<Segmenter> makeSegmenter(const SegmentationOptions& options) {
     return std::make_unique<MaskFileSegmenter>(options.mask_folder);
   }
   throw std::invalid_argument("unknown segmentation kind \"" + options.kind +
-                              "\" (ground_truth, dnn, mask_files, none)");
+                              "\" (ground_truth, dnn, fused, mask_files, none)");
 }
 
 }  // namespace lfslam

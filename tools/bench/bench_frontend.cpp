@@ -5,13 +5,18 @@
 //
 // usage: bench_frontend [--presets A,B,C] [--snapshots N] [--backends opencl,cpu]
 //                       [--config FILE (depth: keys)] [--dilation PX] [--write DIR]
-//                       [--segmentation truth|dnn] [--threshold P] [--dump DIR]
+//                       [--segmentation truth|dnn|fused] [--grey on|off] [--threshold P]
+//                       [--dump DIR]
 //                       [--memory tracker|truth|off] [--memory-pose-noise MM,MRAD]
 // --dump DIR: every snapshot's outputs (disparity, depth, refocused image, masks, support points,
 // prior) as raw bytes, one file each per preset, backend and snapshot, so that two builds can be
 // compared with cmp (the pictures of --write quantize the floats).
 // --segmentation dnn: the masks come from the DNN segmenter (its defaults) instead of the
-// simulator's ground truth; the quality figures are still against the true people and background.
+// simulator's ground truth; fused: from the fused segmenter (network, remembered background,
+// last snapshot's people; it needs --memory tracker or truth for its history). The quality
+// figures are still against the true people and background; the mask IoU is printed per preset
+// (the reference view, all views as the segmenter gave them, and the front-end's completed and
+// dilated masks). --grey on: the views as Mono8 cameras give them.
 // --memory: lfslamd's static depth memory (static_depth_memory.h) before each measured snapshot.
 // tracker (default): the 20 snapshots (2 s) before it run through the same front-end and the
 // RGB-D tracker, and the memory gets the tracker's poses and constant-velocity predictions, as
@@ -41,8 +46,8 @@
 #include "pipeline/frontend/light_field_frontend.h"
 #include "pipeline/frontend/static_depth_memory.h"
 #include "pipeline/refocus/see_through_refocus.h"
-#include "pipeline/segmentation/dnn/dnn_segmenter.h"
-#include "pipeline/tracking/rgbd_tracker.h"
+#include "pipeline/segmentation/fused/fused_segmenter.h"
+#include "pipeline/snapshot/snapshot_pipeline.h"
 #include "tools/bench/bench_util.h"
 
 namespace lfslam {
@@ -72,6 +77,73 @@ double peakRssMiB() {
   rusage ru{};
   getrusage(RUSAGE_SELF, &ru);
   return ru.ru_maxrss / 1024.0;
+}
+
+cv::Mat bgr(const cv::Mat& image) {
+  if (image.channels() == 3) return image;
+  cv::Mat out;
+  cv::cvtColor(image, out, cv::COLOR_GRAY2BGR);
+  return out;
+}
+
+cv::Mat toGray(const cv::Mat& image) {
+  if (image.channels() == 1) return image;
+  cv::Mat out;
+  cv::cvtColor(image, out, cv::COLOR_BGR2GRAY);
+  return out;
+}
+
+// 255 where a probability map (CV_32FC1 in [0, 1] or CV_8UC1 0..255) reaches `threshold`.
+cv::Mat thresholded(const cv::Mat& probability, double threshold) {
+  if (probability.type() == CV_8UC1) return probability >= threshold * 255 - 1e-6;
+  return probability >= threshold;
+}
+
+// Intersection over union of found and true people, summed over masks.
+struct MaskScore {
+  long intersection = 0, found = 0, truth = 0;
+  void add(const cv::Mat& found_mask, const cv::Mat& true_mask) {
+    const cv::Mat t = true_mask > 0, f = found_mask > 0;
+    intersection += cv::countNonZero(t & f);
+    found += cv::countNonZero(f);
+    truth += cv::countNonZero(t);
+  }
+  double iou() const {
+    const long united = found + truth - intersection;
+    return united > 0 ? static_cast<double>(intersection) / united : 1.0;
+  }
+  double falseShare(long pixels) const {  // found but not true, of all pixels
+    return pixels > 0 ? static_cast<double>(found - intersection) / pixels : 0.0;
+  }
+};
+
+// The fused segmenter's cues on one snapshot, for docs/segmentation.md: the reference view, each
+// cue's mask, the fused mask and the truth, in one picture.
+void writeCueSheet(const std::string& path, const cv::Mat& reference, const FusedSegmenterReport& r,
+                   const cv::Mat& truth) {
+  const cv::Size size(360, 270);
+  const cv::Mat empty = cv::Mat::zeros(size, CV_8UC1);
+  const cv::Mat sources[8] = {reference,
+                              r.network.empty() ? empty : r.network,
+                              r.geometric.empty() ? empty : r.geometric,
+                              r.carried.empty() ? empty : r.carried,
+                              r.verified_static.empty() ? empty : r.verified_static,
+                              r.fused.empty() ? empty : r.fused,
+                              truth,
+                              empty};
+  const char* titles[8] = {"reference view",  "network", "geometric cue", "carried",
+                           "verified static", "fused",   "truth",         ""};
+  cv::Mat panels[8];
+  for (int p = 0; p < 8; ++p) {
+    cv::resize(bgr(sources[p]), panels[p], size, 0, 0, cv::INTER_AREA);
+    cv::putText(panels[p], titles[p], {8, 22}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 255),
+                2, cv::LINE_AA);
+  }
+  cv::Mat top, bottom, sheet;
+  cv::hconcat(panels, 4, top);
+  cv::hconcat(panels + 4, 4, bottom);
+  cv::vconcat(top, bottom, sheet);
+  cv::imwrite(path, sheet);
 }
 
 struct Quality {
@@ -130,6 +202,7 @@ int main(int argc, char** argv) {
   double pose_noise_mm = 0, pose_noise_mrad = 0;
   double threshold = FrontEndOptions().mask_threshold;
   std::string config, write_dir, dump_dir, segmentation = "truth", memory = "tracker";
+  bool grey = false;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i], v = argv[i + 1];
     if (a == "--presets")
@@ -148,6 +221,8 @@ int main(int argc, char** argv) {
       segmentation = v;
     else if (a == "--threshold")
       threshold = std::stod(v);
+    else if (a == "--grey")
+      grey = v == "on";
     else if (a == "--dump")
       dump_dir = v;
     else if (a == "--memory" && (v == "tracker" || v == "truth" || v == "off"))
@@ -181,22 +256,21 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  std::unique_ptr<DnnSegmenter> segmenter;
-  if (segmentation == "dnn") {
-    try {
-      segmenter = std::make_unique<DnnSegmenter>(DnnSegmenterOptions{});
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "bench_frontend: %s\n", e.what());
-      return 2;
-    }
-  } else if (segmentation != "truth") {
-    std::fprintf(stderr, "bench_frontend: --segmentation truth or dnn\n");
+  SegmentationOptions seg_options;
+  seg_options.threshold = threshold;
+  seg_options.dilation_px = dilation;
+  if (segmentation == "truth")
+    seg_options.kind = "ground_truth";
+  else if (segmentation == "dnn" || segmentation == "fused")
+    seg_options.kind = segmentation;
+  else {
+    std::fprintf(stderr, "bench_frontend: --segmentation truth, dnn or fused\n");
     return 2;
   }
   std::printf(
-      "# bench_frontend: %d snapshots per preset (the most crowded ones), 5 x 720x540, masks: "
-      "%s\n",
-      snapshots, segmenter ? ("dnn " + segmenter->modelPath()).c_str() : "ground truth");
+      "# bench_frontend: %d snapshots per preset (the most crowded ones), 5 x 720x540%s, masks: "
+      "%s, memory: %s\n",
+      snapshots, grey ? " grey" : "", seg_options.kind.c_str(), memory.c_str());
   for (const std::string& preset : presets) {
     const sim::Simulator simulator(sim::presetOptions(preset));
     const ArrayGeometry geometry(simulator.calibration(), simulator.referenceCamera());
@@ -210,24 +284,32 @@ int main(int argc, char** argv) {
     for (const std::string& backend : backends) {
       FrontEndOptions fo;
       fo.depth = depth;
-      fo.mask_dilation_px = dilation;
-      fo.mask_threshold = threshold;
-      // The simulator's masks are complete in every view; carrying them across only costs.
-      fo.completion.enabled = segmenter != nullptr;
       fo.backend = backend == "cpu" ? ComputeBackend::kCpu : ComputeBackend::kOpenCl;
+      applySegmentationOptions(seg_options, fo);
       FrontEndOptions plane_options = fo;
       plane_options.refocus = RefocusMode::kFocalPlane;
       plane_options.backend = ComputeBackend::kCpu;
-      std::unique_ptr<LightFieldFrontEnd> frontend, plane;
+      // lfslamd's pipeline; one per measured snapshot, so that each starts from nothing.
+      SnapshotPipelineOptions po;
+      po.frontend = fo;
+      po.segmentation = seg_options;
+      po.tracking = memory == "tracker";
+      po.tracker.keep_trajectory = false;
+      po.memory = memory != "off";
+      std::unique_ptr<SnapshotPipeline> pipeline;
+      std::unique_ptr<LightFieldFrontEnd> plane;
       try {
-        frontend = std::make_unique<LightFieldFrontEnd>(geometry, fo);
+        pipeline = std::make_unique<SnapshotPipeline>(simulator.calibration(),
+                                                      simulator.referenceCamera(), po);
         plane = std::make_unique<LightFieldFrontEnd>(geometry, plane_options);
       } catch (const std::exception& e) {
         std::printf("%s %s: skipped (%s)\n", preset.c_str(), backend.c_str(), e.what());
         continue;
       }
+      const LightFieldFrontEnd* frontend = &pipeline->frontend();
       Quality q;
-      std::vector<double> t_stage[8], t_memory, t_total, t_sgbm;
+      MaskScore ref_mask, all_masks, frontend_masks;
+      std::vector<double> t_stage[8], t_memory, t_total, t_sgbm, t_segmentation;
       cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(0, 160, 5, 8 * 5 * 5, 32 * 5 * 5);
       sgbm->setMode(cv::StereoSGBM::MODE_HH);
       int written = 0;
@@ -235,67 +317,67 @@ int main(int argc, char** argv) {
         const GroundTruthSnapshot truth = simulator.render(index);
         FrontEndInput in;
         for (const Frame& f : truth.snapshot.frames) in.images.push_back(f.image);
-        in.dynamic_probability =
-            segmenter ? segmenter->dynamicProbability(truth.snapshot) : truth.masks;
-        double memory_ms = 0;
-        if (memory != "off") {
-          // lfslamd's memory at 10 Hz: keyframes every 0.5 s, the last four. truth: the
-          // simulator's poses of the snapshots 2, 1.5, 1 and 0.5 s before. tracker: the RGB-D
-          // tracker runs over the 2 s before from its own start, on the front-end's outputs,
-          // and the memory gets its poses and the constant-velocity prediction, as in lfslamd.
-          StaticDepthMemory remembered(geometry, StaticDepthMemoryOptions{});
-          cv::RNG rng(static_cast<uint64_t>(index) + 1);
-          auto noisy = [&](const Eigen::Isometry3d& T) {
-            if (pose_noise_mm <= 0 && pose_noise_mrad <= 0) return T;
-            Eigen::Vector3d w, t;
-            for (int a = 0; a < 3; ++a) {
-              w[a] = rng.gaussian(pose_noise_mrad * 1e-3);
-              t[a] = rng.gaussian(pose_noise_mm * 1e-3);
-            }
-            Eigen::Isometry3d d = Eigen::Isometry3d::Identity();
-            if (w.norm() > 0)
-              d.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
-            d.translation() = t;
-            return Eigen::Isometry3d(T * d);
-          };
-          const bool tracked = memory == "tracker";
-          std::unique_ptr<RgbdTracker> tracker;
-          if (tracked) {
-            TrackerOptions to;
-            to.keep_trajectory = false;
-            tracker = std::make_unique<RgbdTracker>(
-                simulator.calibration().camera(simulator.referenceCamera()).cameraMatrix(), to);
+        in.dynamic_probability = truth.masks;
+        pipeline = std::make_unique<SnapshotPipeline>(simulator.calibration(),
+                                                      simulator.referenceCamera(), po);
+        frontend = &pipeline->frontend();
+        // The snapshot as lfslamd gets it: at its time, with the simulator's masks (which only
+        // --segmentation truth reads), grey with --grey.
+        auto asLive = [&](const GroundTruthSnapshot& t, int i) {
+          Snapshot s = t.snapshot;
+          s.trigger_time_ns = static_cast<int64_t>(i) * 100'000'000;
+          for (size_t k = 0; k < s.frames.size(); ++k) {
+            s.frames[k].truth_mask = t.masks[k];
+            if (grey) cv::cvtColor(s.frames[k].image, s.frames[k].image, cv::COLOR_BGR2GRAY);
           }
-          auto predicted = [&](const GroundTruthSnapshot& s, int i) {
-            return tracked ? remembered.predictAt(i * 0.1)
-                           : remembered.predict(noisy(s.T_world_ref));
-          };
+          return s;
+        };
+        cv::RNG rng(static_cast<uint64_t>(index) + 1);
+        auto noisy = [&](const Eigen::Isometry3d& T) {
+          if (pose_noise_mm <= 0 && pose_noise_mrad <= 0) return T;
+          Eigen::Vector3d w, t;
+          for (int a = 0; a < 3; ++a) {
+            w[a] = rng.gaussian(pose_noise_mrad * 1e-3);
+            t[a] = rng.gaussian(pose_noise_mm * 1e-3);
+          }
+          Eigen::Isometry3d d = Eigen::Isometry3d::Identity();
+          if (w.norm() > 0)
+            d.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+          d.translation() = t;
+          return Eigen::Isometry3d(T * d);
+        };
+        // lfslamd's memory at 10 Hz: keyframes every 0.5 s, the last four. tracker: the 2 s
+        // before run through the pipeline (segmenter, front-end, tracker, memory) from its own
+        // start, as in lfslamd. truth: the snapshots 2, 1.5, 1 and 0.5 s before, at the
+        // simulator's (noisy) poses.
+        const bool tracked = memory == "tracker";
+        if (memory != "off")
           for (int back = 20; back >= 1; back -= tracked ? 1 : 5) {
             if (index - back < 0) continue;
             const GroundTruthSnapshot earlier = simulator.render(index - back);
-            FrontEndInput e;
-            for (const Frame& f : earlier.snapshot.frames) e.images.push_back(f.image);
-            e.dynamic_probability =
-                segmenter ? segmenter->dynamicProbability(earlier.snapshot) : earlier.masks;
-            if (remembered.keyframeCount() > 0)
-              e.remembered_disparity = predicted(earlier, index - back);
-            const FrontEndOutput eo = frontend->process(e);
-            if (tracked) {
-              cv::Mat seen;
-              cv::bitwise_not(eo.unseen, seen);
-              const TrackingResult r =
-                  tracker->track(eo.refocused, eo.depth, seen, (index - back) * 0.1);
-              remembered.update(eo, r.T_world_camera, (index - back) * 0.1,
-                                r.state == TrackingState::kLost);
-            } else {
-              remembered.remember(eo, noisy(earlier.T_world_ref), (index - back) * 0.1);
-            }
+            const Eigen::Isometry3d pose = noisy(earlier.T_world_ref);
+            pipeline->process(asLive(earlier, index - back), tracked ? nullptr : &pose);
           }
-          const auto t0 = Clock::now();
-          if (remembered.keyframeCount() > 0) in.remembered_disparity = predicted(truth, index);
-          memory_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+        const Snapshot live = asLive(truth, index);
+        if (grey)
+          for (size_t k = 0; k < in.images.size(); ++k) in.images[k] = live.frames[k].image;
+        const SnapshotResult result = pipeline->process(live);
+        FrontEndOutput out = result.frontend;
+        out.reference = bgr(out.reference);
+        out.refocused = bgr(out.refocused);
+        const double memory_ms = result.timings.memory;
+        t_segmentation.push_back(result.timings.segmentation);
+        for (size_t k = 0; k < truth.masks.size(); ++k) {
+          const cv::Mat found = result.dynamic_probability[k].empty()
+                                    ? cv::Mat::zeros(truth.masks[k].size(), CV_8UC1)
+                                    : thresholded(result.dynamic_probability[k], threshold);
+          all_masks.add(found, truth.masks[k]);
+          if (static_cast<int>(k) == ref) ref_mask.add(found, truth.masks[k]);
+          cv::Mat kx, ky, true_pinhole;
+          geometry.undistortMaps(static_cast<int>(k), kx, ky);
+          cv::remap(truth.masks[k], true_pinhole, kx, ky, cv::INTER_NEAREST);
+          frontend_masks.add(~out.static_masks[k], true_pinhole);
         }
-        const FrontEndOutput out = frontend->process(in);
         if (!dump_dir.empty()) {
           try {
             dumpOutput(dump_dir + "/" + preset + "_" + backend + "_" + std::to_string(index) + "_",
@@ -315,11 +397,11 @@ int main(int argc, char** argv) {
         // undistorted (not rectified: timing only), in the same run.
         {
           cv::Mat l, r, disp;
-          cv::cvtColor(out.reference, l, cv::COLOR_BGR2GRAY);
+          l = toGray(out.reference);
           cv::Mat rmx, rmy, right;
           geometry.undistortMaps(ref + 1, rmx, rmy);
           cv::remap(in.images[static_cast<size_t>(ref + 1)], right, rmx, rmy, cv::INTER_LINEAR);
-          cv::cvtColor(right, r, cv::COLOR_BGR2GRAY);
+          r = toGray(right);
           const auto t0 = Clock::now();
           sgbm->compute(l, r, disp);
           t_sgbm.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
@@ -327,6 +409,7 @@ int main(int argc, char** argv) {
         if (backend != backends.front()) continue;  // quality once per preset
         cv::Mat background, background_depth, dynamic;
         cv::remap(truth.background, background, mx, my, cv::INTER_LINEAR);
+        if (grey) background = bgr(toGray(background));
         cv::remap(truth.background_depth, background_depth, mx, my, cv::INTER_NEAREST);
         cv::remap(truth.masks[static_cast<size_t>(ref)], dynamic, mx, my, cv::INTER_NEAREST);
         // The truth beside the outputs, for analyses of the dumps.
@@ -344,7 +427,7 @@ int main(int argc, char** argv) {
         int n = 0;
         q.sse_see += sumSquaredError(out.refocused, background, seen, &n);
         q.n += n;
-        q.sse_plane += sumSquaredError(plane->process(in).refocused, background, seen, &n);
+        q.sse_plane += sumSquaredError(bgr(plane->process(in).refocused), background, seen, &n);
         {
           // The ceiling of the method here: the see-through refocus at the true static depth.
           cv::Mat true_disparity(background_depth.size(), CV_32FC1);
@@ -369,7 +452,7 @@ int main(int argc, char** argv) {
             dumpMat(truth_stem + "rays.bin", ideal.rays);
             dumpMat(truth_stem + "refocused.bin", ideal.image);
           }
-          q.sse_true += sumSquaredError(ideal.image, background, seen & ~ideal.unseen, &n);
+          q.sse_true += sumSquaredError(bgr(ideal.image), background, seen & ~ideal.unseen, &n);
           q.recoverable += cv::countNonZero(dynamic & ~ideal.unseen);
         }
         cv::Mat inpainted;
@@ -382,6 +465,12 @@ int main(int argc, char** argv) {
             ++q.depth_total;
             const float e = out.depth.at<float>(v, u);
             if (!(e > 0) || std::abs(e - z) > 0.05f * z) ++q.depth_bad;
+          }
+        if (!write_dir.empty() && written == 0)
+          if (const auto* fused = dynamic_cast<const FusedSegmenter*>(&pipeline->segmenter())) {
+            std::filesystem::create_directories(write_dir);
+            writeCueSheet(write_dir + "/" + preset + "_fused_cues.png", out.reference,
+                          fused->lastReport(), dynamic);
           }
         if (!write_dir.empty() && written++ == 0) {
           std::filesystem::create_directories(write_dir);
@@ -461,6 +550,15 @@ int main(int argc, char** argv) {
             q.dynamic ? 100.0 * q.recoverable / q.dynamic : 0.0, psnrOf(q.sse_see, q.n),
             psnrOf(q.sse_true, q.n), psnrOf(q.sse_plane, q.n), psnrOf(q.sse_inpaint, q.n),
             q.depth_total ? 100.0 * q.depth_bad / q.depth_total : 0.0, q.depth_total);
+      }
+      if (backend == backends.front()) {
+        const long pixels = static_cast<long>(by_coverage.size()) * 720 * 540;
+        std::printf(
+            "%s masks (%s): IoU reference %.3f (false %.2f %% of its pixels), all views %.3f, "
+            "front-end masks %.3f; segmentation ms median %.1f\n",
+            preset.c_str(), seg_options.kind.c_str(), ref_mask.iou(),
+            100 * ref_mask.falseShare(pixels), all_masks.iou(), frontend_masks.iou(),
+            bench::median(t_segmentation));
       }
       std::printf(
           "%s %s (%s): ms median: undistort %.1f masks %.1f descriptors %.1f support %.1f prior "

@@ -1,0 +1,327 @@
+#include "pipeline/segmentation/fused/fused_segmenter.h"
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include <opencv2/imgproc.hpp>
+
+namespace lfslam {
+namespace {
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+double msSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+      .count();
+}
+
+cv::Mat toGray(const cv::Mat& image) {
+  if (image.channels() == 1) return image;
+  cv::Mat gray;
+  cv::cvtColor(image, gray, image.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
+  return gray;
+}
+
+// Mean of |a - b| over a window where both are finite (NaN: outside a view); `valid` gets 255
+// where at least 70 % of the window was.
+cv::Mat windowedDifference(const cv::Mat& a, const cv::Mat& b, int window, cv::Mat& valid) {
+  cv::Mat diff = cv::abs(a - b);
+  cv::Mat finite = diff == diff;  // NaN != NaN
+  diff.setTo(0, ~finite);
+  cv::Mat weight;
+  finite.convertTo(weight, CV_32F, 1.0 / 255);
+  const cv::Size w(window, window);
+  cv::boxFilter(diff, diff, CV_32F, w, {-1, -1}, false, cv::BORDER_REPLICATE);
+  cv::boxFilter(weight, weight, CV_32F, w, {-1, -1}, false, cv::BORDER_REPLICATE);
+  valid = weight >= 0.7 * window * window;
+  cv::Mat mean = diff / cv::max(weight, 1.0f);
+  return mean;
+}
+
+// 3x3 minimum and maximum of a disparity map whose NaN are unknown (NaN stays NaN).
+void localRange(const cv::Mat& d, cv::Mat& lo, cv::Mat& hi) {
+  const cv::Mat known = d == d;
+  cv::Mat for_min = d.clone(), for_max = d.clone();
+  for_min.setTo(std::numeric_limits<float>::max(), ~known);
+  for_max.setTo(-std::numeric_limits<float>::max(), ~known);
+  cv::erode(for_min, lo, cv::Mat());
+  cv::dilate(for_max, hi, cv::Mat());
+  lo.setTo(kNaN, ~known);
+  hi.setTo(kNaN, ~known);
+}
+
+// Regions of `mask` smaller than `min_pixels` are cleared.
+void dropSmallRegions(cv::Mat& mask, int min_pixels) {
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
+  std::vector<uchar> small(static_cast<size_t>(n), 0);
+  for (int i = 1; i < n; ++i)
+    small[static_cast<size_t>(i)] = stats.at<int>(i, cv::CC_STAT_AREA) < min_pixels;
+  for (int y = 0; y < mask.rows; ++y) {
+    const int* l = labels.ptr<int>(y);
+    uchar* m = mask.ptr<uchar>(y);
+    for (int x = 0; x < mask.cols; ++x)
+      if (small[static_cast<size_t>(l[x])]) m[x] = 0;
+  }
+}
+
+}  // namespace
+
+/// The views of one snapshot, grey, pinhole, at the working resolution (CV_32FC1; empty when
+/// missing).
+struct FusedSegmenter::Views {
+  std::vector<cv::Mat> gray;
+};
+
+FusedSegmenter::FusedSegmenter(const ArrayGeometry& geometry, FusedSegmenterOptions options,
+                               double threshold, std::unique_ptr<Segmenter> network)
+    : geometry_(geometry),
+      options_(options),
+      threshold_(threshold),
+      network_(std::move(network)),
+      scale_(options.scale) {
+  if (!network_) throw std::invalid_argument("segmentation.fused: no network cue");
+  if (options_.scale < 1 || options_.scale > 8)
+    throw std::invalid_argument("segmentation.fused.scale must be 1..8");
+  if (options_.window_px < 1 || options_.window_px % 2 == 0)
+    throw std::invalid_argument("segmentation.fused.window_px must be odd and >= 1");
+  if (!(options_.agree_grey > 0 && options_.agree_grey < options_.disagree_grey))
+    throw std::invalid_argument(
+        "segmentation.fused: agree_grey must be > 0 and below disagree_grey");
+  const int ref = geometry_.referenceView();
+  const cv::Size full = geometry_.size(ref);
+  working_size_ = cv::Size(full.width / scale_, full.height / scale_);
+  undistort_x_.resize(static_cast<size_t>(geometry_.viewCount()));
+  undistort_y_.resize(undistort_x_.size());
+  if (!geometry_.distortionFree())
+    for (int k = 0; k < geometry_.viewCount(); ++k)
+      geometry_.undistortMaps(k, undistort_x_[static_cast<size_t>(k)],
+                              undistort_y_[static_cast<size_t>(k)]);
+  // Every raw reference pixel's place in the working pinhole image: where the fused mask is read.
+  const CameraModel& m = geometry_.model(ref);
+  const cv::Mat rays = m.normalizedRayMap();
+  raw_to_pinhole_x_.create(full, CV_32FC1);
+  raw_to_pinhole_y_.create(full, CV_32FC1);
+  const double s = scale_;
+  for (int v = 0; v < full.height; ++v)
+    for (int u = 0; u < full.width; ++u) {
+      const cv::Vec2d r = rays.at<cv::Vec2d>(v, u);
+      raw_to_pinhole_x_.at<float>(v, u) = static_cast<float>((r[0] * m.fx + m.cx + 0.5) / s - 0.5);
+      raw_to_pinhole_y_.at<float>(v, u) = static_cast<float>((r[1] * m.fy + m.cy + 0.5) / s - 0.5);
+    }
+}
+
+FusedSegmenter::~FusedSegmenter() = default;
+
+std::vector<cv::Mat> FusedSegmenter::dynamicProbability(const Snapshot& snapshot) {
+  report_ = {};
+  age_.release();
+  return network_->dynamicProbability(snapshot);
+}
+
+std::vector<cv::Mat> FusedSegmenter::segment(const Snapshot& snapshot,
+                                             const SegmentationContext& context) {
+  std::vector<cv::Mat> probability = network_->dynamicProbability(snapshot);
+  const auto start = std::chrono::steady_clock::now();
+  const int ref = geometry_.referenceView();
+  const size_t r = static_cast<size_t>(ref);
+  if (static_cast<int>(snapshot.frames.size()) != geometry_.viewCount())
+    throw std::invalid_argument("segmentation fused: the snapshot has " +
+                                std::to_string(snapshot.frames.size()) + " frames, the array " +
+                                std::to_string(geometry_.viewCount()) + " views");
+  report_ = {};
+  report_.working_pixels = working_size_.area();
+  const cv::Mat& reference = snapshot.frames[r].image;
+  if (reference.empty()) {
+    age_.release();
+    return probability;
+  }
+  // The network's reference mask in the working pinhole geometry.
+  cv::Mat net =
+      probability[r].empty() ? cv::Mat::zeros(reference.size(), CV_32FC1) : probability[r];
+  if (net.type() == CV_8UC1) net.convertTo(net, CV_32F, 1.0 / 255);
+  if (!undistort_x_[r].empty())
+    cv::remap(net, net, undistort_x_[r], undistort_y_[r], cv::INTER_LINEAR);
+  cv::resize(net, net, working_size_, 0, 0, cv::INTER_AREA);
+  report_.network = net >= threshold_;
+  report_.network_px = cv::countNonZero(report_.network);
+
+  const cv::Mat& bg = context.background_disparity;
+  const bool remembered = !bg.empty() && cv::countNonZero(bg == bg) > 0;
+  if (!remembered) {
+    report_.network_only = true;
+    report_.fused = report_.network;
+    report_.fused_px = report_.network_px;
+    age_.release();
+    report_.ms = msSince(start);
+    return probability;
+  }
+  report_.network_only = false;
+  Views views;
+  views.gray.resize(snapshot.frames.size());
+  for (size_t k = 0; k < snapshot.frames.size(); ++k) {
+    const cv::Mat& image = snapshot.frames[k].image;
+    if (image.empty()) continue;
+    cv::Mat g = toGray(image);
+    if (!undistort_x_[k].empty())
+      cv::remap(g, g, undistort_x_[k], undistort_y_[k], cv::INTER_LINEAR);
+    cv::resize(g, g, working_size_, 0, 0, cv::INTER_AREA);
+    g.convertTo(views.gray[k], CV_32F);
+  }
+  geometricCue(views, bg);
+  // Speckles of the geometric cue are noise, not evidence to carry.
+  dropSmallRegions(report_.geometric, options_.min_region_px);
+  const cv::Mat evidence = report_.network | report_.geometric;
+  cv::Mat cues = report_.geometric.clone();
+  if (options_.carry) {
+    report_.carried = carriedMask(context, evidence);
+    cues |= report_.carried;
+  }
+  // Gaps between the found parts of one person (uniform clothes match anywhere) are closed;
+  // the background verified between two people is not bridged: the veto comes after. The
+  // network's own pixels are not vetoed (stripes along the baseline match at any depth).
+  cv::Mat fused = cues | report_.network;
+  if (options_.close_px > 0) {
+    const int d = 2 * options_.close_px + 1;
+    cv::morphologyEx(fused, fused, cv::MORPH_CLOSE,
+                     cv::getStructuringElement(cv::MORPH_ELLIPSE, {d, d}));
+  }
+  if (options_.veto) fused &= ~(report_.verified_static & ~report_.network);
+  // Small regions are noise of the cues, not people.
+  dropSmallRegions(fused, options_.min_region_px);
+  report_.fused = fused;
+  report_.fused_px = cv::countNonZero(fused);
+  report_.geometric_px = cv::countNonZero(report_.geometric);
+  report_.verified_static_px = cv::countNonZero(report_.verified_static);
+  if (!report_.carried.empty()) report_.carried_px = cv::countNonZero(report_.carried);
+  probability[r] = toRawReference(fused);
+  report_.ms = msSince(start);
+  return probability;
+}
+
+void FusedSegmenter::geometricCue(const Views& views, const cv::Mat& background_disparity) {
+  const int ref = geometry_.referenceView();
+  const cv::Mat& g_ref = views.gray[static_cast<size_t>(ref)];
+  cv::Mat bg;
+  cv::resize(background_disparity, bg, working_size_, 0, 0, cv::INTER_NEAREST);
+  cv::Mat lo, hi;
+  localRange(bg, lo, hi);
+  const cv::Mat hypotheses[3] = {bg, lo, hi};
+  const float s = static_cast<float>(scale_);
+  // Each other view sampled where the remembered surface lands in it, under each hypothesis.
+  std::vector<int> others;
+  std::vector<std::array<cv::Mat, 3>> warped;
+  for (int k = 0; k < geometry_.viewCount(); ++k) {
+    if (k == ref || views.gray[static_cast<size_t>(k)].empty()) continue;
+    const ViewWarp& w = geometry_.warp(k, ref);
+    std::array<cv::Mat, 3> images;
+    for (int h = 0; h < 3; ++h) {
+      cv::Mat map_x(working_size_, CV_32FC1), map_y(working_size_, CV_32FC1);
+      for (int y = 0; y < working_size_.height; ++y) {
+        const float* d = hypotheses[h].ptr<float>(y);
+        float* mx = map_x.ptr<float>(y);
+        float* my = map_y.ptr<float>(y);
+        for (int x = 0; x < working_size_.width; ++x) {
+          if (std::isnan(d[x])) {
+            mx[x] = my[x] = -1000;
+            continue;
+          }
+          const cv::Point2f p = w.apply((x + 0.5f) * s - 0.5f, (y + 0.5f) * s - 0.5f, d[x]);
+          mx[x] = (p.x + 0.5f) / s - 0.5f;
+          my[x] = (p.y + 0.5f) / s - 0.5f;
+        }
+      }
+      cv::remap(views.gray[static_cast<size_t>(k)], images[static_cast<size_t>(h)], map_x, map_y,
+                cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(kNaN));
+    }
+    // The view's gain against the reference on the pixels both see at the remembered depth.
+    const cv::Mat both = (images[0] == images[0]) & (g_ref == g_ref);
+    cv::Mat view_both = images[0].clone(), ref_both = g_ref.clone();
+    view_both.setTo(0, ~both);
+    ref_both.setTo(0, ~both);
+    const double sum_view = cv::sum(view_both)[0], sum_ref = cv::sum(ref_both)[0];
+    const double gain = sum_view > 0 ? std::clamp(sum_ref / sum_view, 0.5, 2.0) : 1.0;
+    for (cv::Mat& img : images) img *= gain;
+    others.push_back(k);
+    warped.push_back(images);
+  }
+  const cv::Size size = working_size_;
+  cv::Mat agree_count = cv::Mat::zeros(size, CV_8UC1), disagree_count = agree_count.clone(),
+          valid_count = agree_count.clone(), pair_agrees = agree_count.clone();
+  const int win = options_.window_px;
+  const float agree = static_cast<float>(options_.agree_grey);
+  const float disagree = static_cast<float>(options_.disagree_grey);
+  for (size_t i = 0; i < others.size(); ++i) {
+    // The reference against view i: the best of the three hypotheses.
+    cv::Mat best(size, CV_32FC1, cv::Scalar(std::numeric_limits<float>::max())), any_valid;
+    any_valid = cv::Mat::zeros(size, CV_8UC1);
+    for (int h = 0; h < 3; ++h) {
+      cv::Mat valid;
+      const cv::Mat e = windowedDifference(g_ref, warped[i][static_cast<size_t>(h)], win, valid);
+      cv::Mat e_valid = e.clone();
+      e_valid.setTo(std::numeric_limits<float>::max(), ~valid);
+      best = cv::min(best, e_valid);
+      any_valid |= valid;
+    }
+    cv::add(agree_count, 1, agree_count, any_valid & (best <= agree));
+    cv::add(disagree_count, 1, disagree_count, any_valid & (best >= disagree));
+    cv::add(valid_count, 1, valid_count, any_valid);
+    // Two other views that see the same surface point: the remembered background is there.
+    for (size_t j = i + 1; j < others.size(); ++j)
+      for (int h = 0; h < 3; ++h) {
+        cv::Mat valid;
+        const cv::Mat e = windowedDifference(warped[i][static_cast<size_t>(h)],
+                                             warped[j][static_cast<size_t>(h)], win, valid);
+        pair_agrees |= valid & (e <= agree);
+      }
+  }
+  // Agreement is evidence only where the reference has texture along the baseline: a uniform
+  // shirt, or stripes along the array, agree with other views that see them elsewhere.
+  cv::Mat gradient;
+  cv::Sobel(g_ref, gradient, CV_32F, 1, 0, 3, 0.25);
+  gradient = cv::abs(gradient);
+  cv::boxFilter(gradient, gradient, CV_32F, {win, win}, {-1, -1}, true, cv::BORDER_REPLICATE);
+  const cv::Mat textured = gradient >= static_cast<float>(options_.texture_grey);
+  const cv::Mat known = bg == bg;
+  report_.verified_static = known & textured & (agree_count >= 2);
+  // Something in front: the reference disagrees with every other view, and either two of them
+  // see the remembered surface, or three or more see something else (the middle of a person
+  // close to the array, whom every view sees, each another part).
+  report_.geometric = known & (disagree_count == valid_count) &
+                      ((pair_agrees & (valid_count >= 2)) | (valid_count >= 3));
+}
+
+cv::Mat FusedSegmenter::carriedMask(const SegmentationContext& context, const cv::Mat& evidence) {
+  // Snapshots since each pixel last had direct evidence, moved with the camera's rotation.
+  cv::Mat age(working_size_, CV_8UC1, cv::Scalar(255));
+  if (context.continuous && !age_.empty()) {
+    const CameraModel& m = geometry_.model(geometry_.referenceView());
+    const double s = scale_;
+    const cv::Matx33d K(m.fx / s, 0, (m.cx + 0.5) / s - 0.5, 0, m.fy / s, (m.cy + 0.5) / s - 0.5, 0,
+                        0, 1);
+    const cv::Matx33d H = K * context.R_now_last * K.inv();
+    cv::warpPerspective(age_, age, H, working_size_, cv::INTER_NEAREST, cv::BORDER_CONSTANT,
+                        cv::Scalar(255));
+    cv::add(age, 1, age, age < 255);
+  }
+  age.setTo(0, evidence);
+  age_ = age;
+  // Kept where the background is not seen again.
+  return (age > 0) & (age <= options_.carry_snapshots) & ~report_.verified_static;
+}
+
+cv::Mat FusedSegmenter::toRawReference(const cv::Mat& fused_working) const {
+  cv::Mat smooth, raw;
+  fused_working.convertTo(smooth, CV_32F, 1.0 / 255);
+  cv::remap(smooth, raw, raw_to_pinhole_x_, raw_to_pinhole_y_, cv::INTER_LINEAR,
+            cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::Mat probability;
+  cv::threshold(raw, probability, 0.5, 1.0, cv::THRESH_BINARY);
+  return probability;
+}
+
+}  // namespace lfslam

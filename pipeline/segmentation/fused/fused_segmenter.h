@@ -1,0 +1,94 @@
+// The fused person segmenter: the network where it finds people, the light field's own geometry
+// where the static background is remembered, and the people of the last snapshot carried into
+// this one. A robot has no simulator to ask where the people are, and the person network misses
+// them exactly where the see-through matters most (a torso filling the view, head out of it);
+// the geometry does not care what the obstacle looks like, only that it stands in front of the
+// background the array saw before.
+//
+// Geometric cue (reference view, at 1/`scale` resolution): the static depth memory predicts the
+// background's disparity d_bg of every reference pixel at this snapshot's predicted pose. At d_bg
+// every other view k is sampled where that background point lands (ArrayGeometry::warp). When
+// two other views agree with each other there (they see the remembered surface) and the
+// reference agrees with none of them, the reference sees something in front of the background:
+// a dynamic candidate. Where the reference agrees with two views, the background is measured
+// again: those pixels are verified static and veto the other cues. The views' gains are matched
+// to the reference on the compared pixels, so a camera with another exposure is no person.
+//
+// Temporal cue: every pixel's age since the network or the geometry last found a person there,
+// moved with the camera's rotation since then (the infinite homography K R K^-1); the pixels
+// found in the last `carry_snapshots` snapshots but not in this one are carried, except where the
+// background is verified static. So a person seen before stays found for a while when the cues
+// lose them (a uniform shirt, the head out of view, the background behind not yet remembered),
+// and is dropped once that background is measured again; nothing is carried for ever.
+//
+// Fusion (reference view): network | geometric | carried, closed (the gaps between the found
+// parts of one person), then & ~verified static, small regions dropped. The other views keep the
+// network's masks; the front-end's cross-view completion (on for this segmenter) carries the
+// reference's people into them. Without a remembered background (the first snapshots, after a
+// tracking loss) the result is the network alone, and the report says so.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "pipeline/depth/array_geometry.h"
+#include "pipeline/segmentation/segmenter.h"
+
+namespace lfslam {
+
+/// One snapshot's cues, in reference pixels at the working resolution.
+struct FusedSegmenterReport {
+  bool network_only = true;    ///< No remembered background: the network's masks alone.
+  int network_px = 0;          ///< Reference pixels the network marks dynamic.
+  int geometric_px = 0;        ///< Pixels the geometric cue marks dynamic.
+  int carried_px = 0;          ///< Pixels of the last snapshot's people kept.
+  int verified_static_px = 0;  ///< Pixels where the reference sees the remembered background.
+  int fused_px = 0;            ///< Pixels of the fused mask.
+  int working_pixels = 0;      ///< Pixels of the working resolution (for fractions).
+  double ms = 0;               ///< Wall time of the geometric and temporal cues and the fusion.
+  cv::Mat network, geometric, carried, verified_static, fused;  ///< CV_8UC1 255, working res.
+};
+
+class FusedSegmenter : public Segmenter {
+ public:
+  /// `network`: the per-view cue (the person network; tests may give another backend), not null.
+  /// Throws std::invalid_argument for options out of range.
+  FusedSegmenter(const ArrayGeometry& geometry, FusedSegmenterOptions options, double threshold,
+                 std::unique_ptr<Segmenter> network);
+  ~FusedSegmenter() override;
+
+  /// Without context: the network alone (lfslam-refocus --segment).
+  std::vector<cv::Mat> dynamicProbability(const Snapshot& snapshot) override;
+  std::vector<cv::Mat> segment(const Snapshot& snapshot,
+                               const SegmentationContext& context) override;
+  std::string name() const override { return "fused (" + network_->name() + ")"; }
+  bool networkOnly() const override { return report_.network_only; }
+
+  const FusedSegmenterReport& lastReport() const { return report_; }
+  const Segmenter& network() const { return *network_; }
+
+ private:
+  struct Views;
+  /// The geometric cue: sets report_.geometric and report_.verified_static.
+  void geometricCue(const Views& views, const cv::Mat& background_disparity);
+  /// The temporal cue: the pixels with evidence in the last carry_snapshots snapshots (moved by
+  /// the camera's rotation) that have none now and are not verified static; updates age_.
+  cv::Mat carriedMask(const SegmentationContext& context, const cv::Mat& evidence);
+  cv::Mat toRawReference(const cv::Mat& fused_working) const;
+
+  ArrayGeometry geometry_;
+  FusedSegmenterOptions options_;
+  double threshold_;
+  std::unique_ptr<Segmenter> network_;
+  int scale_;
+  cv::Size working_size_;
+  std::vector<cv::Mat> undistort_x_, undistort_y_;  // per view, full res (empty: pinhole)
+  cv::Mat raw_to_pinhole_x_, raw_to_pinhole_y_;     // reference raw pixel -> working pixel
+  cv::Mat age_;  // snapshots since each working pixel had evidence (255: never, or too long)
+  FusedSegmenterReport report_;
+};
+
+}  // namespace lfslam

@@ -1,0 +1,98 @@
+#include "pipeline/snapshot/snapshot_pipeline.h"
+
+#include <chrono>
+
+#include "pipeline/segmentation/segmenter_factory.h"
+
+namespace lfslam {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+}  // namespace
+
+void applySegmentationOptions(const SegmentationOptions& segmentation, FrontEndOptions& frontend) {
+  frontend.mask_threshold = segmentation.threshold;
+  frontend.mask_dilation_px = segmentation.dilation_px;
+  frontend.completion.enabled = crossViewCompletion(segmentation);
+}
+
+SnapshotPipeline::SnapshotPipeline(const Calibration& calibration, int reference_camera,
+                                   SnapshotPipelineOptions options,
+                                   std::unique_ptr<Segmenter> segmenter)
+    : options_(std::move(options)) {
+  applySegmentationOptions(options_.segmentation, options_.frontend);
+  frontend_ = std::make_unique<LightFieldFrontEnd>(ArrayGeometry(calibration, reference_camera),
+                                                   options_.frontend);
+  segmenter_ = segmenter ? std::move(segmenter)
+                         : makeSegmenter(options_.segmentation, &frontend_->geometry());
+  if (options_.tracking)
+    // The front-end's images are pinhole with the reference camera's own matrix.
+    tracker_ = std::make_unique<RgbdTracker>(calibration.camera(reference_camera).cameraMatrix(),
+                                             options_.tracker);
+  // Only the see-through pipeline fills from the memory, and it needs poses.
+  if (options_.memory && options_.frontend.refocus == RefocusMode::kSeeThrough)
+    memory_ = std::make_unique<StaticDepthMemory>(frontend_->geometry(), options_.memory_options);
+}
+
+SnapshotPipeline::~SnapshotPipeline() = default;
+
+SnapshotResult SnapshotPipeline::process(const Snapshot& snapshot,
+                                         const Eigen::Isometry3d* known_pose) {
+  SnapshotResult result;
+  const double time_s = snapshot.trigger_time_ns * 1e-9;
+  const auto t0 = Clock::now();
+  // A frame with a problem is left out (empty): the stages count it as a missing view.
+  Snapshot usable = snapshot;
+  FrontEndInput input;
+  for (Frame& f : usable.frames) {
+    if (f.problem != FrameProblem::kOk) f.image = cv::Mat();
+    input.images.push_back(f.image);
+  }
+  const auto t1 = Clock::now();
+  // What the memory and the tracker know: the background at the predicted pose, and the
+  // camera's rotation since the last snapshot.
+  SegmentationContext context;
+  Eigen::Isometry3d T_world_last, T_world_now;
+  if (memory_) {
+    input.remembered_disparity = memory_->predictAt(time_s);
+    if (memory_->predictedMotion(time_s, &T_world_last, &T_world_now)) {
+      const Eigen::Matrix3d R = (T_world_now.inverse() * T_world_last).rotation();
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) context.R_now_last(i, j) = R(i, j);
+      context.continuous = true;
+    }
+    context.background_disparity = input.remembered_disparity;
+  }
+  const auto t2 = Clock::now();
+  input.dynamic_probability = segmenter_->segment(usable, context);
+  result.dynamic_probability = input.dynamic_probability;
+  const bool network_only = segmenter_->networkOnly();
+  const auto t3 = Clock::now();
+  result.frontend = frontend_->process(input);
+  if (network_only) result.frontend.conditions |= kSegmentationNetworkOnly;
+  const auto t4 = Clock::now();
+  const FrontEndOutput& out = result.frontend;
+  if (!(out.conditions & kReferenceMissing)) {
+    if (tracker_) {
+      cv::Mat seen;
+      if (!out.unseen.empty()) cv::bitwise_not(out.unseen, seen);
+      result.tracking = tracker_->track(out.refocused, out.depth, seen, time_s);
+      result.tracked = true;
+    }
+    if (memory_ && known_pose)
+      memory_->update(out, *known_pose, time_s, false);
+    else if (memory_ && result.tracked)
+      memory_->update(out, result.tracking.T_world_camera, time_s,
+                      result.tracking.state == TrackingState::kLost);
+  }
+  const auto t5 = Clock::now();
+  result.timings = {ms(t0, t1), ms(t2, t3), ms(t1, t2), ms(t4, t5)};
+  return result;
+}
+
+}  // namespace lfslam
