@@ -12,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "pipeline/segmentation/fused/fused_segmenter.h"
+#include "test/synthetic_light_field.h"
 
 namespace lfslam {
 namespace {
@@ -20,21 +21,8 @@ constexpr int kWidth = 200, kHeight = 150;
 constexpr double kF = 200, kWallZ = 3.0, kBoardZ = 1.0;
 const cv::Rect2d kBoard(-0.15, -0.2, 0.3, 0.4);  // m, in the reference camera's frame at kBoardZ
 
-// Five pinhole cameras 0.1 m apart along x; the reference is the centre one (cam2).
-Calibration pinholeArray() {
-  std::vector<CameraModel> cams(5);
-  std::vector<Eigen::Isometry3d> T(5, Eigen::Isometry3d::Identity());
-  for (int k = 0; k < 5; ++k) {
-    CameraModel& c = cams[static_cast<size_t>(k)];
-    c.label = "cam" + std::to_string(k);
-    c.resolution = {kWidth, kHeight};
-    c.fx = c.fy = kF;
-    c.cx = (kWidth - 1) / 2.0;
-    c.cy = (kHeight - 1) / 2.0;
-    T[static_cast<size_t>(k)].translation() = Eigen::Vector3d(-0.1 * k, 0, 0);
-  }
-  return Calibration(cams, T);
-}
+// Five pinhole cameras 0.1 m apart, camera k at x = 0.1 k; the reference is the centre one.
+const Calibration kArray = synthetic::rectifiedArray(5, {kWidth, kHeight}, kF, 0.1);
 
 // A smooth grey texture (value noise of `cell` m cells, bilinear), different per `salt`, coarse
 // enough that every view samples it without aliasing.
@@ -115,8 +103,7 @@ double iou(const cv::Mat& a, const cv::Mat& b) {
 }
 
 struct Fixture : ::testing::Test {
-  Calibration calibration = pinholeArray();
-  ArrayGeometry geometry{calibration, 2};
+  ArrayGeometry geometry{kArray, 2};
   cv::Mat network_mask;  // what the scripted network finds in the reference
   FusedSegmenter segmenter{geometry, FusedSegmenterOptions{}, 0.7,
                            std::make_unique<ScriptedSegmenter>(&network_mask)};
@@ -212,8 +199,7 @@ TEST_F(Fixture, TheCarryFollowsTheCameraRotation) {
 }
 
 TEST(FusedSegmenter, RejectsBadOptions) {
-  const Calibration calibration = pinholeArray();
-  const ArrayGeometry geometry(calibration, 2);
+  const ArrayGeometry geometry(kArray, 2);
   cv::Mat none;
   FusedSegmenterOptions o;
   o.window_px = 4;

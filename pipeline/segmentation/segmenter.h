@@ -72,6 +72,10 @@ class Segmenter {
   virtual bool networkOnly() const { return false; }
 };
 
+/// CV_8UC1 255 where a probability map (CV_32FC1 in [0, 1], or CV_8UC1 scaled to 0..255 as
+/// mask files are) reaches `threshold`.
+cv::Mat dynamicMask(const cv::Mat& probability, double threshold);
+
 /// The static mask S^k of one probability map: CV_8UC1, 255 where probability < threshold
 /// after growing the dynamic regions by dilation_px; all static (255) for an empty map.
 cv::Mat staticMask(const cv::Mat& probability, cv::Size size, const SegmentationOptions& options);

@@ -58,15 +58,13 @@ SnapshotResult SnapshotPipeline::process(const Snapshot& snapshot,
   // camera's rotation since the last snapshot.
   SegmentationContext context;
   Eigen::Isometry3d T_world_last, T_world_now;
-  if (memory_) {
-    input.remembered_disparity = memory_->predictAt(time_s);
-    if (memory_->predictedMotion(time_s, &T_world_last, &T_world_now)) {
-      const Eigen::Matrix3d R = (T_world_now.inverse() * T_world_last).rotation();
-      for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) context.R_now_last(i, j) = R(i, j);
-      context.continuous = true;
-    }
+  if (memory_ && memory_->predictedMotion(time_s, &T_world_last, &T_world_now)) {
+    input.remembered_disparity = memory_->predict(T_world_now);
     context.background_disparity = input.remembered_disparity;
+    const Eigen::Matrix3d R = (T_world_now.inverse() * T_world_last).rotation();
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) context.R_now_last(i, j) = R(i, j);
+    context.continuous = true;
   }
   const auto t2 = Clock::now();
   input.dynamic_probability = segmenter_->segment(usable, context);

@@ -22,7 +22,8 @@
 // RGB-D tracker, and the memory gets the tracker's poses and constant-velocity predictions, as
 // in lfslamd. truth: only the snapshots 2, 1.5, 1 and 0.5 s before, at the simulator's true
 // poses (with --memory-pose-noise: off by Gaussian noise of MM millimetres and MRAD
-// milliradians per axis, a fixed seed). off: every snapshot alone. "memory" in the timings is
+// milliradians per axis, a fixed seed), the measured one predicted from them by constant
+// velocity as lfslamd does. off: every snapshot alone. "memory" in the timings is
 // the predict() of the measured snapshot.
 #include <sys/resource.h>
 
@@ -31,6 +32,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -91,12 +93,6 @@ cv::Mat toGray(const cv::Mat& image) {
   cv::Mat out;
   cv::cvtColor(image, out, cv::COLOR_BGR2GRAY);
   return out;
-}
-
-// 255 where a probability map (CV_32FC1 in [0, 1] or CV_8UC1 0..255) reaches `threshold`.
-cv::Mat thresholded(const cv::Mat& probability, double threshold) {
-  if (probability.type() == CV_8UC1) return probability >= threshold * 255 - 1e-6;
-  return probability >= threshold;
 }
 
 // Intersection over union of found and true people, summed over masks.
@@ -221,7 +217,7 @@ int main(int argc, char** argv) {
       segmentation = v;
     else if (a == "--threshold")
       threshold = std::stod(v);
-    else if (a == "--grey")
+    else if (a == "--grey" && (v == "on" || v == "off"))
       grey = v == "on";
     else if (a == "--dump")
       dump_dir = v;
@@ -306,7 +302,7 @@ int main(int argc, char** argv) {
         std::printf("%s %s: skipped (%s)\n", preset.c_str(), backend.c_str(), e.what());
         continue;
       }
-      const LightFieldFrontEnd* frontend = &pipeline->frontend();
+      const std::string backend_name = pipeline->frontend().backendName();
       Quality q;
       MaskScore ref_mask, all_masks, frontend_masks;
       std::vector<double> t_stage[8], t_memory, t_total, t_sgbm, t_segmentation;
@@ -318,9 +314,9 @@ int main(int argc, char** argv) {
         FrontEndInput in;
         for (const Frame& f : truth.snapshot.frames) in.images.push_back(f.image);
         in.dynamic_probability = truth.masks;
-        pipeline = std::make_unique<SnapshotPipeline>(simulator.calibration(),
-                                                      simulator.referenceCamera(), po);
-        frontend = &pipeline->frontend();
+        if (!pipeline)
+          pipeline = std::make_unique<SnapshotPipeline>(simulator.calibration(),
+                                                        simulator.referenceCamera(), po);
         // The snapshot as lfslamd gets it: at its time, with the simulator's masks (which only
         // --segmentation truth reads), grey with --grey.
         auto asLive = [&](const GroundTruthSnapshot& t, int i) {
@@ -362,6 +358,10 @@ int main(int argc, char** argv) {
         if (grey)
           for (size_t k = 0; k < in.images.size(); ++k) in.images[k] = live.frames[k].image;
         const SnapshotResult result = pipeline->process(live);
+        const auto* fused = dynamic_cast<const FusedSegmenter*>(&pipeline->segmenter());
+        const std::optional<FusedSegmenterReport> cues =
+            fused ? std::optional(fused->lastReport()) : std::nullopt;
+        pipeline.reset();  // the next measured snapshot starts from nothing
         FrontEndOutput out = result.frontend;
         out.reference = bgr(out.reference);
         out.refocused = bgr(out.refocused);
@@ -370,7 +370,7 @@ int main(int argc, char** argv) {
         for (size_t k = 0; k < truth.masks.size(); ++k) {
           const cv::Mat found = result.dynamic_probability[k].empty()
                                     ? cv::Mat::zeros(truth.masks[k].size(), CV_8UC1)
-                                    : thresholded(result.dynamic_probability[k], threshold);
+                                    : dynamicMask(result.dynamic_probability[k], threshold);
           all_masks.add(found, truth.masks[k]);
           if (static_cast<int>(k) == ref) ref_mask.add(found, truth.masks[k]);
           cv::Mat kx, ky, true_pinhole;
@@ -467,10 +467,10 @@ int main(int argc, char** argv) {
             if (!(e > 0) || std::abs(e - z) > 0.05f * z) ++q.depth_bad;
           }
         if (!write_dir.empty() && written == 0)
-          if (const auto* fused = dynamic_cast<const FusedSegmenter*>(&pipeline->segmenter())) {
+          if (cues) {
             std::filesystem::create_directories(write_dir);
-            writeCueSheet(write_dir + "/" + preset + "_fused_cues.png", out.reference,
-                          fused->lastReport(), dynamic);
+            writeCueSheet(write_dir + "/" + preset + "_fused_cues.png", out.reference, *cues,
+                          dynamic);
           }
         if (!write_dir.empty() && written++ == 0) {
           std::filesystem::create_directories(write_dir);
@@ -552,7 +552,7 @@ int main(int argc, char** argv) {
             q.depth_total ? 100.0 * q.depth_bad / q.depth_total : 0.0, q.depth_total);
       }
       if (backend == backends.front()) {
-        const long pixels = static_cast<long>(by_coverage.size()) * 720 * 540;
+        const long pixels = static_cast<long>(by_coverage.size()) * geometry.size(ref).area();
         std::printf(
             "%s masks (%s): IoU reference %.3f (false %.2f %% of its pixels), all views %.3f, "
             "front-end masks %.3f; segmentation ms median %.1f\n",
@@ -564,11 +564,11 @@ int main(int argc, char** argv) {
           "%s %s (%s): ms median: undistort %.1f masks %.1f descriptors %.1f support %.1f prior "
           "%.1f dense %.1f post %.1f refocus %.1f memory %.1f | depth+refocus %.1f | StereoSGBM "
           "HH pair %.1f | peak RSS %.0f MiB\n",
-          preset.c_str(), backend.c_str(), frontend->backendName().c_str(),
-          bench::median(t_stage[0]), bench::median(t_stage[1]), bench::median(t_stage[2]),
-          bench::median(t_stage[3]), bench::median(t_stage[4]), bench::median(t_stage[5]),
-          bench::median(t_stage[6]), bench::median(t_stage[7]), bench::median(t_memory),
-          bench::median(t_total), bench::median(t_sgbm), peakRssMiB());
+          preset.c_str(), backend.c_str(), backend_name.c_str(), bench::median(t_stage[0]),
+          bench::median(t_stage[1]), bench::median(t_stage[2]), bench::median(t_stage[3]),
+          bench::median(t_stage[4]), bench::median(t_stage[5]), bench::median(t_stage[6]),
+          bench::median(t_stage[7]), bench::median(t_memory), bench::median(t_total),
+          bench::median(t_sgbm), peakRssMiB());
       std::fflush(stdout);
     }
   }

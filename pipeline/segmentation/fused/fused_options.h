@@ -18,7 +18,7 @@ struct FusedSegmenterOptions {
   int min_region_px = 60;     ///< Fused regions smaller than this are dropped, working px.
   bool carry = true;          ///< Carry the people of earlier snapshots into this one.
   int carry_snapshots = 3;    ///< ... for at most this many snapshots without evidence.
-  bool veto = true;           ///< Verified static pixels veto the network and the carry.
+  bool veto = true;           ///< Verified static pixels veto the geometric and carried cues.
 };
 
 }  // namespace lfslam

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <array>
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -13,11 +12,6 @@ namespace lfslam {
 namespace {
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
-
-double msSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-      .count();
-}
 
 cv::Mat toGray(const cv::Mat& image) {
   if (image.channels() == 1) return image;
@@ -71,12 +65,6 @@ void dropSmallRegions(cv::Mat& mask, int min_pixels) {
 
 }  // namespace
 
-/// The views of one snapshot, grey, pinhole, at the working resolution (CV_32FC1; empty when
-/// missing).
-struct FusedSegmenter::Views {
-  std::vector<cv::Mat> gray;
-};
-
 FusedSegmenter::FusedSegmenter(const ArrayGeometry& geometry, FusedSegmenterOptions options,
                                double threshold, std::unique_ptr<Segmenter> network)
     : geometry_(geometry),
@@ -126,7 +114,6 @@ std::vector<cv::Mat> FusedSegmenter::dynamicProbability(const Snapshot& snapshot
 std::vector<cv::Mat> FusedSegmenter::segment(const Snapshot& snapshot,
                                              const SegmentationContext& context) {
   std::vector<cv::Mat> probability = network_->dynamicProbability(snapshot);
-  const auto start = std::chrono::steady_clock::now();
   const int ref = geometry_.referenceView();
   const size_t r = static_cast<size_t>(ref);
   if (static_cast<int>(snapshot.frames.size()) != geometry_.viewCount())
@@ -157,12 +144,10 @@ std::vector<cv::Mat> FusedSegmenter::segment(const Snapshot& snapshot,
     report_.fused = report_.network;
     report_.fused_px = report_.network_px;
     age_.release();
-    report_.ms = msSince(start);
     return probability;
   }
   report_.network_only = false;
-  Views views;
-  views.gray.resize(snapshot.frames.size());
+  std::vector<cv::Mat> gray(snapshot.frames.size());
   for (size_t k = 0; k < snapshot.frames.size(); ++k) {
     const cv::Mat& image = snapshot.frames[k].image;
     if (image.empty()) continue;
@@ -170,9 +155,9 @@ std::vector<cv::Mat> FusedSegmenter::segment(const Snapshot& snapshot,
     if (!undistort_x_[k].empty())
       cv::remap(g, g, undistort_x_[k], undistort_y_[k], cv::INTER_LINEAR);
     cv::resize(g, g, working_size_, 0, 0, cv::INTER_AREA);
-    g.convertTo(views.gray[k], CV_32F);
+    g.convertTo(gray[k], CV_32F);
   }
-  geometricCue(views, bg);
+  geometricCue(gray, bg);
   // Speckles of the geometric cue are noise, not evidence to carry.
   dropSmallRegions(report_.geometric, options_.min_region_px);
   const cv::Mat evidence = report_.network | report_.geometric;
@@ -199,13 +184,13 @@ std::vector<cv::Mat> FusedSegmenter::segment(const Snapshot& snapshot,
   report_.verified_static_px = cv::countNonZero(report_.verified_static);
   if (!report_.carried.empty()) report_.carried_px = cv::countNonZero(report_.carried);
   probability[r] = toRawReference(fused);
-  report_.ms = msSince(start);
   return probability;
 }
 
-void FusedSegmenter::geometricCue(const Views& views, const cv::Mat& background_disparity) {
+void FusedSegmenter::geometricCue(const std::vector<cv::Mat>& gray,
+                                  const cv::Mat& background_disparity) {
   const int ref = geometry_.referenceView();
-  const cv::Mat& g_ref = views.gray[static_cast<size_t>(ref)];
+  const cv::Mat& g_ref = gray[static_cast<size_t>(ref)];
   cv::Mat bg;
   cv::resize(background_disparity, bg, working_size_, 0, 0, cv::INTER_NEAREST);
   cv::Mat lo, hi;
@@ -216,7 +201,7 @@ void FusedSegmenter::geometricCue(const Views& views, const cv::Mat& background_
   std::vector<int> others;
   std::vector<std::array<cv::Mat, 3>> warped;
   for (int k = 0; k < geometry_.viewCount(); ++k) {
-    if (k == ref || views.gray[static_cast<size_t>(k)].empty()) continue;
+    if (k == ref || gray[static_cast<size_t>(k)].empty()) continue;
     const ViewWarp& w = geometry_.warp(k, ref);
     std::array<cv::Mat, 3> images;
     for (int h = 0; h < 3; ++h) {
@@ -235,7 +220,7 @@ void FusedSegmenter::geometricCue(const Views& views, const cv::Mat& background_
           my[x] = (p.y + 0.5f) / s - 0.5f;
         }
       }
-      cv::remap(views.gray[static_cast<size_t>(k)], images[static_cast<size_t>(h)], map_x, map_y,
+      cv::remap(gray[static_cast<size_t>(k)], images[static_cast<size_t>(h)], map_x, map_y,
                 cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(kNaN));
     }
     // The view's gain against the reference on the pixels both see at the remembered depth.

@@ -10,9 +10,11 @@
 // every other view k is sampled where that background point lands (ArrayGeometry::warp). When
 // two other views agree with each other there (they see the remembered surface) and the
 // reference agrees with none of them, the reference sees something in front of the background:
-// a dynamic candidate. Where the reference agrees with two views, the background is measured
-// again: those pixels are verified static and veto the other cues. The views' gains are matched
-// to the reference on the compared pixels, so a camera with another exposure is no person.
+// a dynamic candidate; so is a pixel where three or more views all disagree with the reference
+// (the middle of a person close to the array, whom every view sees, each another part). Where
+// the reference agrees with two views and has texture along the baseline, the background is
+// measured again: those pixels are verified static. The views' gains are matched to the
+// reference on the compared pixels, so a camera with another exposure is no person.
 //
 // Temporal cue: every pixel's age since the network or the geometry last found a person there,
 // moved with the camera's rotation since then (the infinite homography K R K^-1); the pixels
@@ -22,7 +24,8 @@
 // and is dropped once that background is measured again; nothing is carried for ever.
 //
 // Fusion (reference view): network | geometric | carried, closed (the gaps between the found
-// parts of one person), then & ~verified static, small regions dropped. The other views keep the
+// parts of one person), then the verified static pixels removed except the network's own,
+// small regions dropped. The other views keep the
 // network's masks; the front-end's cross-view completion (on for this segmenter) carries the
 // reference's people into them. Without a remembered background (the first snapshots, after a
 // tracking loss) the result is the network alone, and the report says so.
@@ -48,7 +51,6 @@ struct FusedSegmenterReport {
   int verified_static_px = 0;  ///< Pixels where the reference sees the remembered background.
   int fused_px = 0;            ///< Pixels of the fused mask.
   int working_pixels = 0;      ///< Pixels of the working resolution (for fractions).
-  double ms = 0;               ///< Wall time of the geometric and temporal cues and the fusion.
   cv::Mat network, geometric, carried, verified_static, fused;  ///< CV_8UC1 255, working res.
 };
 
@@ -68,12 +70,11 @@ class FusedSegmenter : public Segmenter {
   bool networkOnly() const override { return report_.network_only; }
 
   const FusedSegmenterReport& lastReport() const { return report_; }
-  const Segmenter& network() const { return *network_; }
 
  private:
-  struct Views;
-  /// The geometric cue: sets report_.geometric and report_.verified_static.
-  void geometricCue(const Views& views, const cv::Mat& background_disparity);
+  /// The geometric cue on the views (grey, pinhole, working resolution, CV_32FC1; empty when
+  /// missing): sets report_.geometric and report_.verified_static.
+  void geometricCue(const std::vector<cv::Mat>& gray, const cv::Mat& background_disparity);
   /// The temporal cue: the pixels with evidence in the last carry_snapshots snapshots (moved by
   /// the camera's rotation) that have none now and are not verified static; updates age_.
   cv::Mat carriedMask(const SegmentationContext& context, const cv::Mat& evidence);
