@@ -36,7 +36,6 @@
 #include "pipeline/core/clock.h"
 #include "pipeline/core/ring_buffer.h"
 #include "pipeline/frontend/light_field_frontend.h"
-#include "pipeline/frontend/static_depth_memory.h"
 #include "pipeline/segmentation/dnn/dnn_segmenter.h"
 #include "pipeline/segmentation/segmenter_factory.h"
 #include "pipeline/snapshot/snapshot_pipeline.h"
@@ -626,7 +625,7 @@ class Daemon {
     };
     const FrontEndTimings& ft = out.timings;
     const SnapshotTimings& pt = result.timings;
-    const double total = ms(t0, t4) + pt.tracking;
+    const double total = ms(t0, t4);  // the pipeline (tracking included) and publishing
     publisher_->publishTimings(s,
                                {{"gather", pt.gather},
                                 {"segmentation", pt.segmentation},
@@ -661,11 +660,10 @@ class Daemon {
       const Frame& f = s.frames[k];
       if (f.truth_mask.empty() || f.image.empty()) continue;
       const cv::Mat truth = f.truth_mask > 0;
-      cv::Mat found = cv::Mat::zeros(truth.size(), CV_8UC1);
       const cv::Mat& p = probability[k];
-      if (!p.empty() && p.size() == truth.size())
-        found = p.type() == CV_8UC1 ? p >= options_.segmentation.threshold * 255 - 1e-6
-                                    : p >= options_.segmentation.threshold;
+      const cv::Mat found = !p.empty() && p.size() == truth.size()
+                                ? dynamicMask(p, options_.segmentation.threshold)
+                                : cv::Mat::zeros(truth.size(), CV_8UC1);
       counters_.mask_intersection += static_cast<uint64_t>(cv::countNonZero(truth & found));
       counters_.mask_union += static_cast<uint64_t>(cv::countNonZero(truth | found));
     }
@@ -1108,7 +1106,7 @@ int main(int argc, char** argv) {
     try {
       const DaemonOptions options = loadConfig(check_config, overrides);
       // The segmenter loads and runs its model once: a bad model fails here, not at start.
-      makeSegmenter(options.segmentation);
+      checkSegmenter(options.segmentation);
       // A replay's recording opens and its first snapshot fits the calibration.
       if (options.driver.kind == "replay")
         openReplay(options, check_config,

@@ -223,6 +223,12 @@ with tempfile.TemporaryDirectory() as tmp:
           (counts.get("segmentation_network_only"), healths[-1].processed if healths else None))
     check(0 <= counts.get("segmentation_mask_iou_permille", -1) <= 1000,
           "health reports the mask IoU against the simulator's truth: %s" % counts)
+    r = run(["--check-config", path, "--set", "segmentation.kind=fused"])
+    check(r.returncode == 0, "a fused config passes --check-config: " + r.stderr.strip()[-200:])
+    r = run(["--check-config", path, "--set", "segmentation.kind=fused",
+             "--set", "segmentation.dnn.model=" + os.path.join(tmp, "no-model.onnx")])
+    check(r.returncode == 2 and "no-model.onnx" in r.stderr,
+          "--check-config of a fused config checks its network's model: " + r.stderr.strip()[-200:])
     r = run(["--check-config", path, "--set", "segmentation.kind=fused", "--set", "tracking.enabled=false"])
     check(r.returncode == 2 and "segmentation.kind" in r.stderr and "fused needs tracking" in r.stderr,
           "fused without tracking is refused with the reason: " + r.stderr.strip()[-200:])

@@ -63,4 +63,12 @@ std::unique_ptr<Segmenter> makeSegmenter(const SegmentationOptions& options,
                               "\" (ground_truth, dnn, fused, mask_files, none)");
 }
 
+void checkSegmenter(const SegmentationOptions& options) {
+  // fused needs the array only for its geometry; what can be wrong in a config is its network.
+  if (options.kind == "fused")
+    DnnSegmenter{options.dnn};
+  else
+    makeSegmenter(options);
+}
+
 }  // namespace lfslam

@@ -15,4 +15,8 @@ namespace lfslam {
 std::unique_ptr<Segmenter> makeSegmenter(const SegmentationOptions& options,
                                          const ArrayGeometry* geometry = nullptr);
 
+/// Loads and checks what the backend `options.kind` needs (its model, its folder) without an
+/// array, throwing what makeSegmenter() would: `lfslamd --check-config`.
+void checkSegmenter(const SegmentationOptions& options);
+
 }  // namespace lfslam
