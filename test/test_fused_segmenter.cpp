@@ -160,6 +160,12 @@ TEST_F(Fixture, WithoutARememberedBackgroundTheNetworkAloneAndItSaysSo) {
       << "the network's people stay (but for the edge rounding of the half resolution)";
 }
 
+TEST_F(Fixture, ANetworkFalsePersonOnTheRememberedWallIsDropped) {
+  network_mask = boardMask();  // the network calls a patch of the wall a person
+  const cv::Mat found = referenceDynamic(segmenter.segment(snapshot(false), wallRemembered()));
+  EXPECT_EQ(cv::countNonZero(found), 0) << "every view sees the remembered wall there";
+}
+
 TEST_F(Fixture, APersonTheCuesLoseIsCarriedForAWhileThenDropped) {
   network_mask = boardMask();
   segmenter.segment(snapshot(true), nothingKnown());

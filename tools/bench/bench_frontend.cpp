@@ -6,7 +6,7 @@
 // usage: bench_frontend [--presets A,B,C] [--snapshots N] [--backends opencl,cpu]
 //                       [--config FILE (depth: keys)] [--dilation PX] [--write DIR]
 //                       [--segmentation truth|dnn|fused] [--grey on|off] [--threshold P]
-//                       [--dump DIR]
+//                       [--dump DIR] [--seed N]
 //                       [--memory tracker|truth|off] [--memory-pose-noise MM,MRAD]
 // --dump DIR: every snapshot's outputs (disparity, depth, refocused image, masks, support points,
 // prior) as raw bytes, one file each per preset, backend and snapshot, so that two builds can be
@@ -16,7 +16,8 @@
 // last snapshot's people; it needs --memory tracker or truth for its history). The quality
 // figures are still against the true people and background; the mask IoU is printed per preset
 // (the reference view, all views as the segmenter gave them, and the front-end's completed and
-// dilated masks). --grey on: the views as Mono8 cameras give them.
+// dilated masks). --grey on: the views as Mono8 cameras give them. --seed N: the presets with
+// another seed (textures, furniture, noise): scenes nothing was tuned on.
 // --memory: lfslamd's static depth memory (static_depth_memory.h) before each measured snapshot.
 // tracker (default): the 20 snapshots (2 s) before it run through the same front-end and the
 // RGB-D tracker, and the memory gets the tracker's poses and constant-velocity predictions, as
@@ -199,6 +200,7 @@ int main(int argc, char** argv) {
   double threshold = FrontEndOptions().mask_threshold;
   std::string config, write_dir, dump_dir, segmentation = "truth", memory = "tracker";
   bool grey = false;
+  uint64_t seed = 0;  // 0: the presets' own
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i], v = argv[i + 1];
     if (a == "--presets")
@@ -217,6 +219,8 @@ int main(int argc, char** argv) {
       segmentation = v;
     else if (a == "--threshold")
       threshold = std::stod(v);
+    else if (a == "--seed" && !v.empty() && v.find_first_not_of("0123456789") == std::string::npos)
+      seed = std::stoull(v);
     else if (a == "--grey" && (v == "on" || v == "off"))
       grey = v == "on";
     else if (a == "--dump")
@@ -268,7 +272,9 @@ int main(int argc, char** argv) {
       "%s, memory: %s\n",
       snapshots, grey ? " grey" : "", seg_options.kind.c_str(), memory.c_str());
   for (const std::string& preset : presets) {
-    const sim::Simulator simulator(sim::presetOptions(preset));
+    sim::SimulatorOptions sim_options = sim::presetOptions(preset);
+    if (seed > 0) sim_options.seed = seed;  // other textures, furniture and noise
+    const sim::Simulator simulator(sim_options);
     const ArrayGeometry geometry(simulator.calibration(), simulator.referenceCamera());
     const int ref = geometry.referenceView();
     // The most crowded snapshots of the run: the hard cases.

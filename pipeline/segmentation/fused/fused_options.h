@@ -18,7 +18,10 @@ struct FusedSegmenterOptions {
   int min_region_px = 60;     ///< Fused regions smaller than this are dropped, working px.
   bool carry = true;          ///< Carry the people of earlier snapshots into this one.
   int carry_snapshots = 3;    ///< ... for at most this many snapshots without evidence.
-  bool veto = true;           ///< Verified static pixels veto the geometric and carried cues.
+  bool veto = true;           ///< Verified static pixels veto the geometric and carried cues,
+                              ///< and a network region whose checkable pixels are mostly
+                              ///< verified static is dropped.
+  double veto_share = 0.5;    ///< ... more than this share of them.
 };
 
 }  // namespace lfslam

@@ -63,6 +63,33 @@ void dropSmallRegions(cv::Mat& mask, int min_pixels) {
   }
 }
 
+// Regions of `mask` in which more than `share` of the `checkable` pixels are `verified` are
+// cleared (regions with no checkable pixel stay).
+void dropVerifiedRegions(cv::Mat& mask, const cv::Mat& verified, const cv::Mat& checkable,
+                         double share) {
+  cv::Mat labels;
+  const int n = cv::connectedComponents(mask, labels, 8, CV_32S);
+  std::vector<int> checked(static_cast<size_t>(n), 0), seen_again(static_cast<size_t>(n), 0);
+  for (int y = 0; y < mask.rows; ++y) {
+    const int* l = labels.ptr<int>(y);
+    const uchar* c = checkable.ptr<uchar>(y);
+    const uchar* v = verified.ptr<uchar>(y);
+    for (int x = 0; x < mask.cols; ++x) {
+      if (!c[x] || l[x] == 0) continue;
+      ++checked[static_cast<size_t>(l[x])];
+      if (v[x]) ++seen_again[static_cast<size_t>(l[x])];
+    }
+  }
+  for (int y = 0; y < mask.rows; ++y) {
+    const int* l = labels.ptr<int>(y);
+    uchar* m = mask.ptr<uchar>(y);
+    for (int x = 0; x < mask.cols; ++x) {
+      const size_t i = static_cast<size_t>(l[x]);
+      if (i > 0 && seen_again[i] > share * checked[i]) m[x] = 0;
+    }
+  }
+}
+
 }  // namespace
 
 FusedSegmenter::FusedSegmenter(const ArrayGeometry& geometry, FusedSegmenterOptions options,
@@ -158,6 +185,10 @@ std::vector<cv::Mat> FusedSegmenter::segment(const Snapshot& snapshot,
     g.convertTo(gray[k], CV_32F);
   }
   geometricCue(gray, bg);
+  // A network region whose checkable pixels mostly show the remembered background is no person
+  // (a poster, a patterned wall): dropped whole. A person's pixels disagree with the views.
+  if (options_.veto)
+    dropVerifiedRegions(report_.network, report_.verified_static, checkable_, options_.veto_share);
   // Speckles of the geometric cue are noise, not evidence to carry.
   dropSmallRegions(report_.geometric, options_.min_region_px);
   const cv::Mat evidence = report_.network | report_.geometric;
@@ -273,6 +304,7 @@ void FusedSegmenter::geometricCue(const std::vector<cv::Mat>& gray,
   const cv::Mat textured = gradient >= static_cast<float>(options_.texture_grey);
   const cv::Mat known = bg == bg;
   report_.verified_static = known & textured & (agree_count >= 2);
+  checkable_ = known & textured & (valid_count >= 2);
   // Something in front: the reference disagrees with every other view, and either two of them
   // see the remembered surface, or three or more see something else (the middle of a person
   // close to the array, whom every view sees, each another part).

@@ -88,7 +88,8 @@ class FusedSegmenter : public Segmenter {
   cv::Size working_size_;
   std::vector<cv::Mat> undistort_x_, undistort_y_;  // per view, full res (empty: pinhole)
   cv::Mat raw_to_pinhole_x_, raw_to_pinhole_y_;     // reference raw pixel -> working pixel
-  cv::Mat age_;  // snapshots since each working pixel had evidence (255: never, or too long)
+  cv::Mat age_;        // snapshots since each working pixel had evidence (255: never, or too long)
+  cv::Mat checkable_;  // the last geometric cue's pixels that could be verified static
   FusedSegmenterReport report_;
 };
 
