@@ -268,6 +268,7 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
   fused.read("carry", fu.carry);
   fused.read("carry_snapshots", fu.carry_snapshots, 1, 254);
   fused.read("veto", fu.veto);
+  fused.read("veto_share", fu.veto_share, 0.0, 1.0);
   ConfigReader depth = cfg.child("depth");
   o.depth = readDepthOptions(depth);
 
@@ -448,7 +449,8 @@ segmentation:
     min_region_px: 60       # smaller fused regions are dropped, working px
     carry: true             # carry the people of earlier snapshots
     carry_snapshots: 3      # ... for at most this many snapshots without evidence
-    veto: true              # verified background vetoes the geometric and carried cues
+    veto: true              # verified background vetoes the geometric and carried cues,
+    veto_share: 0.5         #   and a network region more than this share verified static
 depth:                      # static-background depth (docs/method.md; ELAS names)
   disp_min: 0               # disparity range searched, px (generalized disparity,
   disp_max: 150             #   S / depth with S = f * nearest baseline)

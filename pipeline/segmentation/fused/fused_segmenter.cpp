@@ -107,6 +107,8 @@ FusedSegmenter::FusedSegmenter(const ArrayGeometry& geometry, FusedSegmenterOpti
   if (!(options_.agree_grey > 0 && options_.agree_grey < options_.disagree_grey))
     throw std::invalid_argument(
         "segmentation.fused: agree_grey must be > 0 and below disagree_grey");
+  if (!(options_.veto_share >= 0 && options_.veto_share <= 1))
+    throw std::invalid_argument("segmentation.fused.veto_share must be in [0, 1]");
   const int ref = geometry_.referenceView();
   const cv::Size full = geometry_.size(ref);
   working_size_ = cv::Size(full.width / scale_, full.height / scale_);
