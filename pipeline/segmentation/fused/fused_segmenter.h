@@ -45,7 +45,8 @@ namespace lfslam {
 /// One snapshot's cues, in reference pixels at the working resolution.
 struct FusedSegmenterReport {
   bool network_only = true;    ///< No remembered background: the network's masks alone.
-  int network_px = 0;          ///< Reference pixels the network marks dynamic.
+  int network_px = 0;          ///< Reference pixels the network marks dynamic (after the
+                               ///< region veto: those the fusion keeps).
   int geometric_px = 0;        ///< Pixels the geometric cue marks dynamic.
   int carried_px = 0;          ///< Pixels of the last snapshot's people kept.
   int verified_static_px = 0;  ///< Pixels where the reference sees the remembered background.
