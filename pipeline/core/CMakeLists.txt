@@ -2,6 +2,7 @@
 add_library(lfslam_core
   calibration.cpp
   config_reader.cpp
+  image.cpp
   pfm.cpp
   snapshot.cpp
 )

@@ -10,6 +10,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "pipeline/core/image.h"
 #include "pipeline/depth/dense_matcher.h"
 #include "pipeline/depth/descriptors.h"
 #include "pipeline/depth/postprocess.h"
@@ -20,7 +21,7 @@ namespace lfslam {
 namespace {
 
 constexpr const char* kConditionNames[kFrontEndConditionCount] = {
-    "reference_missing",     "too_few_views",     "views_missing", "few_support_points",
+    "reference_missing",     "too_few_views",     "views_missing",  "few_support_points",
     "reference_all_dynamic", "unseen_background", "no_valid_depth", "segmentation_network_only"};
 
 using Clock = std::chrono::steady_clock;
@@ -29,13 +30,6 @@ double msSince(Clock::time_point& t) {
   const double ms = std::chrono::duration<double, std::milli>(now - t).count();
   t = now;
   return ms;
-}
-
-cv::Mat toGray(const cv::Mat& image) {
-  if (image.channels() == 1) return image;
-  cv::Mat gray;
-  cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
-  return gray;
 }
 
 // Per-channel gain that maps view k's colours onto the reference's, from static pixels seen by

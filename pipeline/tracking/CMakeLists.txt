@@ -2,7 +2,7 @@
 find_package(Eigen3 REQUIRED NO_MODULE)
 add_library(lfslam_tracking rgbd_tracker.cpp optimization.cpp)
 target_include_directories(lfslam_tracking PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(lfslam_tracking PUBLIC Eigen3::Eigen opencv_core
+target_link_libraries(lfslam_tracking PUBLIC Eigen3::Eigen opencv_core lfslam_core
                       PRIVATE opencv_features2d opencv_calib3d opencv_imgproc)
 
 # lfslam_rgbd_peer: OpenCV contrib's RgbdOdometry as an outside peer for the evaluation
@@ -14,5 +14,5 @@ if(NOT TARGET opencv_rgbd)
 endif()
 add_library(lfslam_rgbd_peer rgbd_odometry_peer.cpp)
 target_include_directories(lfslam_rgbd_peer PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(lfslam_rgbd_peer PUBLIC Eigen3::Eigen opencv_core
+target_link_libraries(lfslam_rgbd_peer PUBLIC Eigen3::Eigen opencv_core lfslam_core
                       PRIVATE opencv_rgbd opencv_imgproc)

@@ -9,6 +9,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/rgbd.hpp>
 
+#include "pipeline/core/image.h"
+
 namespace lfslam {
 
 struct RgbdOdometryPeer::Impl {
@@ -43,11 +45,7 @@ RgbdOdometryPeerResult RgbdOdometryPeer::track(const cv::Mat& image, const cv::M
     throw std::invalid_argument(
         "RgbdOdometryPeer::track: an 8-bit image, a CV_32FC1 depth and a CV_8UC1 mask of one "
         "size");
-  cv::Mat gray;
-  if (image.channels() == 1)
-    gray = image.clone();
-  else
-    cv::cvtColor(image, gray, image.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
+  const cv::Mat gray = toGray(image).clone();
   // RgbdOdometry takes NaN as unknown depth; the front-ends write 0 there.
   cv::Mat z = depth.clone();
   z.setTo(std::numeric_limits<float>::quiet_NaN(), depth <= 0);

@@ -16,6 +16,7 @@
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "pipeline/core/image.h"
 #include "pipeline/tracking/optimization.h"
 
 namespace lfslam {
@@ -193,11 +194,7 @@ struct RgbdTracker::Impl {
   }
 
   void detect(const cv::Mat& image, const cv::Mat& depth, const cv::Mat& mask) {
-    cv::Mat gray;
-    if (image.channels() == 3)
-      cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
-    else
-      gray = image;
+    const cv::Mat gray = toGray(image);
     // An empty Mat is "no mask" to detectAndCompute.
     const cv::Mat& where = mask;
     orb->detectAndCompute(gray, where, keypoints, descriptors);

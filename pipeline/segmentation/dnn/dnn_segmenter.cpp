@@ -9,6 +9,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/objdetect.hpp>
 
+#include "pipeline/core/image.h"
+
 namespace lfslam {
 namespace {
 
@@ -65,11 +67,7 @@ DnnSegmenter::DnnSegmenter(const DnnSegmenterOptions& options)
 
 std::vector<cv::Rect> DnnSegmenter::detectPeople(const cv::Mat& image) const {
   if (options_.detector == "none" || image.empty()) return {};
-  cv::Mat gray;
-  if (image.channels() == 3)
-    cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
-  else
-    gray = image;
+  const cv::Mat gray = toGray(image);
   cv::Mat small;
   cv::resize(gray, small, cv::Size(), options_.detector_scale, options_.detector_scale,
              cv::INTER_AREA);
