@@ -218,6 +218,7 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
   p.read("visibility_margin", o.pipeline.visibility_margin, 0.0, 1000.0);
   p.read("memory", o.pipeline.memory);
   p.read("memory_keyframe_interval_s", o.pipeline.memory_keyframe_interval_s, 0.0, 3600.0);
+  p.read("memory_forget_lost_s", o.pipeline.memory_forget_lost_s, 0.0, 3600.0);
   p.read("memory_keyframes", o.pipeline.memory_keyframes, 1, 64);
   p.read("reference_camera", o.pipeline.reference_camera, -1, 63);
   int capacity = static_cast<int>(o.pipeline.queue_capacity);
@@ -263,6 +264,10 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
   fused.read("disagree_grey", fu.disagree_grey, 0.1, 255.0);
   if (fu.disagree_grey <= fu.agree_grey) fused.fail("disagree_grey", "must exceed agree_grey");
   fused.read("texture_grey", fu.texture_grey, 0.0, 128.0);
+  fused.read("appearance", fu.appearance);
+  fused.read("front_ratio", fu.front_ratio, 0.0, 100.0);
+  if (fu.front_ratio > 0 && fu.front_ratio <= 1)
+    fused.fail("front_ratio", "must exceed 1 (or be 0: off)");
   fused.read("close_px", fu.close_px, 0, 100);
   fused.read("min_region_px", fu.min_region_px, 0, 1000000);
   fused.read("carry", fu.carry);
@@ -412,6 +417,7 @@ pipeline:
                             #   takes the depth remembered from earlier snapshots (tracked poses)
   memory_keyframe_interval_s: 0.5  # a snapshot is remembered this often, s
   memory_keyframes: 4       # remembered snapshots kept (the newest)
+  memory_forget_lost_s: 1.0 # tracking lost this long: the memory is forgotten, s
   reference_camera: -1      # -1: the centre camera
   queue_capacity: 4         # snapshots between acquisition and the pipeline
   overflow: drop_oldest     # drop_oldest or drop_newest when the pipeline falls behind
@@ -445,6 +451,9 @@ segmentation:
     agree_grey: 10          # mean |grey difference| at or below which two views see one point
     disagree_grey: 22       # ... at or above which the reference sees something else
     texture_grey: 4         # mean |grey gradient| along the baseline a window needs to verify
+    appearance: true        # compare the reference with the remembered background's grey
+    front_ratio: 1.25       # measured disparity > this x remembered (+1 px): in front, not
+                            #   remembered, not tracked, carried (0: off)
     close_px: 10            # the fused mask is closed by this radius, working px
     min_region_px: 60       # smaller fused regions are dropped, working px
     carry: true             # carry the people of earlier snapshots

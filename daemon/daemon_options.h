@@ -71,6 +71,7 @@ struct PipelineOptions {
   bool memory = true;  ///< see_through with tracking: remember the static depth of earlier
                        ///< snapshots at the tracked poses (static_depth_memory.h).
   double memory_keyframe_interval_s = 0.5;  ///< A remembered snapshot this often, s.
+  double memory_forget_lost_s = 1.0;        ///< Lost this long: the memory is forgotten, s.
   int memory_keyframes = 4;                 ///< Remembered snapshots kept (the newest).
   int reference_camera = -1;                ///< -1: the centre camera.
   size_t queue_capacity = 4;                ///< Ring buffer between acquisition and the pipeline.

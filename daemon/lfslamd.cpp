@@ -218,6 +218,7 @@ class Daemon {
     // The memory needs the tracked poses.
     po.memory = options_.pipeline.memory && options_.tracking.enabled;
     po.memory_options.keyframe_interval_s = options_.pipeline.memory_keyframe_interval_s;
+    po.memory_options.forget_lost_s = options_.pipeline.memory_forget_lost_s;
     po.memory_options.keyframes = options_.pipeline.memory_keyframes;
     pipeline_ = std::make_unique<SnapshotPipeline>(calib, reference_, po);
     if (options_.tracking.enabled) {

@@ -2,7 +2,9 @@
 // textured wall at 3 m and a textured "person" board at 1 m in front of it. The geometric cue
 // finds the board in front of the remembered wall and nothing on the wall alone; without a
 // remembered background the result is the network's alone and says so; a person the cues lose
-// is carried for carry_snapshots and then dropped, and at once where the background is seen.
+// is carried for carry_snapshots and then dropped, and at once where the background is seen; a
+// uniform board is found by the remembered appearance, and what the front-end measures in front
+// of the remembered wall is returned and carried.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -204,6 +206,72 @@ TEST_F(Fixture, TheCarryFollowsTheCameraRotation) {
   EXPECT_GE(iou(found, shifted), 0.85) << "carried with the image motion of the turn";
 }
 
+// A board of one light grey (no texture at all) in front of the wall: every view sees the same
+// grey wherever it looks into the board, so the geometric cue finds only its edges; the
+// appearance cue sees that the reference no longer looks like the remembered wall.
+TEST_F(Fixture, AUniformBoardIsFoundByTheRememberedAppearance) {
+  Snapshot s = snapshot(true);
+  const cv::Mat board = boardMask();
+  for (Frame& f : s.frames) {
+    cv::Mat without = renderView(f.camera, false), with = f.image;
+    // Where the board is in this view: the textured render differs from the wall there.
+    cv::Mat diff;
+    cv::absdiff(with, without, diff);
+    cv::Mat where;
+    cv::cvtColor(diff, where, cv::COLOR_BGR2GRAY);
+    f.image.setTo(cv::Scalar(250, 250, 250), where > 0);
+  }
+  SegmentationContext c = wallRemembered();
+  cv::Mat wall;
+  cv::cvtColor(renderView(2, false), wall, cv::COLOR_BGR2GRAY);
+  wall.convertTo(c.background_grey, CV_32F);
+  const cv::Mat found = referenceDynamic(segmenter.segment(s, c));
+  const FusedSegmenterReport& r = segmenter.lastReport();
+  const int board_px = cv::countNonZero(board) / 4;  // at the cues' half resolution
+  EXPECT_GT(r.appearance_px, 0.6 * board_px) << "most of the board";
+  EXPECT_LT(r.geometric_px, 0.3 * board_px) << "the geometry sees only its edges";
+  EXPECT_LE(cv::countNonZero(found & ~board), 0.03 * found.total()) << "and little wall";
+  // Without the appearance cue, far less of the board is found.
+  FusedSegmenterOptions without;
+  without.appearance = false;
+  cv::Mat none;
+  FusedSegmenter geometry_only(geometry, without, 0.7, std::make_unique<ScriptedSegmenter>(&none));
+  const cv::Mat found_without = referenceDynamic(geometry_only.segment(s, c));
+  EXPECT_GE(iou(found, board), 0.65);
+  EXPECT_GE(iou(found, board), iou(found_without, board) + 0.2)
+      << iou(found, board) << " " << iou(found_without, board);
+}
+
+TEST_F(Fixture, AnotherExposureIsNoPerson) {
+  Snapshot s = snapshot(false);
+  for (Frame& f : s.frames) f.image.convertTo(f.image, -1, 1.3);
+  SegmentationContext c = wallRemembered();
+  cv::Mat wall;
+  cv::cvtColor(renderView(2, false), wall, cv::COLOR_BGR2GRAY);
+  wall.convertTo(c.background_grey, CV_32F);
+  EXPECT_EQ(cv::countNonZero(referenceDynamic(segmenter.segment(s, c))), 0);
+  EXPECT_EQ(segmenter.lastReport().appearance_px, 0);
+}
+
+// After the front-end: static pixels measured markedly nearer than the remembered wall are
+// someone the cues missed; the segmenter returns them (not to be remembered) and carries them.
+TEST_F(Fixture, WhatTheFrontEndMeasuresInFrontIsReturnedAndCarried) {
+  SegmentationContext c = wallRemembered();
+  segmenter.segment(snapshot(false), c);  // the cues find nothing
+  const cv::Mat all_static(kHeight, kWidth, CV_8UC1, cv::Scalar(255));
+  cv::Mat measured(kHeight, kWidth, CV_32FC1, cv::Scalar(geometry.disparityOf(kWallZ)));
+  EXPECT_EQ(cv::countNonZero(segmenter.observeStaticDepth(measured, all_static)), 0)
+      << "the wall where the wall was remembered";
+  segmenter.segment(snapshot(false), c);
+  measured.setTo(geometry.disparityOf(kBoardZ), boardMask());
+  const cv::Mat in_front = segmenter.observeStaticDepth(measured, all_static);
+  EXPECT_GE(iou(in_front, boardMask()), 0.85);
+  EXPECT_GT(segmenter.lastReport().in_front_px, 0);
+  // The next snapshot: nothing known behind the pixels, no cue; the person is carried.
+  const cv::Mat next = referenceDynamic(segmenter.segment(snapshot(true), nothingKnown()));
+  EXPECT_GE(iou(next, boardMask()), 0.8);
+}
+
 TEST(FusedSegmenter, RejectsBadOptions) {
   const ArrayGeometry geometry(kArray, 2);
   cv::Mat none;
@@ -213,6 +281,10 @@ TEST(FusedSegmenter, RejectsBadOptions) {
                std::invalid_argument);
   o = {};
   o.agree_grey = 30;
+  EXPECT_THROW(FusedSegmenter(geometry, o, 0.7, std::make_unique<ScriptedSegmenter>(&none)),
+               std::invalid_argument);
+  o = {};
+  o.front_ratio = 0.9;
   EXPECT_THROW(FusedSegmenter(geometry, o, 0.7, std::make_unique<ScriptedSegmenter>(&none)),
                std::invalid_argument);
   EXPECT_THROW(FusedSegmenter(geometry, {}, 0.7, nullptr), std::invalid_argument);

@@ -149,7 +149,7 @@ TEST(StaticDepthMemory, ConstantVelocityPose) {
 }
 
 // update() and predictAt(), as lfslamd uses them: the prediction is at the constant-velocity pose
-// of the last two updates, and a lost tracking forgets the keyframes.
+// of the last two updates, and a tracking lost for a second forgets the keyframes.
 TEST(StaticDepthMemory, UpdatesPredictAtTheConstantVelocityPose) {
   const Calibration calib = pinholeArray();
   const ArrayGeometry g(calib, 2);
@@ -163,8 +163,45 @@ TEST(StaticDepthMemory, UpdatesPredictAtTheConstantVelocityPose) {
   EXPECT_EQ(memory.keyframeCount(), 1u) << "0.1 s: no new keyframe";
   // At 0.2 s the camera is 0.4 m back: 3.4 m from the first keyframe's plane.
   EXPECT_NEAR(memory.predictAt(0.2).at<float>(75, 100), g.disparityOf(3.4), 1e-4);
-  memory.update(plane, moved(0, 0, -0.4), 0.2, true);
-  EXPECT_TRUE(memory.predictAt(0.3).empty()) << "lost: forgotten";
+  // Lost: the snapshot is not remembered, but the keyframes stay (the tracker relocalizes into
+  // the same map) until the tracking has been lost for forget_lost_s (1 s).
+  memory.update(planeOutput(g, 1.0), moved(0, 0, -0.4), 0.2, true);
+  EXPECT_FALSE(memory.predictAt(0.3).empty()) << "lost once: still remembered";
+  memory.update(planeOutput(g, 1.0), moved(0, 0, -0.6), 0.8, true);
+  EXPECT_EQ(memory.keyframeCount(), 1u) << "a lost snapshot is no keyframe";
+  // The pose 0.6 m back: the keyframe's plane 3.6 m away, not the lost snapshot's 1 m plane.
+  EXPECT_NEAR(memory.predict(moved(0, 0, -0.6)).at<float>(75, 100), g.disparityOf(3.6), 1e-4);
+  memory.update(plane, moved(0, 0, -0.8), 1.2, true);
+  EXPECT_TRUE(memory.predictAt(1.3).empty()) << "lost for 1 s: forgotten";
+}
+
+// The memory keeps each point's grey (the reference's where it is static there, the
+// see-through image's behind a person) and predicts it with the disparity; excluded pixels are
+// not remembered.
+TEST(StaticDepthMemory, RemembersTheBackgroundsGreyAndLeavesOutTheExcluded) {
+  const Calibration calib = pinholeArray();
+  const ArrayGeometry g(calib, 2);
+  StaticDepthMemory memory(g, {});
+  FrontEndOutput out = planeOutput(g, 3.0);
+  const cv::Size size = out.disparity.size();
+  out.reference = cv::Mat(size, CV_8UC3, cv::Scalar(100, 100, 100));
+  out.refocused = cv::Mat(size, CV_8UC3, cv::Scalar(200, 200, 200));
+  // A person on the left half: the reference sees them, the other views the background.
+  cv::Mat static_ref(size, CV_8UC1, cv::Scalar(255));
+  static_ref(cv::Rect(0, 0, size.width / 2, size.height)).setTo(0);
+  out.static_masks[static_cast<size_t>(g.referenceView())] = static_ref;
+  out.rays.setTo(2);
+  cv::Mat exclude = cv::Mat::zeros(size, CV_8UC1);
+  exclude(cv::Rect(size.width - 40, 0, 40, 40)).setTo(255);  // found in front after all
+  ASSERT_TRUE(memory.remember(out, Eigen::Isometry3d::Identity(), 0.0, exclude));
+  cv::Mat grey;
+  const cv::Mat d = memory.predict(Eigen::Isometry3d::Identity(), &grey);
+  ASSERT_EQ(grey.type(), CV_32FC1);
+  EXPECT_NEAR(grey.at<float>(75, 40), 200, 1e-3) << "behind the person: the see-through grey";
+  EXPECT_NEAR(grey.at<float>(75, 160), 100, 1e-3) << "where the reference sees it: its own";
+  EXPECT_TRUE(std::isnan(d.at<float>(10, size.width - 10))) << "excluded: not remembered";
+  EXPECT_TRUE(std::isnan(grey.at<float>(10, size.width - 10)));
+  EXPECT_FALSE(std::isnan(d.at<float>(60, size.width - 10)));
 }
 
 // The simulator's poses and the front-end's pinhole geometry fit: the memory of a snapshot, at

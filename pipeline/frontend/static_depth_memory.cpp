@@ -6,7 +6,9 @@
 #include <string>
 
 #include <opencv2/core/utility.hpp>
+#include <opencv2/imgproc.hpp>
 
+#include "pipeline/core/image.h"
 #include "pipeline/frontend/light_field_frontend.h"
 
 namespace lfslam {
@@ -19,10 +21,12 @@ StaticDepthMemory::StaticDepthMemory(const ArrayGeometry& geometry,
                                 std::to_string(options_.keyframes));
   if (!(options_.keyframe_interval_s >= 0))
     throw std::invalid_argument("static depth memory: keyframe_interval_s must be >= 0");
+  if (!(options_.forget_lost_s >= 0))
+    throw std::invalid_argument("static depth memory: forget_lost_s must be >= 0");
 }
 
 bool StaticDepthMemory::remember(const FrontEndOutput& out, const Eigen::Isometry3d& T_world_ref,
-                                 double time_s) {
+                                 double time_s, const cv::Mat& exclude) {
   if (!options_.enabled || out.disparity.empty()) return false;
   if (!keyframes_.empty() && time_s < keyframes_.back().time_s) keyframes_.clear();
   if (!keyframes_.empty() && time_s - keyframes_.back().time_s < options_.keyframe_interval_s)
@@ -30,6 +34,17 @@ bool StaticDepthMemory::remember(const FrontEndOutput& out, const Eigen::Isometr
   const int ref = geometry_.referenceView();
   const CameraModel& m = geometry_.model(ref);
   const cv::Mat& static_mask = out.static_masks.at(static_cast<size_t>(ref));
+  // The grey each point is remembered with: the reference's own where it sees the background,
+  // the see-through image's behind a person.
+  cv::Mat grey;
+  if (!out.reference.empty() && !out.refocused.empty() && out.reference.depth() == CV_8U &&
+      out.refocused.depth() == CV_8U) {
+    grey = toGray(out.refocused).clone();
+    toGray(out.reference).copyTo(grey, static_mask);
+    // A point stands for its 2x2 pixels (every second one is kept): their mean, not one of
+    // them, or a fine texture would alias.
+    cv::blur(grey, grey, {2, 2}, {0, 0}, cv::BORDER_REPLICATE);
+  }
   Keyframe k;
   k.T_world_ref = T_world_ref;
   k.time_s = time_s;
@@ -38,12 +53,15 @@ bool StaticDepthMemory::remember(const FrontEndOutput& out, const Eigen::Isometr
     const uchar* s = static_mask.ptr<uchar>(v);
     const uchar* r = out.rays.empty() ? nullptr : out.rays.ptr<uchar>(v);
     const uchar* measured = out.measured.empty() ? nullptr : out.measured.ptr<uchar>(v);
+    const uchar* g = grey.empty() ? nullptr : grey.ptr<uchar>(v);
+    const uchar* x = exclude.empty() ? nullptr : exclude.ptr<uchar>(v);
     for (int u = 0; u < out.disparity.cols; u += 2) {
-      if (!(d[u] > 0)) continue;
+      if (!(d[u] > 0) || (x && x[u])) continue;
       if (measured ? measured[u] == 0 : s[u] == 0 && (r == nullptr || r[u] < 2)) continue;
       const double z = geometry_.depthOf(d[u]);
       k.points.emplace_back(static_cast<float>((u - m.cx) / m.fx * z),
                             static_cast<float>((v - m.cy) / m.fy * z), static_cast<float>(z));
+      if (g) k.grey.push_back(g[u]);
     }
   }
   keyframes_.push_back(std::move(k));
@@ -52,15 +70,18 @@ bool StaticDepthMemory::remember(const FrontEndOutput& out, const Eigen::Isometr
 }
 
 void StaticDepthMemory::update(const FrontEndOutput& out, const Eigen::Isometry3d& T_world_ref,
-                               double time_s, bool lost) {
+                               double time_s, bool lost, const cv::Mat& exclude) {
   previous_pose_ = last_pose_;
   previous_time_s_ = last_time_s_;
   last_pose_ = T_world_ref;
   last_time_s_ = time_s;
-  if (lost)
-    clear();
-  else
-    remember(out, T_world_ref, time_s);
+  if (!lost) {
+    lost_since_s_ = -1;
+    remember(out, T_world_ref, time_s, exclude);
+    return;
+  }
+  if (lost_since_s_ < 0) lost_since_s_ = time_s;
+  if (time_s - lost_since_s_ >= options_.forget_lost_s) clear();
 }
 
 cv::Mat StaticDepthMemory::predictAt(double time_s) const {
@@ -78,7 +99,9 @@ bool StaticDepthMemory::predictedMotion(double time_s, Eigen::Isometry3d* T_worl
   return true;
 }
 
-cv::Mat StaticDepthMemory::predict(const Eigen::Isometry3d& T_world_ref) const {
+cv::Mat StaticDepthMemory::predict(const Eigen::Isometry3d& T_world_ref, cv::Mat* grey) const {
+  constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+  if (grey) grey->release();
   if (keyframes_.empty()) return {};
   const int ref = geometry_.referenceView();
   const CameraModel& m = geometry_.model(ref);
@@ -86,8 +109,9 @@ cv::Mat StaticDepthMemory::predict(const Eigen::Isometry3d& T_world_ref) const {
   const float fx = static_cast<float>(m.fx), fy = static_cast<float>(m.fy);
   const float cx = static_cast<float>(m.cx), cy = static_cast<float>(m.cy);
   constexpr float kNearest = 0.05f;  // m: points closer to the camera are left out
-  // One z-buffer per keyframe (m), projected in parallel, then merged newest first.
-  std::vector<cv::Mat> nearest(keyframes_.size());
+  // One z-buffer per keyframe (m, with the nearest point's grey), projected in parallel, then
+  // merged newest first.
+  std::vector<cv::Mat> nearest(keyframes_.size()), nearest_grey(keyframes_.size());
   cv::parallel_for_(cv::Range(0, static_cast<int>(keyframes_.size())), [&](const cv::Range& r) {
     for (int i = r.start; i < r.end; ++i) {
       const Keyframe& k = keyframes_[static_cast<size_t>(i)];
@@ -95,8 +119,11 @@ cv::Mat StaticDepthMemory::predict(const Eigen::Isometry3d& T_world_ref) const {
       cv::Mat& z = nearest[static_cast<size_t>(i)];
       z.create(size, CV_32FC1);
       z.setTo(cv::Scalar(std::numeric_limits<float>::infinity()));
-      for (const Eigen::Vector3f& p : k.points) {
-        const Eigen::Vector3f q = T * p;
+      const bool with_grey = grey != nullptr && k.grey.size() == k.points.size();
+      cv::Mat& g = nearest_grey[static_cast<size_t>(i)];
+      if (with_grey) g = cv::Mat(size, CV_32FC1, cv::Scalar(kNaN));
+      for (size_t n = 0; n < k.points.size(); ++n) {
+        const Eigen::Vector3f q = T * k.points[n];
         if (!(q.z() > kNearest)) continue;
         const float x = fx * q.x() / q.z() + cx, y = fy * q.y() / q.z() + cy;
         if (!(x > -1 && y > -1 && x < static_cast<float>(size.width) &&
@@ -105,20 +132,31 @@ cv::Mat StaticDepthMemory::predict(const Eigen::Isometry3d& T_world_ref) const {
         const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
         for (int yy = std::max(y0, 0); yy <= std::min(y0 + 1, size.height - 1); ++yy) {
           float* row = z.ptr<float>(yy);
-          for (int xx = std::max(x0, 0); xx <= std::min(x0 + 1, size.width - 1); ++xx)
-            row[xx] = std::min(row[xx], q.z());
+          for (int xx = std::max(x0, 0); xx <= std::min(x0 + 1, size.width - 1); ++xx) {
+            if (!(q.z() < row[xx])) continue;
+            row[xx] = q.z();
+            if (with_grey) g.at<float>(yy, xx) = k.grey[n];
+          }
         }
       }
     }
   });
-  cv::Mat disparity(size, CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  cv::Mat disparity(size, CV_32FC1, cv::Scalar(kNaN));
+  if (grey) *grey = cv::Mat(size, CV_32FC1, cv::Scalar(kNaN));
   const float scale = static_cast<float>(geometry_.disparityScale());
-  for (auto z = nearest.rbegin(); z != nearest.rend(); ++z) {
+  for (size_t i = nearest.size(); i-- > 0;) {
+    const cv::Mat& z = nearest[i];
+    const cv::Mat& zg = nearest_grey[i];
     for (int v = 0; v < size.height; ++v) {
-      const float* zr = z->ptr<float>(v);
+      const float* zr = z.ptr<float>(v);
+      const float* gr = zg.empty() ? nullptr : zg.ptr<float>(v);
       float* d = disparity.ptr<float>(v);
+      float* out_grey = grey ? grey->ptr<float>(v) : nullptr;
       for (int u = 0; u < size.width; ++u)
-        if (std::isnan(d[u]) && std::isfinite(zr[u])) d[u] = scale / zr[u];
+        if (std::isnan(d[u]) && std::isfinite(zr[u])) {
+          d[u] = scale / zr[u];
+          if (out_grey && gr) out_grey[u] = gr[u];
+        }
     }
   }
   return disparity;

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <deque>
 #include <vector>
 
@@ -24,6 +25,7 @@ struct StaticDepthMemoryOptions {
   bool enabled = true;               ///< Off: remember() keeps nothing, predict() gives nothing.
   double keyframe_interval_s = 0.5;  ///< A snapshot becomes a keyframe this long after the last.
   int keyframes = 4;                 ///< Keyframes kept (the newest): 2 s of history by default.
+  double forget_lost_s = 1.0;        ///< Tracking lost this long: the keyframes are forgotten.
 };
 
 /// Not thread-safe: one instance beside each front-end.
@@ -35,21 +37,31 @@ class StaticDepthMemory {
   /// Takes `out` as a keyframe when keyframe_interval_s has passed since the last one (or there
   /// is none): its measured pixels (FrontEndOutput::measured; without it, those with a valid
   /// disparity that are static in the reference or have >= 2 rays), every second one in u and
-  /// v, as 3D points of the reference camera at `T_world_ref` (camera to world). Returns whether
+  /// v, as 3D points of the reference camera at `T_world_ref` (camera to world), each with its
+  /// grey level: the reference's own where it is static there, else the see-through image's
+  /// (what the other views saw behind a person). Returns whether
   /// it became one. A time before the newest keyframe's restarts the memory (a replay that
   /// jumped back).
-  bool remember(const FrontEndOutput& out, const Eigen::Isometry3d& T_world_ref, double time_s);
+  /// `exclude` (CV_8UC1 of the reference, optional): pixels not to remember (what the
+  /// segmenter found in front of the background after the front-end ran).
+  bool remember(const FrontEndOutput& out, const Eigen::Isometry3d& T_world_ref, double time_s,
+                const cv::Mat& exclude = {});
 
   /// The keyframes' points seen from a reference camera at `T_world_ref`: CV_32FC1 disparity of
   /// the reference's pinhole geometry, NaN where none lands. A point covers the 2x2 pixels
   /// around its projection, the nearest point wins within a keyframe and the newest keyframe
-  /// wins over older ones. Empty when there is nothing remembered.
-  cv::Mat predict(const Eigen::Isometry3d& T_world_ref) const;
+  /// wins over older ones. Empty when there is nothing remembered. With `grey`, also the
+  /// remembered background's grey level (0..255) of the same points: CV_32FC1, NaN where none
+  /// lands or the keyframe had no image.
+  cv::Mat predict(const Eigen::Isometry3d& T_world_ref, cv::Mat* grey = nullptr) const;
 
   /// What a caller with a tracker does after tracking a snapshot: records its pose for
-  /// predictAt(), then remember() it, or clear() when the tracking was lost.
+  /// predictAt(), then remember() it. A lost snapshot (its pose is the motion model's) is not
+  /// remembered, and once the tracking has been lost for forget_lost_s the keyframes are
+  /// forgotten: a tracker that relocalizes within a few snapshots finds the same map, and the
+  /// segmenter keeps the background it needs most when people cover the view.
   void update(const FrontEndOutput& out, const Eigen::Isometry3d& T_world_ref, double time_s,
-              bool lost);
+              bool lost, const cv::Mat& exclude = {});
   /// ... and before the next one's front-end: predict() at the pose the last two update()s
   /// extrapolate to `time_s` (constant velocity; with one so far, its pose). Empty when nothing
   /// is remembered.
@@ -69,6 +81,7 @@ class StaticDepthMemory {
     Eigen::Isometry3d T_world_ref;
     double time_s = 0;
     std::vector<Eigen::Vector3f> points;  ///< In the keyframe's reference camera frame, m.
+    std::vector<uint8_t> grey;            ///< Per point (empty: the output had no image).
   };
   ArrayGeometry geometry_;
   StaticDepthMemoryOptions options_;
@@ -76,6 +89,7 @@ class StaticDepthMemory {
   /// The poses and times of the last two update()s (time < 0: none yet).
   Eigen::Isometry3d last_pose_ = Eigen::Isometry3d::Identity(), previous_pose_ = last_pose_;
   double last_time_s_ = -1, previous_time_s_ = -1;
+  double lost_since_s_ = -1;  ///< Time of the first of the current run of lost updates (< 0: none).
 };
 
 /// The pose at `t_now` if the camera keeps the motion from `T_prev` (at t_prev) to `T_last` (at

@@ -47,6 +47,8 @@ struct SegmentationContext {
   /// The static background's predicted disparity in the reference view (pinhole geometry,
   /// CV_32FC1, NaN where unknown; StaticDepthMemory::predictAt); empty: nothing remembered.
   cv::Mat background_disparity;
+  /// The same points' remembered grey level (0..255, CV_32FC1, NaN where unknown); may be empty.
+  cv::Mat background_grey;
   /// Rotation of the reference camera from the last segmented snapshot to this one (maps
   /// directions of the last camera frame into this one's).
   cv::Matx33d R_now_last = cv::Matx33d::eye();
@@ -65,6 +67,15 @@ class Segmenter {
   virtual std::vector<cv::Mat> segment(const Snapshot& snapshot,
                                        const SegmentationContext& /*context*/) {
     return dynamicProbability(snapshot);
+  }
+  /// After the front-end, the static disparity it measured in the reference (pinhole geometry,
+  /// CV_32FC1, <= 0 invalid) and the reference's static mask (CV_8UC1, 255 static). A segmenter
+  /// with history returns the reference pixels it now takes for dynamic (CV_8UC1 255, same
+  /// geometry: static there, but markedly nearer than the remembered background), which the
+  /// static depth memory then leaves out; empty: none.
+  virtual cv::Mat observeStaticDepth(const cv::Mat& /*disparity*/,
+                                     const cv::Mat& /*static_reference*/) {
+    return {};
   }
   /// For messages.
   virtual std::string name() const = 0;

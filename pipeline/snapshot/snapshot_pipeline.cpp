@@ -59,7 +59,7 @@ SnapshotResult SnapshotPipeline::process(const Snapshot& snapshot,
   SegmentationContext context;
   Eigen::Isometry3d T_world_last, T_world_now;
   if (memory_ && memory_->predictedMotion(time_s, &T_world_last, &T_world_now)) {
-    input.remembered_disparity = memory_->predict(T_world_now);
+    input.remembered_disparity = memory_->predict(T_world_now, &context.background_grey);
     context.background_disparity = input.remembered_disparity;
     const Eigen::Matrix3d R = (T_world_now.inverse() * T_world_last).rotation();
     for (int i = 0; i < 3; ++i)
@@ -76,17 +76,23 @@ SnapshotResult SnapshotPipeline::process(const Snapshot& snapshot,
   const auto t4 = Clock::now();
   const FrontEndOutput& out = result.frontend;
   if (!(out.conditions & kReferenceMissing)) {
+    // What the segmenter learns from the measured depth (something in front of the remembered
+    // background) is neither tracked nor remembered as background.
+    const cv::Mat in_front = segmenter_->observeStaticDepth(
+        out.disparity,
+        out.static_masks.at(static_cast<size_t>(frontend_->geometry().referenceView())));
     if (tracker_) {
       cv::Mat seen;
       if (!out.unseen.empty()) cv::bitwise_not(out.unseen, seen);
+      if (!in_front.empty()) seen = seen.empty() ? ~in_front : seen & ~in_front;
       result.tracking = tracker_->track(out.refocused, out.depth, seen, time_s);
       result.tracked = true;
     }
     if (memory_ && known_pose)
-      memory_->update(out, *known_pose, time_s, false);
+      memory_->update(out, *known_pose, time_s, false, in_front);
     else if (memory_ && result.tracked)
       memory_->update(out, result.tracking.T_world_camera, time_s,
-                      result.tracking.state == TrackingState::kLost);
+                      result.tracking.state == TrackingState::kLost, in_front);
   }
   const auto t5 = Clock::now();
   result.timings = {ms(t0, t1), ms(t2, t3), ms(t1, t2), ms(t4, t5)};

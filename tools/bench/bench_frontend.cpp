@@ -8,6 +8,7 @@
 //                       [--segmentation truth|dnn|fused] [--grey on|off] [--threshold P]
 //                       [--dump DIR] [--seed N]
 //                       [--memory tracker|truth|off] [--memory-pose-noise MM,MRAD]
+// --write DIR: the first snapshot's pictures per preset; with fused, every snapshot's cue sheet.
 // --dump DIR: every snapshot's outputs (disparity, depth, refocused image, masks, support points,
 // prior) as raw bytes, one file each per preset, backend and snapshot, so that two builds can be
 // compared with cmp (the pictures of --write quantize the floats).
@@ -32,6 +33,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <optional>
 #include <sstream>
@@ -120,26 +122,30 @@ void writeCueSheet(const std::string& path, const cv::Mat& reference, const Fuse
                    const cv::Mat& truth) {
   const cv::Size size(360, 270);
   const cv::Mat empty = cv::Mat::zeros(size, CV_8UC1);
-  const cv::Mat sources[8] = {reference,
-                              r.network.empty() ? empty : r.network,
-                              r.geometric.empty() ? empty : r.geometric,
-                              r.carried.empty() ? empty : r.carried,
-                              r.verified_static.empty() ? empty : r.verified_static,
-                              r.fused.empty() ? empty : r.fused,
-                              truth,
-                              empty};
-  const char* titles[8] = {"reference view",  "network", "geometric cue", "carried",
-                           "verified static", "fused",   "truth",         ""};
-  cv::Mat panels[8];
-  for (int p = 0; p < 8; ++p) {
-    cv::resize(bgr(sources[p]), panels[p], size, 0, 0, cv::INTER_AREA);
-    cv::putText(panels[p], titles[p], {8, 22}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 255),
-                2, cv::LINE_AA);
+  auto orEmpty = [&](const cv::Mat& m) { return m.empty() ? empty : m; };
+  const std::pair<const char*, cv::Mat> sources[9] = {
+      {"reference view", reference},
+      {"network", orEmpty(r.network)},
+      {"geometric cue", orEmpty(r.geometric)},
+      {"appearance cue", orEmpty(r.appearance)},
+      {"measured in front", orEmpty(r.in_front)},
+      {"carried", orEmpty(r.carried)},
+      {"verified static", orEmpty(r.verified_static)},
+      {"fused", orEmpty(r.fused)},
+      {"truth", truth}};
+  cv::Mat rows[3];
+  for (int row = 0; row < 3; ++row) {
+    cv::Mat panels[3];
+    for (int col = 0; col < 3; ++col) {
+      const auto& [title, image] = sources[row * 3 + col];
+      cv::resize(bgr(image), panels[col], size, 0, 0, cv::INTER_AREA);
+      cv::putText(panels[col], title, {8, 22}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 255),
+                  2, cv::LINE_AA);
+    }
+    cv::hconcat(panels, 3, rows[row]);
   }
-  cv::Mat top, bottom, sheet;
-  cv::hconcat(panels, 4, top);
-  cv::hconcat(panels + 4, 4, bottom);
-  cv::vconcat(top, bottom, sheet);
+  cv::Mat sheet;
+  cv::vconcat(rows, 3, sheet);
   cv::imwrite(path, sheet);
 }
 
@@ -472,12 +478,13 @@ int main(int argc, char** argv) {
             const float e = out.depth.at<float>(v, u);
             if (!(e > 0) || std::abs(e - z) > 0.05f * z) ++q.depth_bad;
           }
-        if (!write_dir.empty() && written == 0)
-          if (cues) {
-            std::filesystem::create_directories(write_dir);
-            writeCueSheet(write_dir + "/" + preset + "_fused_cues.png", out.reference, *cues,
-                          dynamic);
-          }
+        // Every snapshot's cue sheet (P_fused_cues.png, then _1, _2, ...).
+        if (!write_dir.empty() && cues) {
+          std::filesystem::create_directories(write_dir);
+          writeCueSheet(write_dir + "/" + preset + "_fused_cues" +
+                            (written == 0 ? std::string() : "_" + std::to_string(written)) + ".png",
+                        out.reference, *cues, dynamic);
+        }
         if (!write_dir.empty() && written++ == 0) {
           std::filesystem::create_directories(write_dir);
           const std::string stem = write_dir + "/" + preset + "_";

@@ -14,6 +14,9 @@ struct FusedSegmenterOptions {
   double disagree_grey = 22;  ///< ... at or above which the reference sees something else.
   double texture_grey = 4;    ///< Mean |grey gradient| along the baseline a reference window
                               ///< needs for its agreement to verify the background.
+  bool appearance = true;     ///< Compare the reference with the remembered background's grey.
+  double front_ratio = 1.25;  ///< Measured disparity above this times the remembered one
+                              ///< (plus 1 px): in front of the background (0: not used).
   int close_px = 10;          ///< The fused mask is closed by this radius, working px.
   int min_region_px = 60;     ///< Fused regions smaller than this are dropped, working px.
   bool carry = true;          ///< Carry the people of earlier snapshots into this one.

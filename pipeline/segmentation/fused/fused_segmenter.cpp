@@ -8,17 +8,12 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "pipeline/core/image.h"
+
 namespace lfslam {
 namespace {
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
-
-cv::Mat toGray(const cv::Mat& image) {
-  if (image.channels() == 1) return image;
-  cv::Mat gray;
-  cv::cvtColor(image, gray, image.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
-  return gray;
-}
 
 // Mean of |a - b| over a window where both are finite (NaN: outside a view); `valid` gets 255
 // where at least 70 % of the window was.
@@ -90,6 +85,34 @@ void dropVerifiedRegions(cv::Mat& mask, const cv::Mat& verified, const cv::Mat& 
   }
 }
 
+// Holes of `mask` (regions of its complement that do not touch the image border) are filled
+// unless more than `share` of their pixels are `verified` (the background seen between an arm
+// and the body).
+void fillHoles(cv::Mat& mask, const cv::Mat& verified, double share) {
+  cv::Mat labels;
+  const int n = cv::connectedComponents(~mask, labels, 4, CV_32S);
+  std::vector<int> area(static_cast<size_t>(n), 0), seen(static_cast<size_t>(n), 0);
+  std::vector<uchar> border(static_cast<size_t>(n), 0);
+  for (int y = 0; y < mask.rows; ++y) {
+    const int* l = labels.ptr<int>(y);
+    const uchar* v = verified.ptr<uchar>(y);
+    for (int x = 0; x < mask.cols; ++x) {
+      const size_t i = static_cast<size_t>(l[x]);
+      ++area[i];
+      if (v[x]) ++seen[i];
+      if (x == 0 || y == 0 || x == mask.cols - 1 || y == mask.rows - 1) border[i] = 1;
+    }
+  }
+  for (int y = 0; y < mask.rows; ++y) {
+    const int* l = labels.ptr<int>(y);
+    uchar* m = mask.ptr<uchar>(y);
+    for (int x = 0; x < mask.cols; ++x) {
+      const size_t i = static_cast<size_t>(l[x]);
+      if (i > 0 && !border[i] && seen[i] <= share * area[i]) m[x] = 255;
+    }
+  }
+}
+
 }  // namespace
 
 FusedSegmenter::FusedSegmenter(const ArrayGeometry& geometry, FusedSegmenterOptions options,
@@ -107,6 +130,8 @@ FusedSegmenter::FusedSegmenter(const ArrayGeometry& geometry, FusedSegmenterOpti
   if (!(options_.agree_grey > 0 && options_.agree_grey < options_.disagree_grey))
     throw std::invalid_argument(
         "segmentation.fused: agree_grey must be > 0 and below disagree_grey");
+  if (!(options_.front_ratio == 0 || options_.front_ratio > 1))
+    throw std::invalid_argument("segmentation.fused.front_ratio must be 0 (off) or > 1");
   if (!(options_.veto_share >= 0 && options_.veto_share <= 1))
     throw std::invalid_argument("segmentation.fused.veto_share must be in [0, 1]");
   const int ref = geometry_.referenceView();
@@ -150,6 +175,7 @@ std::vector<cv::Mat> FusedSegmenter::segment(const Snapshot& snapshot,
                                 std::to_string(snapshot.frames.size()) + " frames, the array " +
                                 std::to_string(geometry_.viewCount()) + " views");
   report_ = {};
+  background_.release();
   report_.working_pixels = working_size_.area();
   const cv::Mat& reference = snapshot.frames[r].image;
   if (reference.empty()) {
@@ -176,6 +202,7 @@ std::vector<cv::Mat> FusedSegmenter::segment(const Snapshot& snapshot,
     return probability;
   }
   report_.network_only = false;
+  background_ = bg;
   std::vector<cv::Mat> gray(snapshot.frames.size());
   for (size_t k = 0; k < snapshot.frames.size(); ++k) {
     const cv::Mat& image = snapshot.frames[k].image;
@@ -187,14 +214,20 @@ std::vector<cv::Mat> FusedSegmenter::segment(const Snapshot& snapshot,
     g.convertTo(gray[k], CV_32F);
   }
   geometricCue(gray, bg);
+  seen_again_ = report_.verified_static.clone();
+  if (options_.appearance) appearanceCue(gray[r], context.background_grey);
   // A network region whose checkable pixels mostly show the remembered background is no person
   // (a poster, a patterned wall): dropped whole. A person's pixels disagree with the views.
   if (options_.veto)
     dropVerifiedRegions(report_.network, report_.verified_static, checkable_, options_.veto_share);
   // Speckles of the geometric cue are noise, not evidence to carry.
   dropSmallRegions(report_.geometric, options_.min_region_px);
-  const cv::Mat evidence = report_.network | report_.geometric;
   cv::Mat cues = report_.geometric.clone();
+  if (!report_.appearance.empty()) {
+    dropSmallRegions(report_.appearance, options_.min_region_px);
+    cues |= report_.appearance;
+  }
+  const cv::Mat evidence = report_.network | cues;
   if (options_.carry) {
     report_.carried = carriedMask(context, evidence);
     cues |= report_.carried;
@@ -208,12 +241,16 @@ std::vector<cv::Mat> FusedSegmenter::segment(const Snapshot& snapshot,
     cv::morphologyEx(fused, fused, cv::MORPH_CLOSE,
                      cv::getStructuringElement(cv::MORPH_ELLIPSE, {d, d}));
   }
-  if (options_.veto) fused &= ~(report_.verified_static & ~report_.network);
+  if (options_.veto) fused &= ~(seen_again_ & ~report_.network);
   // Small regions are noise of the cues, not people.
   dropSmallRegions(fused, options_.min_region_px);
+  // A hole inside a person is a part no cue found (a uniform shirt in front of a background the
+  // memory never saw), unless the views verify the background there.
+  fillHoles(fused, report_.verified_static, 0.2);
   report_.fused = fused;
   report_.fused_px = cv::countNonZero(fused);
   report_.geometric_px = cv::countNonZero(report_.geometric);
+  if (!report_.appearance.empty()) report_.appearance_px = cv::countNonZero(report_.appearance);
   report_.verified_static_px = cv::countNonZero(report_.verified_static);
   if (!report_.carried.empty()) report_.carried_px = cv::countNonZero(report_.carried);
   probability[r] = toRawReference(fused);
@@ -314,6 +351,90 @@ void FusedSegmenter::geometricCue(const std::vector<cv::Mat>& gray,
                       ((pair_agrees & (valid_count >= 2)) | (valid_count >= 3));
 }
 
+void FusedSegmenter::appearanceCue(const cv::Mat& g_ref, const cv::Mat& background_grey) {
+  if (background_grey.empty() || g_ref.empty()) return;
+  // Averaged over each working pixel's area as the reference is (a point sample of a textured
+  // wall would differ from the area mean), the cracks between the remembered points left out.
+  const cv::Mat known = background_grey == background_grey;
+  cv::Mat values = background_grey.clone(), weight, remembered;
+  values.setTo(0, ~known);
+  known.convertTo(weight, CV_32F, 1.0 / 255);
+  cv::resize(values, values, working_size_, 0, 0, cv::INTER_AREA);
+  cv::resize(weight, weight, working_size_, 0, 0, cv::INTER_AREA);
+  // Both a little blurred: a fine texture a fraction of a pixel off differs from itself,
+  // a person differs over their whole area.
+  cv::GaussianBlur(values, values, {5, 5}, 1.0);
+  cv::GaussianBlur(weight, weight, {5, 5}, 1.0);
+  remembered = values / cv::max(weight, 1e-6f);
+  remembered.setTo(kNaN, weight < 0.5f);
+  cv::Mat reference;
+  cv::GaussianBlur(g_ref, reference, {5, 5}, 1.0);
+  const cv::Size size = working_size_;
+  // The reference's gain against the remembered background (another exposure is no person),
+  // on the pixels where it is seen again (verified static; the people would bias any mean).
+  cv::Mat both = (remembered == remembered) & report_.verified_static;
+  if (cv::countNonZero(both) < size.area() / 100) return;
+  const double mean_bg = cv::mean(remembered, both)[0], mean_ref = cv::mean(reference, both)[0];
+  remembered *= mean_bg > 0 ? std::clamp(mean_ref / mean_bg, 0.5, 2.0) : 1.0;
+  // The predicted pose is a few pixels off (mostly its rotation: the whole image shifts): the
+  // remembered background is first moved by the shift that aligns it best with the reference
+  // (phase correlation, the unknown pixels at the mean), then compared at the best of the
+  // integer shifts around that, so that a textured wall does not differ from itself.
+  {
+    cv::Mat filled = remembered.clone();
+    cv::patchNaNs(filled, mean_ref);
+    const cv::Point2d shift = cv::phaseCorrelate(reference, filled);
+    if (std::abs(shift.x) < size.width / 8.0 && std::abs(shift.y) < size.height / 8.0) {
+      const cv::Matx23d move(1, 0, -shift.x, 0, 1, -shift.y);
+      cv::warpAffine(remembered, remembered, move, size, cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+                     cv::Scalar(kNaN));
+    }
+  }
+  cv::Mat best(size, CV_32FC1, cv::Scalar(std::numeric_limits<float>::max()));
+  cv::Mat any_valid = cv::Mat::zeros(size, CV_8UC1);
+  for (int dy = -1; dy <= 1; ++dy)
+    for (int dx = -1; dx <= 1; ++dx) {
+      cv::Mat shifted;
+      const cv::Matx23d shift(1, 0, dx, 0, 1, dy);
+      cv::warpAffine(remembered, shifted, shift, size, cv::INTER_NEAREST, cv::BORDER_CONSTANT,
+                     cv::Scalar(kNaN));
+      cv::Mat valid;
+      cv::Mat e = windowedDifference(reference, shifted, options_.window_px, valid);
+      e.setTo(std::numeric_limits<float>::max(), ~valid);
+      best = cv::min(best, e);
+      any_valid |= valid;
+    }
+  report_.appearance =
+      any_valid & (best >= static_cast<float>(options_.disagree_grey)) & ~report_.verified_static;
+  // Where the reference looks as the remembered background did, that background is seen again.
+  seen_again_ |= any_valid & (best <= static_cast<float>(options_.agree_grey));
+}
+
+cv::Mat FusedSegmenter::observeStaticDepth(const cv::Mat& disparity,
+                                           const cv::Mat& static_reference) {
+  if (background_.empty() || options_.front_ratio <= 0 || disparity.empty() ||
+      disparity.size() != background_.size())
+    return {};
+  // The remembered background's nearest disparity around each pixel: a pose or depth a few
+  // pixels off at a depth edge is no person.
+  cv::Mat nearest = background_.clone();
+  nearest.setTo(-1, background_ != background_);
+  cv::dilate(nearest, nearest, cv::getStructuringElement(cv::MORPH_RECT, {7, 7}));
+  const cv::Mat in_front = static_reference & (nearest > 0) & (disparity > 0) &
+                           (disparity > nearest * options_.front_ratio + 1.0);
+  cv::Mat share, working;
+  in_front.convertTo(share, CV_32F, 1.0 / 255);
+  cv::resize(share, share, working_size_, 0, 0, cv::INTER_AREA);
+  working = share >= 0.5f;
+  dropSmallRegions(working, options_.min_region_px);
+  report_.in_front = working;
+  report_.in_front_px = cv::countNonZero(working);
+  if (!age_.empty()) age_.setTo(0, working);
+  cv::Mat full;
+  cv::resize(working, full, disparity.size(), 0, 0, cv::INTER_NEAREST);
+  return full;
+}
+
 cv::Mat FusedSegmenter::carriedMask(const SegmentationContext& context, const cv::Mat& evidence) {
   // Snapshots since each pixel last had direct evidence, moved with the camera's rotation.
   cv::Mat age(working_size_, CV_8UC1, cv::Scalar(255));
@@ -330,7 +451,7 @@ cv::Mat FusedSegmenter::carriedMask(const SegmentationContext& context, const cv
   age.setTo(0, evidence);
   age_ = age;
   // Kept where the background is not seen again.
-  return (age > 0) & (age <= options_.carry_snapshots) & ~report_.verified_static;
+  return (age > 0) & (age <= options_.carry_snapshots) & ~seen_again_;
 }
 
 cv::Mat FusedSegmenter::toRawReference(const cv::Mat& fused_working) const {

@@ -48,11 +48,14 @@ struct FusedSegmenterReport {
   int network_px = 0;          ///< Reference pixels the network marks dynamic (after the
                                ///< region veto: those the fusion keeps).
   int geometric_px = 0;        ///< Pixels the geometric cue marks dynamic.
+  int appearance_px = 0;       ///< Pixels the appearance cue marks dynamic.
   int carried_px = 0;          ///< Pixels of the last snapshot's people kept.
+  int in_front_px = 0;         ///< Static pixels measured in front of the remembered background.
   int verified_static_px = 0;  ///< Pixels where the reference sees the remembered background.
   int fused_px = 0;            ///< Pixels of the fused mask.
   int working_pixels = 0;      ///< Pixels of the working resolution (for fractions).
-  cv::Mat network, geometric, carried, verified_static, fused;  ///< CV_8UC1 255, working res.
+  cv::Mat network, geometric, appearance, in_front, carried, verified_static,
+      fused;  ///< CV_8UC1 255, working res.
 };
 
 class FusedSegmenter : public Segmenter {
@@ -67,6 +70,10 @@ class FusedSegmenter : public Segmenter {
   std::vector<cv::Mat> dynamicProbability(const Snapshot& snapshot) override;
   std::vector<cv::Mat> segment(const Snapshot& snapshot,
                                const SegmentationContext& context) override;
+  /// The static pixels of the reference whose measured disparity is more than front_ratio
+  /// times the remembered one (plus a pixel): someone the cues missed. They are evidence of
+  /// this snapshot for the carry, and returned so that the memory does not remember them.
+  cv::Mat observeStaticDepth(const cv::Mat& disparity, const cv::Mat& static_reference) override;
   std::string name() const override { return "fused (" + network_->name() + ")"; }
   bool networkOnly() const override { return report_.network_only; }
 
@@ -76,6 +83,9 @@ class FusedSegmenter : public Segmenter {
   /// The geometric cue on the views (grey, pinhole, working resolution, CV_32FC1; empty when
   /// missing): sets report_.geometric and report_.verified_static.
   void geometricCue(const std::vector<cv::Mat>& gray, const cv::Mat& background_disparity);
+  /// The appearance cue on the reference (grey, working resolution): sets report_.appearance
+  /// where it differs from the remembered background's grey and is not verified static.
+  void appearanceCue(const cv::Mat& g_ref, const cv::Mat& background_grey);
   /// The temporal cue: the pixels with evidence in the last carry_snapshots snapshots (moved by
   /// the camera's rotation) that have none now and are not verified static; updates age_.
   cv::Mat carriedMask(const SegmentationContext& context, const cv::Mat& evidence);
@@ -89,8 +99,10 @@ class FusedSegmenter : public Segmenter {
   cv::Size working_size_;
   std::vector<cv::Mat> undistort_x_, undistort_y_;  // per view, full res (empty: pinhole)
   cv::Mat raw_to_pinhole_x_, raw_to_pinhole_y_;     // reference raw pixel -> working pixel
-  cv::Mat age_;        // snapshots since each working pixel had evidence (255: never, or too long)
-  cv::Mat checkable_;  // the last geometric cue's pixels that could be verified static
+  cv::Mat age_;         // snapshots since each working pixel had evidence (255: never, or too long)
+  cv::Mat background_;  // the last segment()'s remembered disparity (empty: none)
+  cv::Mat seen_again_;  // verified static, or looks as the remembered background did
+  cv::Mat checkable_;   // the last geometric cue's pixels that could be verified static
   FusedSegmenterReport report_;
 };
 
