@@ -36,7 +36,6 @@
 #include "pipeline/core/clock.h"
 #include "pipeline/core/ring_buffer.h"
 #include "pipeline/frontend/light_field_frontend.h"
-#include "pipeline/segmentation/dnn/dnn_segmenter.h"
 #include "pipeline/segmentation/segmenter_factory.h"
 #include "pipeline/snapshot/snapshot_pipeline.h"
 #include "pipeline/tracking/rgbd_tracker.h"
@@ -225,11 +224,9 @@ class Daemon {
       openTum(options_.tracking.trajectory, "tracking.trajectory", trajectory_);
       openTum(options_.tracking.groundtruth, "tracking.groundtruth", groundtruth_);
     }
-    std::string segmentation = pipeline_->segmenter().name();
-    if (const auto* dnn = dynamic_cast<const DnnSegmenter*>(&pipeline_->segmenter()))
-      segmentation += " (" + dnn->modelPath() + ")";
     logLine(SD_INFO, "pipeline: " + options_.pipeline.mode + " on " +
-                         pipeline_->frontend().backendName() + ", segmentation " + segmentation);
+                         pipeline_->frontend().backendName() + ", segmentation " +
+                         pipeline_->segmenter().name());
     publisher_ = std::make_unique<LcmPublisher>(options_.lcm);
     ring_ = std::make_unique<RingBuffer<Snapshot>>(options_.pipeline.queue_capacity,
                                                    options_.pipeline.overflow);

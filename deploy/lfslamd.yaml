@@ -18,8 +18,11 @@ pipeline:
   backend: opencl           # the robot's GPU if it has an OpenCL driver, else PoCL on the CPU
   device: auto
 segmentation:
-  kind: dnn                 # the person network (/usr/share/lfslam/models); no ground truth
-                            # exists outside the simulator
+  kind: fused               # the person network (/usr/share/lfslam/models) with the light
+                            # field's geometry, the remembered background and the last
+                            # snapshots' people (docs/segmentation.md); needs tracking and
+                            # pipeline.memory (both on by default). No ground truth exists
+                            # outside the simulator.
 lcm:
   # ttl=1: the bus reaches the robot's other computers (tracking back-end, lcm-spy on the
   # operator's laptop) but no router. ttl=0 keeps it on this host.

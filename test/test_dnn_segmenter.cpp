@@ -144,7 +144,8 @@ TEST_F(DnnSegmenterOnTheSimulator, ThresholdAndDilationMakeTheStaticMasks) {
   SegmentationOptions o;
   o.kind = "dnn";
   std::unique_ptr<Segmenter> segmenter = makeSegmenter(o);
-  EXPECT_EQ(segmenter->name(), "dnn");
+  EXPECT_EQ(segmenter->name().rfind("dnn (", 0), 0u) << segmenter->name();
+  EXPECT_NE(segmenter->name().find(".onnx)"), std::string::npos) << "names its model";
   const std::vector<cv::Mat> p = segmenter->dynamicProbability(truth_->snapshot);
   const size_t k = static_cast<size_t>(truth_->snapshot.frames.size() / 2);
   const cv::Size size = p[k].size();

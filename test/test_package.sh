@@ -62,8 +62,8 @@ echo "install: ${#expected[@]} expected files present ($(find "$stage" -type f |
 "$stage$bindir/lfslamd" --check-config "$stage$sysconfdir/lfslam/lfslamd.yaml" \
   --set segmentation.dnn.model="$stage$datadir/lfslam/models/selfie_segmentation_landscape.onnx" ||
   fail "the installed config does not pass --check-config"
-grep -qE '^ *kind: *dnn' "$stage$sysconfdir/lfslam/lfslamd.yaml" ||
-  fail "the robot's config does not use the DNN segmenter"
+grep -qE '^ *kind: *fused' "$stage$sysconfdir/lfslam/lfslamd.yaml" ||
+  fail "the robot's config does not use the fused segmenter"
 
 # LCM types: the C++ headers compile through the installed pkg-config file, Python imports,
 # the jar has every class.
@@ -162,7 +162,7 @@ cd / && setpriv --reuid=lfslam --regid=lfslam --init-groups env -i HOME=/nonexis
   $bindir/lfslamd --config $sysconfdir/lfslam/lfslamd.yaml --set lcm.url=memq:// \
   --max-snapshots 3 >/tmp/run.log 2>&1 || { cat /tmp/run.log; exit 1; }
 model=$datadir/lfslam/models/selfie_segmentation_landscape.onnx
-grep -qF "segmentation dnn (\$model)" /tmp/run.log ||
+grep -qF "segmentation fused (dnn (\$model))" /tmp/run.log ||
   { cat /tmp/run.log; echo "the installed daemon did not use the installed model"; exit 1; }
 grep -qE "processed +3" /tmp/run.log || { cat /tmp/run.log; exit 1; }
 /usr/bin/python3 -c "import lfslam.health_t, bot_core.image_t"  # Debian's, not a PATH python

@@ -29,7 +29,8 @@ class DnnSegmenter : public Segmenter {
   explicit DnnSegmenter(const DnnSegmenterOptions& options);
 
   std::vector<cv::Mat> dynamicProbability(const Snapshot& snapshot) override;
-  std::string name() const override { return "dnn"; }
+  /// "dnn (model path)": the log says which model a run used.
+  std::string name() const override { return "dnn (" + modelPath() + ")"; }
 
   /// The same for plain images (8-bit BGR or mono; empty = missing): lfslam-refocus and tests.
   std::vector<cv::Mat> probabilities(const std::vector<cv::Mat>& images);
