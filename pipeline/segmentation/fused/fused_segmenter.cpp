@@ -31,6 +31,28 @@ cv::Mat windowedDifference(const cv::Mat& a, const cv::Mat& b, int window, cv::M
   return mean;
 }
 
+// The smallest windowedDifference of `reference` against several candidates, and where any
+// of them was valid.
+struct BestDifference {
+  cv::Mat best, valid;
+  BestDifference(cv::Size size)
+      : best(size, CV_32FC1, cv::Scalar(std::numeric_limits<float>::max())),
+        valid(cv::Mat::zeros(size, CV_8UC1)) {}
+  void add(const cv::Mat& reference, const cv::Mat& candidate, int window) {
+    cv::Mat v;
+    cv::Mat e = windowedDifference(reference, candidate, window, v);
+    e.setTo(std::numeric_limits<float>::max(), ~v);
+    best = cv::min(best, e);
+    valid |= v;
+  }
+};
+
+// The gain (0.5..2) that matches `image` to `reference` on the pixels `where`; 1 without any.
+double matchingGain(const cv::Mat& image, const cv::Mat& reference, const cv::Mat& where) {
+  const double mean_image = cv::mean(image, where)[0];
+  return mean_image > 0 ? std::clamp(cv::mean(reference, where)[0] / mean_image, 0.5, 2.0) : 1.0;
+}
+
 // 3x3 minimum and maximum of a disparity map whose NaN are unknown (NaN stays NaN).
 void localRange(const cv::Mat& d, cv::Mat& lo, cv::Mat& hi) {
   const cv::Mat known = d == d;
@@ -214,8 +236,8 @@ std::vector<cv::Mat> FusedSegmenter::segment(const Snapshot& snapshot,
     g.convertTo(gray[k], CV_32F);
   }
   geometricCue(gray, bg);
-  seen_again_ = report_.verified_static.clone();
-  if (options_.appearance) appearanceCue(gray[r], context.background_grey);
+  cv::Mat seen_again = report_.verified_static.clone();
+  if (options_.appearance) appearanceCue(gray[r], context.background_grey, seen_again);
   // A network region whose checkable pixels mostly show the remembered background is no person
   // (a poster, a patterned wall): dropped whole. A person's pixels disagree with the views.
   if (options_.veto)
@@ -229,7 +251,7 @@ std::vector<cv::Mat> FusedSegmenter::segment(const Snapshot& snapshot,
   }
   const cv::Mat evidence = report_.network | cues;
   if (options_.carry) {
-    report_.carried = carriedMask(context, evidence);
+    report_.carried = carriedMask(context, evidence, seen_again);
     cues |= report_.carried;
   }
   // Gaps between the found parts of one person (uniform clothes match anywhere) are closed;
@@ -241,7 +263,7 @@ std::vector<cv::Mat> FusedSegmenter::segment(const Snapshot& snapshot,
     cv::morphologyEx(fused, fused, cv::MORPH_CLOSE,
                      cv::getStructuringElement(cv::MORPH_ELLIPSE, {d, d}));
   }
-  if (options_.veto) fused &= ~(seen_again_ & ~report_.network);
+  if (options_.veto) fused &= ~(seen_again & ~report_.network);
   // Small regions are noise of the cues, not people.
   dropSmallRegions(fused, options_.min_region_px);
   // A hole inside a person is a part no cue found (a uniform shirt in front of a background the
@@ -294,12 +316,7 @@ void FusedSegmenter::geometricCue(const std::vector<cv::Mat>& gray,
                 cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(kNaN));
     }
     // The view's gain against the reference on the pixels both see at the remembered depth.
-    const cv::Mat both = (images[0] == images[0]) & (g_ref == g_ref);
-    cv::Mat view_both = images[0].clone(), ref_both = g_ref.clone();
-    view_both.setTo(0, ~both);
-    ref_both.setTo(0, ~both);
-    const double sum_view = cv::sum(view_both)[0], sum_ref = cv::sum(ref_both)[0];
-    const double gain = sum_view > 0 ? std::clamp(sum_ref / sum_view, 0.5, 2.0) : 1.0;
+    const double gain = matchingGain(images[0], g_ref, (images[0] == images[0]) & (g_ref == g_ref));
     for (cv::Mat& img : images) img *= gain;
     others.push_back(k);
     warped.push_back(images);
@@ -312,19 +329,11 @@ void FusedSegmenter::geometricCue(const std::vector<cv::Mat>& gray,
   const float disagree = static_cast<float>(options_.disagree_grey);
   for (size_t i = 0; i < others.size(); ++i) {
     // The reference against view i: the best of the three hypotheses.
-    cv::Mat best(size, CV_32FC1, cv::Scalar(std::numeric_limits<float>::max())), any_valid;
-    any_valid = cv::Mat::zeros(size, CV_8UC1);
-    for (int h = 0; h < 3; ++h) {
-      cv::Mat valid;
-      const cv::Mat e = windowedDifference(g_ref, warped[i][static_cast<size_t>(h)], win, valid);
-      cv::Mat e_valid = e.clone();
-      e_valid.setTo(std::numeric_limits<float>::max(), ~valid);
-      best = cv::min(best, e_valid);
-      any_valid |= valid;
-    }
-    cv::add(agree_count, 1, agree_count, any_valid & (best <= agree));
-    cv::add(disagree_count, 1, disagree_count, any_valid & (best >= disagree));
-    cv::add(valid_count, 1, valid_count, any_valid);
+    BestDifference d(size);
+    for (int h = 0; h < 3; ++h) d.add(g_ref, warped[i][static_cast<size_t>(h)], win);
+    cv::add(agree_count, 1, agree_count, d.valid & (d.best <= agree));
+    cv::add(disagree_count, 1, disagree_count, d.valid & (d.best >= disagree));
+    cv::add(valid_count, 1, valid_count, d.valid);
     // Two other views that see the same surface point: the remembered background is there.
     for (size_t j = i + 1; j < others.size(); ++j)
       for (int h = 0; h < 3; ++h) {
@@ -351,7 +360,8 @@ void FusedSegmenter::geometricCue(const std::vector<cv::Mat>& gray,
                       ((pair_agrees & (valid_count >= 2)) | (valid_count >= 3));
 }
 
-void FusedSegmenter::appearanceCue(const cv::Mat& g_ref, const cv::Mat& background_grey) {
+void FusedSegmenter::appearanceCue(const cv::Mat& g_ref, const cv::Mat& background_grey,
+                                   cv::Mat& seen_again) {
   if (background_grey.empty() || g_ref.empty()) return;
   // Averaged over each working pixel's area as the reference is (a point sample of a textured
   // wall would differ from the area mean), the cracks between the remembered points left out.
@@ -372,17 +382,16 @@ void FusedSegmenter::appearanceCue(const cv::Mat& g_ref, const cv::Mat& backgrou
   const cv::Size size = working_size_;
   // The reference's gain against the remembered background (another exposure is no person),
   // on the pixels where it is seen again (verified static; the people would bias any mean).
-  cv::Mat both = (remembered == remembered) & report_.verified_static;
+  const cv::Mat both = (remembered == remembered) & report_.verified_static;
   if (cv::countNonZero(both) < size.area() / 100) return;
-  const double mean_bg = cv::mean(remembered, both)[0], mean_ref = cv::mean(reference, both)[0];
-  remembered *= mean_bg > 0 ? std::clamp(mean_ref / mean_bg, 0.5, 2.0) : 1.0;
+  remembered *= matchingGain(remembered, reference, both);
   // The predicted pose is a few pixels off (mostly its rotation: the whole image shifts): the
   // remembered background is first moved by the shift that aligns it best with the reference
   // (phase correlation, the unknown pixels at the mean), then compared at the best of the
   // integer shifts around that, so that a textured wall does not differ from itself.
   {
     cv::Mat filled = remembered.clone();
-    cv::patchNaNs(filled, mean_ref);
+    cv::patchNaNs(filled, cv::mean(reference, both)[0]);
     const cv::Point2d shift = cv::phaseCorrelate(reference, filled);
     if (std::abs(shift.x) < size.width / 8.0 && std::abs(shift.y) < size.height / 8.0) {
       const cv::Matx23d move(1, 0, -shift.x, 0, 1, -shift.y);
@@ -390,24 +399,19 @@ void FusedSegmenter::appearanceCue(const cv::Mat& g_ref, const cv::Mat& backgrou
                      cv::Scalar(kNaN));
     }
   }
-  cv::Mat best(size, CV_32FC1, cv::Scalar(std::numeric_limits<float>::max()));
-  cv::Mat any_valid = cv::Mat::zeros(size, CV_8UC1);
+  BestDifference d(size);
   for (int dy = -1; dy <= 1; ++dy)
     for (int dx = -1; dx <= 1; ++dx) {
       cv::Mat shifted;
       const cv::Matx23d shift(1, 0, dx, 0, 1, dy);
       cv::warpAffine(remembered, shifted, shift, size, cv::INTER_NEAREST, cv::BORDER_CONSTANT,
                      cv::Scalar(kNaN));
-      cv::Mat valid;
-      cv::Mat e = windowedDifference(reference, shifted, options_.window_px, valid);
-      e.setTo(std::numeric_limits<float>::max(), ~valid);
-      best = cv::min(best, e);
-      any_valid |= valid;
+      d.add(reference, shifted, options_.window_px);
     }
   report_.appearance =
-      any_valid & (best >= static_cast<float>(options_.disagree_grey)) & ~report_.verified_static;
+      d.valid & (d.best >= static_cast<float>(options_.disagree_grey)) & ~report_.verified_static;
   // Where the reference looks as the remembered background did, that background is seen again.
-  seen_again_ |= any_valid & (best <= static_cast<float>(options_.agree_grey));
+  seen_again |= d.valid & (d.best <= static_cast<float>(options_.agree_grey));
 }
 
 cv::Mat FusedSegmenter::observeStaticDepth(const cv::Mat& disparity,
@@ -435,7 +439,8 @@ cv::Mat FusedSegmenter::observeStaticDepth(const cv::Mat& disparity,
   return full;
 }
 
-cv::Mat FusedSegmenter::carriedMask(const SegmentationContext& context, const cv::Mat& evidence) {
+cv::Mat FusedSegmenter::carriedMask(const SegmentationContext& context, const cv::Mat& evidence,
+                                    const cv::Mat& seen_again) {
   // Snapshots since each pixel last had direct evidence, moved with the camera's rotation.
   cv::Mat age(working_size_, CV_8UC1, cv::Scalar(255));
   if (context.continuous && !age_.empty()) {
@@ -451,7 +456,7 @@ cv::Mat FusedSegmenter::carriedMask(const SegmentationContext& context, const cv
   age.setTo(0, evidence);
   age_ = age;
   // Kept where the background is not seen again.
-  return (age > 0) & (age <= options_.carry_snapshots) & ~seen_again_;
+  return (age > 0) & (age <= options_.carry_snapshots) & ~seen_again;
 }
 
 cv::Mat FusedSegmenter::toRawReference(const cv::Mat& fused_working) const {

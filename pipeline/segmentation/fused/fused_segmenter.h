@@ -84,11 +84,14 @@ class FusedSegmenter : public Segmenter {
   /// missing): sets report_.geometric and report_.verified_static.
   void geometricCue(const std::vector<cv::Mat>& gray, const cv::Mat& background_disparity);
   /// The appearance cue on the reference (grey, working resolution): sets report_.appearance
-  /// where it differs from the remembered background's grey and is not verified static.
-  void appearanceCue(const cv::Mat& g_ref, const cv::Mat& background_grey);
+  /// where it differs from the remembered background's grey and is not verified static, and
+  /// adds to `seen_again` where it looks as that background did.
+  void appearanceCue(const cv::Mat& g_ref, const cv::Mat& background_grey, cv::Mat& seen_again);
   /// The temporal cue: the pixels with evidence in the last carry_snapshots snapshots (moved by
-  /// the camera's rotation) that have none now and are not verified static; updates age_.
-  cv::Mat carriedMask(const SegmentationContext& context, const cv::Mat& evidence);
+  /// the camera's rotation) that have none now and where the background is not `seen_again`
+  /// (verified static, or looking as remembered); updates age_.
+  cv::Mat carriedMask(const SegmentationContext& context, const cv::Mat& evidence,
+                      const cv::Mat& seen_again);
   cv::Mat toRawReference(const cv::Mat& fused_working) const;
 
   ArrayGeometry geometry_;
@@ -101,7 +104,6 @@ class FusedSegmenter : public Segmenter {
   cv::Mat raw_to_pinhole_x_, raw_to_pinhole_y_;     // reference raw pixel -> working pixel
   cv::Mat age_;         // snapshots since each working pixel had evidence (255: never, or too long)
   cv::Mat background_;  // the last segment()'s remembered disparity (empty: none)
-  cv::Mat seen_again_;  // verified static, or looks as the remembered background did
   cv::Mat checkable_;   // the last geometric cue's pixels that could be verified static
   FusedSegmenterReport report_;
 };
