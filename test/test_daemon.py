@@ -232,6 +232,12 @@ with tempfile.TemporaryDirectory() as tmp:
     r = run(["--check-config", path, "--set", "segmentation.kind=fused", "--set", "tracking.enabled=false"])
     check(r.returncode == 2 and "segmentation.kind" in r.stderr and "fused needs tracking" in r.stderr,
           "fused without tracking is refused with the reason: " + r.stderr.strip()[-200:])
+    for key, bad, reason in (("segmentation.fused.front_ratio", "0.9", "must exceed 1"),
+                             ("segmentation.fused.appearance", "maybe", "appearance"),
+                             ("pipeline.memory_forget_lost_s", "-1", "memory_forget_lost_s")):
+        r = run(["--check-config", path, "--set", "segmentation.kind=fused", "--set", key + "=" + bad])
+        check(r.returncode == 2 and key.split(".")[-1] in r.stderr and reason in r.stderr,
+              key + "=" + bad + " is refused naming the key: " + r.stderr.strip()[-200:])
 
     # --- a run: every message type on the bus, all snapshots complete ------------------------
     path, log = config(tmp)
