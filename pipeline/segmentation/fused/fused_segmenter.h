@@ -1,6 +1,6 @@
 // The fused person segmenter: the network where it finds people, the light field's own geometry
-// where the static background is remembered, and the people of the last snapshot carried into
-// this one. A robot has no simulator to ask where the people are, and the person network misses
+// and the remembered background's appearance where the static background is remembered, and the
+// people of the last snapshots carried into this one. A robot has no simulator to ask where the people are, and the person network misses
 // them exactly where the see-through matters most (a torso filling the view, head out of it);
 // the geometry does not care what the obstacle looks like, only that it stands in front of the
 // background the array saw before.
@@ -16,19 +16,30 @@
 // measured again: those pixels are verified static. The views' gains are matched to the
 // reference on the compared pixels, so a camera with another exposure is no person.
 //
-// Temporal cue: every pixel's age since the network or the geometry last found a person there,
-// moved with the camera's rotation since then (the infinite homography K R K^-1); the pixels
-// found in the last `carry_snapshots` snapshots but not in this one are carried, except where the
-// background is verified static. So a person seen before stays found for a while when the cues
-// lose them (a uniform shirt, the head out of view, the background behind not yet remembered),
-// and is dropped once that background is measured again; nothing is carried for ever.
+// Appearance cue: the memory also predicts the remembered background's grey. The reference
+// (both blurred, the remembered one shifted by phase correlation, then the best integer shift
+// around that, its gain matched on the verified static pixels) differs from it: something in
+// front (a uniform shirt, which every view sees alike); looks like it: the background is seen
+// again.
 //
-// Fusion (reference view): network | geometric | carried, closed (the gaps between the found
-// parts of one person), then the verified static pixels removed except the network's own,
-// small regions dropped. The other views keep the
-// network's masks; the front-end's cross-view completion (on for this segmenter) carries the
-// reference's people into them. Without a remembered background (the first snapshots, after a
-// tracking loss) the result is the network alone, and the report says so.
+// Measured in front (observeStaticDepth, after the front-end): static reference pixels whose
+// measured disparity is well above the remembered one are someone every cue missed; they are
+// returned (the pipeline neither tracks nor remembers them) and count as evidence for the carry.
+//
+// Temporal cue: every pixel's age since a cue last found a person there, moved with the camera's
+// rotation since then (the infinite homography K R K^-1); the pixels found in the last
+// `carry_snapshots` snapshots but not in this one are carried, except where the background is
+// seen again. So a person seen before stays found for a while when the cues lose them (the head
+// out of view, the background behind not yet remembered), and is dropped once that background is
+// measured again; nothing is carried for ever.
+//
+// Fusion (reference view): network | geometric | appearance | carried, closed (the gaps between
+// the found parts of one person), then the seen-again pixels removed except the network's own,
+// small regions dropped, holes inside a person filled unless verified static. The other views
+// keep the network's masks; the front-end's cross-view completion (on for this segmenter)
+// carries the reference's people into them. Without a remembered background (the first
+// snapshots, after the memory forgot a lost tracking) the result is the network alone, and the
+// report says so.
 #pragma once
 
 #include <memory>
