@@ -149,7 +149,7 @@ TEST(StaticDepthMemory, ConstantVelocityPose) {
 }
 
 // update() and predictAt(), as lfslamd uses them: the prediction is at the constant-velocity pose
-// of the last two updates, and a tracking lost for a second forgets the keyframes.
+// of the last two tracked updates, and a tracking lost for a second forgets the keyframes.
 TEST(StaticDepthMemory, UpdatesPredictAtTheConstantVelocityPose) {
   const Calibration calib = pinholeArray();
   const ArrayGeometry g(calib, 2);
@@ -157,22 +157,29 @@ TEST(StaticDepthMemory, UpdatesPredictAtTheConstantVelocityPose) {
   EXPECT_TRUE(memory.predictAt(0.0).empty());
   const FrontEndOutput plane = planeOutput(g, 3.0);
   memory.update(plane, Eigen::Isometry3d::Identity(), 0.0, false);
-  // One pose so far: its pose.
-  EXPECT_NEAR(memory.predictAt(0.1).at<float>(75, 100), g.disparityOf(3.0), 1e-4);
+  // One pose so far: no velocity, no prediction.
+  EXPECT_TRUE(memory.predictAt(0.1).empty());
   memory.update(plane, moved(0, 0, -0.2), 0.1, false);  // backing away at 2 m/s
   EXPECT_EQ(memory.keyframeCount(), 1u) << "0.1 s: no new keyframe";
   // At 0.2 s the camera is 0.4 m back: 3.4 m from the first keyframe's plane.
   EXPECT_NEAR(memory.predictAt(0.2).at<float>(75, 100), g.disparityOf(3.4), 1e-4);
-  // Lost: the snapshot is not remembered, but the keyframes stay (the tracker relocalizes into
-  // the same map) until the tracking has been lost for forget_lost_s (1 s).
+  // Lost: the snapshot is not remembered and nothing is predicted at the motion model's pose,
+  // but the keyframes stay (the tracker relocalizes into the same map) until the tracking has
+  // been lost for forget_lost_s (1 s).
   memory.update(planeOutput(g, 1.0), moved(0, 0, -0.4), 0.2, true);
-  EXPECT_FALSE(memory.predictAt(0.3).empty()) << "lost once: still remembered";
+  EXPECT_TRUE(memory.predictAt(0.3).empty()) << "lost: no prediction";
   memory.update(planeOutput(g, 1.0), moved(0, 0, -0.6), 0.8, true);
-  EXPECT_EQ(memory.keyframeCount(), 1u) << "a lost snapshot is no keyframe";
-  // The pose 0.6 m back: the keyframe's plane 3.6 m away, not the lost snapshot's 1 m plane.
+  EXPECT_EQ(memory.keyframeCount(), 1u) << "lost for 0.6 s: the keyframe stays";
+  // 0.6 m back: the keyframe's plane 3.6 m away, not the lost snapshots' 1 m plane.
   EXPECT_NEAR(memory.predict(moved(0, 0, -0.6)).at<float>(75, 100), g.disparityOf(3.6), 1e-4);
+  memory.update(plane, moved(0, 0, -0.6), 0.9, false);
+  EXPECT_TRUE(memory.predictAt(1.0).empty()) << "one tracked pose since: no velocity yet";
+  memory.update(plane, moved(0, 0, -0.6), 1.0, false);
+  EXPECT_FALSE(memory.predictAt(1.1).empty()) << "two tracked: predicted again";
   memory.update(plane, moved(0, 0, -0.8), 1.2, true);
-  EXPECT_TRUE(memory.predictAt(1.3).empty()) << "lost for 1 s: forgotten";
+  EXPECT_EQ(memory.keyframeCount(), 2u);
+  memory.update(plane, moved(0, 0, -0.8), 2.2, true);
+  EXPECT_EQ(memory.keyframeCount(), 0u) << "lost for 1 s: forgotten";
 }
 
 // The memory keeps each point's grey (the reference's where it is static there, the

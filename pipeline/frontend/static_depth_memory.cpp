@@ -77,9 +77,11 @@ void StaticDepthMemory::update(const FrontEndOutput& out, const Eigen::Isometry3
   last_time_s_ = time_s;
   if (!lost) {
     lost_since_s_ = -1;
+    ++tracked_in_a_row_;
     remember(out, T_world_ref, time_s, exclude);
     return;
   }
+  tracked_in_a_row_ = 0;
   if (lost_since_s_ < 0) lost_since_s_ = time_s;
   if (time_s - lost_since_s_ >= options_.forget_lost_s) clear();
 }
@@ -92,10 +94,14 @@ cv::Mat StaticDepthMemory::predictAt(double time_s) const {
 
 bool StaticDepthMemory::predictedMotion(double time_s, Eigen::Isometry3d* T_world_last,
                                         Eigen::Isometry3d* T_world_predicted) const {
-  if (last_time_s_ < 0 || keyframes_.empty()) return false;
-  const double previous = previous_time_s_ >= 0 ? previous_time_s_ : last_time_s_;
+  // The velocity comes from the last two tracked poses: a lost snapshot's pose is the motion
+  // model's guess, and one pose alone has none (a robot moving at 1 m/s is 0.1 m off the last
+  // pose at 10 Hz, and the remembered background with it). Until then nothing is predicted;
+  // the keyframes wait (up to forget_lost_s).
+  if (keyframes_.empty() || tracked_in_a_row_ < 2) return false;
   *T_world_last = last_pose_;
-  *T_world_predicted = extrapolatePose(previous_pose_, previous, last_pose_, last_time_s_, time_s);
+  *T_world_predicted =
+      extrapolatePose(previous_pose_, previous_time_s_, last_pose_, last_time_s_, time_s);
   return true;
 }
 

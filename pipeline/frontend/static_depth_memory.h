@@ -57,18 +57,19 @@ class StaticDepthMemory {
 
   /// What a caller with a tracker does after tracking a snapshot: records its pose for
   /// predictAt(), then remember() it. A lost snapshot (its pose is the motion model's) is not
-  /// remembered, and once the tracking has been lost for forget_lost_s the keyframes are
-  /// forgotten: a tracker that relocalizes within a few snapshots finds the same map, and the
-  /// segmenter keeps the background it needs most when people cover the view.
+  /// remembered and nothing is predicted until two snapshots are tracked again; once the tracking
+  /// has been lost for forget_lost_s the keyframes are forgotten. A tracker that relocalizes
+  /// within a few snapshots finds the same map, and the segmenter gets back the background it
+  /// needs most when people cover the view.
   void update(const FrontEndOutput& out, const Eigen::Isometry3d& T_world_ref, double time_s,
               bool lost, const cv::Mat& exclude = {});
   /// ... and before the next one's front-end: predict() at the pose the last two update()s
-  /// extrapolate to `time_s` (constant velocity; with one so far, its pose). Empty when nothing
-  /// is remembered.
+  /// extrapolate to `time_s` (constant velocity). Empty when nothing is remembered or the last
+  /// two update()s were not both tracked (no velocity yet).
   cv::Mat predictAt(double time_s) const;
 
-  /// The pose predictAt(time_s) predicts at, and the last update()'s pose; false before any
-  /// update() or after a lost one.
+  /// The pose predictAt(time_s) predicts at, and the last update()'s pose; false where
+  /// predictAt() gives nothing.
   bool predictedMotion(double time_s, Eigen::Isometry3d* T_world_last,
                        Eigen::Isometry3d* T_world_predicted) const;
 
@@ -89,6 +90,7 @@ class StaticDepthMemory {
   /// The poses and times of the last two update()s (time < 0: none yet).
   Eigen::Isometry3d last_pose_ = Eigen::Isometry3d::Identity(), previous_pose_ = last_pose_;
   double last_time_s_ = -1, previous_time_s_ = -1;
+  int tracked_in_a_row_ = 0;  ///< update()s since the last lost one (or the start).
   double lost_since_s_ = -1;  ///< Time of the first of the current run of lost updates (< 0: none).
 };
 
