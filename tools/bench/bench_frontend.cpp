@@ -25,7 +25,8 @@
 // in lfslamd. truth: only the snapshots 2, 1.5, 1 and 0.5 s before, at the simulator's true
 // poses (with --memory-pose-noise: off by Gaussian noise of MM millimetres and MRAD
 // milliradians per axis, a fixed seed), the measured one predicted from them by constant
-// velocity as lfslamd does. off: every snapshot alone. "memory" in the timings is
+// velocity as lfslamd does; the masks line counts the snapshots the tracker lost, the 2 s
+// before included. off: every snapshot alone. "memory" in the timings is
 // the predict() of the measured snapshot.
 #include <sys/resource.h>
 
@@ -318,6 +319,12 @@ int main(int argc, char** argv) {
       Quality q;
       MaskScore ref_mask, all_masks, frontend_masks;
       std::vector<double> t_stage[8], t_memory, t_total, t_sgbm, t_segmentation;
+      int tracked_snapshots = 0, lost_snapshots = 0;  // with --memory tracker, all of them
+      auto countTracking = [&](const SnapshotResult& r) {
+        if (!r.tracked) return;
+        ++tracked_snapshots;
+        if (r.tracking.state == TrackingState::kLost) ++lost_snapshots;
+      };
       cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(0, 160, 5, 8 * 5 * 5, 32 * 5 * 5);
       sgbm->setMode(cv::StereoSGBM::MODE_HH);
       int written = 0;
@@ -364,12 +371,14 @@ int main(int argc, char** argv) {
             if (index - back < 0) continue;
             const GroundTruthSnapshot earlier = simulator.render(index - back);
             const Eigen::Isometry3d pose = noisy(earlier.T_world_ref);
-            pipeline->process(asLive(earlier, index - back), tracked ? nullptr : &pose);
+            countTracking(
+                pipeline->process(asLive(earlier, index - back), tracked ? nullptr : &pose));
           }
         const Snapshot live = asLive(truth, index);
         if (grey)
           for (size_t k = 0; k < in.images.size(); ++k) in.images[k] = live.frames[k].image;
         const SnapshotResult result = pipeline->process(live);
+        countTracking(result);
         const auto* fused = dynamic_cast<const FusedSegmenter*>(&pipeline->segmenter());
         const std::optional<FusedSegmenterReport> cues =
             fused ? std::optional(fused->lastReport()) : std::nullopt;
@@ -568,10 +577,11 @@ int main(int argc, char** argv) {
         const long pixels = static_cast<long>(by_coverage.size()) * geometry.size(ref).area();
         std::printf(
             "%s masks (%s): IoU reference %.3f (false %.2f %% of its pixels), all views %.3f, "
-            "front-end masks %.3f; segmentation ms median %.1f\n",
+            "front-end masks %.3f; segmentation ms median %.1f; tracking lost %d of %d "
+            "snapshots\n",
             preset.c_str(), seg_options.kind.c_str(), ref_mask.iou(),
             100 * ref_mask.falseShare(pixels), all_masks.iou(), frontend_masks.iou(),
-            bench::median(t_segmentation));
+            bench::median(t_segmentation), lost_snapshots, tracked_snapshots);
       }
       std::printf(
           "%s %s (%s): ms median: undistort %.1f masks %.1f descriptors %.1f support %.1f prior "
