@@ -43,6 +43,25 @@ with tempfile.TemporaryDirectory() as tmp:
             print("%s: ATE rmse %.4f m over 30 snapshots" % (front_end, ate))
             check(ate < 0.05, "%s: ATE %.4f m below 5 cm on a short path" % (front_end, ate))
 
+    # fused: the segmenter with the memory and the tracker's poses, through the pipeline lfslamd
+    # holds (the network's model is installed by tools/setup).
+    est = os.path.join(tmp, "fused.txt")
+    figures = os.path.join(tmp, "fused-summary.json")
+    r = run([track, "--dataset", data, "--out", est, "--segmentation", "fused", "--summary", figures])
+    check(r.returncode == 0, "lfslam-track --segmentation fused exits 0: " + r.stderr[-300:])
+    check("segmentation fused" in r.stdout, "the summary names fused: " + r.stdout[-300:])
+    summary = json.load(open(figures)) if os.path.exists(figures) else {}
+    check(summary.get("snapshots") == 30 and summary.get("tracked") == 30,
+          "fused: 30 snapshots tracked: %s" % summary)
+    ev = os.path.join(tmp, "fused-ate.json")
+    r = run([evaluate, "--gt", os.path.join(data, "groundtruth.txt"), "--est", est, "--json", ev])
+    if r.returncode == 0 and os.path.exists(ev):
+        ate = json.load(open(ev))["ate_m"]["rmse"]
+        print("fused: ATE rmse %.4f m over 30 snapshots" % ate)
+        check(ate < 0.05, "fused: ATE %.4f m below 5 cm on a short path" % ate)
+    else:
+        check(False, "lfslam-eval on fused: " + r.stderr[-300:])
+
     # The cache: a second run reads the front-end's outputs back and tracks them the same; the
     # peer (RgbdOdometry) on the cached lfslam inputs; the map trajectory and the summary.
     cache = os.path.join(tmp, "cache")
@@ -96,7 +115,11 @@ with tempfile.TemporaryDirectory() as tmp:
                          ([track, "--dataset", data, "--out", os.path.join(tmp, "x.txt"),
                            "--seed", "7x"], "--seed 7x"),
                          ([track, "--dataset", data, "--out", os.path.join(tmp, "x.txt"),
-                           "--snapshots", "-1"], "--snapshots -1")):
+                           "--snapshots", "-1"], "--snapshots -1"),
+                         ([track, "--dataset", data, "--out", os.path.join(tmp, "x.txt"),
+                           "--segmentation", "fused", "--cache", cache], "no --cache"),
+                         ([track, "--dataset", data, "--out", os.path.join(tmp, "x.txt"),
+                           "--segmentation", "fused", "--input", "raw"], "--input lfslam")):
         r = run(args)
         check(r.returncode == 2 and needle in r.stderr,
               "exit 2 naming %s: %d %s" % (needle, r.returncode, r.stderr.strip()[:200]))

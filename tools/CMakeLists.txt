@@ -10,7 +10,8 @@ add_executable(bench_simulator bench/bench_simulator.cpp)
 target_link_libraries(bench_simulator PRIVATE lfslam_sim)
 add_executable(lfslam-track lfslam_track.cpp)
 target_link_libraries(lfslam-track PRIVATE lfslam_tracking lfslam_rgbd_peer lfslam_frontend
-                      lfslam_dataset lfslam_segmentation_dnn lfslam_evaluation opencv_imgcodecs)
+                      lfslam_dataset lfslam_segmentation_dnn lfslam_snapshot_pipeline
+                      lfslam_evaluation opencv_imgcodecs)
 add_executable(bench_tracker bench/bench_tracker.cpp)
 target_link_libraries(bench_tracker PRIVATE lfslam_tracking lfslam_frontend lfslam_sim)
 add_executable(bench_segmentation bench/bench_segmentation.cpp)

@@ -18,6 +18,7 @@
 #include "pipeline/frontend/light_field_frontend.h"
 #include "pipeline/frontend/static_depth_memory.h"
 #include "pipeline/segmentation/dnn/dnn_segmenter.h"
+#include "pipeline/snapshot/snapshot_pipeline.h"
 #include "pipeline/tracking/rgbd_odometry_peer.h"
 #include "pipeline/tracking/rgbd_tracker.h"
 #include "tools/bench/bench_util.h"
@@ -26,7 +27,7 @@ namespace {
 
 constexpr const char* kUsage = R"(usage:
   lfslam-track --dataset DIR --out TRAJECTORY.txt [--input lfslam|raw|masked]
-               [--segmentation files|dnn] [--backend cpu|opencl] [--snapshots N]
+               [--segmentation files|dnn|fused] [--backend cpu|opencl] [--snapshots N]
                [--tracker features|rgbd-odometry] [--cache DIR] [--seed N]
                [--map-out TRAJECTORY.txt] [--summary SUMMARY.json] [--memory on|off]
 
@@ -35,8 +36,10 @@ world, the world being the first snapshot's camera) in TUM format: t tx ty tz qx
   --input lfslam  the see-through image of the static background and its depth (default)
           raw     the reference image and a multi-view depth that ignores the people
           masked  raw, with no features on the people (masks grown by 31 x 31, as DynaSLAM)
-  --segmentation  where the people come from: the dataset's segmasks/ (files, default) or the
-                  person network (dnn)
+  --segmentation  where the people come from: the dataset's segmasks/ (files, default), the
+                  person network (dnn), or the fused segmenter (fused: the network with the
+                  remembered background and the tracker's poses, exactly as lfslamd runs it,
+                  through its SnapshotPipeline; --input lfslam, --tracker features, no --cache)
   --tracker features       our RGB-D feature tracker (default)
             rgbd-odometry  OpenCV contrib's dense RgbdOdometry, frame to frame (an outside peer;
                            a failed compute() is a loss and keeps the last pose)
@@ -118,8 +121,15 @@ int main(int argc, char** argv) {
     if (dataset.empty() || out.empty()) throw UsageError("--dataset and --out are required");
     if (input != "lfslam" && input != "raw" && input != "masked")
       throw UsageError("--input must be lfslam, raw or masked");
-    if (segmentation != "files" && segmentation != "dnn")
-      throw UsageError("--segmentation must be files or dnn");
+    if (segmentation != "files" && segmentation != "dnn" && segmentation != "fused")
+      throw UsageError("--segmentation must be files, dnn or fused");
+    if (segmentation == "fused" && (input != "lfslam" || tracker_kind != "features"))
+      throw UsageError(
+          "--segmentation fused needs --input lfslam and --tracker features (it segments "
+          "with the tracker's poses)");
+    if (segmentation == "fused" && !cache.empty())
+      throw UsageError(
+          "--segmentation fused has no --cache: its masks depend on the run's own poses");
     if (backend != "cpu" && backend != "opencl")
       throw UsageError("--backend must be cpu or opencl");
     if (memory_mode != "on" && memory_mode != "off") throw UsageError("--memory must be on or off");
@@ -135,6 +145,7 @@ int main(int argc, char** argv) {
     if (!std::filesystem::is_directory(dataset))
       throw std::runtime_error(dataset + ": no such dataset folder");
     const DatasetReader reader(dataset);
+
     const ArrayGeometry geometry(reader.calibration(), reader.reference());
     FrontEndOptions fo;
     fo.backend = backend == "cpu" ? ComputeBackend::kCpu : ComputeBackend::kOpenCl;
@@ -144,16 +155,27 @@ int main(int argc, char** argv) {
     StaticDepthMemoryOptions memory_options;
     memory_options.enabled = memory_mode == "on";
     StaticDepthMemory memory(geometry, memory_options);
-    std::unique_ptr<DnnSegmenter> dnn;
+    std::unique_ptr<DnnSegmenter> dnn;  // dnn; fused has its own inside the pipeline
     if (segmentation == "dnn") dnn = std::make_unique<DnnSegmenter>(DnnSegmenterOptions{});
     const CameraModel& model = reader.calibration().camera(reader.reference());
-    std::unique_ptr<RgbdTracker> tracker;
+    // fused: segmenter, front-end, tracker and memory as lfslamd holds them (its masks need the
+    // tracker's poses, so the tracker is the pipeline's).
+    std::unique_ptr<SnapshotPipeline> pipeline;
+    std::unique_ptr<RgbdTracker> own_tracker;
     std::unique_ptr<RgbdOdometryPeer> peer;
     if (seed >= 0) cv::setRNGSeed(seed);
-    if (tracker_kind == "features")
-      tracker = std::make_unique<RgbdTracker>(model.cameraMatrix());
-    else
+    if (segmentation == "fused") {
+      SnapshotPipelineOptions po;
+      po.frontend.backend = fo.backend;
+      po.segmentation.kind = "fused";
+      po.memory_options = memory_options;
+      pipeline = std::make_unique<SnapshotPipeline>(reader.calibration(), reader.reference(), po);
+    } else if (tracker_kind == "features") {
+      own_tracker = std::make_unique<RgbdTracker>(model.cameraMatrix());
+    } else {
       peer = std::make_unique<RgbdOdometryPeer>(model.cameraMatrix());
+    }
+    RgbdTracker* tracker = pipeline ? pipeline->tracker() : own_tracker.get();
     cv::Mat mx, my;
     model.undistortMaps(model.cameraMatrix(), model.resolution, mx, my);
     const cv::Mat grow = cv::getStructuringElement(cv::MORPH_RECT, {31, 31});
@@ -180,7 +202,33 @@ int main(int argc, char** argv) {
     // the keyframe that found it), and those not tracked from the local map, with their state.
     std::vector<int> loop_snapshots;
     std::vector<std::pair<int, std::string>> off_tracking;
+    // A tracked snapshot's pose and state into the trajectory and the counts.
+    auto record = [&](int i, double t_s, const Eigen::Isometry3d& T_world_camera,
+                      const std::string& state, bool lost, bool loop_closed) {
+      ++states[state];
+      if (lost) ++losses;
+      if (loop_closed) loop_snapshots.push_back(i);
+      if (state != "tracking") off_tracking.emplace_back(i, state);
+      stamps.push_back(t_s);
+      const Eigen::Quaterniond q(T_world_camera.rotation());
+      const Eigen::Vector3d p = T_world_camera.translation();
+      trajectory << t_s << ' ' << p.x() << ' ' << p.y() << ' ' << p.z() << ' ' << q.x() << ' '
+                 << q.y() << ' ' << q.z() << ' ' << q.w() << '\n';
+    };
     for (int i = 0; i < n; ++i) {
+      if (pipeline) {
+        const SnapshotResult r = pipeline->process(reader.read(i).snapshot);
+        frontend_ms.push_back(r.frontend.timings.total());
+        if (!r.tracked) {
+          ++states["no reference"];
+          continue;
+        }
+        tracker_ms.push_back(r.tracking.ms);
+        record(i, reader.timestampNs(i) * 1e-9, r.tracking.T_world_camera,
+               toString(r.tracking.state), r.tracking.state == TrackingState::kLost,
+               r.tracking.loop_closed);
+        continue;
+      }
       char name[32];
       std::snprintf(name, sizeof name, "%06d", i);
       const std::filesystem::path image_file = cache_dir / (std::string(name) + ".png");
@@ -283,27 +331,17 @@ int main(int argc, char** argv) {
       if (tracker) {
         const TrackingResult t = tracker->track(image, depth, mask, t_s);
         tracker_ms.push_back(t.ms);
-        ++states[toString(t.state)];
-        if (t.state == TrackingState::kLost) ++losses;
         lost = t.state == TrackingState::kLost;
-        if (t.loop_closed) loop_snapshots.push_back(i);
-        if (t.state != TrackingState::kTracking) off_tracking.emplace_back(i, toString(t.state));
         T_world_camera = t.T_world_camera;
+        record(i, t_s, T_world_camera, toString(t.state), lost, t.loop_closed);
       } else {
         const RgbdOdometryPeerResult r = peer->track(image, depth, mask);
         tracker_ms.push_back(r.ms);
-        ++states[r.lost ? "lost" : "tracking"];
-        if (r.lost) ++losses;
-        if (r.lost) off_tracking.emplace_back(i, "lost");
         lost = r.lost;
         T_world_camera = r.T_world_camera;
+        record(i, t_s, T_world_camera, r.lost ? "lost" : "tracking", lost, false);
       }
       if (fresh && input == "lfslam") memory.update(*fresh, T_world_camera, t_s, lost);
-      stamps.push_back(t_s);
-      const Eigen::Quaterniond q(T_world_camera.rotation());
-      const Eigen::Vector3d p = T_world_camera.translation();
-      trajectory << t_s << ' ' << p.x() << ' ' << p.y() << ' ' << p.z() << ' ' << q.x() << ' '
-                 << q.y() << ' ' << q.z() << ' ' << q.w() << '\n';
     }
     trajectory.close();
     if (!trajectory) throw std::runtime_error(out + ": write failed");

@@ -1,7 +1,8 @@
 // One snapshot's way through the pipeline, in one place: segmentation (with what the static
 // depth memory and the tracker know), the light-field front-end, the tracker, and the memory's
-// update. lfslamd, lfslam-track and bench_frontend hold one SnapshotPipeline each, so a stage
-// added here runs in all of them the same way.
+// update. lfslamd, bench_frontend and lfslam-track --segmentation fused hold one each, so a
+// stage added here runs in all of them the same way (lfslam-track's other modes and
+// bench_tracker still have loops of their own: issue 20).
 #pragma once
 
 #include <cstdint>
