@@ -302,6 +302,46 @@ TEST(Evaluation, RelativeErrorsOfScaleAndRotationDrift) {
   EXPECT_LT(loose.per_length[0].rte_percent_stats.min, 1.9);
 }
 
+// A mirror image of the truth fits it exactly, but no rigid motion makes it: the alignment must
+// stay a rotation (det +1), so a mirrored estimate keeps its large error.
+TEST(Evaluation, AMirroredEstimateIsNotAlignedAway) {
+  const Trajectory gt = curve();
+  Trajectory mirrored = gt;
+  for (StampedPose& p : mirrored) p.position.x() = -p.position.x();
+  const Evaluation e = evaluate(gt, mirrored, withAlignment(Alignment::kSe3));
+  EXPECT_NEAR(e.alignment.rotation.determinant(), 1.0, 1e-9);
+  EXPECT_GT(e.ate_m.rmse, 1.0);
+}
+
+// evo closes a pair where the path walked reaches delta: with 0.5 m steps and delta 1 m, every
+// second pose.
+TEST(Evaluation, RpePairsCloseWhenThePathReachesDelta) {
+  Trajectory gt;
+  for (int i = 0; i < 21; ++i)
+    gt.push_back({0.1 * i, Eigen::Vector3d(0.5 * i, 0, 1), yawPitchRoll(0.3, 0, 0)});
+  Trajectory est = gt;
+  for (StampedPose& p : est) p.position.y() += 0.01 * p.position.x();
+  const RpeResult r = relativePoseError(gt, est);
+  EXPECT_EQ(r.translation_m.count, 10u);
+}
+
+// rpg computes no relative error of a length that only one sub-trajectory has: a single segment
+// says nothing about drift.
+TEST(Evaluation, RelativeErrorsNeedTwoSegmentsOfALength) {
+  const Trajectory gt = line(101);  // 10 m
+  Trajectory est = gt;
+  for (StampedPose& p : est) p.position.x() *= 1.02;
+  RelativeErrorOptions options;
+  options.max_length_diff_fraction = 0.005;
+  options.length_fractions = {1.0, 0.95};
+  const RelativeErrors r = relativeErrors(gt, est, options);
+  ASSERT_EQ(r.per_length.size(), 2u);
+  EXPECT_TRUE(r.per_length[0].rte_percent.empty());  // only the whole path is 10 m long
+  EXPECT_EQ(r.per_length[0].rte_percent_stats.count, 0u);
+  EXPECT_EQ(r.per_length[1].rte_percent.size(), 6u);  // starts 0 to 0.5 m
+  EXPECT_NEAR(r.median_rte_percent, 2, 1e-9);
+}
+
 TEST(Evaluation, DegenerateAlignmentThrows) {
   const Trajectory gt = line(50);  // all on a line: rotation about it is undetermined
   EXPECT_THROW(evaluate(gt, gt, withAlignment(Alignment::kSe3)), TrajectoryError);

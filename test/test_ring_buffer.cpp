@@ -127,6 +127,8 @@ TEST(RingBuffer, PushWaitBlocksInsteadOfDropping) {
   ASSERT_EQ(got.size(), static_cast<size_t>(kCount));
   for (int i = 0; i < kCount; ++i) EXPECT_EQ(got[static_cast<size_t>(i)], i);
   const RingBufferStats s = buffer.stats();
+  EXPECT_EQ(s.pushed, static_cast<uint64_t>(kCount));  // health reports these: every one counted
+  EXPECT_EQ(s.popped, static_cast<uint64_t>(kCount));
   EXPECT_EQ(s.dropped, 0u);
   EXPECT_LE(s.max_depth, 2u);
 
@@ -142,6 +144,7 @@ TEST(RingBuffer, PushWaitBlocksInsteadOfDropping) {
   full.close();
   waiting.join();
   EXPECT_FALSE(result);  // closed: not added, counted as dropped
+  EXPECT_EQ(full.stats().pushed, 2u);
   EXPECT_EQ(full.stats().dropped, 1u);
   EXPECT_EQ(full.pop(milliseconds(0)), 1);
 }

@@ -3,6 +3,7 @@
 #include "drivers/synchronizer.h"
 
 #include <atomic>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <map>
@@ -495,6 +496,74 @@ TEST(Synchronizer, ExplicitRearmRelearnsAndTheCallbackMayCallBack) {
   // Re-learning waits for a second frame; the first is still placed, its snapshot being open.
   EXPECT_EQ(out[5].frames[0].problem, FrameProblem::kOk);
   EXPECT_EQ(out[9].frames[0].problem, FrameProblem::kOk);
+}
+
+// A camera whose first two frames both arrive a whole period late looks like one whose ids and
+// clock are both a trigger ahead (synchronizer.h). Its first on-time frame would then arrive
+// before the trigger it maps to: that must re-arm it, not put each frame in the next snapshot.
+TEST(Synchronizer, AFrameBeforeItsTriggerReArmsTheCamera) {
+  SynchronizerOptions so = syncOptions();
+  so.cameras = 1;
+  std::vector<Snapshot> out;
+  Synchronizer sync(so, [&](Snapshot&& s) { out.push_back(std::move(s)); });
+  const int64_t t0 = 1000000000, clock = 4242, latency = 8000000;
+  auto T = [&](uint64_t s) { return t0 + static_cast<int64_t>(s) * kPeriod; };
+  auto frame = [&](uint64_t s, int64_t delay) {
+    return rawFrame(0, static_cast<uint32_t>(300 + s), T(s) + clock, T(s) + delay, s);
+  };
+  sync.onTrigger({0, T(0)});
+  sync.onTrigger({1, T(1)});
+  sync.onFrame(frame(0, kPeriod + latency));  // late by a whole period
+  sync.onTrigger({2, T(2)});
+  sync.onFrame(frame(1, kPeriod + latency));  // so is the second
+  for (uint64_t s = 2; s < 12; ++s) {
+    if (s > 2) sync.onTrigger({s, T(s)});
+    sync.onFrame(frame(s, latency));  // on time from here on
+    sync.advanceTo(T(s) + latency + 1);
+  }
+  sync.flush();
+  ASSERT_EQ(out.size(), 12u);
+  // Snapshots 0 to 2 are ambiguous (the late frames fit the next trigger); once the first on-time
+  // frame has been seen to come before its trigger, each frame is in its own snapshot.
+  for (uint64_t s = 3; s < 12; ++s) {
+    SCOPED_TRACE(s);
+    ASSERT_FALSE(out[s].frames[0].image.empty());
+    EXPECT_EQ(*SimulatedArray::frameTag(out[s].frames[0].image), s);
+  }
+  EXPECT_GE(sync.stats().rearms, 1u);
+}
+
+// A stamp more than a quarter period from its trigger could as well be a neighbour's: the frame
+// is dropped, not placed; nearer, it is placed and flagged as a time stamp problem.
+TEST(Synchronizer, AStampAQuarterPeriodOffIsNotAttributed) {
+  for (const double off_periods : {0.2, 0.3}) {
+    SCOPED_TRACE(off_periods);
+    SynchronizerOptions so = syncOptions();
+    so.cameras = 1;
+    std::vector<Snapshot> out;
+    Synchronizer sync(so, [&](Snapshot&& s) { out.push_back(std::move(s)); });
+    const int64_t t0 = 1000000000, clock = 4242, latency = 8000000;
+    const int64_t off = std::llround(off_periods * kPeriod);
+    for (uint64_t s = 0; s < 4; ++s) {
+      const int64_t t = t0 + static_cast<int64_t>(s) * kPeriod;
+      sync.onTrigger({s, t});
+      const int64_t stamp = t + clock + (s == 2 ? off : 0);
+      sync.onFrame(rawFrame(0, static_cast<uint32_t>(70 + s), stamp, t + latency, s));
+    }
+    sync.flush();
+    ASSERT_EQ(out.size(), 4u);
+    const Frame& skewed = out[2].frames[0];
+    if (off_periods < 0.25) {
+      EXPECT_EQ(skewed.problem, FrameProblem::kTimestamp);
+      EXPECT_FALSE(skewed.image.empty());
+      EXPECT_EQ(sync.stats().frames_unmatched, 0u);
+    } else {
+      EXPECT_TRUE(skewed.image.empty());
+      EXPECT_EQ(sync.stats().frames_unmatched, 1u);
+    }
+    EXPECT_EQ(out[3].frames[0].problem, FrameProblem::kOk);
+    EXPECT_EQ(sync.stats().rearms, 0u);
+  }
 }
 
 // Frames from one thread per camera, triggers from a real-clock trigger thread, deadlines from a
