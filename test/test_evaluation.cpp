@@ -321,7 +321,9 @@ TEST(Evaluation, RpePairsCloseWhenThePathReachesDelta) {
     gt.push_back({0.1 * i, Eigen::Vector3d(0.5 * i, 0, 1), yawPitchRoll(0.3, 0, 0)});
   Trajectory est = gt;
   for (StampedPose& p : est) p.position.y() += 0.01 * p.position.x();
-  const RpeResult r = relativePoseError(gt, est);
+  RpeOptions on_reference;  // the truth's steps are exactly 0.5 m
+  on_reference.pairs_from_reference = true;
+  const RpeResult r = relativePoseError(gt, est, on_reference);
   EXPECT_EQ(r.translation_m.count, 10u);
 }
 
