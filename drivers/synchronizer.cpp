@@ -18,6 +18,8 @@
 #include <stdexcept>
 #include <utility>
 
+#include "drivers/frame_id_counter.h"
+
 namespace lfslam {
 namespace {
 
@@ -63,10 +65,7 @@ struct Synchronizer::Impl {
   };
 
   struct Camera {
-    // Id unwrapping.
-    bool seen = false;
-    uint64_t last_position = 0;  // raw id reduced to the id cycle, of the newest id
-    uint64_t newest_unwrapped = 0;
+    FrameIdCounter ids{65536, true, 0};  // replaced in the constructor
     // seq = unwrapped + offset, valid while armed.
     bool armed = false;
     bool had_offset = false;  // armed before: `offset` is the last one that held
@@ -92,13 +91,17 @@ struct Synchronizer::Impl {
     if (options.timestamp_tolerance_ns < 0)
       throw std::invalid_argument("SynchronizerOptions.timestamp_tolerance_ns must be >= 0");
     const uint64_t modulus = options.id_modulus == 0 ? (uint64_t{1} << 32) : options.id_modulus;
-    id_cycle = options.id_skips_zero ? modulus - 1 : modulus;
-    if (id_cycle < 16) throw std::invalid_argument("SynchronizerOptions.id_modulus is too small");
+    if (modulus - (options.id_skips_zero ? 1 : 0) < 16)
+      throw std::invalid_argument("SynchronizerOptions.id_modulus is too small");
     deadline_ns = std::llround(options.deadline_periods * static_cast<double>(options.period_ns));
     late_after_ns =
         std::llround(options.late_after_periods * static_cast<double>(options.period_ns));
-    reorder_window = static_cast<uint64_t>(std::ceil(options.deadline_periods)) + 2;
+    // An overtaken frame is at most a deadline's worth of ids (plus two) older than the newest.
+    const uint64_t reorder_window =
+        std::min<uint64_t>(static_cast<uint64_t>(std::ceil(options.deadline_periods)) + 2, 63);
     cameras.resize(static_cast<size_t>(options.cameras));
+    for (Camera& cam : cameras)
+      cam.ids = FrameIdCounter(modulus, options.id_skips_zero, reorder_window);
   }
 
   // ---- Trigger lookups ----------------------------------------------------------------------
@@ -142,34 +145,13 @@ struct Synchronizer::Impl {
 
   // ---- Frames -------------------------------------------------------------------------------
 
-  // Unwraps a raw id into the camera's counter; nullopt for a repeated id.
-  std::optional<uint64_t> unwrap(Camera& cam, uint32_t raw_id) const {
-    const uint64_t position = raw_id % id_cycle;
-    if (!cam.seen) {
-      cam.seen = true;
-      cam.last_position = position;
-      cam.newest_unwrapped = raw_id;
-      return cam.newest_unwrapped;
-    }
-    const uint64_t forward = (position + id_cycle - cam.last_position) % id_cycle;
-    if (forward == 0) return std::nullopt;
-    const uint64_t backward = id_cycle - forward;
-    // A slightly older id is a frame that was overtaken by newer ones (a late frame); anything
-    // else counts forward so that the counter stays monotonic (a restart's jump included).
-    if (backward <= reorder_window && backward <= cam.newest_unwrapped)
-      return cam.newest_unwrapped - backward;
-    cam.newest_unwrapped += forward;
-    cam.last_position = position;
-    return cam.newest_unwrapped;
-  }
-
   void onFrame(RawFrame&& raw) {
     if (raw.camera < 0 || raw.camera >= options.cameras) {
       ++stats.frames_unmatched;
       return;
     }
     Camera& cam = cameras[static_cast<size_t>(raw.camera)];
-    const std::optional<uint64_t> unwrapped = unwrap(cam, raw.frame_id);
+    const std::optional<uint64_t> unwrapped = cam.ids.unwrap(raw.frame_id);
     if (!unwrapped) {
       ++stats.frames_unmatched;
       return;
@@ -495,10 +477,8 @@ struct Synchronizer::Impl {
 
   const SynchronizerOptions options;
   const SnapshotCallback on_snapshot;
-  uint64_t id_cycle = 0;
   int64_t deadline_ns = 0;
   int64_t late_after_ns = 0;
-  uint64_t reorder_window = 0;
 
   std::mutex mutex;
   std::vector<Camera> cameras;

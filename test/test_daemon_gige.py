@@ -98,4 +98,8 @@ with tempfile.TemporaryDirectory() as tmp:
           ((last.cameras[3].bad_frames, last.cameras[3].missing_packets) if last else None))
     check(all(not s.cameras[3].problem == 0 or s.cameras[3].buffer_status == 0 for s in statuses),
           "an incomplete frame is never used as a good one")
+    # A resent frame that completes after newer ones fills its gap; it used to count as a jump of
+    # a whole id cycle (65533 gaps).
+    check(last is not None and all(0 <= c.id_gaps < 60 for c in last.cameras),
+          "id gaps stay below the snapshots sent: %s" % ([c.id_gaps for c in last.cameras] if last else None))
 finish()

@@ -15,8 +15,14 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "drivers/frame_id_counter.h"
+
 namespace lfslam {
 namespace {
+
+// GigE Vision ids: 16 bits, 0 skipped. A frame overtaken by up to 8 newer ones fills its gap
+// instead of counting as a jump of a whole id cycle.
+FrameIdCounter gigeIdCounter() { return FrameIdCounter(65536, true, 8); }
 
 using Writes = std::vector<std::pair<std::string, std::string>>;
 
@@ -299,9 +305,8 @@ struct AravisCameraArray::Impl {
     // thread starts one: it makes the hand-over through glib's queue visible to TSan.
     std::atomic<uint64_t> buffers_pushed{0};
     // Stream thread only.
-    bool have_id = false;
-    uint32_t last_raw_id = 0;
-    uint64_t unwrapped_id = 0;
+    FrameIdCounter ids = gigeIdCounter();
+    uint64_t gaps_before_reopen = 0;  // of the streams before this one
     // Read by stats() from any thread.
     std::atomic<uint64_t> frames{0};
     std::atomic<uint64_t> bad_frames{0};
@@ -366,17 +371,9 @@ struct AravisCameraArray::Impl {
     f.camera_time_ns = static_cast<int64_t>(arv_buffer_get_timestamp(buffer));
     f.status = mapStatus(arv_buffer_get_status(buffer));
     if (f.status == BufferStatus::kSuccess) f.image = toImage(buffer, cam.payload, &f.status);
-    // Unwrap in the 1..65535 id space (GigE skips 0).
-    if (cam.have_id) {
-      const uint64_t delta = (f.frame_id + 65535u - cam.last_raw_id) % 65535u;
-      cam.unwrapped_id += delta;
-      if (delta > 1) cam.id_gaps.fetch_add(delta - 1, std::memory_order_relaxed);
-    } else {
-      cam.have_id = true;
-      cam.unwrapped_id = f.frame_id;
-    }
-    cam.last_raw_id = f.frame_id;
-    cam.last_frame_id.store(cam.unwrapped_id, std::memory_order_relaxed);
+    cam.ids.unwrap(f.frame_id);
+    cam.id_gaps.store(cam.gaps_before_reopen + cam.ids.gaps(), std::memory_order_relaxed);
+    cam.last_frame_id.store(cam.ids.newest(), std::memory_order_relaxed);
     cam.frames.fetch_add(1, std::memory_order_relaxed);
     if (f.status != BufferStatus::kSuccess) cam.bad_frames.fetch_add(1, std::memory_order_relaxed);
     if (f.status == BufferStatus::kMissingPackets)
@@ -445,7 +442,10 @@ struct AravisCameraArray::Impl {
     if (cam.camera == nullptr)
       throw std::runtime_error("camera " + cam.name + ": not connected (reconnect() failed)");
     GError* error = nullptr;
-    cam.have_id = false;  // before the stream thread exists
+    // Before the stream thread exists. A reopened camera counts its ids afresh: the jump to its
+    // new first id is no gap.
+    cam.gaps_before_reopen += cam.ids.gaps();
+    cam.ids = gigeIdCounter();
     const guint payload = arv_camera_get_payload(cam.camera, &error);
     cam.payload = payload;
     ArvStream* stream =

@@ -95,7 +95,7 @@ struct AravisArrayOptions {
 struct AravisCameraStats {
   uint64_t frames = 0;             ///< Frames delivered to the consumer (any status).
   uint64_t bad_frames = 0;         ///< Of those, with a status other than kSuccess.
-  uint64_t id_gaps = 0;            ///< Frame ids skipped between consecutive frames.
+  uint64_t id_gaps = 0;            ///< Frame ids never received (a late frame fills its gap).
   uint64_t last_frame_id = 0;      ///< The last frame id, unwrapped (64 bits, first one as sent).
   uint64_t completed = 0;          ///< Aravis: buffers completed.
   uint64_t failures = 0;           ///< Aravis: buffers failed.
