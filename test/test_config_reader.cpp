@@ -123,13 +123,16 @@ TEST(ConfigReader, RejectsBadDocuments) {
 }
 
 TEST(ConfigReader, ReadsRows) {
-  ConfigReader cfg = ConfigReader::parse("pts: [[1, 2], [3, 4]]\nbad: [[1, 2], [3]]\n", "t.yaml");
+  ConfigReader cfg = ConfigReader::parse(
+      "pts: [[1, 2], [3, 4]]\nbad: [[1, 2], [3]]\nlong: [[1, 2], [3, 4, 5]]\n", "t.yaml");
   std::vector<std::vector<double>> pts;
   cfg.readRows("pts", pts, 2);
   ASSERT_EQ(pts.size(), 2u);
   EXPECT_EQ(pts[1][0], 3);
   expectConfigError([&] { cfg.readRows("bad", pts, 2); },
                     {"bad[1]", "expected a list of 2 numbers"});
+  expectConfigError([&] { cfg.readRows("long", pts, 2); },  // a third number is not ignored
+                    {"long[1]", "expected a list of 2 numbers"});
 }
 
 }  // namespace

@@ -278,9 +278,19 @@ with tempfile.TemporaryDirectory() as tmp:
         norm = sum(v * v for v in pose.orientation) ** 0.5
         check(abs(norm - 1) < 1e-6 and all(abs(v) < 50 for v in pose.pos),
               "the pose is a unit quaternion and a position in the room: %s %s" % (pose.pos, pose.orientation))
+    # The counts, not just the names (lfslamd sends every name): all five cameras delivered, the
+    # masks are the simulator's, and B has people whose background no view sees now and then.
     conditions = dict(zip(health.condition, health.condition_count))
-    check("few_support_points" in conditions and "unseen_background" in conditions,
-          "health counts the front-end conditions: %s" % conditions)
+    never = ("reference_missing", "too_few_views", "views_missing", "reference_all_dynamic",
+             "segmentation_network_only")
+    check(all(conditions.get(name, -1) == 0 for name in never) and
+          0 < conditions.get("unseen_background", 0) <= health.processed and
+          conditions.get("segmentation_mask_iou_permille") == 1000,
+          "health counts the front-end conditions that happened: %s" % conditions)
+    states = ("tracking_tracking", "tracking_recovered", "tracking_relocalized", "tracking_lost")
+    check(sum(conditions.get(name, 0) for name in states) == health.processed,
+          "one tracking state per processed snapshot: %s, processed %d" % (
+              {n: conditions.get(n) for n in states}, health.processed))
     if by_channel.get("LFSLAM_DEPTH"):
         dm = image_t.decode(by_channel["LFSLAM_DEPTH"][-1])
         dmeta = {m.key: bytes(m.value).decode() for m in dm.metadata}

@@ -160,8 +160,11 @@ TEST_F(DnnSegmenterOnTheSimulator, ThresholdAndDilationMakeTheStaticMasks) {
   o.dilation_px = 5;
   const cv::Mat grown = staticMask(p[k], size, o);
   EXPECT_GT(cv::countNonZero(~grown), cv::countNonZero(~plain));
-  EXPECT_EQ(cv::countNonZero(~grown & plain & ~grown), cv::countNonZero(~grown & plain))
-      << "dilation only adds dynamic pixels";
+  // What dilation adds lies within dilation_px of the network's own dynamic pixels.
+  cv::Mat near_plain;
+  cv::dilate(~plain, near_plain,
+             cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * 5 + 3, 2 * 5 + 3)));
+  EXPECT_EQ(cv::countNonZero(~grown & ~near_plain), 0) << "dilation grows only around people";
   EXPECT_EQ(cv::countNonZero(~plain & grown), 0) << "no dynamic pixel becomes static";
 }
 

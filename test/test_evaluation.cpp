@@ -344,6 +344,37 @@ TEST(Evaluation, RelativeErrorsNeedTwoSegmentsOfALength) {
   EXPECT_NEAR(r.median_rte_percent, 2, 1e-9);
 }
 
+// A pair exactly max_diff apart is associated, on either side (evo compares with <=).
+TEST(Evaluation, AssociationIncludesAPairExactlyMaxDiffApart) {
+  Trajectory gt, est;
+  for (const double t : {0.5, 5.0}) gt.push_back({t, Eigen::Vector3d(t, 0, 0), {}});
+  for (const double t : {0.25, 5.25, 5.375}) est.push_back({t, Eigen::Vector3d(t, 0, 0), {}});
+  AssociationOptions options;
+  options.max_diff_s = 0.25;  // binary fractions: the differences are exact
+  const Association a = associate(gt, est, options);
+  ASSERT_EQ(a.gt.size(), 2u);  // gt is the shorter: both of its poses find a partner
+  EXPECT_EQ(a.est[0], 0u);     // 0.5 - 0.25, the upper neighbour
+  EXPECT_EQ(a.est[1], 1u);     // 5.25 - 5.0, the lower
+}
+
+// rpg ends a segment at the pose whose distance is nearest the wanted length, also when the pose
+// before the target is within the tolerance too.
+TEST(Evaluation, RelativeErrorSegmentsEndAtTheNearestPose) {
+  Trajectory gt;
+  for (const double x : {0.0, 1.0, 2.0, 2.9, 3.05, 4.0, 5.0, 6.0})
+    gt.push_back({x, Eigen::Vector3d(x, 0, 1), yawPitchRoll(0.3, 0, 0)});
+  Trajectory est = gt;
+  est[3].position.y() += 0.3;  // only segments that start or end at pose 3 see an error
+  RelativeErrorOptions options;
+  options.length_fractions = {0.5};  // 3 m of 6
+  options.max_length_diff_fraction = 0.05;
+  const RelativeErrors r = relativeErrors(gt, est, options);
+  ASSERT_EQ(r.per_length[0].rte_percent.size(), 5u);
+  // From pose 0 the target is 3 m: 3.05 (pose 4) is nearer than 2.9 (pose 3).
+  EXPECT_LT(r.per_length[0].rte_percent[0], 1e-9);
+  EXPECT_NEAR(r.per_length[0].rte_percent[3], 10, 1e-6);  // pose 3 to pose 7
+}
+
 TEST(Evaluation, DegenerateAlignmentThrows) {
   const Trajectory gt = line(50);  // all on a line: rotation about it is undetermined
   EXPECT_THROW(evaluate(gt, gt, withAlignment(Alignment::kSe3)), TrajectoryError);

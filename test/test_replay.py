@@ -101,12 +101,38 @@ with tempfile.TemporaryDirectory() as tmp:
             check(same, "replay (%s) %s identical to the live run's (%d vs %d messages)" %
                   (pace, ch, len(rep.get(ch, [])), len(live.get(ch, []))))
         check("LFSLAM_RAW" not in rep and "LFSLAM_TRIGGER" not in rep, "a replay has no trigger")
-        if pace == "original":
-            # 8 snapshots 0.1 s apart: the last one goes in 0.7 s after the first.
-            check(r.wall_s >= 0.7, "pace original keeps the recorded spacing (%.2f s)" % r.wall_s)
         health = health_t.decode(rep["LFSLAM_HEALTH"][-1]) if rep.get("LFSLAM_HEALTH") else None
         check(health is not None and health.snapshots == N and health.complete == N and
               health.processed == N and health.errors == 0, "replay health counts the snapshots")
+
+    # --- pacing: a recording at 1 Hz, so that even a slow machine replays it faster unpaced ----
+    sparse_log = os.path.join(tmp, "sparse.lcmlog")
+    r = run(["--config", cfg, "--max-snapshots", "4", "--set", "trigger.rate_hz=1",
+             "--set", "lcm.url=file://%s?mode=w" % sparse_log])
+    check(r.returncode == 0, "the 1 Hz recording exits 0: " + r.stderr[-300:])
+    recorded = [raw_snapshot_t.decode(d).trigger_time_ns for d in by_channel(sparse_log).get("LFSLAM_RAW", [])]
+    check(len(recorded) == 4, "4 raw snapshots recorded at 1 Hz: %d" % len(recorded))
+    published = {}
+    for pace in ("original", "fast"):
+        out = os.path.join(tmp, "sparse-%s.lcmlog" % pace)
+        r = run(replay(sparse_log, out, "--set", "driver.replay.pace=" + pace))
+        check(r.returncode == 0, "sparse replay (%s) exits 0: %s" % (pace, r.stderr[-300:]))
+        # The log's own event stamps: when each snapshot's status was written.
+        published[pace] = [e.utime for e in read_log(out) if e.channel == "LFSLAM_SNAPSHOT"]
+    if len(recorded) == 4 and all(len(p) == 4 for p in published.values()):
+        offsets = [(t - recorded[0]) / 1e9 for t in recorded]
+        def lag(pace):  # how far each snapshot came out after the first, in seconds
+            return [(u - published[pace][0]) / 1e6 for u in published[pace]]
+        print("1 Hz replay: recorded %s s, published after original %s, fast %s" %
+              tuple(["%.2f" % x for x in v] for v in (offsets, lag("original"), lag("fast"))))
+        check(all(l >= o - 0.02 for l, o in zip(lag("original"), offsets)),
+              "pace original publishes no snapshot before its recorded offset: %s vs %s" %
+              (lag("original"), offsets))
+        check(lag("fast")[-1] < offsets[-1] - 0.5,
+              "pace fast does not wait for the recorded spacing: the last after %.2f s of %.0f" %
+              (lag("fast")[-1], offsets[-1]))
+    else:
+        check(False, "sparse replays published every snapshot: %s" % {p: len(v) for p, v in published.items()})
 
     # --- recordings that cannot be replayed: file and reason, exit 2 ----------------------------
     garbage = os.path.join(tmp, "garbage.lcmlog")

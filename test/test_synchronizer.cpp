@@ -8,6 +8,7 @@
 #include <cstring>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <thread>
 #include <vector>
@@ -533,17 +534,22 @@ TEST(Synchronizer, AFrameBeforeItsTriggerReArmsTheCamera) {
   EXPECT_GE(sync.stats().rearms, 1u);
 }
 
-// A stamp more than a quarter period from its trigger could as well be a neighbour's: the frame
-// is dropped, not placed; nearer, it is placed and flagged as a time stamp problem.
-TEST(Synchronizer, AStampAQuarterPeriodOffIsNotAttributed) {
-  for (const double off_periods : {0.2, 0.3}) {
-    SCOPED_TRACE(off_periods);
+// A stamp within the tolerance (2 ms) is on time; beyond it the frame is placed but flagged as a
+// time stamp problem; more than a quarter period off it could as well be a neighbour's: dropped.
+TEST(Synchronizer, StampErrorsAreFlaggedAndBeyondAQuarterPeriodNotAttributed) {
+  struct Case {
+    double off_periods;
+    std::optional<FrameProblem> problem;  // none: not placed
+  };
+  for (const Case c : {Case{0.01, FrameProblem::kOk}, Case{0.03, FrameProblem::kTimestamp},
+                       Case{0.2, FrameProblem::kTimestamp}, Case{0.3, std::nullopt}}) {
+    SCOPED_TRACE(c.off_periods);
     SynchronizerOptions so = syncOptions();
     so.cameras = 1;
     std::vector<Snapshot> out;
     Synchronizer sync(so, [&](Snapshot&& s) { out.push_back(std::move(s)); });
     const int64_t t0 = 1000000000, clock = 4242, latency = 8000000;
-    const int64_t off = std::llround(off_periods * kPeriod);
+    const int64_t off = std::llround(c.off_periods * kPeriod);
     for (uint64_t s = 0; s < 4; ++s) {
       const int64_t t = t0 + static_cast<int64_t>(s) * kPeriod;
       sync.onTrigger({s, t});
@@ -553,8 +559,8 @@ TEST(Synchronizer, AStampAQuarterPeriodOffIsNotAttributed) {
     sync.flush();
     ASSERT_EQ(out.size(), 4u);
     const Frame& skewed = out[2].frames[0];
-    if (off_periods < 0.25) {
-      EXPECT_EQ(skewed.problem, FrameProblem::kTimestamp);
+    if (c.problem) {
+      EXPECT_EQ(skewed.problem, *c.problem);
       EXPECT_FALSE(skewed.image.empty());
       EXPECT_EQ(sync.stats().frames_unmatched, 0u);
     } else {
@@ -564,6 +570,47 @@ TEST(Synchronizer, AStampAQuarterPeriodOffIsNotAttributed) {
     EXPECT_EQ(out[3].frames[0].problem, FrameProblem::kOk);
     EXPECT_EQ(sync.stats().rearms, 0u);
   }
+}
+
+// A trigger event delivered twice (a re-sent event, a bouncing line) is one trigger.
+TEST(Synchronizer, ARepeatedTriggerIsIgnored) {
+  SynchronizerOptions so = syncOptions();
+  so.cameras = 1;
+  std::vector<Snapshot> out;
+  Synchronizer sync(so, [&](Snapshot&& s) { out.push_back(std::move(s)); });
+  const int64_t t0 = 1000000000, latency = 8000000;
+  for (uint64_t s = 0; s < 5; ++s) {
+    const int64_t t = t0 + static_cast<int64_t>(s) * kPeriod;
+    sync.onTrigger({s, t});
+    if (s == 2) sync.onTrigger({s, t + 1000});
+    sync.onFrame(rawFrame(0, static_cast<uint32_t>(40 + s), t + 99, t + latency, s));
+  }
+  sync.flush();
+  ASSERT_EQ(out.size(), 5u);
+  EXPECT_EQ(sync.stats().triggers, 5u);
+  EXPECT_EQ(sync.stats().triggers_ignored, 1u);
+  for (const Snapshot& s : out) EXPECT_EQ(s.frames[0].problem, FrameProblem::kOk) << s.seq;
+}
+
+// Without a deadline tick in between (a busy deadline thread), a frame that arrives after its
+// snapshot's deadline is still not placed: the snapshot's promise is about time, not about ticks.
+TEST(Synchronizer, AFrameAfterTheDeadlineIsNotPlacedEvenBeforeTheTick) {
+  SynchronizerOptions so = syncOptions();
+  so.cameras = 1;
+  std::vector<Snapshot> out;
+  Synchronizer sync(so, [&](Snapshot&& s) { out.push_back(std::move(s)); });
+  const int64_t t0 = 1000000000, latency = 8000000;
+  auto T = [&](uint64_t s) { return t0 + static_cast<int64_t>(s) * kPeriod; };
+  for (uint64_t s = 0; s < 2; ++s) {  // arm
+    sync.onTrigger({s, T(s)});
+    sync.onFrame(rawFrame(0, static_cast<uint32_t>(40 + s), T(s) + 99, T(s) + latency, s));
+  }
+  sync.onTrigger({2, T(2)});
+  sync.onFrame(rawFrame(0, 42, T(2) + 99, T(2) + 2 * kPeriod + latency, 2));  // past T(2) + 2 p
+  sync.flush();
+  ASSERT_EQ(out.size(), 3u);
+  EXPECT_TRUE(out[2].frames[0].image.empty());
+  EXPECT_EQ(sync.stats().frames_after_deadline, 1u);
 }
 
 // Frames from one thread per camera, triggers from a real-clock trigger thread, deadlines from a

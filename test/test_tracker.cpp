@@ -302,6 +302,55 @@ TEST_F(TrackerOnTheSimulator, KeepTrajectoryOffRecordsNothing) {
   EXPECT_TRUE(tracker.trajectory().empty());
 }
 
+// The front-end's unseen pixels (no view saw the background) carry no real texture: the pipeline
+// masks them out of the tracker. Here a checkerboard stays at one place in every image, as a
+// hole that moves with the camera would: masked, it yields no feature and the pose stays right.
+TEST_F(TrackerOnTheSimulator, MaskedPixelsGiveNoFeaturesAndCannotPullThePose) {
+  auto withBoard = [](const View& v, cv::Mat& image, cv::Mat& mask) {
+    image = v.image.clone();
+    mask = cv::Mat(image.size(), CV_8UC1, cv::Scalar(255));
+    const cv::Rect board(image.cols / 8, image.rows / 4, image.cols * 3 / 8, image.rows / 2);
+    cv::Mat patch = image(board);
+    for (int y = 0; y < patch.rows; ++y)
+      for (int x = 0; x < patch.cols; ++x) {
+        const bool white = ((x / 6) + (y / 6)) % 2 == 0;
+        if (patch.channels() == 3) {
+          patch.at<cv::Vec3b>(y, x) = cv::Vec3b::all(white ? 255 : 0);
+        } else {
+          patch.at<uchar>(y, x) = white ? 255 : 0;
+        }
+      }
+    mask(board).setTo(0);
+  };
+  RgbdTracker tracker(K_);
+  const View first = view(0);
+  const Eigen::Isometry3d T_w0 = first.T_world_camera;
+  cv::Mat image, mask;
+  withBoard(first, image, mask);
+  RgbdTracker unmasked(K_);
+  const int features_unmasked = unmasked.track(image, first.depth).features;
+  const int features_masked = tracker.track(image, first.depth, mask).features;
+  // Without the board the scene gives about as many features as with it masked; the board's
+  // corners alone would add many.
+  std::printf("  features: unmasked %d, board masked out %d\n", features_unmasked, features_masked);
+  EXPECT_LT(features_masked, features_unmasked);
+  double worst = 0;
+  for (int i = 1; i <= 30; ++i) {
+    const View v = view(i);
+    withBoard(v, image, mask);
+    const TrackingResult r = tracker.track(image, v.depth, mask);
+    ASSERT_NE(r.state, TrackingState::kLost) << "snapshot " << i;
+    const Eigen::Isometry3d truth = T_w0.inverse() * v.T_world_camera;
+    worst = std::max(worst, (r.T_world_camera.translation() - truth.translation()).norm());
+  }
+  std::printf("  worst position error with the board masked %.4f m\n", worst);
+  EXPECT_LT(worst, 0.02);
+  // An empty mask: nothing may be detected.
+  RgbdTracker blind(K_);
+  EXPECT_EQ(blind.track(first.image, first.depth, cv::Mat::zeros(image.size(), CV_8UC1)).features,
+            0);
+}
+
 TEST(Tracker, RejectsBadInput) {
   RgbdTracker tracker(cv::Matx33d(300, 0, 160, 0, 300, 120, 0, 0, 1));
   EXPECT_THROW(tracker.track(cv::Mat(), cv::Mat()), std::invalid_argument);
