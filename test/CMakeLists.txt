@@ -1,21 +1,35 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# lfslam_test(NAME LIBS...): one GoogleTest program NAME.cpp linked with LIBS, registered with CTest.
+# Every test has a TIMEOUT (a hang fails instead of holding CI for hours) and labels
+# (docs/testing.md): `unit` for the GoogleTest programs, `system` for the end-to-end scripts that
+# run the installed binaries, plus `netns` where a private network namespace is needed and
+# `pypi` where a package from PyPI is. A GoogleTest case that calls GTEST_SKIP reports Skipped,
+# not Passed: gtest_discover_tests gives every case SKIP_REGULAR_EXPRESSION "[  SKIPPED ]"
+# (test/test_suite.py checks that it still does).
+
+# lfslam_test(NAME [TIMEOUT SECONDS] LIBS...): one GoogleTest program NAME.cpp linked with LIBS,
+# each of its cases a CTest test with TIMEOUT SECONDS (default 120: the slowest case under ASan
+# takes about 55 s on the two-core machine, TSan about as long).
 function(lfslam_test name)
+  cmake_parse_arguments(PARSE_ARGV 1 ARG "" "TIMEOUT" "")
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 120)
+  endif()
   add_executable(${name} ${name}.cpp)
-  target_link_libraries(${name} PRIVATE GTest::gtest_main ${ARGN})
+  target_link_libraries(${name} PRIVATE GTest::gtest_main ${ARG_UNPARSED_ARGUMENTS})
   target_compile_definitions(${name} PRIVATE
     LFSLAM_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
     LFSLAM_SHARED_DIR="${LFSLAM_SHARED_DIR}"
     LFSLAM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES LABELS unit)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES LABELS unit
+    TIMEOUT ${ARG_TIMEOUT})
 endfunction()
 
 lfslam_test(test_config_reader lfslam_core)
 lfslam_test(test_calibration lfslam_core)
 
-lfslam_test(test_simulator lfslam_sim)
+lfslam_test(test_simulator TIMEOUT 600 lfslam_sim)
 lfslam_test(test_dataset lfslam_sim lfslam_dataset)
 # Inputs the fuzzers (fuzz/, docs/fuzzing.md) crashed a reader with, replayed after the fix.
 lfslam_test(test_fuzz_regressions lfslam_daemon lfslam_sim lfslam_dataset lfslam_segmentation_dnn)
@@ -24,13 +38,17 @@ lfslam_test(test_fuzz_regressions lfslam_daemon lfslam_sim lfslam_dataset lfslam
 lfslam_test(test_lcmtypes lfslam_lcmtypes)
 # lfslam.raw_snapshot_t (lcm.publish_raw, driver.kind replay): exact round trip, malformed input.
 lfslam_test(test_raw_snapshot lfslam_daemon)
+# The daemon's config: accepted values in their fields and units; its camera monitor.
+lfslam_test(test_daemon_options lfslam_daemon)
+lfslam_test(test_camera_monitor lfslam_daemon)
 add_executable(lcm_sample_writer lcm_sample_writer.cpp)
 target_link_libraries(lcm_sample_writer PRIVATE lfslam_lcmtypes)
 find_package(Python3 COMPONENTS Interpreter REQUIRED)
 add_test(NAME LcmTypes.PythonDecodesAndFingerprintsMatchLibbot
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_lcmtypes.py
           $<TARGET_FILE:lcm_sample_writer> ${LFSLAM_LCMTYPES_PYTHON})
-set_tests_properties(LcmTypes.PythonDecodesAndFingerprintsMatchLibbot PROPERTIES LABELS unit)
+set_tests_properties(LcmTypes.PythonDecodesAndFingerprintsMatchLibbot PROPERTIES LABELS system
+  TIMEOUT 120)
 lfslam_test(test_refocus lfslam_refocus lfslam_sim)
 
 # lfslamd end to end (bad configs, a run on the simulated array with the bus in a log file,
@@ -39,13 +57,13 @@ if(TARGET lfslamd)
   add_test(NAME Daemon.EndToEndOnTheSimulatedArray
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_daemon.py
             $<TARGET_FILE:lfslamd> ${LFSLAM_LCMTYPES_PYTHON})
-  set_tests_properties(Daemon.EndToEndOnTheSimulatedArray PROPERTIES LABELS unit TIMEOUT 300)
+  set_tests_properties(Daemon.EndToEndOnTheSimulatedArray PROPERTIES LABELS system TIMEOUT 300)
   # Record (lcm.publish_raw) and replay (driver.kind replay): the replay's outputs are the live
   # run's, byte for byte; bad recordings fail with file and reason; truncated logs are counted.
   add_test(NAME Daemon.RecordAndReplay
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_replay.py
             $<TARGET_FILE:lfslamd> $<TARGET_FILE:lfslam-sim> ${LFSLAM_LCMTYPES_PYTHON})
-  set_tests_properties(Daemon.RecordAndReplay PROPERTIES LABELS unit TIMEOUT 300)
+  set_tests_properties(Daemon.RecordAndReplay PROPERTIES LABELS system TIMEOUT 300)
   # tools/lfslam-report on a recorded run with drops: PNG size, figures against an independent
   # count of the log and its last health message, ATE against lfslam-eval's; bad logs exit 2,
   # truncated ones still report.
@@ -53,18 +71,20 @@ if(TARGET lfslamd)
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_report.py
             $<TARGET_FILE:lfslamd> $<TARGET_FILE:lfslam-eval> ${CMAKE_SOURCE_DIR}/tools
             ${LFSLAM_LCMTYPES_PYTHON})
-  set_tests_properties(Report.RunReportFromRecording PROPERTIES LABELS unit TIMEOUT 120)
+  set_tests_properties(Report.RunReportFromRecording PROPERTIES LABELS system TIMEOUT 120)
   # lfslamd on five arv-fake-gv-camera-0.8 in a network namespace (tools/run-gige-fakes):
   # software trigger, free-running master, a killed and restarted camera, packet loss.
   add_test(NAME Daemon.GigEFakeCameras
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_daemon_gige.py
             ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR} ${LFSLAM_LCMTYPES_PYTHON})
-  set_tests_properties(Daemon.GigEFakeCameras PROPERTIES LABELS unit TIMEOUT 300
+  set_tests_properties(Daemon.GigEFakeCameras PROPERTIES LABELS "system;netns" TIMEOUT 300
     SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 endif()
 
 lfslam_test(test_ring_buffer lfslam_core)
 lfslam_test(test_synchronizer lfslam_drivers lfslam_fake)
+# Frame id unwrapping, shared by the synchronizer and the Aravis driver's statistics.
+lfslam_test(test_frame_id_counter lfslam_drivers)
 lfslam_test(test_free_run_trigger lfslam_drivers)
 lfslam_test(test_fake_drivers lfslam_fake)
 # The Aravis array over Aravis' in-process fake cameras (no network), through the synchronizer.
@@ -81,14 +101,14 @@ lfslam_test(test_descriptors lfslam_depth opencv_imgcodecs)
 # The light-field core (issue 4).
 lfslam_test(test_array_geometry lfslam_depth)
 lfslam_test(test_support_prior lfslam_depth)
-lfslam_test(test_dense_matcher lfslam_depth)
+lfslam_test(test_dense_matcher TIMEOUT 600 lfslam_depth)
 lfslam_test(test_postprocess lfslam_depth)
 lfslam_test(test_see_through_refocus lfslam_refocus)
 lfslam_test(test_frontend lfslam_frontend lfslam_sim)
 lfslam_test(test_mask_completion lfslam_frontend)
 lfslam_test(test_static_depth_memory lfslam_frontend lfslam_sim)
 lfslam_test(test_fused_segmenter lfslam_segmentation_fused)
-lfslam_test(test_tracker lfslam_tracking lfslam_sim)
+lfslam_test(test_tracker TIMEOUT 600 lfslam_tracking lfslam_sim)
 # The back-end on synthetic data: pose-graph optimisation of a drifted loop, bundle adjustment.
 lfslam_test(test_tracker_backend lfslam_tracking)
 # OpenCV contrib's RgbdOdometry, the evaluation's outside peer, on the static scene.
@@ -98,11 +118,11 @@ if(TARGET lfslam-track)
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_lfslam_track.py
             $<TARGET_FILE:lfslam-sim> $<TARGET_FILE:lfslam-track> $<TARGET_FILE:lfslam-eval>)
   set_tests_properties(LfslamTrack.SimulatedDatasetToTrajectoryAndEvaluation PROPERTIES
-    LABELS unit TIMEOUT 600)
+    LABELS system TIMEOUT 600)
 endif()
 lfslam_test(test_segmentation lfslam_segmenters)
 lfslam_test(test_mask_file_segmenter lfslam_segmentation_mask_files lfslam_sim)
-lfslam_test(test_dnn_segmenter lfslam_segmenters lfslam_sim opencv_imgcodecs)
+lfslam_test(test_dnn_segmenter TIMEOUT 600 lfslam_segmenters lfslam_sim opencv_imgcodecs)
 lfslam_test(test_pfm lfslam_core)
 
 # Trajectory evaluation (docs/evaluation.md): exact cases, then lfslam-eval against evo (PyPI,
@@ -111,7 +131,7 @@ lfslam_test(test_evaluation lfslam_evaluation)
 add_test(NAME Evaluation.AgreesWithEvo
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_evaluation_evo.py
           $<TARGET_FILE:lfslam-eval> ${CMAKE_CURRENT_SOURCE_DIR}/data/evaluation)
-set_tests_properties(Evaluation.AgreesWithEvo PROPERTIES LABELS unit SKIP_RETURN_CODE 77
+set_tests_properties(Evaluation.AgreesWithEvo PROPERTIES LABELS "system;pypi" SKIP_RETURN_CODE 77
   TIMEOUT 600)
 
 # lfslam-refocus on the real HCI light field, and its user errors.
@@ -119,7 +139,8 @@ if(TARGET lfslam-refocus)
   add_test(NAME LfslamRefocus.RealLightFieldAndUserErrors
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_lfslam_refocus.py
             $<TARGET_FILE:lfslam-refocus> ${LFSLAM_SHARED_DIR}/data/hci_antinous_row4)
-  set_tests_properties(LfslamRefocus.RealLightFieldAndUserErrors PROPERTIES LABELS unit TIMEOUT 300)
+  set_tests_properties(LfslamRefocus.RealLightFieldAndUserErrors PROPERTIES LABELS system
+    TIMEOUT 300)
 endif()
 
 # The ONNX segmentation model against MediaPipe's own runtime on fresh reference masks; needs
@@ -129,18 +150,26 @@ if(TARGET test_dnn_segmenter)
     COMMAND bash ${CMAKE_SOURCE_DIR}/test/test_segmentation_fidelity.sh
             $<TARGET_FILE:test_dnn_segmenter>)
   set_tests_properties(SegmentationFidelity.MediapipeRuntime PROPERTIES
-    LABELS unit SKIP_RETURN_CODE 77 TIMEOUT 600)
+    LABELS "system;pypi" SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()
 
 # The install tree and the Debian package of this build (cmake/Install.cmake, docs/deploy.md):
-# contents, unit verify and security score, dpkg -i into an overlay. Sanitizer builds do not ship.
+# contents, unit verify and security score, the .deb; then, a test of its own that skips (77)
+# where root may not make a mount namespace, dpkg -i of that .deb into an overlay of /.
+# Sanitizer builds do not ship.
 if(NOT LFSLAM_SANITIZE AND TARGET lfslamd)
+  set(_package_args ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR}
+      ${CMAKE_INSTALL_PREFIX} ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_SYSCONFDIR}
+      ${CMAKE_INSTALL_FULL_DATADIR} ${CMAKE_INSTALL_FULL_INCLUDEDIR} ${CMAKE_INSTALL_FULL_DOCDIR}
+      ${LFSLAM_INSTALL_PYTHONDIR} ${CMAKE_CXX_COMPILER})
   add_test(NAME Package.InstallTreeUnitAndDebianPackage
-    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_package.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR}
-            ${CMAKE_INSTALL_PREFIX} ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_SYSCONFDIR}
-            ${CMAKE_INSTALL_FULL_DATADIR} ${CMAKE_INSTALL_FULL_INCLUDEDIR} ${CMAKE_INSTALL_FULL_DOCDIR}
-            ${LFSLAM_INSTALL_PYTHONDIR} ${CMAKE_CXX_COMPILER})
-  set_tests_properties(Package.InstallTreeUnitAndDebianPackage PROPERTIES LABELS unit TIMEOUT 300)
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_package.sh tree ${_package_args})
+  set_tests_properties(Package.InstallTreeUnitAndDebianPackage PROPERTIES LABELS system TIMEOUT 300
+    FIXTURES_SETUP debian_package)
+  add_test(NAME Package.DpkgInstallIntoAnOverlay
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_package.sh install ${_package_args})
+  set_tests_properties(Package.DpkgInstallIntoAnOverlay PROPERTIES LABELS system TIMEOUT 300
+    FIXTURES_REQUIRED debian_package SKIP_RETURN_CODE 77)
 endif()
 
 # lfslam-spy (tools/spy, docs/spy.md): the image decoder on every pixel format and malformed
@@ -161,24 +190,38 @@ if(TARGET lfslam_spy)
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tools/spy/test_spy.py
             ${CMAKE_SOURCE_DIR}/tools/lfslam-spy ${CMAKE_BINARY_DIR} ${LFSLAM_LCMTYPES_PYTHON}
             ${CMAKE_BINARY_DIR}/tools/spy/lfslam_spy_screen.png ${_spy_lfslamd})
-  set_tests_properties(Spy.ViewerShowsImagesOnScreen PROPERTIES LABELS unit TIMEOUT 120
+  set_tests_properties(Spy.ViewerShowsImagesOnScreen PROPERTIES LABELS "system;netns" TIMEOUT 120
     SKIP_RETURN_CODE 77)
 endif()
 
 # The Aravis array against arv-fake-gv-camera-0.8 (real GVCP/GVSP on loopback), inside a private
 # network namespace (test/run_in_netns.sh; skips, 77, where none can be made or the fake is
-# missing): software trigger, packet loss, a killed camera and reconnect, silence.
+# missing): software trigger, packet loss, a killed camera and reconnect, silence. Each case is
+# its own CTest test, run through the namespace wrapper (its CROSSCOMPILING_EMULATOR), so that a
+# case that skips (a host that stalled on most triggers) says Skipped while the others pass.
 add_executable(test_aravis_gige test_aravis_gige.cpp)
 target_link_libraries(test_aravis_gige PRIVATE GTest::gtest_main lfslam_aravis PkgConfig::ARAVIS)
-add_test(NAME AravisGige.FiveGvFakeCameras
-  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_in_netns.sh $<TARGET_FILE:test_aravis_gige>)
-set_tests_properties(AravisGige.FiveGvFakeCameras PROPERTIES LABELS unit SKIP_RETURN_CODE 77 RUN_SERIAL TRUE
-  TIMEOUT 180)
+set_target_properties(test_aravis_gige PROPERTIES
+  CROSSCOMPILING_EMULATOR "bash;${CMAKE_CURRENT_SOURCE_DIR}/run_in_netns.sh")
+# (One label only: gtest_discover_tests cannot pass a list; netns tests are system tests.)
+gtest_discover_tests(test_aravis_gige DISCOVERY_TIMEOUT 120 PROPERTIES LABELS netns TIMEOUT 180
+  SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 # lfslam-cameras (list, features, set, profile, grab) against five GV fakes, in the namespace.
 if(TARGET lfslam-cameras)
   add_test(NAME LfslamCameras.ListFeaturesSetProfileGrab
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_in_netns.sh ${Python3_EXECUTABLE}
             ${CMAKE_CURRENT_SOURCE_DIR}/test_lfslam_cameras.py $<TARGET_FILE:lfslam-cameras>)
-  set_tests_properties(LfslamCameras.ListFeaturesSetProfileGrab PROPERTIES LABELS unit
+  set_tests_properties(LfslamCameras.ListFeaturesSetProfileGrab PROPERTIES LABELS "system;netns"
     SKIP_RETURN_CODE 77 TIMEOUT 120 RUN_SERIAL TRUE)
 endif()
+
+# The suite's own rules (docs/testing.md): a TIMEOUT and a label on every test, GTEST_SKIP seen as
+# Skipped; and the mutation list (tools/mutations.yaml) still applies to the sources.
+add_test(NAME Suite.EveryTestHasATimeoutALabelAndHonestSkips
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_suite.py ${CMAKE_CTEST_COMMAND}
+          ${CMAKE_BINARY_DIR})
+set_tests_properties(Suite.EveryTestHasATimeoutALabelAndHonestSkips PROPERTIES LABELS unit
+  TIMEOUT 120)
+add_test(NAME Suite.MutationListAppliesToTheSources
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tools/mutate --check)
+set_tests_properties(Suite.MutationListAppliesToTheSources PROPERTIES LABELS unit TIMEOUT 60)

@@ -5,6 +5,8 @@
 # made (no unshare or ip, or not permitted) or arv-fake-gv-camera-0.8 is missing.
 # Usage: test/run_in_netns.sh COMMAND [ARGS...]
 set -u
+# Listing a GoogleTest program's cases (gtest_discover_tests) needs no network.
+if [[ "${2:-}" == --gtest_list_tests ]]; then exec "$@"; fi
 if ! command -v arv-fake-gv-camera-0.8 >/dev/null; then
   echo "SKIP: arv-fake-gv-camera-0.8 is not installed (Debian: aravis-tools)"
   exit 77

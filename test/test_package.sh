@@ -1,28 +1,96 @@
 #!/usr/bin/env bash
-# The install tree and the Debian package of this build (cmake/Install.cmake, deploy/):
+# The install tree and the Debian package of this build (cmake/Install.cmake, deploy/), in two
+# CTest tests. MODE tree (Package.InstallTreeUnitAndDebianPackage):
 #  1. cmake --install into a DESTDIR staging root, with the build's own prefix (the daemon's model
 #     directory is compiled in for it, part 4 checks it): the files, the config through
 #     --check-config with the staged model, the LCM types (C++ compiles, Python imports, jar);
 #  2. systemd-sysusers and systemd-analyze verify/security against the staged tree (--root):
 #     verify must print nothing, the exposure score must be <= 4.0 and the one in docs/deploy.md;
-#  3. cpack -G DEB: the package holds the same files, its dependencies and conffile;
-#  4. where root may (a private mount namespace), dpkg -i of the package into a throwaway overlay
-#     of /, verify of the installed unit, the installed daemon as the lfslam user, purge.
-# Usage: test_package.sh BUILD_DIR SOURCE_DIR PREFIX BINDIR SYSCONFDIR DATADIR INCLUDEDIR DOCDIR
-#                        PYTHONDIR(relative to PREFIX) CXX
+#  3. cpack -G DEB: the package holds the same files, its dependencies and conffile; it is left
+#     in BUILD_DIR/package-test/lfslam.deb for the second test.
+# MODE install (Package.DpkgInstallIntoAnOverlay, after the first):
+#  4. dpkg -i of that package into a throwaway overlay of /, in a private mount namespace: verify
+#     of the installed unit, the installed daemon as the lfslam user, purge. Exits 77 (skipped)
+#     where root may not make a mount namespace.
+# Usage: test_package.sh MODE BUILD_DIR SOURCE_DIR PREFIX BINDIR SYSCONFDIR DATADIR INCLUDEDIR
+#                        DOCDIR PYTHONDIR(relative to PREFIX) CXX
 set -euo pipefail
+mode=$1
+shift
+[[ $mode == tree || $mode == install ]] || { echo "test_package.sh: MODE must be tree or install" >&2; exit 2; }
 build=$1 src=$2 prefix=$3 bindir=$4 sysconfdir=$5 datadir=$6 includedir=$7 docdir=$8
 pythondir=$prefix/$9 cxx=${10}
 unitdir=$prefix/lib/systemd/system
 start=$SECONDS
 
 fail() { echo "FAIL: $*" >&2; exit 1; }
+
+install_part() {
+# --- 4. installed for real, into a throwaway overlay of / ---------------------------------------
+if [[ $(id -u) -ne 0 ]] || ! unshare -m true 2>/dev/null; then
+  echo "SKIP: dpkg -i into an overlay needs root and a private mount namespace"
+  exit 77
+fi
+[[ -f $handover ]] || fail "$handover: missing (Package.InstallTreeUnitAndDebianPackage makes it)"
+cp "$handover" "$tmp/lfslam.deb"
+cat >"$tmp/in-root.sh" <<EOF
+set -eu
+dpkg -i /tmp/lfslam.deb >/tmp/dpkg.log 2>&1 || { cat /tmp/dpkg.log; exit 1; }
+id lfslam
+out=\$(systemd-analyze verify lfslamd.service 2>&1)
+[ -z "\$out" ] || { echo "\$out"; echo "verify of the installed unit printed something"; exit 1; }
+# What the unit's ExecStartPre and CacheDirectory= give the daemon, then a short foreground run.
+$bindir/lfslamd --check-config $sysconfdir/lfslam/lfslamd.yaml
+mkdir -p /var/cache/lfslam && chown lfslam:lfslam /var/cache/lfslam
+# PATH as systemd sets it: PoCL runs ld to link its kernels.
+cd / && setpriv --reuid=lfslam --regid=lfslam --init-groups env -i HOME=/nonexistent \
+  PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin POCL_CACHE_DIR=/var/cache/lfslam/pocl \
+  $bindir/lfslamd --config $sysconfdir/lfslam/lfslamd.yaml --set lcm.url=memq:// \
+  --max-snapshots 3 >/tmp/run.log 2>&1 || { cat /tmp/run.log; exit 1; }
+model=$datadir/lfslam/models/selfie_segmentation_landscape.onnx
+grep -qF "segmentation fused (dnn (\$model))" /tmp/run.log ||
+  { cat /tmp/run.log; echo "the installed daemon did not use the installed model"; exit 1; }
+grep -qE "processed +3" /tmp/run.log || { cat /tmp/run.log; exit 1; }
+/usr/bin/python3 -c "import lfslam.health_t, bot_core.image_t"  # Debian's, not a PATH python
+# The installed report tool finds its lcmlog.py, the types and matplotlib: a non-log is named.
+printf 'not an LCM log%.0s\\n' 1 2 3 >/tmp/not.lcmlog
+out=\$($bindir/lfslam-report /tmp/not.lcmlog --out /tmp/r.png 2>&1) && exit 1
+echo "\$out" | grep -q "not.lcmlog: bad sync word .* at byte 0" || { echo "the installed lfslam-report said: \$out"; exit 1; }
+systemctl enable lfslamd.service 2>/dev/null  # the robot's command, offline here
+[ -L /etc/systemd/system/multi-user.target.wants/lfslamd.service ] || { echo "enable"; exit 1; }
+dpkg --purge lfslam >/tmp/dpkg.log 2>&1 || { cat /tmp/dpkg.log; exit 1; }
+for f in $bindir/lfslamd $unitdir/lfslamd.service $sysconfdir/lfslam /var/cache/lfslam \
+         /etc/systemd/system/multi-user.target.wants/lfslamd.service; do
+  [ ! -e \$f ] && [ ! -L \$f ] || { echo "purge left \$f behind"; exit 1; }
+done
+EOF
+# Private mounts (unshare's default): the overlay and the binds vanish with the namespace.
+unshare -m bash -c '
+  set -e
+  mount --make-rprivate /
+  o=$1
+  mkdir -p "$o"
+  mount -t tmpfs tmpfs "$o"
+  mkdir -p "$o/up" "$o/work" "$o/root"
+  mount -t overlay overlay -o "lowerdir=/,upperdir=$o/up,workdir=$o/work" "$o/root"
+  for m in proc sys dev; do mount --rbind "/$m" "$o/root/$m"; done
+  cp "$2/lfslam.deb" "$2/in-root.sh" "$o/root/tmp/"
+  chroot "$o/root" sh /tmp/in-root.sh' _ "$tmp/ovl" "$tmp" ||
+  fail "the package installed into an overlay of /"
+echo "dpkg -i: installed, verify silent, lfslamd ran as lfslam on the installed model," \
+     "enabled, purged"
+echo "test_package install: passed in $((SECONDS - start)) s"
+exit 0
+}
+
 for tool in systemd-analyze systemd-sysusers cpack dpkg-deb; do
   command -v $tool >/dev/null || fail "$tool not found (tools/setup installs systemd and dpkg-dev)"
 done
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 stage=$tmp/stage
+handover=$build/package-test/lfslam.deb
+[[ $mode == install ]] && install_part
 
 # --- 1. the staged install ---------------------------------------------------------------
 DESTDIR=$stage cmake --install "$build" >"$tmp/install.log" 2>&1 ||
@@ -139,58 +207,6 @@ for s in postinst prerm postrm; do
   dpkg-deb --ctrl-tarfile "$deb" | tar -tv "./$s" | grep -q '^-rwxr-xr-x' || fail "no executable $s"
 done
 echo "package: $(basename "$deb"), $(du -k "$deb" | cut -f1) KiB, $(wc -l <"$tmp/deb.txt") files"
-
-# --- 4. installed for real, into a throwaway overlay of / ---------------------------------------
-if [[ $(id -u) -ne 0 ]] || ! unshare -m true 2>/dev/null; then
-  echo "SKIPPED the dpkg -i part: it needs root for a private mount namespace"
-  echo "test_package: passed in $((SECONDS - start)) s"
-  exit 0
-fi
-cp "$deb" "$tmp/lfslam.deb"
-cat >"$tmp/in-root.sh" <<EOF
-set -eu
-dpkg -i /tmp/lfslam.deb >/tmp/dpkg.log 2>&1 || { cat /tmp/dpkg.log; exit 1; }
-id lfslam
-out=\$(systemd-analyze verify lfslamd.service 2>&1)
-[ -z "\$out" ] || { echo "\$out"; echo "verify of the installed unit printed something"; exit 1; }
-# What the unit's ExecStartPre and CacheDirectory= give the daemon, then a short foreground run.
-$bindir/lfslamd --check-config $sysconfdir/lfslam/lfslamd.yaml
-mkdir -p /var/cache/lfslam && chown lfslam:lfslam /var/cache/lfslam
-# PATH as systemd sets it: PoCL runs ld to link its kernels.
-cd / && setpriv --reuid=lfslam --regid=lfslam --init-groups env -i HOME=/nonexistent \
-  PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin POCL_CACHE_DIR=/var/cache/lfslam/pocl \
-  $bindir/lfslamd --config $sysconfdir/lfslam/lfslamd.yaml --set lcm.url=memq:// \
-  --max-snapshots 3 >/tmp/run.log 2>&1 || { cat /tmp/run.log; exit 1; }
-model=$datadir/lfslam/models/selfie_segmentation_landscape.onnx
-grep -qF "segmentation fused (dnn (\$model))" /tmp/run.log ||
-  { cat /tmp/run.log; echo "the installed daemon did not use the installed model"; exit 1; }
-grep -qE "processed +3" /tmp/run.log || { cat /tmp/run.log; exit 1; }
-/usr/bin/python3 -c "import lfslam.health_t, bot_core.image_t"  # Debian's, not a PATH python
-# The installed report tool finds its lcmlog.py, the types and matplotlib: a non-log is named.
-printf 'not an LCM log%.0s\\n' 1 2 3 >/tmp/not.lcmlog
-out=\$($bindir/lfslam-report /tmp/not.lcmlog --out /tmp/r.png 2>&1) && exit 1
-echo "\$out" | grep -q "not.lcmlog: bad sync word .* at byte 0" || { echo "the installed lfslam-report said: \$out"; exit 1; }
-systemctl enable lfslamd.service 2>/dev/null  # the robot's command, offline here
-[ -L /etc/systemd/system/multi-user.target.wants/lfslamd.service ] || { echo "enable"; exit 1; }
-dpkg --purge lfslam >/tmp/dpkg.log 2>&1 || { cat /tmp/dpkg.log; exit 1; }
-for f in $bindir/lfslamd $unitdir/lfslamd.service $sysconfdir/lfslam /var/cache/lfslam \
-         /etc/systemd/system/multi-user.target.wants/lfslamd.service; do
-  [ ! -e \$f ] && [ ! -L \$f ] || { echo "purge left \$f behind"; exit 1; }
-done
-EOF
-# Private mounts (unshare's default): the overlay and the binds vanish with the namespace.
-unshare -m bash -c '
-  set -e
-  mount --make-rprivate /
-  o=$1
-  mkdir -p "$o"
-  mount -t tmpfs tmpfs "$o"
-  mkdir -p "$o/up" "$o/work" "$o/root"
-  mount -t overlay overlay -o "lowerdir=/,upperdir=$o/up,workdir=$o/work" "$o/root"
-  for m in proc sys dev; do mount --rbind "/$m" "$o/root/$m"; done
-  cp "$2/lfslam.deb" "$2/in-root.sh" "$o/root/tmp/"
-  chroot "$o/root" sh /tmp/in-root.sh' _ "$tmp/ovl" "$tmp" ||
-  fail "the package installed into an overlay of /"
-echo "dpkg -i: installed, verify silent, lfslamd ran as lfslam on the installed model," \
-     "enabled, purged"
-echo "test_package: passed in $((SECONDS - start)) s"
+mkdir -p "$(dirname "$handover")"
+cp "$deb" "$handover"
+echo "test_package tree: passed in $((SECONDS - start)) s"
