@@ -55,6 +55,32 @@ TEST(DaemonOptions, FaultTimesInMillisecondsBecomeNanoseconds) {
   EXPECT_EQ(f.die_at_seq, 40);
   EXPECT_EQ(f.restart_at_seq, 30);
   EXPECT_EQ(f.restart_id_offset, 1000u);
+  // Keys left out of an entry keep the defaults of CameraFaults.
+  const DaemonOptions sparse = read("driver: {faults: [{camera: 0, late: 0.5}]}\n");
+  EXPECT_EQ(sparse.driver.faults.at(0).late_ns, 0);
+  EXPECT_EQ(sparse.driver.faults.at(0).skew_ns, 0);
+  EXPECT_EQ(sparse.driver.faults.at(0).die_at_seq, -1);
+}
+
+TEST(DaemonOptions, AnyTriggerLineNumberAndNamedErrors) {
+  const std::string cameras =
+      "driver:\n  kind: aravis\n  calibration: " + kCalibration +
+      "\n  aravis:\n    cameras: [{id: fake:A}, {id: fake:B}, {id: fake:C}, {id: fake:D}, "
+      "{id: fake:E}]\n";
+  for (const char* line : {"Line0", "Line9", "Line12"}) {
+    const DaemonOptions o = read(cameras + "    master_trigger: " + line +
+                                 "\ntrigger: {source: gpio, gpio: {line: 3}}\n");
+    EXPECT_EQ(o.driver.aravis.master_trigger, line);
+  }
+  try {
+    read("driver:\n  kind: aravis\n  calibration: " + kCalibration +
+         "\n  aravis: {cameras: [{id: ''}]}\ntrigger: {source: gpio, gpio: {line: 3}}\n");
+    ADD_FAILURE() << "an empty camera id was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("driver.aravis.cameras[0].id: must name the camera"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(DaemonOptions, AravisCameraSettingsReachTheDriver) {

@@ -375,6 +375,17 @@ TEST(Evaluation, RelativeErrorSegmentsEndAtTheNearestPose) {
   EXPECT_NEAR(r.per_length[0].rte_percent[3], 10, 1e-6);  // pose 3 to pose 7
 }
 
+TEST(Evaluation, PathLengthsAreTheSummedSteps) {
+  const Trajectory gt = line(101);  // 100 steps of 0.1 m
+  EXPECT_NEAR(pathLength(gt), 10.0, 1e-9);
+  EXPECT_EQ(pathLength(Trajectory(gt.begin(), gt.begin() + 1)), 0.0);
+  Trajectory est = gt;
+  for (StampedPose& p : est) p.position.x() *= 1.5;
+  const Evaluation e = evaluate(gt, est, withAlignment(Alignment::kNone));
+  EXPECT_NEAR(e.gt_path_length_m, 10.0, 1e-9);
+  EXPECT_NEAR(e.est_path_length_m, 15.0, 1e-9);
+}
+
 TEST(Evaluation, DegenerateAlignmentThrows) {
   const Trajectory gt = line(50);  // all on a line: rotation about it is undetermined
   EXPECT_THROW(evaluate(gt, gt, withAlignment(Alignment::kSe3)), TrajectoryError);

@@ -364,6 +364,12 @@ TEST(Tracker, RejectsBadInput) {
   o = {};
   o.max_keyframes = 10;  // below the protected window (6 + 2 x 6) and two more
   EXPECT_THROW(RgbdTracker(cv::Matx33d::eye(), o), std::invalid_argument);
+  o = {};
+  o.loop_max_drift = -0.1;
+  EXPECT_THROW(RgbdTracker(cv::Matx33d::eye(), o), std::invalid_argument);
+  o = {};
+  o.loop_max_drift_floor_m = -1;
+  EXPECT_THROW(RgbdTracker(cv::Matx33d::eye(), o), std::invalid_argument);
   EXPECT_STREQ(toString(TrackingState::kRelocalized), "relocalized");
 }
 
