@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # Install rules (GNUInstallDirs) and the Debian package (CPack DEB); docs/deploy.md.
 # The daemon's default model directory ${CMAKE_INSTALL_FULL_DATADIR}/lfslam/models is compiled
 # in (pipeline/segmentation/dnn), so a tree installs and packages only with the prefix it was
@@ -29,6 +30,11 @@ install(FILES ${PROJECT_SOURCE_DIR}/models/selfie_segmentation.onnx
               ${PROJECT_SOURCE_DIR}/models/selfie_segmentation_landscape.onnx
               ${PROJECT_SOURCE_DIR}/models/SOURCE.txt
         DESTINATION ${CMAKE_INSTALL_DATADIR}/lfslam/models)
+# Their licence (Apache-2.0) and where they come from, beside them.
+install(FILES ${PROJECT_SOURCE_DIR}/tools/model/LICENSE.models
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/lfslam/models RENAME LICENSE)
+install(FILES ${PROJECT_SOURCE_DIR}/tools/model/NOTICE.models
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/lfslam/models RENAME NOTICE)
 
 # The generated LCM types (lcmtypes/CMakeLists.txt): C++ headers under their own include
 # directory (bot_core/ would clash with libbot's) with a pkg-config file, the jar for lcm-spy
@@ -79,6 +85,8 @@ install(FILES ${_deploy}/udev/70-lfslam.rules DESTINATION lib/udev/rules.d)
 install(FILES ${_deploy}/lfslamd.yaml DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/lfslam)
 install(FILES ${PROJECT_SOURCE_DIR}/docs/deploy.md ${PROJECT_SOURCE_DIR}/docs/daemon.md
         DESTINATION ${CMAKE_INSTALL_DOCDIR})
+# The licences, as Debian keeps them (a DEP-5 copyright file; the texts are Debian's own).
+install(FILES ${_deploy}/copyright DESTINATION ${CMAKE_INSTALL_DOCDIR})
 
 # The Debian package: cpack -G DEB in a build configured with the prefix /usr (tools/package).
 set(CPACK_GENERATOR DEB)

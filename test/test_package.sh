@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: GPL-3.0-or-later
 # The install tree and the Debian package of this build (cmake/Install.cmake, deploy/), in two
 # CTest tests. MODE tree (Package.InstallTreeUnitAndDebianPackage):
 #  1. cmake --install into a DESTDIR staging root, with the build's own prefix (the daemon's model
@@ -114,7 +115,8 @@ expected=(
   "$datadir/lfslam/models/selfie_segmentation.onnx"
   "$datadir/lfslam/models/selfie_segmentation_landscape.onnx"
   "$datadir/java/lfslam_lcmtypes.jar" "$datadir/pkgconfig/lfslam-lcmtypes.pc"
-  "$pythondir/lfslam/__init__.py" "$pythondir/bot_core/__init__.py" "$docdir/deploy.md")
+  "$pythondir/lfslam/__init__.py" "$pythondir/bot_core/__init__.py" "$docdir/deploy.md"
+  "$docdir/copyright" "$datadir/lfslam/models/LICENSE" "$datadir/lfslam/models/NOTICE")
 for t in "${types[@]}"; do
   expected+=("$includedir/lfslam-lcmtypes/$t.hpp" "$pythondir/$t.py")
 done
