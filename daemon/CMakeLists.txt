@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # lfslamd: the daemon (config, wiring, threads, LCM publishing, systemd notification).
 add_library(lfslam_daemon daemon_options.cpp lcm_publisher.cpp camera_monitor.cpp raw_snapshot.cpp
   replay_source.cpp)

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Per-camera liveness for health: frames counted as they arrive (any driver), silence and loss
 // detected by the supervising thread, transport counters added from the Aravis array.
 #pragma once

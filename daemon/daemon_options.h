@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // lfslamd's configuration: YAML parsed into typed options with defaults.
 #pragma once
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Turns snapshots and results into LCM messages and publishes them, from any thread.
 #pragma once
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // lfslamd: trigger -> cameras -> synchronizer -> ring buffer -> pipeline -> LCM, as a
 // systemd-notify service. Threads: acquisition (trigger, cameras, synchronizer), pipeline
 // worker, and the main thread (signals, health, systemd).

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Snapshots as lfslam.raw_snapshot_t messages (lcm.publish_raw) and back (driver.kind replay):
 // the frames' ids, times, problems, uncompressed pixels and ground-truth masks, exactly.
 #pragma once

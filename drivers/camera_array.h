@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The camera array interface: K cameras that deliver frames with ids, time stamps and status.
 #pragma once
 

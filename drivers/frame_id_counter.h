@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // One camera's raw frame ids -> a monotonic counter, and the ids that never came.
 #pragma once
 

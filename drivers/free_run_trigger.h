@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The trigger of a free-running master: no host pulse, so the master camera's own frames say
 // when the array fired (rigs without the GPIO wire; Aravis' free-running fake cameras).
 #pragma once

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Matching rules (see synchronizer.h): a camera's frame goes to seq = unwrapped id + offset. The
 // offset is learned from two frames whose ids, trigger hypotheses (from the camera clock once it
 // is known, else from host arrival) and camera time differences agree, and it is checked on every

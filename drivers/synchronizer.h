@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Frames + trigger events -> snapshots: every snapshot holds the frames of exactly one trigger,
 // and says which cameras are missing, late, bad, skipped or off in time.
 #pragma once

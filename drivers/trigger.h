@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The trigger interface: something that fires the master camera at a rate and says when.
 #pragma once
 

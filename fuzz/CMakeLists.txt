@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # libFuzzer targets for the readers of untrusted input (docs/fuzzing.md; tools/fuzz runs them).
 # Clang only. tools/fuzz configures the whole build with -DLFSLAM_SANITIZE=address,undefined and
 # CMAKE_CXX_FLAGS=-fsanitize=fuzzer-no-link so that the readers' code is instrumented as well.

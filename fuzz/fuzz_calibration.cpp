@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // libFuzzer target. Arbitrary bytes as a Kalibr camchain.yaml (Calibration::parseKalibr), and the
 // round trip of what it accepts.
 #include "fuzz/fuzz_target.h"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // One libFuzzer target around a fuzz_entry.h reader. A documented rejection is a normal outcome;
 // ASan/UBSan reports, aborts, hangs and non-std exceptions are the crashes. Other std::exception
 // types (a reader leaking e.g. std::out_of_range instead of its own error) are tolerated unless

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # LCM message types: lcm-gen makes header-only C++ (target lfslam_lcmtypes), a jar for lcm-spy
 # (lfslam_lcmtypes.jar) and Python modules (build/lcmtypes/python), all from the .lcm files here.
 find_program(LCM_GEN lcm-gen REQUIRED)

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 """The pass/fail bookkeeping of the Python end-to-end tests: check() each expectation, then
 finish() prints the counts and exits 1 if any failed. read_log(): the events of an LCM log.
 run_timed(): a command's result with its wall time."""

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Writes one message of every lfslam LCM type, with known values, to an LCM log file, for the
 // Python decoding test (test_lcmtypes.py).
 #include <cstdio>

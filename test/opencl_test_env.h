@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Shared by the OpenCL tests: a private PoCL kernel cache and skipping without a platform.
 #pragma once
 

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: GPL-3.0-or-later
 # Runs a command inside a private network namespace whose only interface is lo (REFERENCE.md
 # section 2): lo up, 127.0.0.2..6 added for Aravis' GV fake cameras, a multicast route for LCM.
 # Nothing it starts can reach another host. Exits 77 (CTest: skipped) when no namespace can be

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The simulator's reference camera as the trackers' tests see it: its views undistorted to the
 // pinhole camera matrix, with their true depth and pose.
 #pragma once

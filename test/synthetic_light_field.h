@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Exact synthetic light fields for the depth tests: textured planes and rectangles seen by the
 // pinhole views of a calibrated array. Every view pixel's ray is intersected with the surfaces
 // and the nearest hit samples its texture (bilinear), so the views agree exactly with the

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The Aravis camera array over Aravis' in-process fake cameras (no network: the fakes are made
 // directly and the GigE and USB3 interfaces are disabled, so nothing is enumerated): frames go
 // through the real Aravis stream threads and callbacks, then through the Synchronizer, and every

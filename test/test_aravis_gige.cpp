@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The Aravis array against Aravis' own GigE Vision fake cameras (arv-fake-gv-camera-0.8: real
 // GVCP control and GVSP streams over loopback): five fakes opened by IP through the array and the
 // Synchronizer with the software trigger, packet loss, a camera killed and brought back, and a

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // ArrayGeometry: generalized disparity and plane-induced warps against direct projection.
 #include <gtest/gtest.h>
 

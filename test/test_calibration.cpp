@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Tests of the Kalibr camchain reader/writer, the camera models and the array's transforms.
 #include "pipeline/core/calibration.h"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Per-camera liveness as health reports it, on a virtual clock: silent when no frame comes,
 // lost when the control channel is, back when frames come again; the daemon degraded while any
 // camera is not ok; each episode counted once, and the transport counters passed through.

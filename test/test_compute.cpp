@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The OpenCL layer on whatever platform the machine has (PoCL in CI); skips without one.
 #include <cstdlib>
 #include <filesystem>

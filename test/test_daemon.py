@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: GPL-3.0-or-later
 """lfslamd end to end on the simulated array, with the bus written to a file (no network):
 bad configs fail with file/key/reason, a run publishes every message type, systemd
 notifications arrive at a socket this test owns, the watchdog stops being fed when the pipeline

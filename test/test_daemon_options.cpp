@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // lfslamd's config: an accepted value must reach its field, in its unit. The rejections are tested
 // end to end (test_daemon.py); these are the conversions and copies a wrong line would break
 // silently: milliseconds to nanoseconds, the Aravis camera settings, the trigger's line.

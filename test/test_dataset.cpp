@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Dataset folders: what the simulator writes must read back as it was, byte for byte where the
 // format is lossless, and bad folders must be rejected with the file and the reason.
 #include "drivers/dataset/dataset.h"

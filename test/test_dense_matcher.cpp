@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Dense MAP disparity: synthetic light fields rendered exactly from textured planes (ray-plane
 // intersection per view pixel), priors built by hand; the CPU reference against the truth and
 // by hand, and the OpenCL kernel against the CPU reference.

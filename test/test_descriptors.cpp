@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // ELAS-style descriptors: the CPU reference by hand, and the OpenCL kernel bit-identical to it.
 #include <algorithm>
 #include <cstdlib>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The DNN person segmenter: the converted model against MediaPipe's own masks on real photos,
 // the simulator's people, batching, thresholds and dilation, and bad model files.
 #include <cstdlib>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Trajectory evaluation (pipeline/evaluation): TUM reading, association, alignment and the error
 // figures on cases whose answers are known exactly. test_evaluation_evo.py checks the same
 // figures against evo on realistic trajectories.

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: GPL-3.0-or-later
 """lfslam-eval against evo (PyPI, pinned in tools/setup-evo) on the same TUM files.
 
 Makes realistic estimate / ground truth pairs: the simulator's preset A ground truth

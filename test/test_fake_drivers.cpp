@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The hardware-free drivers: a trigger on a virtual or real clock, and the simulated array with
 // real cameras' ids, clocks and faults in front of the scene simulator.
 #include <atomic>

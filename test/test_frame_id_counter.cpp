@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Frame ids as the cameras send them (wrapping, skipping 0, overtaken, lost, restarted) -> one
 // counter that never goes back, and the number of ids that never came.
 #include "drivers/frame_id_counter.h"

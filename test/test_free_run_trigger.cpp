@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // A free-running master's frames must become trigger events that let the synchronizer assemble
 // every snapshot from the right frames: across the id wrap, with lost master frames, drifting
 // clocks, unstamped frames and a master that restarts.

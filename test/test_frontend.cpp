@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The light-field front-end end to end: on the simulator (people in front of a textured room)
 // the see-through image recovers the background behind them and the static depth is right;
 // OpenCL and CPU agree; degenerate snapshots give conditions, not crashes.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The fused segmenter on a synthetic light field with known geometry: five pinhole views of a
 // textured wall at 3 m and a textured "person" board at 1 m in front of it. The geometric cue
 // finds the board in front of the remembered wall and nothing on the wall alone; without a

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Replays every input the fuzzers (fuzz/, docs/fuzzing.md) found a bug with through the same entry
 // point (fuzz/fuzz_entry.h): each must now be rejected with the reader's documented error, not
 // crash or leak another exception. The seed corpora must stay valid inputs, or the fuzzers would

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The GPIO trigger: its thread, stop, restart, errors and priority fallback over a fake line, the
 // libgpiod backend's errors without hardware, and (skipped without /dev/gpiochip*) on a chip.
 #include <linux/capability.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The generated C++ LCM types encode and decode, and travel over the in-process (memq://) and
 // log-file (file://) providers that the tests use instead of multicast.
 #include <cstdio>

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: GPL-3.0-or-later
 """The generated Python LCM types decode what the C++ side writes, and the bot_core types carry
 libbot's fingerprints.
 

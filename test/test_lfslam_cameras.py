@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: GPL-3.0-or-later
 """lfslam-cameras against five arv-fake-gv-camera-0.8 processes: list, features, set, profile and
 grab, and their errors. Run by test/run_in_netns.sh inside a private network namespace (lo only,
 127.0.0.2..6): list broadcasts. Exits 77 (skip) outside such a namespace.

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: GPL-3.0-or-later
 """lfslam-refocus on the real HCI light field (3 views, CPU backend): it writes every output
 with the right sizes, and user errors exit 2 naming the file or option.
 

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: GPL-3.0-or-later
 """lfslam-track end to end: a small simulated dataset (lfslam-sim), the tracker under the lfslam
 and raw front-ends, lfslam-eval's ATE against the dataset's ground truth, and user errors.
 Usage: test_lfslam_track.py LFSLAM_SIM LFSLAM_TRACK LFSLAM_EVAL"""

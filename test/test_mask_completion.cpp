@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Cross-view completion of the people masks: a person missed in some views is carried there from
 // the views that found it, at the person's disparity.
 #include "pipeline/frontend/mask_completion.h"

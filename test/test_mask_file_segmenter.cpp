@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The mask-file segmenter on a simulated dataset: it must serve exactly the segmasks/ files by
 // time stamp, and refuse (never guess "all static") times, cameras and files it cannot serve.
 #include "pipeline/segmentation/mask_files/mask_file_segmenter.h"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // postProcessDisparity: speckles, gap interpolation, adaptive mean and median (ELAS-style);
 // refineDisparityEdges: the colour-guided vote against foreground fattening at depth steps;
 // fillSingleRayDisparities: the prior corrected by the measured residuals where one view sees.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The GPIO trigger's pulse scheduler on a virtual clock with a fake line: the grid, the pulse
 // width, no drift, overruns skipped and counted without bursts, stop.
 #include <cstdint>

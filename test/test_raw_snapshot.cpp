@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // lfslam.raw_snapshot_t: a snapshot survives the message exactly (pixels, masks, ids, times,
 // problems), and the decoder rejects every malformed buffer with RawSnapshotError, never more.
 #include "daemon/raw_snapshot.h"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The focal-plane refocus brings exactly the focal plane into focus: on the simulator's empty
 // room, pixels whose true depth is the focal depth match the reference view, others blur.
 #include "pipeline/refocus/focal_plane_refocus.h"

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: GPL-3.0-or-later
 """lfslamd record and replay, with the bus written to log files (no network): a live run on the
 simulated array with lcm.publish_raw records every snapshot's raw frames; driver.kind replay on
 that log reproduces the live run's outputs (reference and refocused images, depth maps, poses,

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: GPL-3.0-or-later
 """tools/lfslam-report on a real recording: lfslamd on the simulated array with the bus written
 to a log file (lcm.url file://, no network), a one-slot ring buffer and a camera that drops
 frames, so that the report has drops of both kinds to show. The report's PNG must decode to

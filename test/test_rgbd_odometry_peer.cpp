@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // OpenCV's RgbdOdometry as the evaluation's peer: it tracks the simulator's static scene with
 // exact depth, and a failed compute() is a loss that keeps the last pose.
 #include "pipeline/tracking/rgbd_odometry_peer.h"

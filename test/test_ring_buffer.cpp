@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The acquisition queue must never block its producer and must account for every element.
 #include "pipeline/core/ring_buffer.h"
 

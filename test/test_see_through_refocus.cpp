@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // See-through refocus (equation 2) on a synthetic light field: a rectified pinhole array looking
 // at a randomly textured fronto-parallel background with a nearer rectangular occluder.
 #include <gtest/gtest.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Static masks from dynamic probabilities, and the segmenter backends.
 #include <gtest/gtest.h>
 

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: GPL-3.0-or-later
 # The ONNX conversion against MediaPipe's own runtime, with fresh reference masks: builds the
 # reference venv (tools/model/setup-reference), has MediaPipe segment the committed photos in
 # test/data/segmentation/fidelity/ into a temporary folder, then runs the C++ fidelity test

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The simulator's ground truth must be exact and self-consistent: everything later stages are
 // measured against comes from here.
 #include "drivers/sim/simulator.h"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The static depth memory by hand: a remembered plane seen from another pose has the disparity
 // its geometry says; only measured pixels are kept; the newest keyframe wins; keyframes follow
 // the interval and the count; a time going back restarts it; the constant-velocity pose. On the

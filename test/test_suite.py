@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: GPL-3.0-or-later
 """The suite's own rules (docs/testing.md), read from CTest itself: every test has a TIMEOUT (a
 hang fails instead of holding CI) and a label, every GoogleTest case reports a GTEST_SKIP as
 Skipped, and a test that can skip says so with SKIP_RETURN_CODE 77.

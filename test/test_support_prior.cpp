@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Support points and the disparity prior on exact synthetic light fields (synthetic_light_field.h):
 // known planes give known disparities, an occluder must be seen through with the other views.
 #include <gtest/gtest.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Every snapshot must hold the frames of exactly one trigger, whatever the cameras do: any first
 // id, id wrap, drops, late frames, bad buffers, skewed clocks, dead and restarting cameras.
 #include "drivers/synchronizer.h"

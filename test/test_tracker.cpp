@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The RGB-D tracker on the simulator's static scene: drift over a short path, loss and recovery.
 #include "pipeline/tracking/rgbd_tracker.h"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The tracker's back-end on synthetic data with known truth: the pose-graph optimisation removes
 // the drift of a loop, the bundle adjustment brings noisy poses and points back to the truth.
 #include "pipeline/tracking/optimization.h"

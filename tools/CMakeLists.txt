@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # Command-line tools over the libraries.
 add_executable(lfslam-sim lfslam_sim.cpp)
 target_link_libraries(lfslam-sim PRIVATE lfslam_sim lfslam_dataset)

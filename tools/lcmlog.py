@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 """Reads LCM log files (lcm-logger's format) directly: Debian 12 has no lcm Python package.
 
 An event is a 28-byte big-endian header (sync word 0xEDA1DA01, event number, utime in

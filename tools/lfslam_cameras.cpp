@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // lfslam-cameras: bring-up of the camera array (docs/bringup.md). Lists GigE Vision and USB3
 // Vision cameras, shows and sets GenICam features, applies the driver.aravis block of an lfslamd
 // config, and grabs test snapshots through the Synchronizer to report the array's sync quality.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // lfslam-eval: an estimated trajectory against ground truth, both TUM files: ATE, evo's RPE per
 // metre and rpg_trajectory_evaluation's relative errors (docs/evaluation.md); optionally a
 // top-view plot and the figures as JSON.

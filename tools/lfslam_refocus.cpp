@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // lfslam-refocus: the light-field front-end on one snapshot from files: a Kalibr camchain, one
 // image per camera and optional person masks; writes the static background's disparity and depth,
 // the see-through refocused reference view and pictures of the intermediate results.

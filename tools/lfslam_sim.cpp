@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // lfslam-sim: runs the light-field scene simulator, writes datasets, draws contact sheets.
 #include <chrono>
 #include <cstdio>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // lfslam-track: the tracker on a dataset folder (docs/dataset.md), offline, under one of three
 // front-ends, writing the trajectory as a TUM file for lfslam-eval.
 #include <cstdio>

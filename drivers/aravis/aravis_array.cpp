@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 #include "drivers/aravis/aravis_array.h"
 
 #include <arv.h>

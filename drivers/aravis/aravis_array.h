@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The camera array on Aravis 0.8: K GenICam cameras (GigE Vision, USB3 Vision, or Aravis'
 // in-process fakes), one master that the trigger drives and slaves wired to its output line.
 #pragma once

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 #include "drivers/dataset/contact_sheet.h"
 
 #include <cstdio>

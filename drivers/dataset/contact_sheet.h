@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // A contact sheet of one snapshot, for people to look at: the K views, their masks and depth,
 // and the reference view's true background.
 #pragma once

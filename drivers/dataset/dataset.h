@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Dataset folders in the layout of the light-field authors' tools, plus our ground truth:
 //   camchain.yaml                      Kalibr calibration of the array
 //   dataset.yaml                       reference camera, snapshot count, depth scale, source

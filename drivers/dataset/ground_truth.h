@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // A snapshot with its ground truth, as the simulator makes it and a dataset folder stores it.
 #pragma once
 

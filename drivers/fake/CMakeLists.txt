@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # lfslam_fake: hardware-free trigger and camera array (virtual or real clock, injected faults).
 find_package(Threads REQUIRED)
 add_library(lfslam_fake

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Real-clock pacing: pulse n is due at origin + n * period (absolute deadlines, so wake-up jitter
 // never accumulates). A pulse whose slot has passed by a whole period is skipped and counted,
 // never sent in a burst; seq counts the pulses that went out.

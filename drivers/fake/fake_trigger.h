@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // A trigger without hardware: pulses on a virtual clock (deterministic, as fast as the caller
 // steps it) or on real CLOCK_MONOTONIC deadlines from its own thread.
 #pragma once

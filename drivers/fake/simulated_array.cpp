@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Each random draw is a hash of (seed, camera, trigger seq, what): the faults of a trigger do not
 // depend on how many triggers were seen before, so a test can reason about them one by one.
 #include "drivers/fake/simulated_array.h"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The simulated camera array: the scene simulator behind the CameraArray interface, with the
 // clocks, frame ids and faults of real cameras.
 #pragma once

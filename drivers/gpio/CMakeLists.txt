@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # lfslam_gpio: the GPIO trigger (libgpiod 1.6 C++ binding) and its hardware-free pulse scheduler.
 pkg_check_modules(GPIODCXX REQUIRED IMPORTED_TARGET libgpiodcxx)
 pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod)

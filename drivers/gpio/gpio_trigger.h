@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The hardware trigger: a GPIO line (libgpiod 1.6) wired to the master camera's input line,
 // pulsed by a PulseScheduler from a real-time thread.
 #pragma once

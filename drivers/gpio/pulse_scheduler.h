@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Trigger pulse timing, apart from any hardware: a clock (CLOCK_MONOTONIC or a virtual one for
 // tests), an output line, and the scheduler that pulses the line on absolute deadlines.
 #pragma once

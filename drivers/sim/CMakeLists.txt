@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # lfslam_sim: the light-field scene simulator (static room, people, robot path, array, sensors).
 add_library(lfslam_sim
   people.cpp

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // People: volumetric walkers (a sphere and capsules) that follow timed paths, stop, enter and
 // leave the view.
 #pragma once

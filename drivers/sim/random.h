@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Seeded, platform-independent random numbers for the simulator. std:: distributions are
 // implementation-defined, so they would break byte-identical output across standard libraries.
 #pragma once

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The static scene: a textured room with furniture, traced one ray at a time.
 #pragma once
 

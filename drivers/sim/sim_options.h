@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Typed options of the light-field scene simulator, with presets for the paper's datasets.
 #pragma once
 

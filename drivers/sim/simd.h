@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Four-float vectors for the simulator's per-pixel colour work. GCC (and Clang) vector
 // extensions: SSE2 or NEON, no target flags. Every lane computes exactly what the scalar code
 // would, so results do not depend on which path is compiled.

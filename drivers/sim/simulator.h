@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The light-field scene simulator: a linear camera array driven through a room with people,
 // rendered with exact ground truth (depth, masks, poses, the background without people).
 #pragma once

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Textures of the static scene: seeded procedural images rich in corners at many scales (so that
 // ORB and ELAS-style matching find features at any viewing distance), or image files.
 #pragma once

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The robot's path: a centripetal Catmull-Rom spline through waypoints, driven at constant speed.
 #pragma once
 

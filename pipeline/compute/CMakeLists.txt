@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # lfslam_compute: a small typed OpenCL layer (device choice, program cache, cv::Mat transfers).
 add_library(lfslam_compute compute_context.cpp)
 target_include_directories(lfslam_compute PUBLIC ${CMAKE_SOURCE_DIR})

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // A small, typed OpenCL layer: device choice, program building and caching, cv::Mat transfers.
 #pragma once
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # lfslam_core: images, snapshots, calibration, configuration reading.
 add_library(lfslam_core
   calibration.cpp

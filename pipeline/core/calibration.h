@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Calibration of a camera array in Kalibr's camchain.yaml format.
 #pragma once
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The host clock lfslam stamps everything with.
 #pragma once
 

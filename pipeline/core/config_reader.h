@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Typed reading of YAML configuration with errors that name the file, the key and the reason.
 #pragma once
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Small image helpers shared by the stages.
 #pragma once
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Portable Float Map (PFM) images: the format of disparity ground truth (HCI, Middlebury) and of
 // the front-end's float outputs. "Pf" is one channel, "PF" three (RGB in the file, BGR in memory
 // like cv::imread); the sign of the scale is the byte order (negative: little-endian), its

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // A bounded queue between acquisition and the pipeline that never blocks its producer.
 #pragma once
 

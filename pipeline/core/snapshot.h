@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Frames and synchronised snapshots: what flows from the drivers into the pipeline.
 #pragma once
 

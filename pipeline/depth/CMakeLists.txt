@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # lfslam_depth: static-background depth from the camera array: geometry, descriptors, support
 # points, Delaunay prior (CGAL), dense MAP matching, post-processing. OpenCL sources are embedded
 # at build time so the installed daemon needs no .cl files.

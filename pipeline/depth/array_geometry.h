@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The geometry of a calibrated linear array for multi-view matching: generalized disparity and
 // the plane-induced homographies between the (undistorted, pinhole) views.
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Dense MAP disparity, one work item per reference pixel; the definition is in dense_matcher.h
 // and every float expression repeats matchDenseCpu() operation for operation (no contraction;
 // the host adds -cl-fp32-correctly-rounded-divide-sqrt), so both agree bit for bit.

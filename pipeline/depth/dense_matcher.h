@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Dense MAP disparity of the static background in the reference view (the paper's section
 // III-C2): per pixel, the prior's candidates; the data term compares the descriptors of the K
 // warped pixels that are static in their own view (at least two, else no data term), plus the

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // ELAS-style pixel descriptors; the exact definition is in descriptors.h and must match
 // computeDescriptorsCpu() bit for bit (integer math only).
 

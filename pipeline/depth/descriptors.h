@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // ELAS-style pixel descriptors (Geiger et al., ACCV 2010) for dense matching: a CPU reference
 // and an OpenCL kernel that agree bit for bit.
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The disparity prior (ELAS; the paper's section III-C1): a Delaunay triangulation (CGAL) of the
 // support points, one plane d = a u + b v + c per triangle, and a grid of candidate disparities;
 // or, with too few support points, a coarse plane-sweep prior.

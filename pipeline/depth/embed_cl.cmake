@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # cmake -DINPUT=x.cl -DOUTPUT=x_cl.h -DSYMBOL=kName -P embed_cl.cmake
 # Writes a header with the OpenCL source as a raw string literal lfslam::kernels::SYMBOL.
 file(READ "${INPUT}" source)

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Post-processing of the dense disparity (ELAS; the paper's section III-D): speckle removal,
 // gap interpolation, adaptive mean and median filters.
 #pragma once

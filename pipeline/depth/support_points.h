@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Support points (ELAS, extended to the light field as in the paper, section III-C1): sparse,
 // confidently matched pixels of the reference view with their disparities, on the static
 // background only, including background behind the reference view's people that other views see.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Trajectory evaluation against ground truth, on TUM files ("t tx ty tz qx qy qz qw"):
 // association by time stamp, Umeyama alignment, the absolute trajectory error (ATE), evo's
 // relative pose error over path deltas (evo_rpe --delta_unit m) and rpg_trajectory_evaluation's

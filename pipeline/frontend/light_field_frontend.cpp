@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 #include "pipeline/frontend/light_field_frontend.h"
 
 #include <algorithm>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The light-field front-end: from the K raw views of a snapshot and their dynamic probabilities to
 // the static background's disparity and depth in the reference view and its see-through
 // refocused image (the paper's section III). Stages: undistort, static masks, descriptors,

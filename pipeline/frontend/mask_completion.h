@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Cross-view completion of the people masks. A segmenter that works per view misses people in
 // some views (a person cut by the image border, seen from the side) while it finds them in
 // others; one view that calls a person static poisons the refocused image and the depth there.

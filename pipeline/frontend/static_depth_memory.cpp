@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 #include "pipeline/frontend/static_depth_memory.h"
 
 #include <cmath>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The static background's depth remembered across snapshots. Behind a person that only one other
 // view sees, a snapshot has no data term and takes a plane of the prior, which is wrong where the
 // plane bridges a crease (wall and floor) behind them; a second earlier, the person stood

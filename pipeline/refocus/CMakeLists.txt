@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # lfslam_refocus: synthetic-aperture refocusing: the focal-plane baseline and the see-through
 # refocus of the static background (CPU reference and OpenCL kernel).
 set(LFSLAM_REFOCUS_SOURCES focal_plane_refocus.cpp

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Classic synthetic-aperture refocus: the equal-weight average of all views projected onto a
 // fronto-parallel focal plane of the reference camera (the paper's baseline; Isaksen 2000).
 #pragma once

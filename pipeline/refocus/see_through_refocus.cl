@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // See-through refocus (the paper's equation 2), one work item per dynamic reference pixel; the
 // definition is refocusSeeThroughCpu() in see_through_refocus.h. Built with -DCHANNELS=1 or 3
 // and -cl-fp32-correctly-rounded-divide-sqrt: with contraction off, the warp, the bounds and the

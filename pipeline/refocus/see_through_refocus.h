@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // See-through refocus (the paper's equation 2): every dynamic pixel of the reference view becomes
 // the average of the rays of the other views that are static in their own view, at the static
 // background's disparity; static pixels keep their own value. CPU reference and OpenCL kernel.

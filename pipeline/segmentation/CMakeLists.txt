@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # lfslam_segmentation: the Segmenter interface and the static masks; one folder per backend;
 # lfslam_segmenters: the factory that knows every backend.
 add_library(lfslam_segmentation segmenter.cpp)

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Person segmentation per view: the dynamic probability of every pixel, and the static masks
 // S^k the depth and refocus stages use. Backends (segmenter_factory.h): the simulator's ground
 // truth and "none" (nothing dynamic), the person network (dnn/) and dataset masks (mask_files/).

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 #include "pipeline/segmentation/segmenter_factory.h"
 
 #include <stdexcept>

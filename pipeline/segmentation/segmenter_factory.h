@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The segmenter backends by name: one place that knows them all.
 #pragma once
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # lfslam_snapshot_pipeline: one snapshot through segmentation, the front-end, the tracker and the
 # static depth memory (snapshot_pipeline.h), for lfslamd and the tools.
 add_library(lfslam_snapshot_pipeline snapshot_pipeline.cpp)

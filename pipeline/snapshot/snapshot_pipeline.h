@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // One snapshot's way through the pipeline, in one place: segmentation (with what the static
 // depth memory and the tracker know), the light-field front-end, the tracker, and the memory's
 // update. lfslamd, bench_frontend and lfslam-track --segmentation fused hold one each, so a

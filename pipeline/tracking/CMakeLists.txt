@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # lfslam_tracking: the RGB-D feature tracker on the refocused image and the static depth.
 find_package(Eigen3 REQUIRED NO_MODULE)
 add_library(lfslam_tracking rgbd_tracker.cpp optimization.cpp)

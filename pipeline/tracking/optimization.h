@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The tracker's back-end optimisers, Eigen only: a bundle adjustment of camera poses and points
 // (RGB-D reprojection with a depth term, Huber kernel, Levenberg-Marquardt with the points
 // eliminated by the Schur complement) and an SE(3) pose-graph optimisation (Levenberg-Marquardt,

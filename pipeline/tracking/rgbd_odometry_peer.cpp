@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 #include "pipeline/tracking/rgbd_odometry_peer.h"
 
 #include <chrono>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // An outside peer for the tracker: OpenCV contrib's dense RGB-D odometry (cv::rgbd::RgbdOdometry,
 // Steinbruecker et al. 2011), frame to frame, the poses chained. No map, no keyframes, no
 // relocalisation: it shows what the light-field inputs give a tracker that is not ours.

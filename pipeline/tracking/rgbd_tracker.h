@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The RGB-D feature tracker: ORB features of the refocused static image with the static depth,
 // a map of 3-D points with descriptors from keyframes, a constant-velocity motion model,
 // tracking by projecting the local map with a PnP + RANSAC fallback against the last keyframe,

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Prints how long the dense MAP matching takes per call (median of N) on the CPU reference and
 // the OpenCL kernel, for nearest / bilinear sampling, the variance / median costs and all rays /
 // the halves (occlusion), on 5 synthetic 720x540 views of a slanted textured plane (the

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The light-field front-end on the simulator's presets: quality against the ground truth
 // (PSNR of the see-through image inside the people, recovered share, static-depth error) and
 // speed per stage on OpenCL and the CPU, with OpenCV's StereoSGBM on one pair of the same

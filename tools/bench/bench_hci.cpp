@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // bench_hci: the light-field front-end on real images with ground truth, the centre row of the HCI
 // 4D Light Field Benchmark's "antinous" (shared/data/hci_antinous_row4, README.md there).
 //  1. Depth: for K = 5 wide (Cam036,038,040,042,044), K = 5 narrow (Cam038..042) and K = 9, the

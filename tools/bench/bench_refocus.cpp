@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Prints how long one see-through refocus takes on the CPU reference and on the OpenCL kernel:
 // 5 views of 720x540 BGR (the authors' rig: fx 890, 0.165 m baseline), the reference 30 %
 // dynamic (a band of people), the other views with the band where parallax puts it, and a

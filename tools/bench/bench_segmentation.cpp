@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The DNN person segmenter on the simulator's presets: mask IoU against the ground truth per
 // preset (the pipeline's threshold), and the time per snapshot of 5 x 720x540 views, split into
 // detection and network.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Prints how fast the simulator renders snapshots with all ground truth (K images, K depth maps,
 // K masks, the true background and its depth), in memory, for one preset.
 #include <chrono>

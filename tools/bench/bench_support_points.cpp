@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The CPU descriptors (all views) and findSupportPoints() on simulator snapshots, as the
 // front-end feeds them (undistorted pinhole images, static masks from the true person masks
 // dilated by 3 px): median of the repetitions per snapshot, wall clock and process CPU time (all

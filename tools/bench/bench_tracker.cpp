@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The RGB-D tracker under different inputs on a simulated sequence: the speed per snapshot and
 // the position error against the ground truth (reference camera, relative to the first
 // snapshot, no alignment), so that the front-ends can be compared on the same path.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Small helpers the benchmark programs share: option lists, medians, and the most crowded
 // snapshots of a simulated run.
 #pragma once

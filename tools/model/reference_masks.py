@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: GPL-3.0-or-later
 """Writes MediaPipe's own selfie-segmentation masks for a folder of images.
 
 For every NAME.png in INPUT_DIR (NAME.mask.png files are skipped) this runs MediaPipe's runtime

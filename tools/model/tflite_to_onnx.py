@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: GPL-3.0-or-later
 """Converts a TFLite image network (NHWC, float) to an ONNX graph (NCHW, opset 13) that
 OpenCV 4.6's DNN module loads.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # lfslam-spy's lcm-spy plugin (docs/spy.md): lfslam_spy.jar, built against lcm.jar and the
 # generated types' jar (lcmtypes/CMakeLists.txt), and its tests.
 find_package(Java 11 COMPONENTS Development Runtime REQUIRED)

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: GPL-3.0-or-later
 """tools/lfslam-spy as a person would use it, on a virtual screen: in a network namespace of its
 own (the udpm multicast stays on its loopback), Xvfb (-nolisten tcp), lfslam-spy on the
 namespace's udpm bus with its viewers opened by --open, this script publishing bot_core.image_t

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # lfslam_segmentation_dnn: the person-segmentation network (OpenCV DNN) with the HOG detector.
 include(GNUInstallDirs)
 add_library(lfslam_segmentation_dnn dnn_options.cpp person_network.cpp dnn_segmenter.cpp

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // Options of the DNN person segmenter; a header of its own so that config readers can hold them
 // without linking OpenCV DNN.
 #pragma once

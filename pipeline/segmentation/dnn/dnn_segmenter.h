@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The DNN person segmenter: the network on every whole frame for people near the array, and on
 // square crops around HOG people detections for people at a distance, merged by maximum.
 #pragma once

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 #include "pipeline/segmentation/dnn/onnx_check.h"
 
 #include <cstdint>

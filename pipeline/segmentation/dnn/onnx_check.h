@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // A structural check of an ONNX file before OpenCV parses it. OpenCV 4.6's importer trusts each
 // tensor's dims and copies that many elements out of its data, reading past the end of a tensor
 // whose data is shorter, and dereferences null for a node input nothing defines (both found by

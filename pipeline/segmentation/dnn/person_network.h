@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The person-segmentation network (ONNX through OpenCV DNN): images in, person probability out.
 #pragma once
 

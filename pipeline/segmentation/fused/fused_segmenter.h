@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The fused person segmenter: the network where it finds people, the light field's own geometry
 // and the remembered background's appearance where the static background is remembered, and the
 // people of the last snapshots carried into this one. A robot has no simulator to ask where the people are, and the person network misses

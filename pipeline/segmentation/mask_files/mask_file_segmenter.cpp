@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 #include "pipeline/segmentation/mask_files/mask_file_segmenter.h"
 
 #include <algorithm>

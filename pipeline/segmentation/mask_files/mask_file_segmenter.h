@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // The person masks a dataset folder carries (segmasks/camN/<sec>.<nsec>.bmp, 255 = dynamic; see
 // docs/dataset.md), served as a Segmenter: the light-field authors' masks, or the simulator's
 // when a simulated dataset is replayed.
