@@ -8,7 +8,8 @@ namespace lfslam {
 FrameIdCounter::FrameIdCounter(uint64_t modulus, bool skips_zero, uint64_t reorder_window)
     : cycle_((modulus == 0 ? uint64_t{1} << 32 : modulus) - (skips_zero ? 1 : 0)),
       reorder_window_(reorder_window) {
-  if (cycle_ < 16) throw std::invalid_argument("FrameIdCounter: the id modulus is too small");
+  if (cycle_ < 16)
+    throw std::invalid_argument("frame id modulus too small: fewer than 16 ids a cycle");
   if (reorder_window_ > 63) throw std::invalid_argument("FrameIdCounter: reorder window > 63");
 }
 

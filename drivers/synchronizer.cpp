@@ -91,18 +91,16 @@ struct Synchronizer::Impl {
       throw std::invalid_argument("SynchronizerOptions deadline/late periods must be positive");
     if (options.timestamp_tolerance_ns < 0)
       throw std::invalid_argument("SynchronizerOptions.timestamp_tolerance_ns must be >= 0");
-    const uint64_t modulus = options.id_modulus == 0 ? (uint64_t{1} << 32) : options.id_modulus;
-    if (modulus - (options.id_skips_zero ? 1 : 0) < 16)
-      throw std::invalid_argument("SynchronizerOptions.id_modulus is too small");
     deadline_ns = std::llround(options.deadline_periods * static_cast<double>(options.period_ns));
     late_after_ns =
         std::llround(options.late_after_periods * static_cast<double>(options.period_ns));
     // An overtaken frame is at most a deadline's worth of ids (plus two) older than the newest.
     const uint64_t reorder_window =
         std::min<uint64_t>(static_cast<uint64_t>(std::ceil(options.deadline_periods)) + 2, 63);
+    // The counter checks id_modulus (0: 32-bit ids) and throws std::invalid_argument.
+    const FrameIdCounter fresh(options.id_modulus, options.id_skips_zero, reorder_window);
     cameras.resize(static_cast<size_t>(options.cameras));
-    for (Camera& cam : cameras)
-      cam.ids = FrameIdCounter(modulus, options.id_skips_zero, reorder_window);
+    for (Camera& cam : cameras) cam.ids = fresh;
   }
 
   // ---- Trigger lookups ----------------------------------------------------------------------
