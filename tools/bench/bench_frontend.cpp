@@ -50,6 +50,7 @@
 
 #include "drivers/sim/simulator.h"
 #include "pipeline/core/config_reader.h"
+#include "pipeline/core/image.h"
 #include "pipeline/frontend/light_field_frontend.h"
 #include "pipeline/frontend/static_depth_memory.h"
 #include "pipeline/refocus/see_through_refocus.h"
@@ -90,13 +91,6 @@ cv::Mat bgr(const cv::Mat& image) {
   if (image.channels() == 3) return image;
   cv::Mat out;
   cv::cvtColor(image, out, cv::COLOR_GRAY2BGR);
-  return out;
-}
-
-cv::Mat toGray(const cv::Mat& image) {
-  if (image.channels() == 1) return image;
-  cv::Mat out;
-  cv::cvtColor(image, out, cv::COLOR_BGR2GRAY);
   return out;
 }
 
