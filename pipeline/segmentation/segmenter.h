@@ -48,7 +48,8 @@ struct SegmentationContext {
   /// The static background's predicted disparity in the reference view (pinhole geometry,
   /// CV_32FC1, NaN where unknown; StaticDepthMemory::predictAt); empty: nothing remembered.
   cv::Mat background_disparity;
-  /// The same points' remembered grey level (0..255, CV_32FC1, NaN where unknown); may be empty.
+  /// The same points' remembered grey level (0..255, CV_32FC1, NaN where unknown); empty
+  /// unless the segmenter usesBackgroundGrey().
   cv::Mat background_grey;
   /// Rotation of the reference camera from the last segmented snapshot to this one (maps
   /// directions of the last camera frame into this one's).
@@ -78,6 +79,9 @@ class Segmenter {
                                      const cv::Mat& /*static_reference*/) {
     return {};
   }
+  /// Whether segment() reads SegmentationContext::background_grey (the pipeline predicts it only
+  /// then: it costs a second z-buffer per remembered snapshot).
+  virtual bool usesBackgroundGrey() const { return false; }
   /// For messages.
   virtual std::string name() const = 0;
   /// The last snapshot was segmented by a fall-back (the network alone, no map yet).

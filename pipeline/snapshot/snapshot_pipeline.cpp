@@ -60,7 +60,8 @@ SnapshotResult SnapshotPipeline::process(const Snapshot& snapshot,
   SegmentationContext context;
   Eigen::Isometry3d T_world_last, T_world_now;
   if (memory_ && memory_->predictedMotion(time_s, &T_world_last, &T_world_now)) {
-    input.remembered_disparity = memory_->predict(T_world_now, &context.background_grey);
+    input.remembered_disparity = memory_->predict(
+        T_world_now, segmenter_->usesBackgroundGrey() ? &context.background_grey : nullptr);
     context.background_disparity = input.remembered_disparity;
     const Eigen::Matrix3d R = (T_world_now.inverse() * T_world_last).rotation();
     for (int i = 0; i < 3; ++i)

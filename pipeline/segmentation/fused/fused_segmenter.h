@@ -1,10 +1,10 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // The fused person segmenter: the network where it finds people, the light field's own geometry
 // and the remembered background's appearance where the static background is remembered, and the
-// people of the last snapshots carried into this one. A robot has no simulator to ask where the people are, and the person network misses
-// them exactly where the see-through matters most (a torso filling the view, head out of it);
-// the geometry does not care what the obstacle looks like, only that it stands in front of the
-// background the array saw before.
+// people of the last snapshots carried into this one. A robot has no simulator to ask where the
+// people are, and the person network misses them exactly where the see-through matters most (a
+// torso filling the view, head out of it); the geometry does not care what the obstacle looks like,
+// only that it stands in front of the background the array saw before.
 //
 // Geometric cue (reference view, at 1/`scale` resolution): the static depth memory predicts the
 // background's disparity d_bg of every reference pixel at this snapshot's predicted pose. At d_bg
@@ -86,6 +86,7 @@ class FusedSegmenter : public Segmenter {
   /// times the remembered one (plus a pixel): someone the cues missed. They are evidence of
   /// this snapshot for the carry, and returned so that the memory does not remember them.
   cv::Mat observeStaticDepth(const cv::Mat& disparity, const cv::Mat& static_reference) override;
+  bool usesBackgroundGrey() const override { return options_.appearance; }
   std::string name() const override { return "fused (" + network_->name() + ")"; }
   bool networkOnly() const override { return report_.network_only; }
 
