@@ -414,6 +414,20 @@ RawFrame rawFrame(int camera, uint32_t id, int64_t camera_time, int64_t host_tim
   return f;
 }
 
+// One camera fed by hand, the snapshots it emits collected in `out`.
+struct OneCamera {
+  std::vector<Snapshot> out;
+  Synchronizer sync;
+  OneCamera()
+      : sync(
+            [] {
+              SynchronizerOptions o = syncOptions();
+              o.cameras = 1;
+              return o;
+            }(),
+            [this](Snapshot&& s) { out.push_back(std::move(s)); }) {}
+};
+
 TEST(Synchronizer, CompleteSnapshotWaitsForTheOlderOne) {
   SynchronizerOptions so = syncOptions();
   so.cameras = 2;
@@ -450,10 +464,8 @@ TEST(Synchronizer, CompleteSnapshotWaitsForTheOlderOne) {
 }
 
 TEST(Synchronizer, StaleFramesFromAnEarlierAcquisitionAreNotMatched) {
-  SynchronizerOptions so = syncOptions();
-  so.cameras = 1;
-  std::vector<Snapshot> out;
-  Synchronizer sync(so, [&](Snapshot&& s) { out.push_back(std::move(s)); });
+  OneCamera one;
+  auto& [out, sync] = one;
   const int64_t t0 = 1000000000;
   sync.onFrame(rawFrame(0, 500, 42, t0 - 3 * kPeriod, 999));  // before any trigger
   for (uint64_t s = 0; s < 5; ++s) {
@@ -504,10 +516,8 @@ TEST(Synchronizer, ExplicitRearmRelearnsAndTheCallbackMayCallBack) {
 // clock are both a trigger ahead (synchronizer.h). Its first on-time frame would then arrive
 // before the trigger it maps to: that must re-arm it, not put each frame in the next snapshot.
 TEST(Synchronizer, AFrameBeforeItsTriggerReArmsTheCamera) {
-  SynchronizerOptions so = syncOptions();
-  so.cameras = 1;
-  std::vector<Snapshot> out;
-  Synchronizer sync(so, [&](Snapshot&& s) { out.push_back(std::move(s)); });
+  OneCamera one;
+  auto& [out, sync] = one;
   const int64_t t0 = 1000000000, clock = 4242, latency = 8000000;
   auto T = [&](uint64_t s) { return t0 + static_cast<int64_t>(s) * kPeriod; };
   auto frame = [&](uint64_t s, int64_t delay) {
@@ -545,10 +555,8 @@ TEST(Synchronizer, StampErrorsAreFlaggedAndBeyondAQuarterPeriodNotAttributed) {
   for (const Case c : {Case{0.01, FrameProblem::kOk}, Case{0.03, FrameProblem::kTimestamp},
                        Case{0.2, FrameProblem::kTimestamp}, Case{0.3, std::nullopt}}) {
     SCOPED_TRACE(c.off_periods);
-    SynchronizerOptions so = syncOptions();
-    so.cameras = 1;
-    std::vector<Snapshot> out;
-    Synchronizer sync(so, [&](Snapshot&& s) { out.push_back(std::move(s)); });
+    OneCamera one;
+    auto& [out, sync] = one;
     const int64_t t0 = 1000000000, clock = 4242, latency = 8000000;
     const int64_t off = std::llround(c.off_periods * kPeriod);
     for (uint64_t s = 0; s < 4; ++s) {
@@ -575,10 +583,8 @@ TEST(Synchronizer, StampErrorsAreFlaggedAndBeyondAQuarterPeriodNotAttributed) {
 
 // A trigger event delivered twice (a re-sent event, a bouncing line) is one trigger.
 TEST(Synchronizer, ARepeatedTriggerIsIgnored) {
-  SynchronizerOptions so = syncOptions();
-  so.cameras = 1;
-  std::vector<Snapshot> out;
-  Synchronizer sync(so, [&](Snapshot&& s) { out.push_back(std::move(s)); });
+  OneCamera one;
+  auto& [out, sync] = one;
   const int64_t t0 = 1000000000, latency = 8000000;
   for (uint64_t s = 0; s < 5; ++s) {
     const int64_t t = t0 + static_cast<int64_t>(s) * kPeriod;
@@ -596,10 +602,8 @@ TEST(Synchronizer, ARepeatedTriggerIsIgnored) {
 // Without a deadline tick in between (a busy deadline thread), a frame that arrives after its
 // snapshot's deadline is still not placed: the snapshot's promise is about time, not about ticks.
 TEST(Synchronizer, AFrameAfterTheDeadlineIsNotPlacedEvenBeforeTheTick) {
-  SynchronizerOptions so = syncOptions();
-  so.cameras = 1;
-  std::vector<Snapshot> out;
-  Synchronizer sync(so, [&](Snapshot&& s) { out.push_back(std::move(s)); });
+  OneCamera one;
+  auto& [out, sync] = one;
   const int64_t t0 = 1000000000, latency = 8000000;
   auto T = [&](uint64_t s) { return t0 + static_cast<int64_t>(s) * kPeriod; };
   for (uint64_t s = 0; s < 2; ++s) {  // arm
