@@ -39,6 +39,23 @@ TEST(RingBuffer, DropNewestKeepsTheOldestElementsAndReportsTheDrop) {
   for (int expected : {0, 1, 2}) EXPECT_EQ(buffer.pop(milliseconds(0)), expected);
 }
 
+TEST(RingBuffer, LatestHandsOutTheNewestAndCountsTheOlderAsSkipped) {
+  RingBuffer<int> buffer(3, OverflowPolicy::kLatest);
+  for (int i = 0; i < 5; ++i) EXPECT_TRUE(buffer.push(i));  // 0 and 1 overflow: dropped
+  EXPECT_EQ(buffer.pop(milliseconds(0)), 4);                // 2 and 3 passed over: skipped
+  RingBufferStats s = buffer.stats();
+  EXPECT_EQ(s.dropped, 4u);
+  EXPECT_EQ(s.skipped, 2u);
+  EXPECT_EQ(s.popped, 1u);
+  EXPECT_EQ(s.depth, 0u);
+  EXPECT_FALSE(buffer.pop(milliseconds(1)).has_value());
+  EXPECT_TRUE(buffer.push(5));
+  EXPECT_EQ(buffer.pop(milliseconds(0)), 5);  // one waiting: nothing skipped
+  s = buffer.stats();
+  EXPECT_EQ(s.skipped, 2u);
+  EXPECT_EQ(s.pushed, s.popped + s.dropped + s.depth);
+}
+
 TEST(RingBuffer, ZeroCapacityHoldsOne) {
   RingBuffer<int> buffer(0, OverflowPolicy::kDropOldest);
   EXPECT_EQ(buffer.capacity(), 1u);
@@ -103,8 +120,12 @@ void runSlowConsumer(OverflowPolicy policy) {
   EXPECT_GT(s.dropped, 0u);  // 20000 pushes cannot all fit through a consumer sleeping 200 us
   EXPECT_LE(s.max_depth, 8u);
   for (size_t i = 1; i < seen.size(); ++i) ASSERT_LT(seen[i - 1], seen[i]) << "order broken";
-  if (policy == OverflowPolicy::kDropOldest) {
+  if (policy == OverflowPolicy::kLatest) {
     EXPECT_EQ(seen.back(), kItems - 1);  // the freshest element always gets through
+    EXPECT_GT(s.skipped, 0u);            // and the consumer passed over the stale ones
+  } else if (policy == OverflowPolicy::kDropOldest) {
+    EXPECT_EQ(seen.back(), kItems - 1);
+    EXPECT_EQ(s.skipped, 0u);  // first in, first out
   } else {
     EXPECT_EQ(seen.front(), 0);  // the first one is never displaced
   }
@@ -152,6 +173,7 @@ TEST(RingBuffer, PushWaitBlocksInsteadOfDropping) {
 
 TEST(RingBuffer, SlowConsumerDropOldest) { runSlowConsumer(OverflowPolicy::kDropOldest); }
 TEST(RingBuffer, SlowConsumerDropNewest) { runSlowConsumer(OverflowPolicy::kDropNewest); }
+TEST(RingBuffer, SlowConsumerLatest) { runSlowConsumer(OverflowPolicy::kLatest); }
 
 TEST(RingBuffer, ManyProducersAndConsumersAccountForEveryElement) {
   RingBuffer<int> buffer(16, OverflowPolicy::kDropOldest);

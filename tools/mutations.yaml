@@ -241,8 +241,8 @@
   tests: test_ring_buffer
 - id: ring-close-leaves-producer-waiting
   file: pipeline/core/ring_buffer.h
-  find: "    space_.notify_all();\n"
-  replace: "\n"
+  find: "    ready_.notify_all();\n    space_.notify_all();\n"
+  replace: "    ready_.notify_all();\n"
   bug: close() does not wake a producer waiting for room (a hang at shutdown)
   tests: test_ring_buffer
 - id: ring-zero-capacity

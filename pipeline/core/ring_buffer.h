@@ -8,23 +8,27 @@
 #include <cstddef>
 #include <cstdint>
 #include <deque>
+#include <iterator>
 #include <mutex>
 #include <optional>
 #include <utility>
 
 namespace lfslam {
 
-/// What push() does when the buffer is full.
+/// What push() does when the buffer is full, and which element pop() hands out.
 enum class OverflowPolicy {
-  kDropOldest,  ///< Discard the oldest element (the pipeline sees the freshest snapshots).
-  kDropNewest,  ///< Discard the element being pushed (the pipeline sees an unbroken run).
+  kDropOldest,  ///< Full: discard the oldest element; pop() the oldest (first in, first out).
+  kDropNewest,  ///< Full: discard the element being pushed (the pipeline sees an unbroken run).
+  kLatest,      ///< Full: discard the oldest; pop() hands out the newest and discards the older
+                ///< ones, counted as `skipped` (a consumer that wants the freshest result).
 };
 
 /// Counters of a RingBuffer.
 struct RingBufferStats {
   uint64_t pushed = 0;   ///< push() calls.
   uint64_t popped = 0;   ///< Elements handed to consumers.
-  uint64_t dropped = 0;  ///< Elements discarded by the overflow policy.
+  uint64_t dropped = 0;  ///< Elements discarded by the overflow policy (`skipped` included).
+  uint64_t skipped = 0;  ///< Of those, passed over by pop() for a newer one (kLatest).
   size_t depth = 0;      ///< Elements waiting now.
   size_t max_depth = 0;  ///< Most elements ever waiting.
 };
@@ -78,8 +82,9 @@ class RingBuffer {
     return true;
   }
 
-  /// The oldest element, waiting up to `timeout`; nothing on timeout or when closed and empty.
-  /// A timeout of nanoseconds::max() waits without limit.
+  /// The oldest element (kLatest: the newest, the older ones discarded), waiting up to
+  /// `timeout`; nothing on timeout or when closed and empty. A timeout of nanoseconds::max()
+  /// waits without limit.
   std::optional<T> pop(std::chrono::nanoseconds timeout) {
     std::unique_lock lock(mutex_);
     const auto ready = [&] { return !items_.empty() || closed_; };
@@ -90,11 +95,20 @@ class RingBuffer {
       return std::nullopt;
     }
     if (items_.empty()) return std::nullopt;
+    std::deque<T> passed_over;  // destroyed after the lock is released
+    if (policy_ == OverflowPolicy::kLatest && items_.size() > 1) {
+      const size_t older = items_.size() - 1;
+      stats_.skipped += older;
+      stats_.dropped += older;
+      passed_over.insert(passed_over.end(), std::make_move_iterator(items_.begin()),
+                         std::make_move_iterator(items_.end() - 1));
+      items_.erase(items_.begin(), items_.end() - 1);
+    }
     T value = std::move(items_.front());
     items_.pop_front();
     ++stats_.popped;
     lock.unlock();
-    space_.notify_one();
+    space_.notify_all();
     return value;
   }
 
