@@ -35,6 +35,22 @@ TEST(FakeTrigger, VirtualClockStepsOnePeriodAtATime) {
   EXPECT_THROW(trigger.step(), std::logic_error);
 }
 
+TEST(FakeTrigger, VirtualClockPacedOnTheWallNeverRunsBehindIt) {
+  constexpr int64_t kPeriod = 100000000;  // 10 Hz
+  FakeTrigger trigger(FakeTriggerOptions{true, 1000});
+  trigger.start(10, [](const TriggerEvent&) {});
+  EXPECT_EQ(trigger.step(0).time_ns, 1000);               // due, the wall behind it: on time
+  EXPECT_EQ(trigger.step(1000).time_ns, 1000 + kPeriod);  // still on time
+  // The caller was 0.35 s late: the pulse fires then, and the next is a period after it.
+  EXPECT_EQ(trigger.step(1000 + 5 * kPeriod / 2 + kPeriod).time_ns, 1000 + 7 * kPeriod / 2);
+  EXPECT_EQ(trigger.step().time_ns, 1000 + 9 * kPeriod / 2);
+  // Up to half a period late is wake-up jitter: the pulse keeps its slot on the grid.
+  EXPECT_EQ(trigger.step(1000 + 11 * kPeriod / 2 + kPeriod / 2).time_ns, 1000 + 11 * kPeriod / 2);
+  EXPECT_EQ(trigger.latePulses(), 1u);
+  EXPECT_EQ(trigger.overruns(), 0u);  // no pulse was skipped: seq counts every one
+  EXPECT_EQ(trigger.step().seq, 5u);
+}
+
 TEST(FakeTrigger, RealClockPacesOnTheGridAndStopJoins) {
   constexpr int64_t kPeriod = 20000000;  // 50 Hz
   FakeTrigger trigger(FakeTriggerOptions{false, 0});
@@ -131,7 +147,7 @@ sim::SimulatorOptions smallSimulator() {
   return o;
 }
 
-TEST(SimulatedArray, DeliversKRenderedFramesPerTriggerInArrivalOrder) {
+TEST(SimulatedArray, DeliversKRenderedFramesPerTriggerInArrivalOrderRenderedAheadOrNot) {
   const sim::Simulator simulator(smallSimulator());
   ASSERT_EQ(simulator.snapshotCount(), 6);
   SimulatedArrayOptions o;
@@ -145,10 +161,16 @@ TEST(SimulatedArray, DeliversKRenderedFramesPerTriggerInArrivalOrder) {
   constexpr int kTriggers = 8;  // loops over the 6 snapshots
   for (uint64_t s = 0; s < kTriggers; ++s) {
     const int64_t t = kStart + static_cast<int64_t>(s) * kPeriod;
+    // Rendered ahead (odd triggers), or ahead for a trigger that is not the next one (4: the
+    // images of 7, which trigger 4 must not use): the frames must be the same as rendered late.
+    if (s % 2 == 1) array.renderAhead(s);
+    if (s == 4) array.renderAhead(7);
     array.onTrigger({s, t});
     EXPECT_EQ(frames.size(), 5 * s);  // this trigger's frames are still in flight
+    EXPECT_EQ(array.framesInFlight(), 5u);
     array.drain(t + kPeriod / 2);
     ASSERT_EQ(frames.size(), 5 * (s + 1));
+    EXPECT_EQ(array.framesInFlight(), 0u);
   }
   array.stop();
   const std::vector<uint32_t> expected_ids = {65534, 65535, 1, 2, 3, 4, 5, 6};

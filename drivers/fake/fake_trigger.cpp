@@ -74,6 +74,7 @@ struct FakeTrigger::Impl {
   // Virtual clock.
   std::mutex virtual_mutex;  // guards the next pulse against concurrent step() calls
   uint64_t next_seq = 0;
+  uint64_t late_pulses = 0;
   bool fired_any = false;
   int64_t last_time_ns;
 };
@@ -113,7 +114,7 @@ std::string FakeTrigger::name() const {
   return impl_->options.virtual_clock ? "fake:virtual" : "fake:realtime";
 }
 
-TriggerEvent FakeTrigger::step() {
+TriggerEvent FakeTrigger::step(int64_t not_before_ns) {
   if (!impl_->options.virtual_clock)
     throw std::logic_error("FakeTrigger::step needs the virtual clock");
   if (!impl_->running) throw std::logic_error("FakeTrigger::step before start()");
@@ -121,13 +122,22 @@ TriggerEvent FakeTrigger::step() {
   {
     std::lock_guard lock(impl_->virtual_mutex);
     event.seq = impl_->next_seq++;
-    event.time_ns =
+    const int64_t due =
         impl_->fired_any ? impl_->last_time_ns + impl_->period_ns : impl_->options.start_ns;
+    // Wake-up jitter (under half a period) keeps the grid; a caller further behind moves it.
+    const bool late = not_before_ns > due && not_before_ns - due > impl_->period_ns / 2;
+    event.time_ns = late ? not_before_ns : due;
+    if (late) ++impl_->late_pulses;
     impl_->fired_any = true;
     impl_->last_time_ns = event.time_ns;
   }
   if (impl_->callback) impl_->callback(event);
   return event;
+}
+
+uint64_t FakeTrigger::latePulses() const {
+  std::lock_guard lock(impl_->virtual_mutex);
+  return impl_->late_pulses;
 }
 
 int64_t FakeTrigger::now() const {

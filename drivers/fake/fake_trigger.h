@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 
@@ -25,8 +26,14 @@ class FakeTrigger : public Trigger {
   void stop() override;
   uint64_t overruns() const override;
   std::string name() const override;
-  /// Virtual clock only: fires the next pulse (one period after the last) and returns it.
-  TriggerEvent step();
+  /// Virtual clock only: fires the next pulse, one period after the last, and returns it. A
+  /// caller that paces the clock on real time passes now as `not_before_ns`: a pulse more than
+  /// half a period late then fires at that time (late), as a hardware trigger's would, so the
+  /// clock never runs more than half a period behind the wall; less late is wake-up jitter and
+  /// keeps the grid.
+  TriggerEvent step(int64_t not_before_ns = std::numeric_limits<int64_t>::min());
+  /// Virtual clock: pulses fired late (above).
+  uint64_t latePulses() const;
   /// Virtual clock: the time of the last pulse; real clock: CLOCK_MONOTONIC now.
   int64_t now() const;
 

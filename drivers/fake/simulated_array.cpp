@@ -170,11 +170,13 @@ struct SimulatedArray::Impl {
       }
       if (options.render) {
         if (images.empty()) {
-          const int index =
-              static_cast<int>(seq % static_cast<uint64_t>(simulator->snapshotCount()));
-          GroundTruthSnapshot truth = simulator->render(index);
-          for (Frame& rendered : truth.snapshot.frames) images.push_back(std::move(rendered.image));
-          masks = std::move(truth.masks);
+          if (ahead && ahead->seq == seq) {
+            images = std::move(ahead->images);
+            masks = std::move(ahead->masks);
+          } else {
+            renderImages(seq, images, masks);
+          }
+          ahead.reset();
         }
         f.frame.image = images[K];
         f.frame.truth_mask = masks[K];
@@ -184,6 +186,15 @@ struct SimulatedArray::Impl {
       in_flight.push_back(std::move(f));
       std::push_heap(in_flight.begin(), in_flight.end(), std::greater<>());
     }
+  }
+
+  // The simulator's snapshot for trigger `seq` (the sequence loops).
+  void renderImages(uint64_t seq, std::vector<cv::Mat>& images, std::vector<cv::Mat>& masks) const {
+    const int index = static_cast<int>(seq % static_cast<uint64_t>(simulator->snapshotCount()));
+    GroundTruthSnapshot truth = simulator->render(index);
+    images.clear();
+    for (Frame& rendered : truth.snapshot.frames) images.push_back(std::move(rendered.image));
+    masks = std::move(truth.masks);
   }
 
   // Removes the frames that have arrived by `now_ns`, in arrival order. Caller holds state_mutex.
@@ -209,6 +220,11 @@ struct SimulatedArray::Impl {
   int64_t clock_origin_ns = 0;
   std::vector<CameraState> cameras;
   std::vector<InFlight> in_flight;  // min-heap on arrival time
+  struct Rendered {
+    uint64_t seq = 0;
+    std::vector<cv::Mat> images, masks;
+  };
+  std::optional<Rendered> ahead;  // renderAhead()'s, until its trigger comes
   std::vector<InjectedFault> injected;
 };
 
@@ -259,6 +275,24 @@ void SimulatedArray::drain(int64_t now_ns) {
     frames = impl_->arrived(now_ns);
   }
   for (RawFrame& f : frames) impl_->callback(std::move(f));
+}
+
+size_t SimulatedArray::framesInFlight() const {
+  std::lock_guard state(impl_->state_mutex);
+  return impl_->in_flight.size();
+}
+
+void SimulatedArray::renderAhead(uint64_t seq) {
+  if (!impl_->options.render) return;
+  {
+    std::lock_guard state(impl_->state_mutex);
+    if (impl_->ahead && impl_->ahead->seq == seq) return;
+  }
+  Impl::Rendered r;  // outside the lock: a delivery must not wait for the rendering
+  r.seq = seq;
+  impl_->renderImages(seq, r.images, r.masks);
+  std::lock_guard state(impl_->state_mutex);
+  impl_->ahead = std::move(r);
 }
 
 std::vector<InjectedFault> SimulatedArray::injectedFaults() const {

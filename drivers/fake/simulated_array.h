@@ -80,6 +80,13 @@ class SimulatedArray : public CameraArray {
   void onTrigger(const TriggerEvent& event);
   /// Delivers every held frame whose arrival time is at or before `now_ns`.
   void drain(int64_t now_ns);
+  /// Frames exposed and not yet delivered.
+  size_t framesInFlight() const;
+  /// Renders the images of trigger `seq` now, so that its onTrigger() finds them ready: a paced
+  /// caller renders in the time between pulses and its frames then arrive `latency_ns` after
+  /// their trigger, as real cameras', instead of after the rendering. Changes no pixel, id or
+  /// fault; a no-op without rendering.
+  void renderAhead(uint64_t seq);
   /// Every fault injected so far, in trigger order.
   std::vector<InjectedFault> injectedFaults() const;
   /// The true trigger seq of a frame made with tag_frames; nullopt for any other image.
