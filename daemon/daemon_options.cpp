@@ -225,10 +225,19 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
   int capacity = static_cast<int>(o.pipeline.queue_capacity);
   p.read("queue_capacity", capacity, 1, 1024);
   o.pipeline.queue_capacity = static_cast<size_t>(capacity);
-  std::string overflow = "drop_oldest";
-  p.readChoice("overflow", overflow, {"drop_oldest", "drop_newest"});
-  o.pipeline.overflow =
-      overflow == "drop_oldest" ? OverflowPolicy::kDropOldest : OverflowPolicy::kDropNewest;
+  const std::vector<std::pair<std::string, OverflowPolicy>> overflows = {
+      {"latest", OverflowPolicy::kLatest},
+      {"drop_oldest", OverflowPolicy::kDropOldest},
+      {"drop_newest", OverflowPolicy::kDropNewest}};
+  std::string overflow;
+  std::vector<std::string> overflow_names;
+  for (const auto& [name, policy] : overflows) {
+    overflow_names.push_back(name);
+    if (policy == o.pipeline.overflow) overflow = name;
+  }
+  p.readChoice("overflow", overflow, overflow_names);
+  for (const auto& [name, policy] : overflows)
+    if (name == overflow) o.pipeline.overflow = policy;
   p.read("stall_after", o.pipeline.stall_after, -1, 1 << 30);
 
   ConfigReader seg = cfg.child("segmentation");
@@ -421,7 +430,10 @@ pipeline:
   memory_forget_lost_s: 1.0 # tracking lost this long: the memory is forgotten, s
   reference_camera: -1      # -1: the centre camera
   queue_capacity: 4         # snapshots between acquisition and the pipeline
-  overflow: drop_oldest     # drop_oldest or drop_newest when the pipeline falls behind
+  overflow: latest          # the pipeline behind the cameras: latest (process the newest
+                            #   snapshot, skip the older ones), drop_oldest (first in, first
+                            #   out; full: drop the oldest) or drop_newest; a replay waits
+                            #   for room and loses nothing whatever this says
   stall_after: -1           # fault injection: hang the pipeline after N snapshots (-1: never)
 segmentation:
   kind: ground_truth        # ground_truth: the simulator's person masks; dnn: the person

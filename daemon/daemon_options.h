@@ -76,7 +76,9 @@ struct PipelineOptions {
   int memory_keyframes = 4;                 ///< Remembered snapshots kept (the newest).
   int reference_camera = -1;                ///< -1: the centre camera.
   size_t queue_capacity = 4;                ///< Ring buffer between acquisition and the pipeline.
-  OverflowPolicy overflow = OverflowPolicy::kDropOldest;  ///< What a full ring buffer drops.
+  /// What a full ring buffer drops and which snapshot the pipeline takes next; a replay waits for
+  /// room (first in, first out) whatever this says.
+  OverflowPolicy overflow = OverflowPolicy::kLatest;
   int stall_after =
       -1;  ///< Fault injection: the pipeline hangs after this many snapshots (-1: never).
 };

@@ -25,6 +25,7 @@
 
 #include "daemon/camera_monitor.h"
 #include "daemon/daemon_options.h"
+#include "daemon/latency_histogram.h"
 #include "daemon/lcm_publisher.h"
 #include "daemon/replay_source.h"
 #include "drivers/aravis/aravis_array.h"
@@ -229,8 +230,10 @@ class Daemon {
                          pipeline_->frontend().backendName() + ", segmentation " +
                          pipeline_->segmenter().name());
     publisher_ = std::make_unique<LcmPublisher>(options_.lcm);
-    ring_ = std::make_unique<RingBuffer<Snapshot>>(options_.pipeline.queue_capacity,
-                                                   options_.pipeline.overflow);
+    // A replay waits for room and must lose nothing: first in, first out whatever the config.
+    ring_ = std::make_unique<RingBuffer<Snapshot>>(
+        options_.pipeline.queue_capacity,
+        replay_ ? OverflowPolicy::kDropOldest : options_.pipeline.overflow);
     const int64_t period_ns = static_cast<int64_t>(1e9 / options_.trigger.rate_hz);
     SynchronizerOptions so;
     so.cameras = calib.size();
@@ -453,13 +456,15 @@ class Daemon {
   // Acquisition: step the trigger; the simulated cameras are wired to it; the synchronizer
   // assembles and emits snapshots into the ring buffer (which never blocks this thread).
   void acquire(std::atomic<bool>& stop_requested) {
-    const auto wall_start = Clock::now();
     const int64_t period_ns = static_cast<int64_t>(1e9 / options_.trigger.rate_hz);
     try {
       while (!stop_requested) {
         TriggerEvent e;
         if (fake_) {
-          e = fake_->step();
+          // Paced on real time, a pulse the simulated cameras could not take on time fires
+          // late, with the time it fired, as a hardware trigger's would: the trigger-to-publish
+          // latency is then the real one, not one that grows with the simulator's lag.
+          e = options_.trigger.realtime ? fake_->step(monotonicNs()) : fake_->step();
         } else if (free_run_) {
           // The master's stream thread handles its own events (see run()); wait for the end.
           if (triggers_done_) break;
@@ -477,8 +482,22 @@ class Daemon {
         }
         if (!handleTrigger(e)) break;
         if (fake_ && options_.trigger.realtime) {
-          std::this_thread::sleep_until(
-              wall_start + std::chrono::nanoseconds((e.time_ns - first_trigger_ns_) + period_ns));
+          // Until the next pulse (its time is on CLOCK_MONOTONIC), the simulated frames are
+          // delivered when they arrive (driver latency after their trigger), as real cameras'
+          // are, not held until the next pulse.
+          // Once this pulse's frames are out, the next pulse's images are rendered ahead.
+          const int64_t next_ns = e.time_ns + period_ns;
+          bool rendered_ahead = false;
+          for (int64_t now = monotonicNs(); now < next_ns; now = monotonicNs()) {
+            if (array_) array_->drain(now);
+            if (array_ && !rendered_ahead && array_->framesInFlight() == 0) {
+              array_->renderAhead(e.seq + 1);
+              rendered_ahead = true;
+              continue;
+            }
+            std::this_thread::sleep_for(
+                std::chrono::nanoseconds(std::min<int64_t>(next_ns - now, kDeliveryPollNs)));
+          }
         }
       }
       // Let every frame in flight arrive, then emit what is still open.
@@ -625,6 +644,7 @@ class Daemon {
     const FrontEndTimings& ft = out.timings;
     const SnapshotTimings& pt = result.timings;
     const double total = ms(t0, t4);  // the pipeline (tracking included) and publishing
+    const double latency_ms = (monotonicNs() - s.trigger_time_ns) / 1e6;
     publisher_->publishTimings(s,
                                {{"gather", pt.gather},
                                 {"segmentation", pt.segmentation},
@@ -639,10 +659,12 @@ class Daemon {
                                 {"refocus", ft.refocus},
                                 {"publish", ms(t3, t4)},
                                 {"tracking", pt.tracking}},
-                               total, (monotonicNs() - s.trigger_time_ns) / 1e6);
+                               total, latency_ms);
     // The skeleton's own cost per snapshot, stages excluded: waiting in the ring buffer,
     // gathering, publishing (encode + send), and the synchronizer (timed in acquire()).
     const double stages_ms = pt.segmentation + pt.memory + ft.total() + pt.tracking;
+    latency_.add(latency_ms);
+    stages_.add(stages_ms);
     overhead_.queue_ns += s.assembled_ns > 0 ? popped_ns - s.assembled_ns : 0;
     overhead_.gather_publish_ns += static_cast<int64_t>((pt.gather + ms(t3, t4)) * 1e6);
     overhead_.stage_ns += static_cast<int64_t>(stages_ms * 1e6);
@@ -762,9 +784,13 @@ class Daemon {
     h.ncauses = static_cast<int32_t>(h.cause.size());
     h.frames_after_deadline = static_cast<int64_t>(ss.frames_after_deadline);
     h.dropped_by_ring_buffer = static_cast<int64_t>(rs.dropped + counters_.dropped_at_stop);
+    h.skipped_for_newer = static_cast<int64_t>(rs.skipped);
     h.processed = static_cast<int64_t>(counters_.processed);
     h.queue_depth = static_cast<int32_t>(rs.depth);
     h.pipeline_hz = pipeline_hz;
+    h.latency_p50_ms = latency_.percentile(0.5);
+    h.latency_p95_ms = latency_.percentile(0.95);
+    h.stages_p50_ms = stages_.percentile(0.5);
     h.trigger_hz = trigger_hz;
     h.errors = static_cast<int64_t>(counters_.errors);
     for (int i = 0; i < kFrontEndConditionCount; ++i) {
@@ -906,8 +932,9 @@ class Daemon {
                 " (no trigger fits them), cameras re-armed %" PRIu64 ", triggers ignored %" PRIu64
                 "\n",
                 ss.frames_unmatched, ss.rearms, ss.triggers_ignored);
-    std::printf("  dropped (ring buffer) %" PRId64 " (of them at stop: %" PRIu64 ")\n",
-                h.dropped_by_ring_buffer, counters_.dropped_at_stop.load());
+    std::printf("  dropped (ring buffer) %" PRId64 " (of them at stop: %" PRIu64
+                ", skipped for a newer snapshot: %" PRId64 ")\n",
+                h.dropped_by_ring_buffer, counters_.dropped_at_stop.load(), h.skipped_for_newer);
     std::printf("  processed           %" PRId64 "\n", h.processed);
     for (int i = 0; i < h.nconditions; ++i)
       if (h.condition_count[static_cast<size_t>(i)] > 0)
@@ -921,6 +948,9 @@ class Daemon {
                 ", pulses dropped (acquisition behind) %" PRIu64 "\n",
                 h.trigger.c_str(), static_cast<uint64_t>(h.trigger_overruns),
                 trigger_events_.stats().dropped);
+    if (fake_ && options_.trigger.realtime)
+      std::printf("    pulses fired late (the simulated cameras behind the trigger) %" PRIu64 "\n",
+                  fake_->latePulses());
     if (replay_) printReplaySummary();
     for (const lfslam::camera_health_t& c : h.cameras) {
       std::printf("  camera %-12s %s, frames %" PRId64 " (bad %" PRId64 "), silent %" PRId64
@@ -945,6 +975,11 @@ class Daemon {
         " gather+publish %.2f ms\n",
         overhead_.stage_ns / n / 1e6, overhead_.sync_ns / n / 1e6, overhead_.queue_ns / n / 1e6,
         overhead_.gather_publish_ns / n / 1e6);
+    if (latency_.count() > 0)
+      std::printf(
+          "  latency             trigger to publish p50 %.0f ms, p95 %.0f ms; stages p50 "
+          "%.0f ms (1 ms bins)\n",
+          h.latency_p50_ms, h.latency_p95_ms, h.stages_p50_ms);
     std::printf("  stages (mean ms)   ");
     for (size_t i = 0; i < stage_ms_.size(); ++i)
       std::printf(" %s %.1f%s", kStageNames[i], stage_ms_[i] / n,
@@ -976,6 +1011,7 @@ class Daemon {
                                                  "support+prior", "dense",           "postprocess",
                                                  "refocus",       "tracking"};
   std::array<double, 8> stage_ms_{};
+  LatencyHistogram latency_, stages_;       // per processed snapshot: trigger to publish, stages
   std::ofstream trajectory_, groundtruth_;  // TUM files (worker thread only)
   bool tum_failing_ = false;                // worker thread only
   Eigen::Isometry3d last_pose_ = Eigen::Isometry3d::Identity();
@@ -1018,7 +1054,9 @@ class Daemon {
   std::atomic<bool> triggers_done_{false};
   std::atomic<int64_t> stop_ns_{0};  // when SIGTERM/SIGINT was seen; 0: running
   // New snapshots are started until this long after the stop request (one more may be running).
-  static constexpr int64_t kStopBudgetNs = 1'000'000'000;  // free_run: the last trigger was handled
+  static constexpr int64_t kStopBudgetNs = 1'000'000'000;
+  // Paced simulated cameras: how often frames in flight are looked at between two pulses.
+  static constexpr int64_t kDeliveryPollNs = 2'000'000;  // free_run: the last trigger was handled
   std::atomic<bool> acquisition_done_{false}, worker_done_{false}, stalled_release_{false};
 };
 

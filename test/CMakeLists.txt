@@ -42,6 +42,7 @@ lfslam_test(test_raw_snapshot lfslam_daemon)
 # The daemon's config: accepted values in their fields and units; its camera monitor.
 lfslam_test(test_daemon_options lfslam_daemon)
 lfslam_test(test_camera_monitor lfslam_daemon)
+lfslam_test(test_latency_histogram lfslam_daemon)
 add_executable(lcm_sample_writer lcm_sample_writer.cpp)
 target_link_libraries(lcm_sample_writer PRIVATE lfslam_lcmtypes)
 find_package(Python3 COMPONENTS Interpreter REQUIRED)

@@ -214,7 +214,9 @@ with tempfile.TemporaryDirectory() as tmp:
     # --- the fused segmenter end to end: network alone until the memory has a background, then
     # the cues; the mask IoU against the simulator's truth is in health ------------------------
     path, log = config(tmp)
-    r = run(["--config", path, "--max-snapshots", "12", "--set", "segmentation.kind=fused"])
+    # Unpaced, every snapshot in order (not the newest only): the memory needs tracked ones.
+    r = run(["--config", path, "--max-snapshots", "12", "--set", "segmentation.kind=fused",
+             "--set", "pipeline.overflow=drop_oldest"])
     check(r.returncode == 0, "run with segmentation fused exits 0: " + r.stderr[-500:])
     check("segmentation fused (dnn" in r.stderr, "the log names the fused segmenter: " + r.stderr[-300:])
     healths = [health_t.decode(e.data) for e in read_log(log) if e.channel == "LFSLAM_HEALTH"]
@@ -311,6 +313,35 @@ with tempfile.TemporaryDirectory() as tmp:
     memory_ms = [dict(zip(t.stage, t.ms)).get("memory", -1) for t in timings]
     check(len(memory_ms) > 2 and 0 <= memory_ms[0] < 0.05 and all(m > 0.05 for m in memory_ms[2:]),
           "the static depth memory runs once there is a tracked snapshot: %s" % memory_ms)
+
+    # --- fresh results: paced faster than the pipeline, the default overflow (latest) takes the
+    # newest snapshot each time and counts the older ones as skipped; latency percentiles -------
+    path, log = config(tmp)
+    r = run(["--config", path, "--max-snapshots", "30", "--set", "trigger.realtime=true",
+             "--set", "trigger.rate_hz=50"])
+    check(r.returncode == 0, "paced run exits 0: " + r.stderr[-500:])
+    events = read_log(log)
+    health = [health_t.decode(e.data) for e in events if e.channel == "LFSLAM_HEALTH"][-1]
+    timings = [stage_timings_t.decode(e.data) for e in events if e.channel == "LFSLAM_TIMINGS"]
+    seqs = [t.seq for t in timings]
+    check(seqs == sorted(set(seqs)) and len(seqs) == health.processed,
+          "the pipeline takes the snapshots in order, once each: %s" % seqs)
+    check(health.processed + health.dropped_by_ring_buffer == 30 and
+          0 < health.skipped_for_newer <= health.dropped_by_ring_buffer,
+          "older snapshots are skipped for newer ones and counted as drops: processed %d, "
+          "dropped %d, skipped %d" % (health.processed, health.dropped_by_ring_buffer,
+                                      health.skipped_for_newer))
+    latencies = sorted(t.latency_ms for t in timings)
+    check(latencies and latencies[0] - 1 <= health.latency_p50_ms <= health.latency_p95_ms <=
+          latencies[-1] + 1 and 0 < health.stages_p50_ms < health.latency_p50_ms,
+          "health's latency percentiles lie within the published latencies (%s .. %s ms): p50 %.1f, "
+          "p95 %.1f, stages p50 %.1f" % (latencies[0] if latencies else None,
+                                         latencies[-1] if latencies else None,
+                                         health.latency_p50_ms, health.latency_p95_ms,
+                                         health.stages_p50_ms))
+    check("skipped for a newer snapshot: %d)" % health.skipped_for_newer in r.stdout and
+          "trigger to publish p50 %.0f ms" % health.latency_p50_ms in r.stdout,
+          "the summary gives the skipped snapshots and the latency: " + r.stdout)
 
     # --- raw images: RGB with the row stride of the image ------------------------------------
     path, log = config(tmp, url="file://%s?mode=w" % os.path.join(tmp, "raw.lcmlog"))

@@ -43,10 +43,11 @@ out=\$(systemd-analyze verify lfslamd.service 2>&1)
 # What the unit's ExecStartPre and CacheDirectory= give the daemon, then a short foreground run.
 $bindir/lfslamd --check-config $sysconfdir/lfslam/lfslamd.yaml
 mkdir -p /var/cache/lfslam && chown lfslam:lfslam /var/cache/lfslam
-# PATH as systemd sets it: PoCL runs ld to link its kernels.
+# PATH as systemd sets it: PoCL runs ld to link its kernels. First in, first out: all 3 processed.
 cd / && setpriv --reuid=lfslam --regid=lfslam --init-groups env -i HOME=/nonexistent \
   PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin POCL_CACHE_DIR=/var/cache/lfslam/pocl \
   $bindir/lfslamd --config $sysconfdir/lfslam/lfslamd.yaml --set lcm.url=memq:// \
+  --set pipeline.overflow=drop_oldest \
   --max-snapshots 3 >/tmp/run.log 2>&1 || { cat /tmp/run.log; exit 1; }
 model=$datadir/lfslam/models/selfie_segmentation_landscape.onnx
 grep -qF "segmentation fused (dnn (\$model))" /tmp/run.log ||

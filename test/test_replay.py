@@ -52,10 +52,10 @@ with tempfile.TemporaryDirectory() as tmp:
     cfg = os.path.join(tmp, "lfslamd.yaml")
     with open(cfg, "w") as f:
         f.write("driver: {kind: sim, sim_config: %s}\n" % sim)
-        # Unpaced, and a ring buffer that holds the whole run: the live pipeline drops nothing,
-        # so its tracker sees the same snapshots as the replay's.
+        # Unpaced, and a first-in-first-out ring buffer that holds the whole run: the live
+        # pipeline drops nothing, so its tracker sees the same snapshots as the replay's.
         f.write("trigger: {rate_hz: 10, realtime: false}\n")
-        f.write("pipeline: {queue_capacity: %d}\n" % (N + 2))
+        f.write("pipeline: {queue_capacity: %d, overflow: drop_oldest}\n" % (N + 2))
         f.write('lcm: {url: "file://%s?mode=w", image_encoding: raw, depth_encoding: float32, '
                 'publish_raw: true}\n' % live_log)
 

@@ -10,6 +10,7 @@ log still gives a report, with the problem and its byte offset.
 
 Usage: test_report.py LFSLAMD LFSLAM_EVAL TOOLS_DIR GENERATED_PYTHON_DIR"""
 import json
+import math
 import os
 import statistics
 import struct
@@ -135,6 +136,10 @@ with tempfile.TemporaryDirectory() as tmp:
                 for st in timings[0].stage}
         check(t.get("median_ms") == want and "dense" in want and "tracking" in want,
               "stage medians: %s" % t.get("median_ms"))
+        lat = sorted(m.latency_ms for m in timings)
+        p95 = round(lat[max(1, math.ceil(0.95 * len(lat))) - 1], 3)
+        check(t.get("latency_p95_ms") == p95 and t.get("latency_p95_ms") >= t.get("latency_median_ms"),
+              "latency p95 %s (want %s), median %s" % (t.get("latency_p95_ms"), p95, t.get("latency_median_ms")))
     tr = fig.get("trajectory") or {}
     check(tr.get("poses") == counts.get("LFSLAM_POSE") and tr.get("gt_matched") == tr.get("poses"),
           "every pose drawn and matched with its truth: %s" % tr)
