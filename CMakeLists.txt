@@ -28,9 +28,6 @@ pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 find_package(Threads REQUIRED)
 find_package(OpenCL REQUIRED)
 
-# Where the shared light-field data lives (read-only, beside the checkout).
-set(LFSLAM_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH "The project's shared/ folder")
-
 add_subdirectory(lcmtypes)
 add_subdirectory(pipeline)
 add_subdirectory(drivers)

@@ -15,7 +15,7 @@
 
 namespace lfslam {
 
-/// How frames are matched to triggers (REFERENCE.md sections 3 and 4).
+/// How frames are matched to triggers (docs/trigger.md).
 struct SynchronizerOptions {
   int cameras = 5;                  ///< K.
   int64_t period_ns = 100000000;    ///< Nominal trigger period, ns.

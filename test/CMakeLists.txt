@@ -21,7 +21,6 @@ function(lfslam_test name)
   target_link_libraries(${name} PRIVATE GTest::gtest_main ${ARG_UNPARSED_ARGUMENTS})
   target_compile_definitions(${name} PRIVATE
     LFSLAM_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
-    LFSLAM_SHARED_DIR="${LFSLAM_SHARED_DIR}"
     LFSLAM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES LABELS unit
     TIMEOUT ${ARG_TIMEOUT})
@@ -140,7 +139,7 @@ set_tests_properties(Evaluation.AgreesWithEvo PROPERTIES LABELS "system;pypi" SK
 if(TARGET lfslam-refocus)
   add_test(NAME LfslamRefocus.RealLightFieldAndUserErrors
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_lfslam_refocus.py
-            $<TARGET_FILE:lfslam-refocus> ${LFSLAM_SHARED_DIR}/data/hci_antinous_row4)
+            $<TARGET_FILE:lfslam-refocus> ${CMAKE_CURRENT_SOURCE_DIR}/data/hci_antinous_row4)
   set_tests_properties(LfslamRefocus.RealLightFieldAndUserErrors PROPERTIES LABELS system
     TIMEOUT 300)
 endif()

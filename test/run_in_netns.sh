@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: GPL-3.0-or-later
-# Runs a command inside a private network namespace whose only interface is lo (REFERENCE.md
-# section 2): lo up, 127.0.0.2..6 added for Aravis' GV fake cameras, a multicast route for LCM.
+# Runs a command inside a private network namespace whose only interface is lo (no test
+# may send to another host): lo up, 127.0.0.2..6 added for Aravis' GV fake cameras, a multicast route for LCM.
 # Nothing it starts can reach another host. Exits 77 (CTest: skipped) when no namespace can be
 # made (no unshare or ip, or not permitted) or arv-fake-gv-camera-0.8 is missing.
 # Usage: test/run_in_netns.sh COMMAND [ARGS...]

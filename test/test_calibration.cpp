@@ -210,9 +210,8 @@ TEST(KalibrLoad, Equidistant2) {
             1e-12);
 }
 
-TEST(KalibrLoad, SharedHciAntinousRow4) {
-  const fs::path file = fs::path(LFSLAM_SHARED_DIR) / "data/hci_antinous_row4/camchain.yaml";
-  if (!fs::exists(file)) GTEST_SKIP() << file << " is not there";
+TEST(KalibrLoad, HciAntinousRow4) {
+  const fs::path file = fs::path(LFSLAM_TEST_DATA) / "hci_antinous_row4/camchain.yaml";
   const Calibration calib = Calibration::loadKalibr(file);
   ASSERT_EQ(calib.size(), 9);
   for (int k = 0; k < 9; ++k) {

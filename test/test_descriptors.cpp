@@ -171,9 +171,9 @@ TEST(DescriptorKernel, MatchesTheCpuOnRandomOddSizes) {
 TEST(DescriptorKernel, MatchesTheCpuOnARealImage) {
   SKIP_WITHOUT_OPENCL();
   const std::filesystem::path file =
-      std::filesystem::path(LFSLAM_SHARED_DIR) / "data/hci_antinous_row4/input_Cam040.png";
+      std::filesystem::path(LFSLAM_TEST_DATA) / "hci_antinous_row4/input_Cam040.png";
   const cv::Mat gray = cv::imread(file.string(), cv::IMREAD_GRAYSCALE);
-  if (gray.empty()) GTEST_SKIP() << "missing " << file;
+  ASSERT_FALSE(gray.empty()) << "cannot read " << file;
   const auto context = ComputeContext::create();
   DescriptorKernel kernel(*context);
   const DescriptorImage cpu = computeDescriptorsCpu(gray);

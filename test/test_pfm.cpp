@@ -12,7 +12,7 @@ namespace lfslam {
 namespace {
 
 const std::filesystem::path kHciDisparity =
-    std::filesystem::path(LFSLAM_SHARED_DIR) / "data/hci_antinous_row4/gt_disp_lowres.pfm";
+    std::filesystem::path(LFSLAM_TEST_DATA) / "hci_antinous_row4/gt_disp_lowres.pfm";
 
 std::filesystem::path tempFile(const std::string& name) {
   return std::filesystem::temp_directory_path() /

@@ -30,8 +30,7 @@ if(TARGET lfslam_frontend)
   add_executable(bench_hci bench/bench_hci.cpp)
   target_link_libraries(bench_hci PRIVATE lfslam_frontend opencv_imgcodecs opencv_calib3d
                         opencv_photo)
-  target_compile_definitions(bench_hci PRIVATE LFSLAM_SHARED_DIR="${LFSLAM_SHARED_DIR}"
-                             LFSLAM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  target_compile_definitions(bench_hci PRIVATE LFSLAM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endif()
 add_executable(bench_refocus bench/bench_refocus.cpp)
 target_link_libraries(bench_refocus PRIVATE lfslam_refocus)

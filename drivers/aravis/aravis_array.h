@@ -17,7 +17,7 @@ typedef struct _ArvDevice ArvDevice;
 
 namespace lfslam {
 
-/// Which feature writes configure the cameras (REFERENCE.md sections 3 and 4).
+/// Which feature writes configure the cameras (docs/aravis.md, docs/bringup.md).
 enum class AravisProfile : uint8_t {
   kAravisFake,  ///< Aravis' fake camera: ExposureTimeAbs, GainRaw; every camera triggered by
                 ///< master_trigger (free_run at frame_rate_hz, Software, or Line0: nothing).

@@ -8,8 +8,9 @@
 // rectified array, d is the ordinary disparity in pixels against the nearest view. The pixel p of
 // view i at disparity d lands in view j at
 //   x_j ~ A_ji p + d * c_ji,  A_ji = K_j R_ji K_i^-1,  c_ji = K_j t_ji / S
-// (REFERENCE.md section 8, with the third row of K_i^-1 p equal to 1 for pinhole K_i), so any
-// calibrated array, any K >= 2 and any reference camera work, rectified or not.
+// (the paper's generalized disparity, docs/method.md, with the third row of K_i^-1 p equal to 1 for
+// pinhole K_i), so any calibrated array, any K >= 2 and any reference camera work, rectified or
+// not.
 #pragma once
 
 #include <vector>

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
-// Options of the static-background depth stage: the ELAS parameters of REFERENCE.md section 8
-// (names as libelas calls them) plus the multi-view ones. Disparities are generalized disparities
+// Options of the static-background depth stage: the ELAS parameters (names as
+// libelas calls them) plus the multi-view ones. Disparities are generalized disparities
 // in pixels (array_geometry.h); defaults are the light-field authors' values unless a comment
 // says they were measured better here (docs/method.md).
 #pragma once

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // bench_hci: the light-field front-end on real images with ground truth, the centre row of the HCI
-// 4D Light Field Benchmark's "antinous" (shared/data/hci_antinous_row4, README.md there).
+// 4D Light Field Benchmark's "antinous" (test/data/hci_antinous_row4, README.md there).
 //  1. Depth: for K = 5 wide (Cam036,038,040,042,044), K = 5 narrow (Cam038..042) and K = 9, the
 //     front-end's disparity of the centre view in the benchmark's convention, scored with HCI's
 //     BadPix(0.07) and MSE x 100 (15 px border ignored); beside it OpenCV's StereoSGBM on
@@ -42,7 +42,7 @@ constexpr const char* kUsage = R"(usage:
             [--only wide|narrow|nine] [--no-sgbm] [--no-see-through] [--write DIR]
   bench_hci [--data DIR] --score-refocus DIR
 Depth and see-through figures of the front-end on the HCI 'antinous' centre row.
-  --data DIR          the light field (default: shared/data/hci_antinous_row4)
+  --data DIR          the light field (default: test/data/hci_antinous_row4)
   --config FILE       front-end config of K = 5 wide (default: tools/bench/hci.yaml)
   --config-unit FILE  front-end config of K = 5 narrow and K = 9, whose unit baseline is half as
                       long, so all disparities are half as large (default: tools/bench/hci_unit.yaml)
@@ -379,7 +379,7 @@ double msSince(std::chrono::steady_clock::time_point t0) {
 }
 
 struct Args {
-  fs::path data = fs::path(LFSLAM_SHARED_DIR) / "data/hci_antinous_row4";
+  fs::path data = fs::path(LFSLAM_SOURCE_DIR) / "test/data/hci_antinous_row4";
   std::string config = std::string(LFSLAM_SOURCE_DIR) + "/tools/bench/hci.yaml";
   std::string config_unit = std::string(LFSLAM_SOURCE_DIR) + "/tools/bench/hci_unit.yaml";
   std::string backend, only, write, score;
