@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 # lfslamd: the daemon (config, wiring, threads, LCM publishing, systemd notification).
 add_library(lfslam_daemon daemon_options.cpp lcm_publisher.cpp camera_monitor.cpp raw_snapshot.cpp
-  replay_source.cpp latency_histogram.cpp)
+  replay_source.cpp latency_histogram.cpp publish_queue.cpp)
 target_link_libraries(lfslam_daemon PUBLIC lfslam_core lfslam_drivers lfslam_fake lfslam_gpio
   lfslam_aravis lfslam_refocus lfslam_depth lfslam_segmenters lfslam_tracking lfslam_lcmtypes
   lfslam_dataset opencv_imgcodecs)

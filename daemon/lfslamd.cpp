@@ -27,6 +27,7 @@
 #include "daemon/daemon_options.h"
 #include "daemon/latency_histogram.h"
 #include "daemon/lcm_publisher.h"
+#include "daemon/publish_queue.h"
 #include "daemon/replay_source.h"
 #include "drivers/aravis/aravis_array.h"
 #include "drivers/fake/fake_trigger.h"
@@ -241,10 +242,14 @@ class Daemon {
     so.late_after_periods = options_.sync.late_after_periods;
     so.deadline_periods = options_.sync.deadline_periods;
     so.timestamp_tolerance_ns = static_cast<int64_t>(options_.sync.timestamp_tolerance_ms * 1e6);
+    // Called on a camera's stream thread: the status (and the raw frames, when recording) go
+    // to the publishing thread, which shares the images; the snapshot goes on at once.
     sync_ = std::make_unique<Synchronizer>(so, [this](Snapshot&& s) {
       s.assembled_ns = monotonicNs();
-      publisher_->publishSnapshot(s);
-      if (options_.lcm.publish_raw) publisher_->publishRaw(s);
+      acquisition_publish_.post([this, copy = s] {
+        publisher_->publishSnapshot(copy);
+        if (options_.lcm.publish_raw) publisher_->publishRaw(copy);
+      });
       ring_->push(std::move(s));
     });
     if (options_.driver.kind == "aravis") {
@@ -305,6 +310,7 @@ class Daemon {
     superviseUntilDone(stop_requested);
     acquisition.join();
     worker.join();
+    acquisition_publish_.finish();  // what acquisition made is sent before the last health
     trigger_->stop();
     if (aravis_) camera_stats_ = aravis_->stats();  // Aravis' counters go with the streams
     camerasArray().stop();
@@ -440,7 +446,7 @@ class Daemon {
     if (max > 0 && static_cast<int64_t>(e.seq) >= max) return false;
     if (duration > 0 && (e.time_ns - first_trigger_ns_) >= duration * 1e9) return false;
     ++counters_.triggers;
-    publisher_->publishTrigger(e);
+    acquisition_publish_.post([this, e] { publisher_->publishTrigger(e); });
     // The cameras' rendering is the simulated exposure, not overhead: time the
     // synchronizer's share of the acquisition thread on its own.
     const int64_t t0 = monotonicNs();
@@ -793,6 +799,7 @@ class Daemon {
     h.stages_p50_ms = stages_.percentile(0.5);
     h.trigger_hz = trigger_hz;
     h.errors = static_cast<int64_t>(counters_.errors);
+    h.acquisition_messages_dropped = static_cast<int64_t>(acquisition_publish_.dropped());
     for (int i = 0; i < kFrontEndConditionCount; ++i) {
       h.condition.push_back(conditionName(i));
       h.condition_count.push_back(
@@ -943,7 +950,9 @@ class Daemon {
                     h.condition_count[static_cast<size_t>(i)]);
     std::printf("  errors              %" PRId64 "%s%s\n", h.errors,
                 h.last_error.empty() ? "" : ", last: ", h.last_error.c_str());
-    std::printf("  lcm send failures   %" PRIu64 "\n", publisher_->failures());
+    std::printf("  lcm send failures   %" PRIu64
+                ", acquisition messages dropped (publishing behind) %" PRIu64 "\n",
+                publisher_->failures(), acquisition_publish_.dropped());
     std::printf("  trigger             %s, overruns %" PRIu64
                 ", pulses dropped (acquisition behind) %" PRIu64 "\n",
                 h.trigger.c_str(), static_cast<uint64_t>(h.trigger_overruns),
@@ -1017,6 +1026,9 @@ class Daemon {
   Eigen::Isometry3d last_pose_ = Eigen::Isometry3d::Identity();
   int64_t last_pose_ns_ = 0;
   std::unique_ptr<LcmPublisher> publisher_;
+  // Trigger, status and raw messages from the acquisition side; the raw frames it holds are
+  // shared with the ring buffer's snapshots. After publisher_, which its sends use.
+  PublishQueue acquisition_publish_{kAcquisitionPublishCapacity};
   std::unique_ptr<RingBuffer<Snapshot>> ring_;
   std::unique_ptr<Synchronizer> sync_;
   std::unique_ptr<SimulatedArray> array_;  // driver.kind sim
@@ -1055,6 +1067,9 @@ class Daemon {
   std::atomic<int64_t> stop_ns_{0};  // when SIGTERM/SIGINT was seen; 0: running
   // New snapshots are started until this long after the stop request (one more may be running).
   static constexpr int64_t kStopBudgetNs = 1'000'000'000;
+  // Acquisition messages that may wait for the publishing thread: 0.8 s of triggers and
+  // statuses at 10 Hz; recording raw, the frames of at most 8 snapshots (47 MB in colour).
+  static constexpr size_t kAcquisitionPublishCapacity = 16;
   // Paced simulated cameras: how often frames in flight are looked at between two pulses.
   static constexpr int64_t kDeliveryPollNs = 2'000'000;  // free_run: the last trigger was handled
   std::atomic<bool> acquisition_done_{false}, worker_done_{false}, stalled_release_{false};

@@ -269,6 +269,9 @@ with tempfile.TemporaryDirectory() as tmp:
     check(meta.get("seq", "x").isdigit() and int(meta["seq"]) < 25 and meta.get("trigger_time_ns", "x").isdigit(),
           "image metadata carries seq and time: %s" % meta)
     check(health.snapshots == 25 and health.state == "stopped", "the last health message has the final counts")
+    # Statuses and triggers go through the publishing thread: all of them, before the last health.
+    check(health.acquisition_messages_dropped == 0 and len(by_channel["LFSLAM_TRIGGER"]) == 25,
+          "every trigger and status published (%d dropped)" % health.acquisition_messages_dropped)
     check(health.ncameras == 5 and all(c.state == "ok" and c.frames == 25 and c.bad_frames == 0 and
                                        c.last_frame_age_s >= 0 for c in health.cameras) and
           health.trigger.startswith("fake"),
