@@ -212,7 +212,7 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
 
   ConfigReader p = cfg.child("pipeline");
   p.readChoice("mode", o.pipeline.mode, {"see_through", "focal_plane"});
-  p.readChoice("backend", o.pipeline.backend, {"opencl", "cpu"});
+  p.readChoice("backend", o.pipeline.backend, {"auto", "opencl", "cpu"});
   p.read("device", o.pipeline.device);
   p.read("focal_depth_m", o.pipeline.focal_depth_m, 0.1, 1000.0);
   p.read("visibility_test", o.pipeline.visibility_test);
@@ -418,7 +418,9 @@ sync:
 pipeline:
   mode: see_through         # see_through: static background behind the people (the paper);
                             # focal_plane: equal-weight synthetic aperture at a focal plane
-  backend: opencl           # opencl (PoCL on the CPU, or a GPU) or cpu (the reference code)
+  backend: auto             # auto: the first snapshots timed on OpenCL and on the CPU, the
+                            #   faster kept (the CPU without an OpenCL device); opencl (PoCL
+                            #   on the CPU, or a GPU) or cpu (the reference code)
   device: auto              # OpenCL device: auto (a GPU if any), cpu, gpu or a name substring
   focal_depth_m: 3.0        # focal plane of focal_plane mode, m from the reference camera
   visibility_test: true     # see_through: leave out the rays that a nearer static object hides

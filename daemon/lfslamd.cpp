@@ -205,6 +205,7 @@ class Daemon {
     fo.depth = options_.depth;
     fo.backend =
         options_.pipeline.backend == "cpu" ? ComputeBackend::kCpu : ComputeBackend::kOpenCl;
+    po.auto_backend = options_.pipeline.backend == "auto";
     fo.compute.device = options_.pipeline.device;
     fo.refocus = options_.pipeline.mode == "focal_plane" ? RefocusMode::kFocalPlane
                                                          : RefocusMode::kSeeThrough;
@@ -228,8 +229,13 @@ class Daemon {
       openTum(options_.tracking.groundtruth, "tracking.groundtruth", groundtruth_);
     }
     logLine(SD_INFO, "pipeline: " + options_.pipeline.mode + " on " +
-                         pipeline_->frontend().backendName() + ", segmentation " +
-                         pipeline_->segmenter().name());
+                         (po.auto_backend && pipeline_->backendChoice().empty()
+                              ? "OpenCL (" + pipeline_->frontend().backendName() +
+                                    ") or the CPU, the faster over the first snapshots"
+                              : pipeline_->frontend().backendName()) +
+                         ", segmentation " + pipeline_->segmenter().name());
+    if (!pipeline_->backendChoice().empty())
+      logLine(SD_INFO, "pipeline.backend auto: " + pipeline_->backendChoice());
     publisher_ = std::make_unique<LcmPublisher>(options_.lcm);
     // A replay waits for room and must lose nothing: first in, first out whatever the config.
     ring_ = std::make_unique<RingBuffer<Snapshot>>(
@@ -630,6 +636,8 @@ class Daemon {
     const int64_t popped_ns = monotonicNs();
     const auto t0 = Clock::now();
     const SnapshotResult result = pipeline_->process(s);
+    if (result.backend_chosen)
+      logLine(SD_INFO, "pipeline.backend auto: " + pipeline_->backendChoice());
     const FrontEndOutput& out = result.frontend;
     const auto t3 = Clock::now();
     for (int i = 0; i < kFrontEndConditionCount; ++i)

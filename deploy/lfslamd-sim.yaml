@@ -11,7 +11,7 @@ trigger:
   realtime: true
 pipeline:
   mode: see_through         # or focal_plane, the classic equal-weight refocus
-  backend: opencl           # PoCL on the CPU here; any OpenCL GPU on the robot
+  backend: auto             # OpenCL (PoCL here, a GPU on the robot) or the CPU, the faster
 segmentation:
   kind: ground_truth        # the simulator's person masks
 lcm:

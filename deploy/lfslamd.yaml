@@ -15,7 +15,7 @@ trigger:
   realtime: true
 pipeline:
   mode: see_through
-  backend: opencl           # the robot's GPU if it has an OpenCL driver, else PoCL on the CPU
+  backend: auto             # the robot's GPU (OpenCL) or the CPU, whichever measures faster
   device: auto
 segmentation:
   kind: fused               # the person network (/usr/share/lfslam/models) with the light

@@ -110,6 +110,7 @@ lfslam_test(test_frontend lfslam_frontend lfslam_sim)
 lfslam_test(test_mask_completion lfslam_frontend)
 lfslam_test(test_static_depth_memory lfslam_frontend lfslam_sim)
 lfslam_test(test_fused_segmenter lfslam_segmentation_fused)
+lfslam_test(test_snapshot_pipeline lfslam_snapshot_pipeline lfslam_sim)
 lfslam_test(test_tracker TIMEOUT 600 lfslam_tracking lfslam_sim)
 # The back-end on synthetic data: pose-graph optimisation of a drifted loop, bundle adjustment.
 lfslam_test(test_tracker_backend lfslam_tracking)

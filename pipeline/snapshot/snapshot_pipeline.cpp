@@ -1,8 +1,12 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "pipeline/snapshot/snapshot_pipeline.h"
 
+#include <algorithm>
 #include <chrono>
+#include <cstdio>
+#include <stdexcept>
 
+#include "pipeline/compute/compute_context.h"
 #include "pipeline/segmentation/segmenter_factory.h"
 
 namespace lfslam {
@@ -27,8 +31,23 @@ SnapshotPipeline::SnapshotPipeline(const Calibration& calibration, int reference
                                    std::unique_ptr<Segmenter> segmenter)
     : options_(std::move(options)) {
   applySegmentationOptions(options_.segmentation, options_.frontend);
-  frontend_ = std::make_unique<LightFieldFrontEnd>(ArrayGeometry(calibration, reference_camera),
-                                                   options_.frontend);
+  const ArrayGeometry geometry(calibration, reference_camera);
+  if (options_.auto_backend) {
+    if (options_.auto_backend_trials < 1)
+      throw std::invalid_argument("auto_backend_trials must be >= 1");
+    FrontEndOptions cpu = options_.frontend, opencl = options_.frontend;
+    cpu.backend = ComputeBackend::kCpu;
+    opencl.backend = ComputeBackend::kOpenCl;
+    frontend_ = std::make_unique<LightFieldFrontEnd>(geometry, cpu);
+    try {
+      opencl_ = std::make_unique<LightFieldFrontEnd>(geometry, opencl);
+    } catch (const ComputeError& e) {
+      backend_choice_ = std::string("cpu: no OpenCL device to measure (") + e.what() + ")";
+    }
+  } else {
+    frontend_ = std::make_unique<LightFieldFrontEnd>(geometry, options_.frontend);
+  }
+  active_ = opencl_ ? opencl_.get() : frontend_.get();
   segmenter_ = segmenter ? std::move(segmenter)
                          : makeSegmenter(options_.segmentation, &frontend_->geometry());
   if (options_.tracking)
@@ -41,6 +60,38 @@ SnapshotPipeline::SnapshotPipeline(const Calibration& calibration, int reference
 }
 
 SnapshotPipeline::~SnapshotPipeline() = default;
+
+LightFieldFrontEnd& SnapshotPipeline::nextFrontEnd() {
+  if (!opencl_ || !backend_choice_.empty()) return *active_;
+  // Alternate, OpenCL first: both see the same minutes of a machine whose speed drifts.
+  active_ = trial_ms_[0].size() <= trial_ms_[1].size() ? opencl_.get() : frontend_.get();
+  return *active_;
+}
+
+bool SnapshotPipeline::timeBackend(const LightFieldFrontEnd& used, double ms) {
+  if (!opencl_ || !backend_choice_.empty()) return false;
+  const size_t n = static_cast<size_t>(options_.auto_backend_trials);
+  trial_ms_[&used == opencl_.get() ? 0 : 1].push_back(ms);
+  if (trial_ms_[0].size() < n || trial_ms_[1].size() < n) return false;
+  auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  const double opencl_ms = median(trial_ms_[0]), cpu_ms = median(trial_ms_[1]);
+  const bool keep_opencl = opencl_ms < cpu_ms;
+  char text[256];
+  std::snprintf(
+      text, sizeof text, "%s: %s %.0f ms, cpu %.0f ms (front-end, median of %zu snapshots)",
+      keep_opencl ? "opencl" : "cpu", opencl_->backendName().c_str(), opencl_ms, cpu_ms, n);
+  backend_choice_ = text;
+  if (keep_opencl) {
+    active_ = opencl_.get();  // frontend_ stays: the segmenter and the memory use its geometry
+  } else {
+    active_ = frontend_.get();
+    opencl_.reset();
+  }
+  return true;
+}
 
 SnapshotResult SnapshotPipeline::process(const Snapshot& snapshot,
                                          const Eigen::Isometry3d* known_pose) {
@@ -73,7 +124,9 @@ SnapshotResult SnapshotPipeline::process(const Snapshot& snapshot,
   result.dynamic_probability = input.dynamic_probability;
   const bool network_only = segmenter_->networkOnly();
   const auto t3 = Clock::now();
-  result.frontend = frontend_->process(input);
+  LightFieldFrontEnd& frontend = nextFrontEnd();
+  result.frontend = frontend.process(input);
+  result.backend_chosen = timeBackend(frontend, result.frontend.timings.total());
   if (network_only) result.frontend.conditions |= kSegmentationNetworkOnly;
   const auto t4 = Clock::now();
   const FrontEndOutput& out = result.frontend;

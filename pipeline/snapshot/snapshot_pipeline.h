@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <Eigen/Geometry>
 
@@ -22,8 +23,13 @@
 namespace lfslam {
 
 struct SnapshotPipelineOptions {
-  FrontEndOptions frontend;          ///< Depth, masks and refocus (its mask_threshold and
-                                     ///< mask_dilation_px come from `segmentation`).
+  FrontEndOptions frontend;  ///< Depth, masks and refocus (its mask_threshold and
+                             ///< mask_dilation_px come from `segmentation`).
+  /// Choose frontend.backend by measurement: the first snapshots alternate between OpenCL and
+  /// the CPU (the same results: every kernel has a bit-exact CPU twin), then the faster one is
+  /// kept. Without an OpenCL device the CPU is chosen at once.
+  bool auto_backend = false;
+  int auto_backend_trials = 3;       ///< Snapshots timed on each backend before choosing.
   SegmentationOptions segmentation;  ///< The segmenter (makeSegmenter) and its masks.
   bool tracking = true;              ///< Track the refocused image and its depth.
   TrackerOptions tracker;            ///< The tracker's options.
@@ -43,8 +49,9 @@ struct SnapshotTimings {
 struct SnapshotResult {
   FrontEndOutput frontend;                   ///< Its conditions include kSegmentationNetworkOnly.
   std::vector<cv::Mat> dynamic_probability;  ///< What the segmenter gave, per view (raw).
-  bool tracked = false;     ///< The tracker ran (tracking on, the reference present).
-  TrackingResult tracking;  ///< When tracked.
+  bool tracked = false;         ///< The tracker ran (tracking on, the reference present).
+  bool backend_chosen = false;  ///< auto_backend decided with this snapshot (backendChoice()).
+  TrackingResult tracking;      ///< When tracked.
   SnapshotTimings timings;
 };
 
@@ -61,7 +68,10 @@ class SnapshotPipeline {
   /// tracker's. Throws std::invalid_argument when the frames do not fit the calibration.
   SnapshotResult process(const Snapshot& snapshot, const Eigen::Isometry3d* known_pose = nullptr);
 
-  const LightFieldFrontEnd& frontend() const { return *frontend_; }
+  /// The front-end in use (with auto_backend: the one being timed until the choice is made).
+  const LightFieldFrontEnd& frontend() const { return *active_; }
+  /// auto_backend: what was measured and chosen ("" until then, and without auto_backend).
+  const std::string& backendChoice() const { return backend_choice_; }
   const Segmenter& segmenter() const { return *segmenter_; }
   /// Null without tracking / without the memory.
   RgbdTracker* tracker() { return tracker_.get(); }
@@ -69,8 +79,16 @@ class SnapshotPipeline {
   const SnapshotPipelineOptions& options() const { return options_; }
 
  private:
+  LightFieldFrontEnd& nextFrontEnd();
+  bool timeBackend(const LightFieldFrontEnd& used, double ms);
+
   SnapshotPipelineOptions options_;
-  std::unique_ptr<LightFieldFrontEnd> frontend_;
+  // frontend_ owns the geometry the segmenter and the memory read; with auto_backend it is the
+  // CPU one and opencl_ its rival until the choice (then kept or dropped).
+  std::unique_ptr<LightFieldFrontEnd> frontend_, opencl_;
+  LightFieldFrontEnd* active_ = nullptr;
+  std::vector<double> trial_ms_[2];  // auto_backend: per snapshot, [0] OpenCL, [1] CPU
+  std::string backend_choice_;
   std::unique_ptr<Segmenter> segmenter_;
   std::unique_ptr<RgbdTracker> tracker_;
   std::unique_ptr<StaticDepthMemory> memory_;
