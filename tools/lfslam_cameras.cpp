@@ -21,6 +21,7 @@
 #include "drivers/aravis/aravis_array.h"
 #include "drivers/free_run_trigger.h"
 #include "drivers/synchronizer.h"
+#include "pipeline/core/clock.h"
 #include "pipeline/core/config_reader.h"
 
 namespace lfslam {
@@ -42,12 +43,6 @@ constexpr const char* kUsage =
     "  grab      configures them, triggers N snapshots (software trigger) or takes N (free run)\n"
     "            through the Synchronizer, and reports the sync quality (default N 20).\n"
     "CAMERA: an IP address (opened by unicast), serial, user id or Aravis device id.\n";
-
-int64_t monotonicNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-}
 
 std::string orDash(const char* text) { return text != nullptr && *text != 0 ? text : "-"; }
 

@@ -17,6 +17,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "drivers/frame_id_counter.h"
+#include "pipeline/core/clock.h"
 
 namespace lfslam {
 namespace {
@@ -26,12 +27,6 @@ namespace {
 FrameIdCounter gigeIdCounter() { return FrameIdCounter(65536, true, 8); }
 
 using Writes = std::vector<std::pair<std::string, std::string>>;
-
-int64_t monotonicNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-}
 
 std::string number(double value) {
   char text[32];
