@@ -385,7 +385,7 @@ driver:
   replay:                   # kind replay: snapshots from a recording, into the ring buffer as
                             #   recorded (no trigger, cameras or synchronizer); exits 0 at its end
     source: ""              # an LCM log with raw snapshots (lcm.publish_raw; lcm-logger) or a
-                            #   dataset folder (lfslam-sim's layout, drivers/dataset)
+                            #   dataset folder (lfslam-sim's layout, pipeline/dataset)
     channel: ""             # the log's raw-snapshot channel; "": as lcm.raw_channel
     pace: original          # original: the recorded trigger spacing; fast: as fast as the
                             #   pipeline goes. Both wait for room in the ring buffer: nothing drops

@@ -10,7 +10,7 @@
 #include <lcm/lcm-cpp.hpp>
 
 #include "daemon/raw_snapshot.h"
-#include "drivers/dataset/dataset.h"
+#include "pipeline/dataset/dataset.h"
 
 namespace lfslam {
 namespace fs = std::filesystem;

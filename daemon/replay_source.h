@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // driver.kind replay: snapshots from a recording, in recording order, instead of the trigger,
 // the cameras and the synchronizer. A recording is an LCM log with lfslam.raw_snapshot_t events
-// (lcm.publish_raw, lcm-logger) or a dataset folder in the simulator's layout (drivers/dataset).
+// (lcm.publish_raw, lcm-logger) or a dataset folder in the simulator's layout (pipeline/dataset).
 #pragma once
 
 #include <cstdint>

@@ -1,5 +1,4 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-add_subdirectory(dataset)
 add_subdirectory(sim)
 
 # lfslam_drivers: frames + triggers -> snapshots.

@@ -16,11 +16,11 @@
 
 #include "daemon/daemon_options.h"
 #include "daemon/raw_snapshot.h"
-#include "drivers/dataset/dataset.h"
 #include "drivers/sim/sim_options.h"
 #include "pipeline/core/calibration.h"
 #include "pipeline/core/config_reader.h"
 #include "pipeline/core/pfm.h"
+#include "pipeline/dataset/dataset.h"
 #include "pipeline/segmentation/dnn/person_network.h"
 #include "pipeline/segmentation/segmenter.h"
 

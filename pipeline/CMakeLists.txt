@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 add_subdirectory(core)
+add_subdirectory(dataset)
 add_subdirectory(compute)
 add_subdirectory(depth)
 add_subdirectory(refocus)

@@ -225,6 +225,9 @@ add_test(NAME Suite.EveryTestHasATimeoutALabelAndHonestSkips
           ${CMAKE_BINARY_DIR})
 set_tests_properties(Suite.EveryTestHasATimeoutALabelAndHonestSkips PROPERTIES LABELS unit
   TIMEOUT 120)
+add_test(NAME Suite.IncludesGoDownTheLayers
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_layers.py ${CMAKE_SOURCE_DIR})
+set_tests_properties(Suite.IncludesGoDownTheLayers PROPERTIES LABELS unit TIMEOUT 60)
 add_test(NAME Suite.MutationListAppliesToTheSources
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tools/mutate --check)
 set_tests_properties(Suite.MutationListAppliesToTheSources PROPERTIES LABELS unit TIMEOUT 60)

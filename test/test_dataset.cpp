@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // Dataset folders: what the simulator writes must read back as it was, byte for byte where the
 // format is lossless, and bad folders must be rejected with the file and the reason.
-#include "drivers/dataset/dataset.h"
+#include "pipeline/dataset/dataset.h"
 
 #include <fstream>
 #include <sstream>
@@ -10,8 +10,8 @@
 #include <unistd.h>
 #include <opencv2/imgproc.hpp>
 
-#include "drivers/dataset/contact_sheet.h"
 #include "drivers/sim/simulator.h"
+#include "pipeline/dataset/contact_sheet.h"
 
 namespace lfslam {
 namespace {

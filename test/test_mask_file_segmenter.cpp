@@ -9,8 +9,8 @@
 #include <unistd.h>
 #include <opencv2/imgcodecs.hpp>
 
-#include "drivers/dataset/dataset.h"
 #include "drivers/sim/simulator.h"
+#include "pipeline/dataset/dataset.h"
 
 namespace lfslam {
 namespace {

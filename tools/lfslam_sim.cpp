@@ -11,9 +11,9 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "drivers/dataset/contact_sheet.h"
-#include "drivers/dataset/dataset.h"
 #include "drivers/sim/simulator.h"
+#include "pipeline/dataset/contact_sheet.h"
+#include "pipeline/dataset/dataset.h"
 
 namespace {
 

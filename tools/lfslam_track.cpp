@@ -14,7 +14,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "drivers/dataset/dataset.h"
+#include "pipeline/dataset/dataset.h"
 #include "pipeline/evaluation/trajectory.h"
 #include "pipeline/frontend/light_field_frontend.h"
 #include "pipeline/frontend/static_depth_memory.h"

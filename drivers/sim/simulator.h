@@ -9,12 +9,12 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
-#include "drivers/dataset/ground_truth.h"
 #include "drivers/sim/people.h"
 #include "drivers/sim/scene.h"
 #include "drivers/sim/sim_options.h"
 #include "drivers/sim/trajectory.h"
 #include "pipeline/core/calibration.h"
+#include "pipeline/dataset/ground_truth.h"
 
 namespace lfslam::sim {
 

@@ -8,7 +8,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include "drivers/dataset/dataset.h"
+#include "pipeline/dataset/dataset.h"
 
 namespace lfslam {
 namespace fs = std::filesystem;

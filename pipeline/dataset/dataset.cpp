@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
-#include "drivers/dataset/dataset.h"
+#include "pipeline/dataset/dataset.h"
 
 #include <algorithm>
 #include <cctype>

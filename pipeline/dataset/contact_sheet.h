@@ -7,7 +7,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "drivers/dataset/ground_truth.h"
+#include "pipeline/dataset/ground_truth.h"
 
 namespace lfslam {
 

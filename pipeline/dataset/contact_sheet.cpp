@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
-#include "drivers/dataset/contact_sheet.h"
+#include "pipeline/dataset/contact_sheet.h"
 
 #include <cstdio>
 

@@ -18,8 +18,8 @@
 #include <string>
 #include <vector>
 
-#include "drivers/dataset/ground_truth.h"
 #include "pipeline/core/calibration.h"
+#include "pipeline/dataset/ground_truth.h"
 
 namespace lfslam {
 
