@@ -5,6 +5,10 @@ add_library(lfslam_daemon daemon_options.cpp lcm_publisher.cpp camera_monitor.cp
 target_link_libraries(lfslam_daemon PUBLIC lfslam_core lfslam_drivers lfslam_fake lfslam_gpio
   lfslam_aravis lfslam_refocus lfslam_depth lfslam_segmenters lfslam_tracking lfslam_lcmtypes
   lfslam_dataset opencv_imgcodecs)
+# The daemon's engine (daemon.h), a library so that its parts can be tested; lfslamd is main().
+add_library(lfslam_daemon_engine daemon.cpp daemon_acquisition.cpp daemon_worker.cpp
+  daemon_health.cpp)
+target_link_libraries(lfslam_daemon_engine PUBLIC lfslam_daemon lfslam_snapshot_pipeline lfslam_sim
+  PkgConfig::SYSTEMD Threads::Threads)
 add_executable(lfslamd lfslamd.cpp)
-target_link_libraries(lfslamd PRIVATE lfslam_daemon lfslam_snapshot_pipeline lfslam_sim PkgConfig::SYSTEMD
-  Threads::Threads)
+target_link_libraries(lfslamd PRIVATE lfslam_daemon_engine)

@@ -64,7 +64,7 @@ struct SyncOptions {
 struct PipelineOptions {
   std::string mode = "see_through";  ///< see_through: static background (the paper);
                                      ///< focal_plane: the classic synthetic-aperture average.
-  std::string backend = "auto";  ///< auto (the faster, measured), opencl (PoCL or a GPU), cpu.
+  std::string backend = "auto";      ///< auto (the faster, measured), opencl (PoCL or a GPU), cpu.
   std::string device = "auto";       ///< OpenCL device: auto, cpu, gpu or a name substring.
   double focal_depth_m = 3.0;        ///< Focal plane distance from the reference camera, m.
   bool visibility_test = true;       ///< see_through: drop the rays a nearer static object hides.
