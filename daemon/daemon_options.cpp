@@ -76,11 +76,8 @@ void readReplayOptions(ConfigReader r, bool used, ReplayOptions& o) {
   r.readChoice("pace", o.pace, {"original", "fast"});
 }
 
-}  // namespace
-
-DaemonOptions readDaemonOptions(ConfigReader& cfg) {
-  DaemonOptions o;
-  ConfigReader d = cfg.child("driver");
+// driver: the camera array, its faults, and (aravis) the calibration that must fit it.
+void readDriverSection(ConfigReader& d, DaemonOptions& o) {
   d.readChoice("kind", o.driver.kind, {"sim", "aravis", "replay"});
   d.read("sim_preset", o.driver.sim_preset);
   d.read("sim_config", o.driver.sim_config);
@@ -142,8 +139,10 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
                                   std::to_string(a.height));
     }
   }
+}
 
-  ConfigReader t = cfg.child("trigger");
+// trigger: the source must match the driver (and the master camera's trigger input).
+void readTriggerSection(ConfigReader& t, DaemonOptions& o) {
   t.readChoice("source", o.trigger.source, {"fake", "gpio", "software", "free_run"});
   if (o.trigger.source != "fake" && o.trigger.source != "gpio" && o.driver.kind != "aravis")
     t.fail("source",
@@ -201,16 +200,18 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
     if (!o.trigger.realtime)
       t.fail("realtime", "false needs source fake: a GPIO line pulses in real time");
   }
+}
 
-  ConfigReader s = cfg.child("sync");
+void readSyncSection(ConfigReader& s, DaemonOptions& o) {
   s.read("late_after_periods", o.sync.late_after_periods, 0.01, 100.0);
   s.read("deadline_periods", o.sync.deadline_periods, 0.02, 1000.0);
   s.read("timestamp_tolerance_ms", o.sync.timestamp_tolerance_ms, 0.001, 10000.0);
   s.read("silent_after_s", o.sync.silent_after_s, 0.01, 3600.0);
   if (o.sync.deadline_periods <= o.sync.late_after_periods)
     s.fail("deadline_periods", "must be greater than late_after_periods");
+}
 
-  ConfigReader p = cfg.child("pipeline");
+void readPipelineSection(ConfigReader& p, DaemonOptions& o) {
   p.readChoice("mode", o.pipeline.mode, {"see_through", "focal_plane"});
   p.readChoice("backend", o.pipeline.backend, {"auto", "opencl", "cpu"});
   p.read("device", o.pipeline.device);
@@ -239,8 +240,10 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
   for (const auto& [name, policy] : overflows)
     if (name == overflow) o.pipeline.overflow = policy;
   p.read("stall_after", o.pipeline.stall_after, -1, 1 << 30);
+}
 
-  ConfigReader seg = cfg.child("segmentation");
+// segmentation, with its dnn and fused sub-sections.
+void readSegmentationSection(ConfigReader& seg, DaemonOptions& o) {
   seg.readChoice("kind", o.segmentation.kind,
                  {"ground_truth", "dnn", "fused", "mask_files", "none"});
   seg.read("threshold", o.segmentation.threshold, 0.001, 1.0);
@@ -284,10 +287,9 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
   fused.read("carry_snapshots", fu.carry_snapshots, 1, 254);
   fused.read("veto", fu.veto);
   fused.read("veto_share", fu.veto_share, 0.0, 1.0);
-  ConfigReader depth = cfg.child("depth");
-  o.depth = readDepthOptions(depth);
+}
 
-  ConfigReader l = cfg.child("lcm");
+void readLcmSection(ConfigReader& l, DaemonOptions& o) {
   l.read("url", o.lcm.url);
   if (o.lcm.url.find("://") == std::string::npos)
     l.fail("url",
@@ -301,8 +303,9 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
   l.readChoice("depth_encoding", o.lcm.depth_encoding, {"gray16_mm", "float32"});
   l.read("publish_raw", o.lcm.publish_raw);
   l.read("raw_channel", o.lcm.raw_channel);
+}
 
-  ConfigReader tr = cfg.child("tracking");
+void readTrackingSection(ConfigReader& tr, DaemonOptions& o) {
   tr.read("enabled", o.tracking.enabled);
   tr.read("trajectory", o.tracking.trajectory);
   tr.read("groundtruth", o.tracking.groundtruth);
@@ -321,6 +324,28 @@ DaemonOptions readDaemonOptions(ConfigReader& cfg) {
   if (to.max_keyframes != 0 && to.max_keyframes < window)
     tr.fail("max_keyframes", "must be 0 (no cap) or at least " + std::to_string(window) +
                                  " (the local window, 3 x local_keyframes, and two more)");
+}
+
+}  // namespace
+
+DaemonOptions readDaemonOptions(ConfigReader& cfg) {
+  DaemonOptions o;
+  ConfigReader d = cfg.child("driver");
+  readDriverSection(d, o);
+  ConfigReader t = cfg.child("trigger");
+  readTriggerSection(t, o);
+  ConfigReader s = cfg.child("sync");
+  readSyncSection(s, o);
+  ConfigReader p = cfg.child("pipeline");
+  readPipelineSection(p, o);
+  ConfigReader seg = cfg.child("segmentation");
+  readSegmentationSection(seg, o);
+  ConfigReader depth = cfg.child("depth");
+  o.depth = readDepthOptions(depth);
+  ConfigReader l = cfg.child("lcm");
+  readLcmSection(l, o);
+  ConfigReader tr = cfg.child("tracking");
+  readTrackingSection(tr, o);
   if (o.segmentation.kind == "fused" && !(o.tracking.enabled && o.pipeline.memory))
     seg.fail("kind",
              "fused needs tracking.enabled and pipeline.memory (its background comes "
