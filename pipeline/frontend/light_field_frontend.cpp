@@ -33,6 +33,19 @@ double msSince(Clock::time_point& t) {
   return ms;
 }
 
+// z-depth from generalized disparity (scale / d); 0 where the disparity is not positive.
+cv::Mat depthOf(const cv::Mat& disparity, double disparity_scale) {
+  cv::Mat z = cv::Mat::zeros(disparity.size(), CV_32FC1);
+  const float scale = static_cast<float>(disparity_scale);
+  for (int v = 0; v < disparity.rows; ++v) {
+    const float* d = disparity.ptr<float>(v);
+    float* out = z.ptr<float>(v);
+    for (int u = 0; u < disparity.cols; ++u)
+      if (d[u] > 0) out[u] = scale / d[u];
+  }
+  return z;
+}
+
 // Per-channel gain that maps view k's colours onto the reference's, from static pixels seen by
 // both at the estimated disparity (sparse grid). Cameras differ in gain and exposure; averaging
 // their rays without this leaves seams and a colour bias in the see-through image. The ratio of
@@ -171,6 +184,56 @@ std::string LightFieldFrontEnd::backendName() const {
 }
 
 FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
+  const int ref = geometry_.referenceView();
+  const ViewsInfo info = checkInput(input);
+  FrontEndOutput out;
+  if (info.usable < geometry_.viewCount()) out.conditions |= kViewsMissing;
+  if (input.images[static_cast<size_t>(ref)].empty()) {
+    out.conditions |= kReferenceMissing;
+    return out;
+  }
+  Clock::time_point t = Clock::now();
+  std::vector<cv::Mat> views = undistortViews(input);
+  out.reference = views[static_cast<size_t>(ref)];
+  out.timings.undistort = msSince(t);
+  std::vector<cv::Mat> grays;
+  makeStaticMasks(input, views, grays, out);
+  out.timings.masks = msSince(t);
+  if (focal_plane_) {
+    refocusAtFocalPlane(input, out);
+    out.timings.refocus = msSince(t);
+    return out;
+  }
+  if (info.usable < 2) {
+    referenceAlone(out);
+    return out;
+  }
+  const std::vector<DescriptorImage> descriptors = describeViews(views, grays);
+  out.timings.descriptors = msSince(t);
+  const DepthOptions& depth = options_.depth;
+  out.support = findSupportPoints(geometry_, descriptors, out.static_masks, depth);
+  out.timings.support = msSince(t);
+  out.prior = buildDisparityPrior(geometry_, out.support, descriptors, out.static_masks, depth);
+  if (out.prior.plane_sweep_fallback) out.conditions |= kFewSupportPoints;
+  out.timings.prior = msSince(t);
+
+  DenseDisparity dense =
+      kernels_ ? kernels_->dense.match(geometry_, descriptors, out.static_masks, out.prior, depth)
+               : matchDenseCpu(geometry_, descriptors, out.static_masks, out.prior, depth);
+  out.timings.dense = msSince(t);
+
+  out.disparity = std::move(dense.disparity);
+  postProcessDisparity(out.disparity, depth);
+  refineDisparityEdges(out.disparity, out.reference, out.static_masks[static_cast<size_t>(ref)],
+                       depth);
+  out.timings.postprocess = msSince(t);
+
+  refocusSeeThrough(input, info.type, views, out);
+  out.timings.refocus = msSince(t);
+  return out;
+}
+
+LightFieldFrontEnd::ViewsInfo LightFieldFrontEnd::checkInput(const FrontEndInput& input) const {
   const int K = geometry_.viewCount();
   const int ref = geometry_.referenceView();
   if (static_cast<int>(input.images.size()) != K)
@@ -179,7 +242,7 @@ FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
   if (!input.dynamic_probability.empty() && static_cast<int>(input.dynamic_probability.size()) != K)
     throw std::invalid_argument("front-end: " + std::to_string(input.dynamic_probability.size()) +
                                 " probability maps for " + std::to_string(K) + " views");
-  int type = -1, usable = 0;  // pixel type of the views; views present
+  ViewsInfo info;  // pixel type of the views; views present
   for (int k = 0; k < K; ++k) {
     const cv::Mat& image = input.images[static_cast<size_t>(k)];
     if (image.empty()) continue;
@@ -192,28 +255,23 @@ FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
     if (image.type() != CV_8UC1 && image.type() != CV_8UC3)
       throw std::invalid_argument("front-end: view " + std::to_string(k) +
                                   " is not 8-bit gray or BGR");
-    if (type >= 0 && image.type() != type)
+    if (info.type >= 0 && image.type() != info.type)
       throw std::invalid_argument("front-end: views differ in pixel type");
-    type = image.type();
-    ++usable;
+    info.type = image.type();
+    ++info.usable;
   }
   if (!input.remembered_disparity.empty() &&
       (input.remembered_disparity.type() != CV_32FC1 ||
        input.remembered_disparity.size() != geometry_.size(ref)))
     throw std::invalid_argument(
         "front-end: the remembered disparity must be CV_32FC1 of the reference's size");
+  return info;
+}
 
-  FrontEndOutput out;
-  const cv::Size ref_size = geometry_.size(ref);
-  if (usable < K) out.conditions |= kViewsMissing;
-  if (input.images[static_cast<size_t>(ref)].empty()) {
-    out.conditions |= kReferenceMissing;
-    return out;
-  }
-  Clock::time_point t = Clock::now();
-
-  // Undistort into the pinhole geometry every later stage works in; views in parallel (remap is
-  // single-threaded per call for images this small).
+// Undistort into the pinhole geometry every later stage works in; views in parallel (remap is
+// single-threaded per call for images this small).
+std::vector<cv::Mat> LightFieldFrontEnd::undistortViews(const FrontEndInput& input) const {
+  const int K = geometry_.viewCount();
   std::vector<cv::Mat> views(static_cast<size_t>(K));
   cv::parallel_for_(cv::Range(0, K), [&](const cv::Range& range) {
     for (int k = range.start; k < range.end; ++k) {
@@ -227,15 +285,21 @@ FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
       }
     }
   });
-  out.reference = views[static_cast<size_t>(ref)];
-  out.timings.undistort = msSince(t);
+  return views;
+}
 
+void LightFieldFrontEnd::makeStaticMasks(const FrontEndInput& input,
+                                         const std::vector<cv::Mat>& views,
+                                         std::vector<cv::Mat>& grays, FrontEndOutput& out) const {
   // Static masks S^k: the people (thresholded, dilated) in the pinhole geometry, completed
   // across the views; outside the raw image (undistortion border) and missing views: not static.
   SegmentationOptions seg;
   seg.threshold = options_.mask_threshold;
   seg.dilation_px = options_.mask_dilation_px;
-  std::vector<cv::Mat> dynamic(static_cast<size_t>(K)), grays(static_cast<size_t>(K));
+  const int K = geometry_.viewCount();
+  const int ref = geometry_.referenceView();
+  std::vector<cv::Mat> dynamic(static_cast<size_t>(K));
+  grays.assign(static_cast<size_t>(K), cv::Mat());
   cv::parallel_for_(cv::Range(0, K), [&](const cv::Range& range) {
     for (int k = range.start; k < range.end; ++k) {
       const cv::Mat& view = views[static_cast<size_t>(k)];
@@ -270,34 +334,39 @@ FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
   }
   if (cv::countNonZero(out.static_masks[static_cast<size_t>(ref)]) == 0)
     out.conditions |= kReferenceAllDynamic;
-  out.timings.masks = msSince(t);
+}
 
-  if (focal_plane_) {
-    // The baseline: every usable view at one fronto-parallel plane, equal weights, no masks.
-    std::vector<bool> present(static_cast<size_t>(K));
-    for (int k = 0; k < K; ++k)
-      present[static_cast<size_t>(k)] = !input.images[static_cast<size_t>(k)].empty();
-    out.refocused = focal_plane_->refocus(input.images, present);
-    out.unseen = cv::Mat::zeros(ref_size, CV_8UC1);
-    out.disparity =
-        cv::Mat(ref_size, CV_32FC1, cv::Scalar(geometry_.disparityOf(options_.focal_depth_m)));
-    out.depth = cv::Mat(ref_size, CV_32FC1, cv::Scalar(options_.focal_depth_m));
-    out.timings.refocus = msSince(t);
-    return out;
-  }
+// The baseline: every usable view at one fronto-parallel plane, equal weights, no masks.
+void LightFieldFrontEnd::refocusAtFocalPlane(const FrontEndInput& input,
+                                             FrontEndOutput& out) const {
+  const int K = geometry_.viewCount();
+  const cv::Size ref_size = geometry_.size(geometry_.referenceView());
+  std::vector<bool> present(static_cast<size_t>(K));
+  for (int k = 0; k < K; ++k)
+    present[static_cast<size_t>(k)] = !input.images[static_cast<size_t>(k)].empty();
+  out.refocused = focal_plane_->refocus(input.images, present);
+  out.unseen = cv::Mat::zeros(ref_size, CV_8UC1);
+  out.disparity =
+      cv::Mat(ref_size, CV_32FC1, cv::Scalar(geometry_.disparityOf(options_.focal_depth_m)));
+  out.depth = cv::Mat(ref_size, CV_32FC1, cv::Scalar(options_.focal_depth_m));
+}
 
-  if (usable < 2) {
-    // One view: no depth from it; the output is the reference with its people marked unseen.
-    out.conditions |= kTooFewViews | kNoValidDepth;
-    out.disparity = cv::Mat(ref_size, CV_32FC1, cv::Scalar(kInvalidDisparity));
-    out.depth = cv::Mat::zeros(ref_size, CV_32FC1);
-    cv::bitwise_not(out.static_masks[static_cast<size_t>(ref)], out.unseen);
-    out.refocused = out.reference.clone();
-    out.refocused.setTo(cv::Scalar::all(0), out.unseen);
-    if (cv::countNonZero(out.unseen) > 0) out.conditions |= kUnseenBackground;
-    return out;
-  }
+// One view: no depth from it; the output is the reference with its people marked unseen.
+void LightFieldFrontEnd::referenceAlone(FrontEndOutput& out) const {
+  const int ref = geometry_.referenceView();
+  const cv::Size ref_size = geometry_.size(ref);
+  out.conditions |= kTooFewViews | kNoValidDepth;
+  out.disparity = cv::Mat(ref_size, CV_32FC1, cv::Scalar(kInvalidDisparity));
+  out.depth = cv::Mat::zeros(ref_size, CV_32FC1);
+  cv::bitwise_not(out.static_masks[static_cast<size_t>(ref)], out.unseen);
+  out.refocused = out.reference.clone();
+  out.refocused.setTo(cv::Scalar::all(0), out.unseen);
+  if (cv::countNonZero(out.unseen) > 0) out.conditions |= kUnseenBackground;
+}
 
+std::vector<DescriptorImage> LightFieldFrontEnd::describeViews(
+    const std::vector<cv::Mat>& views, const std::vector<cv::Mat>& grays) const {
+  const int K = geometry_.viewCount();
   std::vector<DescriptorImage> descriptors(static_cast<size_t>(K));
   auto describe = [&](int k) {
     const cv::Mat& view = views[static_cast<size_t>(k)];
@@ -313,25 +382,14 @@ FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
       for (int k = range.start; k < range.end; ++k) describe(k);
     });
   }
-  out.timings.descriptors = msSince(t);
+  return descriptors;
+}
 
-  out.support = findSupportPoints(geometry_, descriptors, out.static_masks, depth);
-  out.timings.support = msSince(t);
-  out.prior = buildDisparityPrior(geometry_, out.support, descriptors, out.static_masks, depth);
-  if (out.prior.plane_sweep_fallback) out.conditions |= kFewSupportPoints;
-  out.timings.prior = msSince(t);
-
-  DenseDisparity dense =
-      kernels_ ? kernels_->dense.match(geometry_, descriptors, out.static_masks, out.prior, depth)
-               : matchDenseCpu(geometry_, descriptors, out.static_masks, out.prior, depth);
-  out.timings.dense = msSince(t);
-
-  out.disparity = std::move(dense.disparity);
-  postProcessDisparity(out.disparity, depth);
-  refineDisparityEdges(out.disparity, out.reference, out.static_masks[static_cast<size_t>(ref)],
-                       depth);
-  out.timings.postprocess = msSince(t);
-
+void LightFieldFrontEnd::refocusSeeThrough(const FrontEndInput& input, int type,
+                                           std::vector<cv::Mat>& views, FrontEndOutput& out) const {
+  const int K = geometry_.viewCount();
+  const int ref = geometry_.referenceView();
+  const DepthOptions& depth = options_.depth;
   // Missing views take part as black images with all-zero masks: they contribute no ray. The
   // gains scale the colours in float, inside the refocus.
   SeeThroughOptions see;
@@ -376,22 +434,8 @@ FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
   out.rays = std::move(refocused.rays);
   if (cv::countNonZero(out.unseen) > 0) out.conditions |= kUnseenBackground;
 
-  out.depth = cv::Mat::zeros(ref_size, CV_32FC1);
-  const float scale = static_cast<float>(geometry_.disparityScale());
-  int valid = 0;
-  for (int v = 0; v < ref_size.height; ++v) {
-    const float* d = out.disparity.ptr<float>(v);
-    float* z = out.depth.ptr<float>(v);
-    for (int u = 0; u < ref_size.width; ++u) {
-      if (d[u] > 0) {
-        z[u] = scale / d[u];
-        ++valid;
-      }
-    }
-  }
-  if (valid == 0) out.conditions |= kNoValidDepth;
-  out.timings.refocus = msSince(t);
-  return out;
+  out.depth = depthOf(out.disparity, geometry_.disparityScale());
+  if (cv::countNonZero(out.depth) == 0) out.conditions |= kNoValidDepth;
 }
 
 }  // namespace lfslam

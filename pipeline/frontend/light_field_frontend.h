@@ -128,6 +128,27 @@ class LightFieldFrontEnd {
   std::string backendName() const;
 
  private:
+  struct ViewsInfo {
+    int type = -1;   // the views' pixel type (CV_8UC1 or CV_8UC3)
+    int usable = 0;  // views present
+  };
+  // The stages of process(), in order.
+  ViewsInfo checkInput(const FrontEndInput& input) const;
+  std::vector<cv::Mat> undistortViews(const FrontEndInput& input) const;
+  // Static masks S^k: the people (thresholded, dilated) in the pinhole geometry, completed
+  // across the views; outside the raw image (undistortion border) and missing views: not
+  // static. Also the views' grey images (`grays`).
+  void makeStaticMasks(const FrontEndInput& input, const std::vector<cv::Mat>& views,
+                       std::vector<cv::Mat>& grays, FrontEndOutput& out) const;
+  void refocusAtFocalPlane(const FrontEndInput& input, FrontEndOutput& out) const;
+  void referenceAlone(FrontEndOutput& out) const;
+  std::vector<DescriptorImage> describeViews(const std::vector<cv::Mat>& views,
+                                             const std::vector<cv::Mat>& grays) const;
+  // The see-through image at the measured disparity (missing views as black images, the other
+  // views' gains matched), the remembered and single-ray disparities, and the z-depth.
+  void refocusSeeThrough(const FrontEndInput& input, int type, std::vector<cv::Mat>& views,
+                         FrontEndOutput& out) const;
+
   struct Kernels;
   ArrayGeometry geometry_;
   FrontEndOptions options_;
