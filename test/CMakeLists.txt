@@ -137,6 +137,11 @@ add_test(NAME Evaluation.AgreesWithEvo
 set_tests_properties(Evaluation.AgreesWithEvo PROPERTIES LABELS "system;pypi" SKIP_RETURN_CODE 77
   TIMEOUT 600)
 
+add_test(NAME LfslamEval.JsonWhateverThePathsHold
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_lfslam_eval_json.py
+          $<TARGET_FILE:lfslam-eval> ${CMAKE_CURRENT_SOURCE_DIR}/data/evaluation)
+set_tests_properties(LfslamEval.JsonWhateverThePathsHold PROPERTIES LABELS system TIMEOUT 60)
+
 # lfslam-refocus on the real HCI light field, and its user errors.
 if(TARGET lfslam-refocus)
   add_test(NAME LfslamRefocus.RealLightFieldAndUserErrors

@@ -4,7 +4,8 @@ add_executable(lfslam-sim lfslam_sim.cpp)
 target_link_libraries(lfslam-sim PRIVATE lfslam_sim lfslam_dataset)
 # lfslam-eval: an estimated trajectory against ground truth (docs/evaluation.md).
 add_executable(lfslam-eval lfslam_eval.cpp)
-target_link_libraries(lfslam-eval PRIVATE lfslam_evaluation opencv_imgproc opencv_imgcodecs)
+target_link_libraries(lfslam-eval PRIVATE lfslam_evaluation opencv_imgproc opencv_imgcodecs
+  nlohmann_json::nlohmann_json)
 
 # Benchmarks: programs that print figures (see docs/benchmarks.md); not tests.
 add_executable(bench_simulator bench/bench_simulator.cpp)

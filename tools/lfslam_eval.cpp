@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -116,40 +117,42 @@ void printStats(std::ostream& out, const char* name, const ErrorStats& s, const 
       << "  max " << number(s.max, 6) << "\n";
 }
 
-std::string json(double v) { return std::isfinite(v) ? number(v, 17) : "null"; }
-std::string json(const ErrorStats& s) {
-  return "{\"count\": " + std::to_string(s.count) + ", \"rmse\": " + json(s.rmse) +
-         ", \"mean\": " + json(s.mean) + ", \"median\": " + json(s.median) +
-         ", \"std\": " + json(s.std) + ", \"min\": " + json(s.min) + ", \"max\": " + json(s.max) +
-         "}";
+// Non-finite figures (no pairs, no segments) become null.
+nlohmann::json json(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+nlohmann::json json(const ErrorStats& s) {
+  return {{"count", s.count}, {"rmse", json(s.rmse)}, {"mean", json(s.mean)},
+          {"median", json(s.median)}, {"std", json(s.std)}, {"min", json(s.min)},
+          {"max", json(s.max)}};
 }
 
 std::string toJson(const Args& a, const Evaluation& e) {
-  std::ostringstream o;
-  o << "{\n  \"gt\": \"" << a.gt << "\",\n  \"est\": \"" << a.est << "\",\n";
-  o << "  \"align\": \"" << alignmentName(a.options.alignment) << "\",\n";
-  o << "  \"max_diff_s\": " << json(a.options.association.max_diff_s) << ",\n";
-  o << "  \"gt_poses\": " << e.gt_poses << ", \"est_poses\": " << e.est_poses
-    << ", \"matched\": " << e.association.gt.size() << ",\n";
-  o << "  \"gt_path_length_m\": " << json(e.gt_path_length_m)
-    << ", \"est_path_length_m\": " << json(e.est_path_length_m) << ",\n";
-  o << "  \"scale\": " << json(e.alignment.scale) << ",\n";
-  o << "  \"ate_m\": " << json(e.ate_m) << ",\n";
-  o << "  \"rpe\": {\"delta_m\": " << json(a.options.rpe.delta_m)
-    << ",\n    \"translation_m\": " << json(e.rpe.translation_m)
-    << ",\n    \"rotation_deg\": " << json(e.rpe.rotation_deg)
-    << ",\n    \"rotation_part\": " << json(e.rpe.rotation_part) << "},\n";
-  o << "  \"relative\": {\"median_rte_percent\": " << json(e.relative.median_rte_percent)
-    << ", \"median_rre_deg_per_m\": " << json(e.relative.median_rre_deg_per_m)
-    << ",\n    \"per_length\": [";
-  for (size_t k = 0; k < e.relative.per_length.size(); ++k) {
-    const SegmentErrors& s = e.relative.per_length[k];
-    o << (k ? ",\n      " : "\n      ") << "{\"length_m\": " << json(s.length_m)
-      << ", \"rte_percent\": " << json(s.rte_percent_stats)
-      << ", \"rre_deg_per_m\": " << json(s.rre_deg_per_m_stats) << "}";
-  }
-  o << "]}\n}\n";
-  return o.str();
+  nlohmann::json per_length = nlohmann::json::array();
+  for (const SegmentErrors& s : e.relative.per_length)
+    per_length.push_back({{"length_m", json(s.length_m)},
+                          {"rte_percent", json(s.rte_percent_stats)},
+                          {"rre_deg_per_m", json(s.rre_deg_per_m_stats)}});
+  const nlohmann::json out = {
+      {"gt", a.gt},
+      {"est", a.est},
+      {"align", alignmentName(a.options.alignment)},
+      {"max_diff_s", json(a.options.association.max_diff_s)},
+      {"gt_poses", e.gt_poses},
+      {"est_poses", e.est_poses},
+      {"matched", e.association.gt.size()},
+      {"gt_path_length_m", json(e.gt_path_length_m)},
+      {"est_path_length_m", json(e.est_path_length_m)},
+      {"scale", json(e.alignment.scale)},
+      {"ate_m", json(e.ate_m)},
+      {"rpe",
+       {{"delta_m", json(a.options.rpe.delta_m)},
+        {"translation_m", json(e.rpe.translation_m)},
+        {"rotation_deg", json(e.rpe.rotation_deg)},
+        {"rotation_part", json(e.rpe.rotation_part)}}},
+      {"relative",
+       {{"median_rte_percent", json(e.relative.median_rte_percent)},
+        {"median_rre_deg_per_m", json(e.relative.median_rre_deg_per_m)},
+        {"per_length", per_length}}}};
+  return out.dump(2) + "\n";
 }
 
 // A round step (1, 2 or 5 times a power of ten) near `span / count`.
