@@ -9,6 +9,7 @@ target_link_libraries(lfslam_daemon PUBLIC lfslam_core lfslam_drivers lfslam_fak
 add_library(lfslam_daemon_engine daemon.cpp daemon_acquisition.cpp daemon_worker.cpp
   daemon_health.cpp)
 target_link_libraries(lfslam_daemon_engine PUBLIC lfslam_daemon lfslam_snapshot_pipeline lfslam_sim
+  lfslam_version
   PkgConfig::SYSTEMD Threads::Threads)
 add_executable(lfslamd lfslamd.cpp)
 target_link_libraries(lfslamd PRIVATE lfslam_daemon_engine)

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // Health, the systemd supervision (READY, STATUS, WATCHDOG, STOPPING) and the summary.
 #include "daemon/daemon.h"
+#include "pipeline/core/version.h"
 
 #include <systemd/sd-daemon.h>
 
@@ -36,6 +37,7 @@ lfslam::health_t Daemon::health(double uptime_s, double pipeline_hz, double trig
   h.utime = monotonicNs() / 1000;
   h.uptime_s = uptime_s;
   h.state = state;
+  h.version = versionLine("lfslamd");
   h.triggers = static_cast<int64_t>(counters_.triggers);
   h.snapshots = static_cast<int64_t>(ss.snapshots);
   h.complete = static_cast<int64_t>(ss.complete);

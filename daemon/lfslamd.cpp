@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // lfslamd: the command line of the daemon (daemon/daemon.h).
 #include <signal.h>
+#include <systemd/sd-daemon.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -12,6 +13,7 @@
 #include <vector>
 
 #include "daemon/daemon.h"
+#include "pipeline/core/version.h"
 #include "pipeline/segmentation/segmenter_factory.h"
 
 namespace lfslam {
@@ -24,7 +26,11 @@ constexpr const char* kUsage =
                                         segmentation model, mask folders) and exit (0: good,
                                         2: bad)
        lfslamd --print-default-config   print a complete commented config
+       lfslamd --version                print the version and the git description
   --set KEY=VALUE   override a key of the config file, e.g. --set segmentation.kind=dnn
+exit status: 0 the run ended (its length, a replay's end, SIGTERM or SIGINT); 1 a fault
+  while running (the trigger line, a replay that cannot be read, no OpenCL device for
+  backend opencl); 2 a bad command line, config, calibration or model
 )";
 
 // A command-line number that must be finite and >= 0, parsed whole (no trailing text).
@@ -91,6 +97,9 @@ int main(int argc, char** argv) {
         if (n != static_cast<double>(static_cast<long long>(n)))
           throw std::invalid_argument(a + ": expected a whole number");
         max_snapshots = static_cast<long long>(n);
+      } else if (a == "--version") {
+        std::cout << versionLine("lfslamd") << "\n";
+        return 0;
       } else if (a == "-h" || a == "--help") {
         std::cout << kUsage;
         return 0;
@@ -134,6 +143,7 @@ int main(int argc, char** argv) {
     sa.sa_handler = onSignal;
     sigaction(SIGTERM, &sa, nullptr);
     sigaction(SIGINT, &sa, nullptr);
+    logLine(SD_INFO, versionLine("lfslamd") + ", config " + config);
     Daemon daemon(options, config);
     return daemon.run(g_stop);
   } catch (const ConfigError& e) {

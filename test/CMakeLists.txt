@@ -137,6 +137,12 @@ add_test(NAME Evaluation.AgreesWithEvo
 set_tests_properties(Evaluation.AgreesWithEvo PROPERTIES LABELS "system;pypi" SKIP_RETURN_CODE 77
   TIMEOUT 600)
 
+add_test(NAME Version.EveryBinarySaysIt
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_versions.py
+          $<TARGET_FILE:lfslamd> $<TARGET_FILE:lfslam-sim> $<TARGET_FILE:lfslam-eval>
+          $<TARGET_FILE:lfslam-track> $<TARGET_FILE:lfslam-cameras>
+          $<$<TARGET_EXISTS:lfslam-refocus>:$<TARGET_FILE:lfslam-refocus>>)
+set_tests_properties(Version.EveryBinarySaysIt PROPERTIES LABELS system TIMEOUT 60)
 add_test(NAME LfslamEval.JsonWhateverThePathsHold
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_lfslam_eval_json.py
           $<TARGET_FILE:lfslam-eval> ${CMAKE_CURRENT_SOURCE_DIR}/data/evaluation)

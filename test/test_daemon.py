@@ -269,6 +269,8 @@ with tempfile.TemporaryDirectory() as tmp:
     check(meta.get("seq", "x").isdigit() and int(meta["seq"]) < 25 and meta.get("trigger_time_ns", "x").isdigit(),
           "image metadata carries seq and time: %s" % meta)
     check(health.snapshots == 25 and health.state == "stopped", "the last health message has the final counts")
+    check(health.version.startswith("lfslamd ") and "(git " in health.version and
+          health.version in r.stderr, "health and the start log carry the version: %r" % health.version)
     # Statuses and triggers go through the publishing thread: all of them, before the last health.
     check(health.acquisition_messages_dropped == 0 and len(by_channel["LFSLAM_TRIGGER"]) == 25,
           "every trigger and status published (%d dropped)" % health.acquisition_messages_dropped)

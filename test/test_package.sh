@@ -42,6 +42,8 @@ out=\$(systemd-analyze verify lfslamd.service 2>&1)
 [ -z "\$out" ] || { echo "\$out"; echo "verify of the installed unit printed something"; exit 1; }
 # What the unit's ExecStartPre and CacheDirectory= give the daemon, then a short foreground run.
 $bindir/lfslamd --check-config $sysconfdir/lfslam/lfslamd.yaml
+$bindir/lfslamd --version | grep -qE "^lfslamd [0-9]+\\.[0-9]+\\.[0-9]+ \\(git " ||
+  { echo "the installed lfslamd --version said: \$($bindir/lfslamd --version)"; exit 1; }
 mkdir -p /var/cache/lfslam && chown lfslam:lfslam /var/cache/lfslam
 # PATH as systemd sets it: PoCL runs ld to link its kernels. First in, first out: all 3 processed.
 cd / && setpriv --reuid=lfslam --regid=lfslam --init-groups env -i HOME=/nonexistent \

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <iostream>
 #include <map>
 #include <mutex>
 #include <stdexcept>
@@ -23,6 +24,7 @@
 #include "drivers/synchronizer.h"
 #include "pipeline/core/clock.h"
 #include "pipeline/core/config_reader.h"
+#include "pipeline/core/version.h"
 
 namespace lfslam {
 namespace {
@@ -401,6 +403,10 @@ int run(int argc, char** argv) {
 }  // namespace lfslam
 
 int main(int argc, char** argv) {
+  if (argc == 2 && std::string(argv[1]) == "--version") {
+    std::cout << lfslam::versionLine("lfslam-cameras") << "\n";
+    return 0;
+  }
   int status = 1;
   try {
     status = lfslam::run(argc, argv);

@@ -15,6 +15,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "pipeline/core/version.h"
 #include "pipeline/evaluation/trajectory.h"
 
 namespace {
@@ -120,8 +121,8 @@ void printStats(std::ostream& out, const char* name, const ErrorStats& s, const 
 // Non-finite figures (no pairs, no segments) become null.
 nlohmann::json json(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
 nlohmann::json json(const ErrorStats& s) {
-  return {{"count", s.count}, {"rmse", json(s.rmse)}, {"mean", json(s.mean)},
-          {"median", json(s.median)}, {"std", json(s.std)}, {"min", json(s.min)},
+  return {{"count", s.count},         {"rmse", json(s.rmse)}, {"mean", json(s.mean)},
+          {"median", json(s.median)}, {"std", json(s.std)},   {"min", json(s.min)},
           {"max", json(s.max)}};
 }
 
@@ -131,27 +132,26 @@ std::string toJson(const Args& a, const Evaluation& e) {
     per_length.push_back({{"length_m", json(s.length_m)},
                           {"rte_percent", json(s.rte_percent_stats)},
                           {"rre_deg_per_m", json(s.rre_deg_per_m_stats)}});
-  const nlohmann::json out = {
-      {"gt", a.gt},
-      {"est", a.est},
-      {"align", alignmentName(a.options.alignment)},
-      {"max_diff_s", json(a.options.association.max_diff_s)},
-      {"gt_poses", e.gt_poses},
-      {"est_poses", e.est_poses},
-      {"matched", e.association.gt.size()},
-      {"gt_path_length_m", json(e.gt_path_length_m)},
-      {"est_path_length_m", json(e.est_path_length_m)},
-      {"scale", json(e.alignment.scale)},
-      {"ate_m", json(e.ate_m)},
-      {"rpe",
-       {{"delta_m", json(a.options.rpe.delta_m)},
-        {"translation_m", json(e.rpe.translation_m)},
-        {"rotation_deg", json(e.rpe.rotation_deg)},
-        {"rotation_part", json(e.rpe.rotation_part)}}},
-      {"relative",
-       {{"median_rte_percent", json(e.relative.median_rte_percent)},
-        {"median_rre_deg_per_m", json(e.relative.median_rre_deg_per_m)},
-        {"per_length", per_length}}}};
+  const nlohmann::json out = {{"gt", a.gt},
+                              {"est", a.est},
+                              {"align", alignmentName(a.options.alignment)},
+                              {"max_diff_s", json(a.options.association.max_diff_s)},
+                              {"gt_poses", e.gt_poses},
+                              {"est_poses", e.est_poses},
+                              {"matched", e.association.gt.size()},
+                              {"gt_path_length_m", json(e.gt_path_length_m)},
+                              {"est_path_length_m", json(e.est_path_length_m)},
+                              {"scale", json(e.alignment.scale)},
+                              {"ate_m", json(e.ate_m)},
+                              {"rpe",
+                               {{"delta_m", json(a.options.rpe.delta_m)},
+                                {"translation_m", json(e.rpe.translation_m)},
+                                {"rotation_deg", json(e.rpe.rotation_deg)},
+                                {"rotation_part", json(e.rpe.rotation_part)}}},
+                              {"relative",
+                               {{"median_rte_percent", json(e.relative.median_rte_percent)},
+                                {"median_rre_deg_per_m", json(e.relative.median_rre_deg_per_m)},
+                                {"per_length", per_length}}}};
   return out.dump(2) + "\n";
 }
 
@@ -308,6 +308,10 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc == 2 && std::string(argv[1]) == "--version") {
+    std::cout << lfslam::versionLine("lfslam-eval") << "\n";
+    return 0;
+  }
   try {
     return run(argc, argv);
   } catch (const UsageError& error) {

@@ -20,6 +20,7 @@
 #include "pipeline/core/calibration.h"
 #include "pipeline/core/config_reader.h"
 #include "pipeline/core/pfm.h"
+#include "pipeline/core/version.h"
 #include "pipeline/frontend/light_field_frontend.h"
 #include "pipeline/segmentation/dnn/dnn_segmenter.h"
 
@@ -474,6 +475,10 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc == 2 && std::string(argv[1]) == "--version") {
+    std::cout << lfslam::versionLine("lfslam-refocus") << "\n";
+    return 0;
+  }
   try {
     return run(argc, argv);
   } catch (const UsageError& e) {

@@ -12,6 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "drivers/sim/simulator.h"
+#include "pipeline/core/version.h"
 #include "pipeline/dataset/contact_sheet.h"
 #include "pipeline/dataset/dataset.h"
 
@@ -180,6 +181,10 @@ int coverage(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc == 2 && std::string(argv[1]) == "--version") {
+    std::cout << lfslam::versionLine("lfslam-sim") << "\n";
+    return 0;
+  }
   const std::string cmd = argc > 1 ? argv[1] : "";
   try {
     if (cmd == "simulate") return simulate(argc, argv);

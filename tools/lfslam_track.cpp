@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <iostream>
 #include <map>
 #include <memory>
 #include <string>
@@ -14,6 +15,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "pipeline/core/version.h"
 #include "pipeline/dataset/dataset.h"
 #include "pipeline/evaluation/trajectory.h"
 #include "pipeline/frontend/light_field_frontend.h"
@@ -68,6 +70,10 @@ struct UsageError : std::runtime_error {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc == 2 && std::string(argv[1]) == "--version") {
+    std::cout << lfslam::versionLine("lfslam-track") << "\n";
+    return 0;
+  }
   using namespace lfslam;
   std::string dataset, out, input = "lfslam", segmentation = "files", backend = "cpu";
   std::string tracker_kind = "features", cache, map_out, summary, memory_mode = "on";
