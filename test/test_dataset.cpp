@@ -12,6 +12,7 @@
 
 #include "drivers/sim/simulator.h"
 #include "pipeline/dataset/contact_sheet.h"
+#include "small_preset.h"
 
 namespace lfslam {
 namespace {
@@ -19,14 +20,7 @@ namespace {
 namespace fs = std::filesystem;
 
 // A small, quick simulation: a quarter of the pixels, coarse textures, preset C's people.
-sim::SimulatorOptions smallOptions() {
-  sim::SimulatorOptions o = sim::presetOptions("C");
-  o.array.width = 360;
-  o.array.height = 270;
-  o.array.fx = o.array.fy = 445;
-  o.room.texel = 0.01;
-  return o;
-}
+sim::SimulatorOptions smallOptions() { return test_env::smallPreset("C", 360, 270, 445, 0.01); }
 
 class TempDir {
  public:

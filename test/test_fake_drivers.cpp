@@ -13,6 +13,7 @@
 #include "drivers/fake/simulated_array.h"
 #include "drivers/sim/simulator.h"
 #include "pipeline/core/clock.h"
+#include "small_preset.h"
 
 namespace lfslam {
 namespace {
@@ -138,11 +139,7 @@ TEST(FakeTrigger, StopFromTheCallbackEndsThePulses) {
 }
 
 sim::SimulatorOptions smallSimulator() {
-  sim::SimulatorOptions o = sim::presetOptions("B");
-  o.array.width = 180;
-  o.array.height = 135;
-  o.array.fx = o.array.fy = 222;
-  o.room.texel = 0.02;
+  sim::SimulatorOptions o = test_env::smallPreset("B", 180, 135, 222, 0.02);
   o.path.snapshots = 6;
   return o;
 }

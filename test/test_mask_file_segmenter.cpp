@@ -11,6 +11,7 @@
 
 #include "drivers/sim/simulator.h"
 #include "pipeline/dataset/dataset.h"
+#include "small_preset.h"
 
 namespace lfslam {
 namespace {
@@ -20,14 +21,7 @@ namespace fs = std::filesystem;
 // Frames 60 and 70 of preset C have people in the views; a quarter of the pixels for speed.
 const std::vector<int> kFrames{60, 70};
 
-sim::SimulatorOptions smallOptions() {
-  sim::SimulatorOptions o = sim::presetOptions("C");
-  o.array.width = 360;
-  o.array.height = 270;
-  o.array.fx = o.array.fy = 445;
-  o.room.texel = 0.01;
-  return o;
-}
+sim::SimulatorOptions smallOptions() { return test_env::smallPreset("C", 360, 270, 445, 0.01); }
 
 template <typename E, typename F>
 void expectError(F f, std::initializer_list<std::string> parts) {

@@ -8,16 +8,13 @@
 
 #include "drivers/sim/simulator.h"
 #include "opencl_test_env.h"
+#include "small_preset.h"
 
 namespace lfslam {
 namespace {
 
 sim::SimulatorOptions smallScene() {
-  sim::SimulatorOptions o = sim::presetOptions("B");
-  o.array.width = 180;
-  o.array.height = 135;
-  o.array.fx = o.array.fy = 222;
-  o.room.texel = 0.02;
+  sim::SimulatorOptions o = test_env::smallPreset("B", 180, 135, 222, 0.02);
   o.path.snapshots = 7;
   return o;
 }
