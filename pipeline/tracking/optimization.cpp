@@ -78,37 +78,59 @@ double observationError(const Pinhole& camera, const Eigen::Isometry3d& T_world_
   return (rows == 3 ? e.norm() : e.head<2>().norm());
 }
 
-BundleResult bundleAdjust(const Pinhole& camera, std::vector<Eigen::Isometry3d>& T_world_camera,
-                          const std::vector<char>& fixed, std::vector<Eigen::Vector3d>& points,
-                          const std::vector<BundleObservation>& observations,
-                          const BundleOptions& options) {
-  BundleResult result;
-  const int n_cams = static_cast<int>(T_world_camera.size());
-  const int n_points = static_cast<int>(points.size());
-  std::vector<int> free_index(static_cast<size_t>(n_cams), -1);
-  int n_free = 0;
-  for (int c = 0; c < n_cams; ++c)
-    if (!(c < static_cast<int>(fixed.size()) && fixed[static_cast<size_t>(c)]))
-      free_index[static_cast<size_t>(c)] = n_free++;
-  // Observations per point.
-  std::vector<std::vector<int>> of_point(static_cast<size_t>(n_points));
-  for (size_t i = 0; i < observations.size(); ++i) {
-    const BundleObservation& ob = observations[i];
-    if (ob.camera < 0 || ob.camera >= n_cams || ob.point < 0 || ob.point >= n_points) continue;
-    of_point[static_cast<size_t>(ob.point)].push_back(static_cast<int>(i));
-  }
-  std::vector<Eigen::Isometry3d> T_cw(static_cast<size_t>(n_cams));
-  for (int c = 0; c < n_cams; ++c)
-    T_cw[static_cast<size_t>(c)] = T_world_camera[static_cast<size_t>(c)].inverse();
-  const double delta = options.huber_px, baseline = options.depth_baseline_m;
+namespace {
 
-  auto cost = [&](const std::vector<Eigen::Isometry3d>& Tc, const std::vector<Eigen::Vector3d>& X,
-                  double* sq_sum, int* count) {
+// The bundle adjustment's problem and its normal equations, reduced by the Schur complement
+// over the points: cameras are solved first, then each point alone.
+struct BundleProblem {
+  const Pinhole& camera;
+  const std::vector<BundleObservation>& observations;
+  double delta, baseline;
+  int n_cams, n_points, n_free = 0;
+  std::vector<int> free_index;             // per camera: its block among the free ones, or -1
+  std::vector<std::vector<int>> of_point;  // per point: its observations
+  Eigen::MatrixXd Hcc;                     // camera blocks
+  Eigen::VectorXd gc;
+  std::vector<Eigen::Matrix3d> Hpp;  // per point
+  std::vector<Eigen::Vector3d> gp;
+  std::vector<std::vector<std::pair<int, Matrix63d>>> W;  // per point: its free cameras' Jc^T w Jp
+
+  BundleProblem(const Pinhole& cam, int cams, const std::vector<char>& fixed, int points,
+                const std::vector<BundleObservation>& obs, const BundleOptions& options)
+      : camera(cam),
+        observations(obs),
+        delta(options.huber_px),
+        baseline(options.depth_baseline_m),
+        n_cams(cams),
+        n_points(points),
+        free_index(static_cast<size_t>(cams), -1),
+        of_point(static_cast<size_t>(points)) {
+    for (int c = 0; c < n_cams; ++c)
+      if (!(c < static_cast<int>(fixed.size()) && fixed[static_cast<size_t>(c)]))
+        free_index[static_cast<size_t>(c)] = n_free++;
+    for (size_t i = 0; i < observations.size(); ++i) {
+      const BundleObservation& ob = observations[i];
+      if (valid(ob)) of_point[static_cast<size_t>(ob.point)].push_back(static_cast<int>(i));
+    }
+    Hcc.resize(6 * n_free, 6 * n_free);
+    gc.resize(6 * n_free);
+    Hpp.resize(static_cast<size_t>(n_points));
+    gp.resize(static_cast<size_t>(n_points));
+    W.resize(static_cast<size_t>(n_points));
+  }
+
+  bool valid(const BundleObservation& ob) const {
+    return ob.camera >= 0 && ob.camera < n_cams && ob.point >= 0 && ob.point < n_points;
+  }
+
+  // The robust cost; `sq_sum` and `count`: the plain squared errors, for the rms.
+  double cost(const std::vector<Eigen::Isometry3d>& Tc, const std::vector<Eigen::Vector3d>& X,
+              double* sq_sum, int* count) const {
     double total = 0;
     *sq_sum = 0;
     *count = 0;
     for (const BundleObservation& ob : observations) {
-      if (ob.camera < 0 || ob.camera >= n_cams || ob.point < 0 || ob.point >= n_points) continue;
+      if (!valid(ob)) continue;
       Eigen::Vector3d e;
       int rows = 0;
       if (!residual(camera, Tc[static_cast<size_t>(ob.camera)], X[static_cast<size_t>(ob.point)],
@@ -120,104 +142,130 @@ BundleResult bundleAdjust(const Pinhole& camera, std::vector<Eigen::Isometry3d>&
       ++*count;
     }
     return total;
-  };
-  double sq = 0;
-  int count = 0;
-  double current = cost(T_cw, points, &sq, &count);
-  result.initial_rms_px = count ? std::sqrt(sq / count) : 0;
-  result.final_rms_px = result.initial_rms_px;
-  double lambda = 1e-4;
+  }
 
-  Eigen::MatrixXd Hcc(6 * n_free, 6 * n_free);
-  Eigen::VectorXd gc(6 * n_free);
-  std::vector<Eigen::Matrix3d> Hpp(static_cast<size_t>(n_points));
-  std::vector<Eigen::Vector3d> gp(static_cast<size_t>(n_points));
-  // Per point, its free cameras and W = Jc^T w Jp blocks.
-  std::vector<std::vector<std::pair<int, Matrix63d>>> W(static_cast<size_t>(n_points));
-
-  for (int it = 0; it < options.iterations; ++it) {
+  // The Huber-weighted normal equations at (T_cw, points).
+  void linearize(const std::vector<Eigen::Isometry3d>& T_cw,
+                 const std::vector<Eigen::Vector3d>& points) {
     Hcc.setZero();
     gc.setZero();
     for (int p = 0; p < n_points; ++p) {
       Hpp[static_cast<size_t>(p)].setZero();
       gp[static_cast<size_t>(p)].setZero();
       W[static_cast<size_t>(p)].clear();
-      for (int oi : of_point[static_cast<size_t>(p)]) {
-        const BundleObservation& ob = observations[static_cast<size_t>(oi)];
-        Eigen::Vector3d e;
-        int rows = 0;
-        Eigen::Matrix<double, 3, 6> Jc;
-        Eigen::Matrix3d Jx;
-        if (!residual(camera, T_cw[static_cast<size_t>(ob.camera)], points[static_cast<size_t>(p)],
-                      ob, baseline, &e, &rows, &Jc, &Jx))
-          continue;
-        if (rows == 2) {
-          e(2) = 0;
-          Jc.row(2).setZero();
-          Jx.row(2).setZero();
-        }
-        const double n = e.norm();
-        const double w = n <= delta ? 1.0 : delta / n;
-        Hpp[static_cast<size_t>(p)] += w * Jx.transpose() * Jx;
-        gp[static_cast<size_t>(p)] += w * Jx.transpose() * e;
-        const int f = free_index[static_cast<size_t>(ob.camera)];
-        if (f < 0) continue;
-        Hcc.block<6, 6>(6 * f, 6 * f) += w * Jc.transpose() * Jc;
-        gc.segment<6>(6 * f) += w * Jc.transpose() * e;
-        auto& blocks = W[static_cast<size_t>(p)];
-        const Matrix63d Wb = w * Jc.transpose() * Jx;
-        bool merged = false;
-        for (auto& b : blocks)
-          if (b.first == f) {
-            b.second += Wb;
-            merged = true;
-          }
-        if (!merged) blocks.emplace_back(f, Wb);
+      for (int oi : of_point[static_cast<size_t>(p)]) addObservation(T_cw, points, p, oi);
+    }
+  }
+
+  void addObservation(const std::vector<Eigen::Isometry3d>& T_cw,
+                      const std::vector<Eigen::Vector3d>& points, int p, int oi) {
+    const BundleObservation& ob = observations[static_cast<size_t>(oi)];
+    Eigen::Vector3d e;
+    int rows = 0;
+    Eigen::Matrix<double, 3, 6> Jc;
+    Eigen::Matrix3d Jx;
+    if (!residual(camera, T_cw[static_cast<size_t>(ob.camera)], points[static_cast<size_t>(p)], ob,
+                  baseline, &e, &rows, &Jc, &Jx))
+      return;
+    if (rows == 2) {
+      e(2) = 0;
+      Jc.row(2).setZero();
+      Jx.row(2).setZero();
+    }
+    const double n = e.norm();
+    const double w = n <= delta ? 1.0 : delta / n;
+    Hpp[static_cast<size_t>(p)] += w * Jx.transpose() * Jx;
+    gp[static_cast<size_t>(p)] += w * Jx.transpose() * e;
+    const int f = free_index[static_cast<size_t>(ob.camera)];
+    if (f < 0) return;
+    Hcc.block<6, 6>(6 * f, 6 * f) += w * Jc.transpose() * Jc;
+    gc.segment<6>(6 * f) += w * Jc.transpose() * e;
+    auto& blocks = W[static_cast<size_t>(p)];
+    const Matrix63d Wb = w * Jc.transpose() * Jx;
+    bool merged = false;
+    for (auto& b : blocks)
+      if (b.first == f) {
+        b.second += Wb;
+        merged = true;
+      }
+    if (!merged) blocks.emplace_back(f, Wb);
+  }
+
+  // The damped step: the cameras from the reduced system, then every point; false when the
+  // solve is not finite.
+  bool step(double lambda, const std::vector<Eigen::Isometry3d>& T_cw,
+            const std::vector<Eigen::Vector3d>& points, std::vector<Eigen::Isometry3d>& T_new,
+            std::vector<Eigen::Vector3d>& X_new) const {
+    Eigen::MatrixXd S = Hcc;
+    Eigen::VectorXd rhs = -gc;
+    for (int i = 0; i < 6 * n_free; ++i) S(i, i) += lambda * (1.0 + S(i, i));
+    std::vector<Eigen::Matrix3d> Hinv(static_cast<size_t>(n_points));
+    for (int p = 0; p < n_points; ++p) {
+      Eigen::Matrix3d H = Hpp[static_cast<size_t>(p)];
+      for (int i = 0; i < 3; ++i) H(i, i) += lambda * (1.0 + H(i, i)) + 1e-9;
+      Hinv[static_cast<size_t>(p)] = H.inverse();
+      const auto& blocks = W[static_cast<size_t>(p)];
+      for (const auto& a : blocks) {
+        const Matrix63d WH = a.second * Hinv[static_cast<size_t>(p)];
+        rhs.segment<6>(6 * a.first) += WH * gp[static_cast<size_t>(p)];
+        for (const auto& b : blocks)
+          S.block<6, 6>(6 * a.first, 6 * b.first) -= WH * b.second.transpose();
       }
     }
+    Eigen::VectorXd dc = Eigen::VectorXd::Zero(6 * n_free);
+    if (n_free > 0) dc = S.ldlt().solve(rhs);
+    if (!dc.allFinite()) return false;
+    T_new = T_cw;
+    for (int c = 0; c < n_cams; ++c) {
+      const int f = free_index[static_cast<size_t>(c)];
+      if (f >= 0)
+        T_new[static_cast<size_t>(c)] = expSe3(dc.segment<6>(6 * f)) * T_cw[static_cast<size_t>(c)];
+    }
+    X_new = points;
+    for (int p = 0; p < n_points; ++p) {
+      Eigen::Vector3d r = -gp[static_cast<size_t>(p)];
+      for (const auto& a : W[static_cast<size_t>(p)])
+        r -= a.second.transpose() * dc.segment<6>(6 * a.first);
+      const Eigen::Vector3d dp = Hinv[static_cast<size_t>(p)] * r;
+      if (dp.allFinite()) X_new[static_cast<size_t>(p)] += dp;
+    }
+    return true;
+  }
+};
+
+}  // namespace
+
+BundleResult bundleAdjust(const Pinhole& camera, std::vector<Eigen::Isometry3d>& T_world_camera,
+                          const std::vector<char>& fixed, std::vector<Eigen::Vector3d>& points,
+                          const std::vector<BundleObservation>& observations,
+                          const BundleOptions& options) {
+  BundleResult result;
+  const int n_cams = static_cast<int>(T_world_camera.size());
+  BundleProblem problem(camera, n_cams, fixed, static_cast<int>(points.size()), observations,
+                        options);
+  std::vector<Eigen::Isometry3d> T_cw(static_cast<size_t>(n_cams));
+  for (int c = 0; c < n_cams; ++c)
+    T_cw[static_cast<size_t>(c)] = T_world_camera[static_cast<size_t>(c)].inverse();
+  double sq = 0;
+  int count = 0;
+  double current = problem.cost(T_cw, points, &sq, &count);
+  result.initial_rms_px = count ? std::sqrt(sq / count) : 0;
+  result.final_rms_px = result.initial_rms_px;
+  double lambda = 1e-4;
+  for (int it = 0; it < options.iterations; ++it) {
+    problem.linearize(T_cw, points);
     // Damped solve, retried with more damping until the cost falls.
     bool improved = false;
     for (int attempt = 0; attempt < 6 && !improved; ++attempt) {
-      Eigen::MatrixXd S = Hcc;
-      Eigen::VectorXd rhs = -gc;
-      for (int i = 0; i < 6 * n_free; ++i) S(i, i) += lambda * (1.0 + S(i, i));
-      std::vector<Eigen::Matrix3d> Hinv(static_cast<size_t>(n_points));
-      for (int p = 0; p < n_points; ++p) {
-        Eigen::Matrix3d H = Hpp[static_cast<size_t>(p)];
-        for (int i = 0; i < 3; ++i) H(i, i) += lambda * (1.0 + H(i, i)) + 1e-9;
-        Hinv[static_cast<size_t>(p)] = H.inverse();
-        const auto& blocks = W[static_cast<size_t>(p)];
-        for (const auto& a : blocks) {
-          const Matrix63d WH = a.second * Hinv[static_cast<size_t>(p)];
-          rhs.segment<6>(6 * a.first) += WH * gp[static_cast<size_t>(p)];
-          for (const auto& b : blocks)
-            S.block<6, 6>(6 * a.first, 6 * b.first) -= WH * b.second.transpose();
-        }
-      }
-      Eigen::VectorXd dc = Eigen::VectorXd::Zero(6 * n_free);
-      if (n_free > 0) dc = S.ldlt().solve(rhs);
-      if (!dc.allFinite()) {
+      std::vector<Eigen::Isometry3d> T_new;
+      std::vector<Eigen::Vector3d> X_new;
+      if (!problem.step(lambda, T_cw, points, T_new, X_new)) {
         lambda *= 10;
         continue;
       }
-      std::vector<Eigen::Isometry3d> T_new = T_cw;
-      for (int c = 0; c < n_cams; ++c) {
-        const int f = free_index[static_cast<size_t>(c)];
-        if (f >= 0)
-          T_new[static_cast<size_t>(c)] =
-              expSe3(dc.segment<6>(6 * f)) * T_cw[static_cast<size_t>(c)];
-      }
-      std::vector<Eigen::Vector3d> X_new = points;
-      for (int p = 0; p < n_points; ++p) {
-        Eigen::Vector3d r = -gp[static_cast<size_t>(p)];
-        for (const auto& a : W[static_cast<size_t>(p)])
-          r -= a.second.transpose() * dc.segment<6>(6 * a.first);
-        const Eigen::Vector3d dp = Hinv[static_cast<size_t>(p)] * r;
-        if (dp.allFinite()) X_new[static_cast<size_t>(p)] += dp;
-      }
       double sq_new = 0;
       int count_new = 0;
-      const double next = cost(T_new, X_new, &sq_new, &count_new);
+      const double next = problem.cost(T_new, X_new, &sq_new, &count_new);
       if (next < current) {
         const bool converged = current - next < 1e-8 * current;
         T_cw.swap(T_new);
@@ -235,7 +283,7 @@ BundleResult bundleAdjust(const Pinhole& camera, std::vector<Eigen::Isometry3d>&
     if (!improved) break;
   }
   for (int c = 0; c < n_cams; ++c)
-    if (free_index[static_cast<size_t>(c)] >= 0)
+    if (problem.free_index[static_cast<size_t>(c)] >= 0)
       T_world_camera[static_cast<size_t>(c)] = T_cw[static_cast<size_t>(c)].inverse();
   return result;
 }
