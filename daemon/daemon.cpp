@@ -5,12 +5,7 @@
 #include <systemd/sd-daemon.h>
 
 #include <algorithm>
-#include <cerrno>
-#include <cinttypes>
-#include <cmath>
 #include <cstdio>
-#include <cstring>
-#include <iomanip>
 #include <thread>
 
 #include "pipeline/core/clock.h"
@@ -44,7 +39,6 @@ sim::SimulatorOptions simulatorOptions(const DriverOptions& d) {
   }
 }
 
-// driver.kind replay: why a recorded snapshot does not fit the calibration ("": it fits).
 std::string snapshotMismatch(const Snapshot& s, const Calibration& calib) {
   if (static_cast<int>(s.frames.size()) != calib.size())
     return std::to_string(s.frames.size()) + " cameras, but the calibration has " +
@@ -65,8 +59,6 @@ std::string snapshotMismatch(const Snapshot& s, const Calibration& calib) {
   return "";
 }
 
-// Opens driver.replay.source and checks its first snapshot against the calibration (a dataset's
-// own, else the simulator config's); throws ConfigError naming the config, the file and why.
 std::unique_ptr<ReplaySource> openReplay(const DaemonOptions& o, const std::string& config_name,
                                          const Calibration& sim_calibration) {
   const ReplayOptions& r = o.driver.replay;
@@ -163,10 +155,19 @@ Daemon::Daemon(DaemonOptions options, const std::string& config_name)
   so.deadline_periods = options_.sync.deadline_periods;
   so.timestamp_tolerance_ns = static_cast<int64_t>(options_.sync.timestamp_tolerance_ms * 1e6);
   // Called on a camera's stream thread: the status (and the raw frames, when recording) go
-  // to the publishing thread, which shares the images; the snapshot goes on at once.
+  // to the publishing thread, which shares the images; the snapshot goes on at once. Without
+  // recording the queued copy holds no pixels, so a publisher that falls behind keeps none
+  // alive.
   sync_ = std::make_unique<Synchronizer>(so, [this](Snapshot&& s) {
     s.assembled_ns = monotonicNs();
-    acquisition_publish_.post([this, copy = s] {
+    Snapshot copy = s;
+    if (!options_.lcm.publish_raw) {
+      for (Frame& f : copy.frames) {
+        f.image.release();
+        f.truth_mask.release();
+      }
+    }
+    acquisition_publish_.post([this, copy = std::move(copy)] {
       publisher_->publishSnapshot(copy);
       if (options_.lcm.publish_raw) publisher_->publishRaw(copy);
     });

@@ -114,6 +114,11 @@ class Daemon {
   // Acquisition: step the trigger; the simulated cameras are wired to it; the synchronizer
   // assembles and emits snapshots into the ring buffer (which never blocks this thread).
   void acquire(std::atomic<bool>& stop_requested);
+  // Paced simulated cameras, until the next pulse at `next_ns` (CLOCK_MONOTONIC): frames are
+  // delivered when they arrive (driver latency after their trigger), as real cameras' are,
+  // not held until the next pulse; once this pulse's frames are out, the next pulse's images
+  // (`next_seq`) are rendered ahead.
+  void deliverUntil(int64_t next_ns, uint64_t next_seq);
 
   // driver.kind replay: the recording's snapshots into the ring buffer as they were recorded
   // (no trigger, cameras or synchronizer), waiting for room so that nothing drops, and with
@@ -183,7 +188,10 @@ class Daemon {
   std::unique_ptr<LcmPublisher> publisher_;
   // Trigger, status and raw messages from the acquisition side; the raw frames it holds are
   // shared with the ring buffer's snapshots. After publisher_, which its sends use.
-  PublishQueue acquisition_publish_{kAcquisitionPublishCapacity};
+  // An unpaced simulation is not on real time: its acquisition waits for the publisher rather
+  // than lose statuses.
+  PublishQueue acquisition_publish_{
+      kAcquisitionPublishCapacity, options_.trigger.source == "fake" && !options_.trigger.realtime};
   std::unique_ptr<RingBuffer<Snapshot>> ring_;
   std::unique_ptr<Synchronizer> sync_;
   std::unique_ptr<SimulatedArray> array_;  // driver.kind sim

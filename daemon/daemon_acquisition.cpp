@@ -5,12 +5,6 @@
 #include <systemd/sd-daemon.h>
 
 #include <algorithm>
-#include <cerrno>
-#include <cinttypes>
-#include <cmath>
-#include <cstdio>
-#include <cstring>
-#include <iomanip>
 #include <thread>
 
 #include "pipeline/core/clock.h"
@@ -81,6 +75,20 @@ bool Daemon::handleTrigger(const TriggerEvent& e) {
   return true;
 }
 
+void Daemon::deliverUntil(int64_t next_ns, uint64_t next_seq) {
+  bool rendered_ahead = false;
+  for (int64_t now = monotonicNs(); now < next_ns; now = monotonicNs()) {
+    array_->drain(now);
+    if (!rendered_ahead && array_->framesInFlight() == 0) {
+      array_->renderAhead(next_seq);
+      rendered_ahead = true;
+      continue;
+    }
+    std::this_thread::sleep_for(
+        std::chrono::nanoseconds(std::min<int64_t>(next_ns - now, kDeliveryPollNs)));
+  }
+}
+
 void Daemon::acquire(std::atomic<bool>& stop_requested) {
   const int64_t period_ns = static_cast<int64_t>(1e9 / options_.trigger.rate_hz);
   try {
@@ -107,24 +115,7 @@ void Daemon::acquire(std::atomic<bool>& stop_requested) {
         e = *next;
       }
       if (!handleTrigger(e)) break;
-      if (fake_ && options_.trigger.realtime) {
-        // Until the next pulse (its time is on CLOCK_MONOTONIC), the simulated frames are
-        // delivered when they arrive (driver latency after their trigger), as real cameras'
-        // are, not held until the next pulse.
-        // Once this pulse's frames are out, the next pulse's images are rendered ahead.
-        const int64_t next_ns = e.time_ns + period_ns;
-        bool rendered_ahead = false;
-        for (int64_t now = monotonicNs(); now < next_ns; now = monotonicNs()) {
-          if (array_) array_->drain(now);
-          if (array_ && !rendered_ahead && array_->framesInFlight() == 0) {
-            array_->renderAhead(e.seq + 1);
-            rendered_ahead = true;
-            continue;
-          }
-          std::this_thread::sleep_for(
-              std::chrono::nanoseconds(std::min<int64_t>(next_ns - now, kDeliveryPollNs)));
-        }
-      }
+      if (fake_ && options_.trigger.realtime) deliverUntil(e.time_ns + period_ns, e.seq + 1);
     }
     // Let every frame in flight arrive, then emit what is still open.
     const int64_t end = (fake_ ? fake_->now() : monotonicNs()) +

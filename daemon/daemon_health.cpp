@@ -6,13 +6,8 @@
 #include <systemd/sd-daemon.h>
 
 #include <algorithm>
-#include <cerrno>
 #include <cinttypes>
-#include <cmath>
 #include <cstdio>
-#include <cstring>
-#include <iomanip>
-#include <thread>
 
 #include "pipeline/core/clock.h"
 

@@ -4,11 +4,7 @@
 
 #include <systemd/sd-daemon.h>
 
-#include <algorithm>
 #include <cerrno>
-#include <cinttypes>
-#include <cmath>
-#include <cstdio>
 #include <cstring>
 #include <iomanip>
 #include <thread>
@@ -24,8 +20,9 @@ void Daemon::process() {
       if (acquisition_done_ && ring_->stats().depth == 0) break;
       continue;
     }
-    // After SIGTERM, queued snapshots are still processed while that fits the stop budget
-    // (lfslamd promises to exit within 2 s); later ones are dropped and counted as drops.
+    // After SIGTERM, queued snapshots (with overflow latest: the newest) are still processed
+    // while that fits the stop budget (lfslamd promises to exit within 2 s); later ones are
+    // dropped and counted as drops.
     const int64_t stop_ns = stop_ns_.load();
     if (stop_ns > 0 && monotonicNs() - stop_ns > kStopBudgetNs) {
       ++counters_.dropped_at_stop;

@@ -15,15 +15,18 @@ namespace lfslam {
 
 class PublishQueue {
  public:
-  /// Starts the publishing thread; at most `capacity` sends wait (0 is taken as 1).
-  explicit PublishQueue(size_t capacity);
+  /// Starts the publishing thread; at most `capacity` sends wait (0 is taken as 1). With
+  /// `wait_for_room` post() waits instead of dropping: for a source that is not on real time
+  /// (an unpaced simulation), which may wait and must lose nothing.
+  explicit PublishQueue(size_t capacity, bool wait_for_room = false);
   /// finish()es.
   ~PublishQueue();
   PublishQueue(const PublishQueue&) = delete;
   PublishQueue& operator=(const PublishQueue&) = delete;
 
-  /// Queues `send` to run on the publishing thread, in order. Never waits: when `capacity` sends
-  /// are already waiting, the oldest is dropped and counted. After finish(): dropped.
+  /// Queues `send` to run on the publishing thread, in order. Unless `wait_for_room`, never
+  /// waits: when `capacity` sends are already waiting, the oldest is dropped and counted. After
+  /// finish(): dropped.
   void post(std::function<void()> send);
   /// Runs what is queued, then ends the thread. Idempotent.
   void finish();
@@ -35,6 +38,7 @@ class PublishQueue {
  private:
   void run();
   RingBuffer<std::function<void()>> queue_;
+  const bool wait_for_room_;
   std::atomic<uint64_t> sent_{0};
   std::thread thread_;
 };

@@ -59,5 +59,28 @@ TEST(PublishQueue, AStalledSendNeverHoldsUpThePosterAndDropsAreCounted) {
   EXPECT_EQ(queue.sent(), 5u);
 }
 
+TEST(PublishQueue, WaitingForRoomLosesNothing) {
+  std::atomic<bool> started{false}, release{false}, posted_all{false};
+  std::atomic<int> ran{0};
+  PublishQueue queue(4, /*wait_for_room=*/true);
+  queue.post([&] {
+    started = true;
+    while (!release) std::this_thread::sleep_for(1ms);
+    ++ran;
+  });
+  while (!started) std::this_thread::sleep_for(1ms);
+  std::thread poster([&] {
+    for (int i = 0; i < 100; ++i) queue.post([&] { ++ran; });
+    posted_all = true;
+  });
+  std::this_thread::sleep_for(50ms);
+  EXPECT_FALSE(posted_all);  // waits for room behind the stalled send
+  release = true;
+  poster.join();
+  queue.finish();
+  EXPECT_EQ(ran.load(), 101);
+  EXPECT_EQ(queue.dropped(), 0u);
+}
+
 }  // namespace
 }  // namespace lfslam
