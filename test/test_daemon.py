@@ -319,11 +319,12 @@ with tempfile.TemporaryDirectory() as tmp:
     check(len(memory_ms) > 2 and 0 <= memory_ms[0] < 0.05 and all(m > 0.05 for m in memory_ms[2:]),
           "the static depth memory runs once there is a tracked snapshot: %s" % memory_ms)
 
-    # --- fresh results: paced faster than the pipeline, the default overflow (latest) takes the
-    # newest snapshot each time and counts the older ones as skipped; latency percentiles -------
+    # --- fresh results: paced at 100 Hz, faster than the pipeline (about 30 ms a snapshot here),
+    # the default overflow (latest) takes the newest snapshot each time and counts the older
+    # ones as skipped; latency percentiles --------------------------------------------------------
     path, log = config(tmp)
     r = run(["--config", path, "--max-snapshots", "30", "--set", "trigger.realtime=true",
-             "--set", "trigger.rate_hz=50"])
+             "--set", "trigger.rate_hz=100"])
     check(r.returncode == 0, "paced run exits 0: " + r.stderr[-500:])
     events = read_log(log)
     health = [health_t.decode(e.data) for e in events if e.channel == "LFSLAM_HEALTH"][-1]
