@@ -34,14 +34,19 @@ double msSince(Clock::time_point& t) {
 }
 
 // z-depth from generalized disparity (scale / d); 0 where the disparity is not positive.
-cv::Mat depthOf(const cv::Mat& disparity, double disparity_scale) {
+// `valid`: the pixels with a depth.
+cv::Mat depthOf(const cv::Mat& disparity, double disparity_scale, int& valid) {
   cv::Mat z = cv::Mat::zeros(disparity.size(), CV_32FC1);
   const float scale = static_cast<float>(disparity_scale);
+  valid = 0;
   for (int v = 0; v < disparity.rows; ++v) {
     const float* d = disparity.ptr<float>(v);
     float* out = z.ptr<float>(v);
     for (int u = 0; u < disparity.cols; ++u)
-      if (d[u] > 0) out[u] = scale / d[u];
+      if (d[u] > 0) {
+        out[u] = scale / d[u];
+        ++valid;
+      }
   }
   return z;
 }
@@ -268,8 +273,7 @@ LightFieldFrontEnd::ViewsInfo LightFieldFrontEnd::checkInput(const FrontEndInput
   return info;
 }
 
-// Undistort into the pinhole geometry every later stage works in; views in parallel (remap is
-// single-threaded per call for images this small).
+// Views in parallel: remap is single-threaded per call for images this small.
 std::vector<cv::Mat> LightFieldFrontEnd::undistortViews(const FrontEndInput& input) const {
   const int K = geometry_.viewCount();
   std::vector<cv::Mat> views(static_cast<size_t>(K));
@@ -291,8 +295,6 @@ std::vector<cv::Mat> LightFieldFrontEnd::undistortViews(const FrontEndInput& inp
 void LightFieldFrontEnd::makeStaticMasks(const FrontEndInput& input,
                                          const std::vector<cv::Mat>& views,
                                          std::vector<cv::Mat>& grays, FrontEndOutput& out) const {
-  // Static masks S^k: the people (thresholded, dilated) in the pinhole geometry, completed
-  // across the views; outside the raw image (undistortion border) and missing views: not static.
   SegmentationOptions seg;
   seg.threshold = options_.mask_threshold;
   seg.dilation_px = options_.mask_dilation_px;
@@ -434,8 +436,9 @@ void LightFieldFrontEnd::refocusSeeThrough(const FrontEndInput& input, int type,
   out.rays = std::move(refocused.rays);
   if (cv::countNonZero(out.unseen) > 0) out.conditions |= kUnseenBackground;
 
-  out.depth = depthOf(out.disparity, geometry_.disparityScale());
-  if (cv::countNonZero(out.depth) == 0) out.conditions |= kNoValidDepth;
+  int valid = 0;
+  out.depth = depthOf(out.disparity, geometry_.disparityScale(), valid);
+  if (valid == 0) out.conditions |= kNoValidDepth;
 }
 
 }  // namespace lfslam

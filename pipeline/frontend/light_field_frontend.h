@@ -134,6 +134,7 @@ class LightFieldFrontEnd {
   };
   // The stages of process(), in order.
   ViewsInfo checkInput(const FrontEndInput& input) const;
+  // Undistorted into the pinhole geometry every later stage works in.
   std::vector<cv::Mat> undistortViews(const FrontEndInput& input) const;
   // Static masks S^k: the people (thresholded, dilated) in the pinhole geometry, completed
   // across the views; outside the raw image (undistortion border) and missing views: not

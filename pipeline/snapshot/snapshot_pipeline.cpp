@@ -62,14 +62,14 @@ SnapshotPipeline::SnapshotPipeline(const Calibration& calibration, int reference
 SnapshotPipeline::~SnapshotPipeline() = default;
 
 LightFieldFrontEnd& SnapshotPipeline::nextFrontEnd() {
-  if (!opencl_ || !backend_choice_.empty()) return *active_;
+  if (!choosingBackend()) return *active_;
   // Alternate, OpenCL first: both see the same minutes of a machine whose speed drifts.
   active_ = trial_ms_[0].size() <= trial_ms_[1].size() ? opencl_.get() : frontend_.get();
   return *active_;
 }
 
 bool SnapshotPipeline::timeBackend(const LightFieldFrontEnd& used, double ms) {
-  if (!opencl_ || !backend_choice_.empty()) return false;
+  if (!choosingBackend()) return false;
   const size_t n = static_cast<size_t>(options_.auto_backend_trials);
   trial_ms_[&used == opencl_.get() ? 0 : 1].push_back(ms);
   if (trial_ms_[0].size() < n || trial_ms_[1].size() < n) return false;

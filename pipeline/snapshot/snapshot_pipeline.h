@@ -79,6 +79,8 @@ class SnapshotPipeline {
   const SnapshotPipelineOptions& options() const { return options_; }
 
  private:
+  // auto_backend, still timing both (an OpenCL rival and no choice yet).
+  bool choosingBackend() const { return opencl_ && backend_choice_.empty(); }
   LightFieldFrontEnd& nextFrontEnd();
   bool timeBackend(const LightFieldFrontEnd& used, double ms);
 
