@@ -39,6 +39,22 @@ sim::SimulatorOptions simulatorOptions(const DriverOptions& d) {
   }
 }
 
+void checkSimulatedTransfer(const DaemonOptions& o, const SimulatedArrayOptions& array,
+                            const std::string& config_name) {
+  const double period_ms = 1e3 / o.trigger.rate_hz;
+  const double late_ms = o.sync.late_after_periods * period_ms;
+  const double transfer_ms = static_cast<double>(array.slowestArrivalNs()) / 1e6;
+  if (transfer_ms < late_ms && transfer_ms < period_ms) return;
+  char message[320];
+  std::snprintf(message, sizeof message,
+                "%.4g Hz leaves %.1f ms (sync.late_after_periods %.2g of the period) for the "
+                "simulated cameras' transfer of up to %.1f ms: every frame would be late, and "
+                "beyond a whole period it would be taken for the next trigger's; lower the rate%s",
+                o.trigger.rate_hz, late_ms, o.sync.late_after_periods, transfer_ms,
+                transfer_ms < period_ms ? " or raise sync.late_after_periods" : "");
+  throw ConfigError(config_name + ": trigger.rate_hz: " + message);
+}
+
 std::string snapshotMismatch(const Snapshot& s, const Calibration& calib) {
   if (static_cast<int>(s.frames.size()) != calib.size())
     return std::to_string(s.frames.size()) + " cameras, but the calibration has " +
@@ -182,6 +198,7 @@ Daemon::Daemon(DaemonOptions options, const std::string& config_name)
     ao.seed = options_.driver.seed;
     ao.faults = options_.driver.faults;
     ao.render = simulator_ != nullptr;  // a replay with its own camchain has no simulator
+    if (!replay_) checkSimulatedTransfer(options_, ao, config_name_);
     array_ = std::make_unique<SimulatedArray>(simulator_.get(), ao);
     std::vector<std::string> names;
     for (int k = 0; k < calib.size(); ++k) names.push_back(array_->cameraName(k));

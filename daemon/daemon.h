@@ -45,6 +45,12 @@ bool logToTerminal();
 
 /// The simulator's options for driver.kind sim: driver.sim_config's file, else the preset.
 sim::SimulatorOptions simulatorOptions(const DriverOptions& d);
+/// driver.kind sim: throws ConfigError (trigger.rate_hz) when the simulated cameras' transfer
+/// outlasts the late window or the period. The synchronizer places a camera's first frames by
+/// the trigger before their arrival: a longer transfer would be taken for the next trigger's
+/// frame (docs/trigger.md), a config that cannot work.
+void checkSimulatedTransfer(const DaemonOptions& o, const SimulatedArrayOptions& array,
+                            const std::string& config_name);
 /// driver.kind replay: why a recorded snapshot does not fit the calibration ("": it fits).
 std::string snapshotMismatch(const Snapshot& s, const Calibration& calib);
 /// Opens driver.replay.source and checks its first snapshot against the calibration (a

@@ -65,6 +65,9 @@ bool Daemon::handleTrigger(const TriggerEvent& e) {
   acquisition_publish_.post([this, e] { publisher_->publishTrigger(e); });
   // The cameras' rendering is the simulated exposure, not overhead: time the
   // synchronizer's share of the acquisition thread on its own.
+  // Frames the simulated cameras delivered before this pulse reach the synchronizer before it
+  // does (a late pulse would otherwise close their snapshot first): real cameras' frames do.
+  if (array_) array_->drain(e.time_ns);
   const int64_t t0 = monotonicNs();
   sync_->onTrigger(e);
   const int64_t t1 = monotonicNs();

@@ -121,6 +121,11 @@ int main(int argc, char** argv) {
       // The segmenter loads and runs its model once: a bad model fails here, not at start.
       checkSegmenter(options.segmentation);
       // A replay's recording opens and its first snapshot fits the calibration.
+      if (options.driver.kind == "sim") {
+        SimulatedArrayOptions array;
+        array.cameras = simulatorOptions(options.driver).array.cameras;
+        checkSimulatedTransfer(options, array, check_config);
+      }
       if (options.driver.kind == "replay")
         openReplay(options, check_config,
                    sim::Simulator(simulatorOptions(options.driver)).calibration());

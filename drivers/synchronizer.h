@@ -44,7 +44,9 @@ struct SynchronizerStats {
 /// acquisitions), unwraps ids, checks time stamps against the trigger times, and emits the
 /// snapshots in trigger order. A changed offset (restart) is accepted on three agreeing frames,
 /// the first one on two; the first is ambiguous only when a camera's first two frames both arrive
-/// a whole period late (until its next on-time frame re-arms it). Thread-safe: frames and triggers
+/// a whole period late (until its next on-time frame re-arms it). A transfer that always
+/// outlasts the period is outside the contract: learned from arrival, the offset is then one
+/// trigger off on every frame, undetectably (docs/bringup.md). Thread-safe: frames and triggers
 /// may come from any thread. The callback runs without the internal mutex held, one call at a time
 /// and in seq order, on whichever thread emitted (or is already delivering); it may call back into
 /// the synchronizer.

@@ -72,6 +72,9 @@ with tempfile.TemporaryDirectory() as tmp:
         ("driver: {kind: lidar}\n", "driver.kind", "one of"),
         ("driver: {kind: aravis}\n", "driver.aravis.cameras", "needs the cameras"),
         ("sync: {late_after_periods: 3, deadline_periods: 2}\n", "sync.deadline_periods", "greater"),
+        ("trigger: {rate_hz: 100}\n", "trigger.rate_hz", "simulated cameras' transfer"),
+        ("trigger: {rate_hz: 40}\nsync: {late_after_periods: 0.3}\n", "trigger.rate_hz",
+         "or raise sync.late_after_periods"),
         ("trigger: {source: software}\n", "trigger.source", "needs driver: aravis"),
         ("trigger: {source: free_run}\n", "trigger.source", "needs driver: aravis"),
         ("driver: {kind: aravis, calibration: %s, aravis: {cameras: %s, master_trigger: Line0}}\n"
@@ -319,17 +322,23 @@ with tempfile.TemporaryDirectory() as tmp:
     check(len(memory_ms) > 2 and 0 <= memory_ms[0] < 0.05 and all(m > 0.05 for m in memory_ms[2:]),
           "the static depth memory runs once there is a tracked snapshot: %s" % memory_ms)
 
-    # --- fresh results: paced at 100 Hz, faster than the pipeline (about 30 ms a snapshot here),
-    # the default overflow (latest) takes the newest snapshot each time and counts the older
-    # ones as skipped; latency percentiles --------------------------------------------------------
+    # --- fresh results: paced at 40 Hz with the person network (about 90 ms a snapshot here, 300
+    # under ASan), far faster than the pipeline, the default overflow (latest) takes the newest
+    # snapshot each time and counts the older ones as skipped; latency percentiles. 40 Hz keeps
+    # the simulated cameras' 8-12 ms transfer inside the period (the synchronizer's contract),
+    # and late_after_periods 0.8 inside the late window ------------------------------------------
     path, log = config(tmp)
     r = run(["--config", path, "--max-snapshots", "30", "--set", "trigger.realtime=true",
-             "--set", "trigger.rate_hz=100"])
+             "--set", "trigger.rate_hz=40", "--set", "sync.late_after_periods=0.8",
+             "--set", "segmentation.kind=dnn"])
     check(r.returncode == 0, "paced run exits 0: " + r.stderr[-500:])
     events = read_log(log)
     health = [health_t.decode(e.data) for e in events if e.channel == "LFSLAM_HEALTH"][-1]
     timings = [stage_timings_t.decode(e.data) for e in events if e.channel == "LFSLAM_TIMINGS"]
     seqs = [t.seq for t in timings]
+    check(health.complete == 30 and health.frames_after_deadline == 0,
+          "paced on the wall clock, every snapshot is complete: %d of 30, %d frames after the deadline"
+          % (health.complete, health.frames_after_deadline))
     check(seqs == sorted(set(seqs)) and len(seqs) == health.processed,
           "the pipeline takes the snapshots in order, once each: %s" % seqs)
     check(health.processed + health.dropped_by_ring_buffer == 30 and

@@ -371,6 +371,21 @@ TEST(Synchronizer, MixedFaultsNeverMisassemble) {
   }
 }
 
+// The contract's edge: a transfer (8 ms, +1 ms per camera) just inside the period (13 ms, 77 Hz)
+// and the late window. Beyond the period a camera's first frames would be taken for the next
+// trigger's (the daemon refuses such a config for the simulated array, test_daemon.py).
+TEST(Synchronizer, TransferJustInsideThePeriodIsPlacedByItsTrigger) {
+  SynchronizerOptions so = syncOptions();
+  so.period_ns = 13000000;
+  so.late_after_periods = 0.95;
+  const SimulatedArrayOptions o = arrayOptions();
+  ASSERT_LT(o.slowestArrivalNs(), so.period_ns * 95 / 100);
+  const RunResult r = run(o, 400, so);
+  expectWellFormed(r);
+  EXPECT_EQ(r.stats.complete, 400u);
+  EXPECT_EQ(r.stats.rearms, 0u);
+}
+
 TEST(Synchronizer, HarshFaultsOverManySeedsNeverMisassemble) {
   const int seeds =
       std::getenv("LFSLAM_STRESS_SEEDS") ? std::atoi(std::getenv("LFSLAM_STRESS_SEEDS")) : 20;

@@ -34,7 +34,6 @@ double uniform(uint64_t seed, int camera, uint64_t seq, Draw what) {
   return static_cast<double>(h >> 11) * 0x1.0p-53;
 }
 
-constexpr int64_t kCameraStaggerNs = 1000000;         // host arrival: +1 ms per camera index
 constexpr int64_t kMaxClockOffsetNs = 1000000000000;  // camera clocks start up to 1000 s apart
 constexpr size_t kTagBytes = sizeof(uint64_t);
 
@@ -155,7 +154,7 @@ struct SimulatedArray::Impl {
       f.frame.camera = k;
       f.frame.frame_id = id;
       f.frame.camera_time_ns = cameraTime(cam, event.time_ns);
-      f.frame.host_time_ns = event.time_ns + options.latency_ns + kCameraStaggerNs * k;
+      f.frame.host_time_ns = event.time_ns + options.latency_ns + options.camera_stagger_ns * k;
       if (uniform(options.seed, k, seq, Draw::kLate) < faults.late) {
         f.frame.host_time_ns += faults.late_ns;
         record(seq, k, InjectedFault::Kind::kLate);
