@@ -204,42 +204,27 @@ Daemon::Daemon(DaemonOptions options, const std::string& config_name)
     for (int k = 0; k < calib.size(); ++k) names.push_back(array_->cameraName(k));
     makeMonitor(std::move(names));
   }
-  makeTrigger();
+  cameras_ = aravis_ ? static_cast<CameraArray*>(aravis_.get()) : array_.get();
+  TriggerSetup trigger;
+  trigger.options = &options_;
+  trigger.aravis = aravis_.get();
+  trigger.simulated = array_.get();
+  trigger.log = logLine;
+  trigger_ = makeAcquisitionTrigger(trigger);
 }
 
 int Daemon::run(std::atomic<bool>& stop_requested) {
   started_ = Clock::now();
-  if (free_run_) {
-    // Before the cameras, so that the master's first frames already make triggers.
-    // Its events are handled in the master's stream thread, before the master's frame goes
-    // to the synchronizer: the frame must find its trigger already open.
-    free_run_->start(options_.trigger.rate_hz, [this](const TriggerEvent& e) {
-      if (!triggers_done_ && !handleTrigger(e)) triggers_done_ = true;
-    });
-    logLine(SD_INFO, "trigger: " + free_run_->name() + ", its frames are the triggers");
-  }
-  camerasArray().start([this](RawFrame&& f) {
+  const AcquisitionTrigger::FrameSink to_synchronizer = [this](RawFrame&& f) {
+    sync_->onFrame(std::move(f));
+  };
+  trigger_->armBeforeCameras([this](const TriggerEvent& e) { return handleTrigger(e); },
+                             to_synchronizer);
+  cameras_->start([this](RawFrame&& f) {
     monitor_->onFrame(f, monotonicNs());
-    if (free_run_) {
-      free_run_->route(std::move(f), [this](RawFrame&& g) { sync_->onFrame(std::move(g)); });
-    } else {
-      sync_->onFrame(std::move(f));
-    }
+    trigger_->route(std::move(f));
   });
-  if (pulse_) {
-    // The pulse thread only queues; the cameras and the synchronizer run in acquire().
-    pulse_->start(options_.trigger.rate_hz,
-                  [this](const TriggerEvent& e) { trigger_events_.push(e); });
-    if (!pulse_->priorityWarning().empty()) logLine(SD_WARNING, pulse_->priorityWarning());
-    const std::string priority =
-        pulse_->realtime() ? "SCHED_FIFO " + std::to_string(options_.trigger.gpio.realtime_priority)
-                           : "normal priority";
-    char rate[32];
-    std::snprintf(rate, sizeof rate, " at %g Hz, ", options_.trigger.rate_hz);
-    logLine(SD_INFO, "trigger: " + pulse_->name() + rate + priority);
-  } else if (fake_) {
-    trigger_->start(options_.trigger.rate_hz, [](const TriggerEvent&) {});
-  }
+  trigger_->start();
   if (replay_)
     logLine(SD_INFO, "replay: " + replay_->describe() + ", pace " + options_.driver.replay.pace);
   std::thread acquisition([&] { replay_ ? replayAll(stop_requested) : acquire(stop_requested); });
@@ -250,13 +235,13 @@ int Daemon::run(std::atomic<bool>& stop_requested) {
   acquisition_publish_.finish();  // what acquisition made is sent before the last health
   trigger_->stop();
   if (aravis_) camera_stats_ = aravis_->stats();  // Aravis' counters go with the streams
-  camerasArray().stop();
+  cameras_->stop();
   // A last health message, so that a recording ends with the final counts.
   publisher_->publishHealth(
       health(std::chrono::duration<double>(Clock::now() - started_).count(), 0, 0, "stopped"));
   printSummary();
   // A trigger line that failed is a hardware fault: exit non-zero so that systemd restarts.
-  return (pulse_ && !pulse_->error().empty()) || replay_failed_ ? 1 : 0;
+  return !trigger_->failure().empty() || replay_failed_ ? 1 : 0;
 }
 
 void Daemon::makeMonitor(std::vector<std::string> names) {
@@ -268,41 +253,6 @@ void Daemon::makeMonitor(std::vector<std::string> names) {
           : std::max(options_.sync.silent_after_s, 3.0 / options_.trigger.rate_hz);
   monitor_ =
       std::make_unique<CameraMonitor>(std::move(names), static_cast<int64_t>(silent_s * 1e9));
-}
-
-void Daemon::makeTrigger() {
-  const TriggerOptions& t = options_.trigger;
-  if (t.source == "gpio") {
-    // Opens and holds the line now: a missing chip or a busy line fails the start.
-    auto gpio = std::make_unique<GpioTrigger>(t.gpio);
-    pulse_ = gpio.get();
-    trigger_ = std::move(gpio);
-  } else if (t.source == "software") {
-    const int master = options_.driver.aravis.master;
-    auto line =
-        std::make_unique<SoftwareTriggerLine>(*aravis_, [](bool failing, const std::string& text) {
-          logLine(failing ? SD_WARNING : SD_NOTICE, text);
-        });
-    software_line_ = line.get();
-    auto software = std::make_unique<GpioTrigger>(
-        std::move(line), "software:" + aravis_->cameraName(master), t.gpio);
-    pulse_ = software.get();
-    trigger_ = std::move(software);
-  } else if (t.source == "free_run") {
-    FreeRunTriggerOptions fo = t.free_run;
-    fo.master = options_.driver.aravis.master;
-    fo.master_name = aravis_->cameraName(fo.master);
-    auto free_run = std::make_unique<FreeRunTrigger>(fo);
-    free_run_ = free_run.get();
-    trigger_ = std::move(free_run);
-  } else {
-    FakeTriggerOptions to;
-    to.virtual_clock = true;
-    to.start_ns = monotonicNs();
-    auto fake = std::make_unique<FakeTrigger>(to);
-    fake_ = fake.get();
-    trigger_ = std::move(fake);
-  }
 }
 
 void Daemon::makeAravisArray(int calibrated, int64_t period_ns) {

@@ -23,12 +23,9 @@
 #include "daemon/lcm_publisher.h"
 #include "daemon/publish_queue.h"
 #include "daemon/replay_source.h"
+#include "daemon/triggers/acquisition_trigger.h"
 #include "drivers/aravis/aravis_array.h"
-#include "drivers/aravis/software_trigger_line.h"
-#include "drivers/fake/fake_trigger.h"
 #include "drivers/fake/simulated_array.h"
-#include "drivers/free_run_trigger.h"
-#include "drivers/gpio/gpio_trigger.h"
 #include "drivers/sim/simulator.h"
 #include "drivers/synchronizer.h"
 #include "pipeline/core/ring_buffer.h"
@@ -96,10 +93,6 @@ class Daemon {
  private:
   void makeMonitor(std::vector<std::string> names);
 
-  // The trigger.source: the fake virtual clock (driver sim), or for the cameras a GPIO line,
-  // TriggerSoftware commands on the same pulse scheduler, or the free-running master's frames.
-  void makeTrigger();
-
   // driver.kind aravis: opens and configures the cameras now, so that a missing camera or a
   // feature it lacks fails the start.
   void makeAravisArray(int calibrated, int64_t period_ns);
@@ -110,21 +103,15 @@ class Daemon {
   // get its exposure and gain every exposure_sync_period_s (supervising thread).
   void syncExposure(Clock::time_point now, bool force = false);
 
-  CameraArray& camerasArray();
-
-  // One trigger event: counted, published and opened in the synchronizer; false (and nothing
-  // done) once run.max_snapshots or run.duration_s is reached. Called by one thread only: the
-  // acquisition thread, or with free_run the master camera's stream thread.
+  // One trigger event: counted, published, opened in the synchronizer and exposed by cameras
+  // triggered in software; false (and nothing done) once run.max_snapshots or run.duration_s
+  // is reached. Called by one thread only: the acquisition thread, or with free_run the master
+  // camera's stream thread.
   bool handleTrigger(const TriggerEvent& e);
 
-  // Acquisition: step the trigger; the simulated cameras are wired to it; the synchronizer
-  // assembles and emits snapshots into the ring buffer (which never blocks this thread).
+  // Acquisition: steps the trigger source; the synchronizer assembles and emits snapshots into
+  // the ring buffer (which never blocks this thread).
   void acquire(std::atomic<bool>& stop_requested);
-  // Paced simulated cameras, until the next pulse at `next_ns` (CLOCK_MONOTONIC): frames are
-  // delivered when they arrive (driver latency after their trigger), as real cameras' are,
-  // not held until the next pulse; once this pulse's frames are out, the next pulse's images
-  // (`next_seq`) are rendered ahead.
-  void deliverUntil(int64_t next_ns, uint64_t next_seq);
 
   // driver.kind replay: the recording's snapshots into the ring buffer as they were recorded
   // (no trigger, cameras or synchronizer), waiting for room so that nothing drops, and with
@@ -201,19 +188,13 @@ class Daemon {
   std::unique_ptr<RingBuffer<Snapshot>> ring_;
   std::unique_ptr<Synchronizer> sync_;
   std::unique_ptr<SimulatedArray> array_;  // driver.kind sim
-  // Pulses waiting for the acquisition thread; full (acquisition far behind): the oldest go.
-  // Declared before the trigger, whose pulse thread pushes into it until it is destroyed.
-  RingBuffer<TriggerEvent> trigger_events_{64, OverflowPolicy::kDropOldest};
-  std::unique_ptr<Trigger> trigger_;
-  FakeTrigger* fake_ = nullptr;                   // source fake: acquire() steps its virtual clock
-  GpioTrigger* pulse_ = nullptr;                  // source gpio or software: its pulse thread feeds
-                                                  // trigger_events_
-  FreeRunTrigger* free_run_ = nullptr;            // source free_run: the master's frames feed it
-  SoftwareTriggerLine* software_line_ = nullptr;  // source software; owned by trigger_
+  CameraArray* cameras_ = nullptr;         // aravis_ or array_
   std::unique_ptr<CameraMonitor> monitor_;
   DaemonCounters counters_;
   // driver.kind aravis; after counters_, which its camera-lost callback uses until it is gone.
   std::unique_ptr<AravisCameraArray> aravis_;
+  // trigger.source: after the cameras, which its software line and free-running master use.
+  std::unique_ptr<AcquisitionTrigger> trigger_;
   std::vector<AravisCameraStats> camera_stats_;  // at stop, for the summary
   struct Retry {
     Clock::time_point next{};         // no attempt before this
@@ -231,16 +212,13 @@ class Daemon {
     int64_t gather_publish_ns = 0;  // worker
     int64_t stage_ns = 0;           // worker: segmentation + front-end
   } overhead_;
-  int64_t first_trigger_ns_ = 0;            // handleTrigger()'s thread only
-  std::atomic<bool> triggers_done_{false};  // free_run: the last trigger was handled
-  std::atomic<int64_t> stop_ns_{0};         // when SIGTERM/SIGINT was seen; 0: running
+  int64_t first_trigger_ns_ = 0;     // handleTrigger()'s thread only
+  std::atomic<int64_t> stop_ns_{0};  // when SIGTERM/SIGINT was seen; 0: running
   // New snapshots are started until this long after the stop request (one more may be running).
   static constexpr int64_t kStopBudgetNs = 1'000'000'000;
   // Acquisition messages that may wait for the publishing thread: 0.8 s of triggers and
   // statuses at 10 Hz; recording raw, the frames of at most 8 snapshots (47 MB in colour).
   static constexpr size_t kAcquisitionPublishCapacity = 16;
-  // Paced simulated cameras: how often frames in flight are looked at between two pulses.
-  static constexpr int64_t kDeliveryPollNs = 2'000'000;
   std::atomic<bool> acquisition_done_{false}, worker_done_{false}, stalled_release_{false};
 };
 

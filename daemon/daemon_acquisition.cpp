@@ -25,7 +25,7 @@ void Daemon::reconnectLostCameras(Clock::time_point now) {
     std::string error;
     if (aravis_->reconnect(camera, &error)) {
       sync_->rearm(camera);
-      if (free_run_ && camera == options_.driver.aravis.master) free_run_->rearm();
+      trigger_->onReconnected(camera);
       syncExposure(now, /*force=*/true);  // a reopened camera starts at exposure_us
       monitor_->onReconnected(camera);
       logLine(SD_NOTICE, "camera " + aravis_->cameraName(camera) + ": reconnected");
@@ -51,10 +51,6 @@ void Daemon::syncExposure(Clock::time_point now, bool force) {
   exposure_sync_failing_ = !synced;
 }
 
-CameraArray& Daemon::camerasArray() {
-  return aravis_ ? static_cast<CameraArray&>(*aravis_) : static_cast<CameraArray&>(*array_);
-}
-
 bool Daemon::handleTrigger(const TriggerEvent& e) {
   if (counters_.triggers == 0) first_trigger_ns_ = e.time_ns;
   const int64_t max = options_.run.max_snapshots;
@@ -65,70 +61,26 @@ bool Daemon::handleTrigger(const TriggerEvent& e) {
   acquisition_publish_.post([this, e] { publisher_->publishTrigger(e); });
   // The cameras' rendering is the simulated exposure, not overhead: time the
   // synchronizer's share of the acquisition thread on its own.
-  // Frames the simulated cameras delivered before this pulse reach the synchronizer before it
-  // does (a late pulse would otherwise close their snapshot first): real cameras' frames do.
-  if (array_) array_->drain(e.time_ns);
   const int64_t t0 = monotonicNs();
   sync_->onTrigger(e);
   const int64_t t1 = monotonicNs();
-  if (array_) array_->onTrigger(e);  // real cameras are wired to the trigger line
+  cameras_->onTrigger(e);  // the simulated cameras expose; real ones are wired to the line
   const int64_t t2 = monotonicNs();
   sync_->advanceTo(e.time_ns);
   overhead_.sync_ns += (t1 - t0) + (monotonicNs() - t2);
   return true;
 }
 
-void Daemon::deliverUntil(int64_t next_ns, uint64_t next_seq) {
-  bool rendered_ahead = false;
-  for (int64_t now = monotonicNs(); now < next_ns; now = monotonicNs()) {
-    array_->drain(now);
-    if (!rendered_ahead && array_->framesInFlight() == 0) {
-      array_->renderAhead(next_seq);
-      rendered_ahead = true;
-      continue;
-    }
-    std::this_thread::sleep_for(
-        std::chrono::nanoseconds(std::min<int64_t>(next_ns - now, kDeliveryPollNs)));
-  }
-}
-
 void Daemon::acquire(std::atomic<bool>& stop_requested) {
   const int64_t period_ns = static_cast<int64_t>(1e9 / options_.trigger.rate_hz);
   try {
-    while (!stop_requested) {
-      TriggerEvent e;
-      if (fake_) {
-        // Paced on real time, a pulse the simulated cameras could not take on time fires
-        // late, with the time it fired, as a hardware trigger's would: the trigger-to-publish
-        // latency is then the real one, not one that grows with the simulator's lag.
-        e = options_.trigger.realtime ? fake_->step(monotonicNs()) : fake_->step();
-      } else if (free_run_) {
-        // The master's stream thread handles its own events (see run()); wait for the end.
-        if (triggers_done_) break;
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
-        free_run_->release(monotonicNs(), [this](RawFrame&& g) { sync_->onFrame(std::move(g)); });
-        continue;
-      } else {
-        const std::optional<TriggerEvent> next =
-            trigger_events_.pop(std::chrono::milliseconds(100));
-        if (!next) {
-          if (pulse_ && !pulse_->error().empty()) throw std::runtime_error(pulse_->error());
-          continue;
-        }
-        e = *next;
-      }
-      if (!handleTrigger(e)) break;
-      if (fake_ && options_.trigger.realtime) deliverUntil(e.time_ns + period_ns, e.seq + 1);
+    while (!stop_requested && trigger_->step()) {
     }
     // Let every frame in flight arrive, then emit what is still open.
-    const int64_t end = (fake_ ? fake_->now() : monotonicNs()) +
+    const int64_t end = trigger_->now() +
                         static_cast<int64_t>(options_.sync.deadline_periods * period_ns) +
                         period_ns;
-    if (array_) {
-      array_->drain(end);
-    } else {
-      std::this_thread::sleep_for(std::chrono::nanoseconds(end - monotonicNs()));
-    }
+    trigger_->settle(end);
     sync_->advanceTo(end);
     sync_->flush();
   } catch (const std::exception& e) {

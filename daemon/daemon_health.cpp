@@ -88,7 +88,6 @@ lfslam::health_t Daemon::health(double uptime_s, double pipeline_hz, double trig
   h.nconditions = static_cast<int32_t>(h.condition.size());
   h.trigger = trigger_->name();
   h.trigger_overruns = static_cast<int64_t>(trigger_->overruns());
-  if (software_line_) h.trigger_overruns += static_cast<int64_t>(software_line_->failures());
   h.cameras = monitor_->health(monotonicNs(),
                                aravis_ && camera_stats_.empty() ? aravis_->stats() : camera_stats_);
   h.ncameras = static_cast<int32_t>(h.cameras.size());
@@ -204,10 +203,8 @@ void Daemon::printSummary() {
   std::printf("  trigger             %s, overruns %" PRIu64
               ", pulses dropped (acquisition behind) %" PRIu64 "\n",
               h.trigger.c_str(), static_cast<uint64_t>(h.trigger_overruns),
-              trigger_events_.stats().dropped);
-  if (fake_ && options_.trigger.realtime)
-    std::printf("    pulses fired late (the simulated cameras behind the trigger) %" PRIu64 "\n",
-                fake_->latePulses());
+              trigger_->pulsesDropped());
+  std::fputs(trigger_->summary().c_str(), stdout);
   if (replay_) printReplaySummary();
   for (const lfslam::camera_health_t& c : h.cameras) {
     std::printf("  camera %-12s %s, frames %" PRId64 " (bad %" PRId64 "), silent %" PRId64

@@ -8,6 +8,8 @@
 
 #include <opencv2/core.hpp>
 
+#include "drivers/trigger.h"
+
 namespace lfslam {
 
 /// The status a camera driver reports with a buffer (Aravis' ArvBufferStatus, reduced).
@@ -46,6 +48,9 @@ class CameraArray {
   virtual void stop() = 0;
   /// For messages: the camera's serial, user id or address.
   virtual std::string cameraName(int camera) const = 0;
+  /// A trigger pulse went out. Cameras wired to the trigger line ignore it (the default);
+  /// simulated ones expose here.
+  virtual void onTrigger(const TriggerEvent& /*event*/) {}
 };
 
 }  // namespace lfslam

@@ -82,7 +82,7 @@ class SimulatedArray : public CameraArray {
   void stop() override;
   std::string cameraName(int camera) const override;
   /// The trigger line: exposes all cameras for this pulse.
-  void onTrigger(const TriggerEvent& event);
+  void onTrigger(const TriggerEvent& event) override;
   /// Delivers every held frame whose arrival time is at or before `now_ns`.
   void drain(int64_t now_ns);
   /// Frames exposed and not yet delivered.

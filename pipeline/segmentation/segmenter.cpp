@@ -42,5 +42,3 @@ cv::Mat staticMask(const cv::Mat& probability, cv::Size size, const Segmentation
 }
 
 }  // namespace lfslam
-
-namespace lfslam {}  // namespace lfslam
