@@ -242,6 +242,51 @@ TEST(SimulatorPresets, ReachTheirCoverageLevels) {
   EXPECT_GT(a.nearest_person, 2.0);
 }
 
+// CROWD (issue 18): people cover more than 60 % of the reference view for 10 s and more on end,
+// and they walk with the robot: someone stays 0.8-2.6 m ahead while it drives on by metres.
+TEST(SimulatorPresets, CrowdCoversMostOfTheViewForTenSecondsWalkingWithTheRobot) {
+  const Simulator sim(presetOptions("CROWD"));
+  EXPECT_GE(sim.snapshotCount(), 600);
+  const int ref = sim.referenceCamera();
+  int run = 0, longest = 0, longest_end = 0;
+  for (int i = 0; i < sim.snapshotCount() / 2; ++i) {
+    run = sim.coverage(i) > 0.6 ? run + 1 : 0;
+    if (run > longest) {
+      longest = run;
+      longest_end = i;
+    }
+  }
+  RecordProperty("longest_over_60_percent_s", std::to_string(longest / sim.options().path.rate_hz));
+  EXPECT_GE(longest / sim.options().path.rate_hz, 10.0);
+  const int first = longest_end - longest + 1;
+  const double driven =
+      (sim.cameraPose(longest_end, ref).translation() - sim.cameraPose(first, ref).translation())
+          .norm();
+  EXPECT_GT(driven, 3.0);
+  for (int i = first; i <= longest_end; i += 5) {
+    const Eigen::Vector3d c = sim.cameraPose(i, ref).translation();
+    double nearest = 1e9;
+    for (const Person& p : sim.people())
+      if (const auto body = p.bodyAt(sim.timeSeconds(i)))
+        nearest = std::min(nearest, std::hypot(body->centre.x() - c.x(), body->centre.y() - c.y()));
+    EXPECT_GT(nearest, 0.8) << "snapshot " << i;
+    EXPECT_LT(nearest, 2.6) << "snapshot " << i;
+  }
+}
+
+// C_STOP: C's people, and two who stand in the robot's way while it drives towards them.
+TEST(SimulatorPresets, CStopHasCsPeopleAndTwoWhoStopInTheWay) {
+  const SimulatorOptions c = presetOptions("C"), stop = presetOptions("C_STOP");
+  ASSERT_EQ(stop.people.size(), c.people.size() + 2);
+  for (size_t i = c.people.size(); i < stop.people.size(); ++i) {
+    EXPECT_EQ(stop.people[i].kind, "stand");
+    EXPECT_LT(std::abs(stop.people[i].lateral), 0.2) << "in the robot's way";
+  }
+  const CoverageStats s = coverageOf("C_STOP");
+  EXPECT_GE(s.peak, 0.5);
+  EXPECT_GT(s.nearest_person, 0.5);
+}
+
 TEST(SimulatorPresets, LoopStartsWithPeopleAndClosesWithoutThem) {
   const CoverageStats loop = coverageOf("LOOP");
   EXPECT_GT(loop.first_tenth_max, 0.05);

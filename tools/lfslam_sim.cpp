@@ -29,7 +29,8 @@ constexpr const char* kUsage = R"(usage:
       Draws the contact sheet of one snapshot: the views, masks, depth and true background.
   lfslam-sim coverage [--config FILE] [--preset NAME] [--snapshots N]
       Prints, per snapshot, the time and the share of the reference view covered by people.
-Presets: A, B, C (growing dynamics), LOOP (a closed loop), STATIC (no people). Default: B.
+Presets: A, B, C (growing dynamics), C_STOP (C, people stop in the way), CROWD (a group walking
+ahead, over 60 % of the view), LOOP (a closed loop), STATIC (no people). Default: B.
 )";
 
 struct UsageError : std::runtime_error {

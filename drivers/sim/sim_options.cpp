@@ -49,7 +49,7 @@ const std::vector<cv::Point2d> kLoopPath{{6, 2.5}, {9, 2.5}, {9, 4.5}, {9, 6.5},
 }  // namespace
 
 const std::vector<std::string>& presetNames() {
-  static const std::vector<std::string> names{"A", "B", "C", "LOOP", "STATIC"};
+  static const std::vector<std::string> names{"A", "B", "C", "C_STOP", "CROWD", "LOOP", "STATIC"};
   return names;
 }
 
@@ -57,7 +57,7 @@ SimulatorOptions presetOptions(const std::string& name) {
   SimulatorOptions o;
   o.preset = name;
   o.path.waypoints = kOpenPath;
-  o.path.shuttle = name == "A" || name == "B" || name == "C";
+  o.path.shuttle = name != "LOOP" && name != "STATIC";
   if (name == "A") {
     // People at 3.5-5 m: they cover up to about 15 % of the reference view.
     o.people = {cross(4, 4.2, 1), cross(9, 3.8, -1, 2.0), stand(13, 4.6, 1.0, 4),
@@ -70,6 +70,18 @@ SimulatorOptions presetOptions(const std::string& name) {
     // People close to the array, a group at the end: 50 % and more at the peaks.
     o.people = {cross(2.5, 1.5, 1),      lead(6, 1.3, 0.1, 6), cross(8, 3.0, -1),
                 stand(14, 2.9, -0.5, 3), cross(19, 1.15, -1),  cross(19.6, 2.0, 1)};
+  } else if (name == "C_STOP") {
+    // C, and two people who stop in the robot's way while it drives on towards them (from
+    // 2.8 m and 2.6 m to about 1.2 m).
+    o.people = {cross(2.5, 1.5, 1),      lead(6, 1.3, 0.1, 6),       cross(8, 3.0, -1),
+                stand(14, 2.9, -0.5, 3), cross(19, 1.15, -1),        cross(19.6, 2.0, 1),
+                stand(9.5, 2.8, 0.1, 4), stand(15.5, 2.6, -0.1, 3.5)};
+  } else if (name == "CROWD") {
+    // A group of three walking ahead of the robot at 1-2 m, in its direction (motion that can
+    // win a tracker's RANSAC), for 12-14 s: more than 60 % of the reference view for 13 s on
+    // end; then one stops in its way (from 2.6 m to 1 m), and two cross at about 1 m.
+    o.people = {lead(2, 1.5, -0.4, 14),   lead(2.5, 1.8, 0.4, 14), lead(3, 1.25, 0.05, 12),
+                stand(16.5, 2.6, 0.0, 4), cross(21, 1.0, 1),       cross(21.8, 1.1, -1)};
   } else if (name == "LOOP") {
     // People in view at the start of the loop; all of them have left before it closes.
     o.path.waypoints = kLoopPath;

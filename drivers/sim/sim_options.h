@@ -73,7 +73,7 @@ struct PersonScript {
 
 /// Everything the simulator needs.
 struct SimulatorOptions {
-  std::string preset = "B";  ///< A, B, C, LOOP or STATIC: the path and people of a dataset.
+  std::string preset = "B";  ///< presetNames(): the path and people of a dataset.
   uint64_t seed = 1;         ///< Seed of everything random: textures, furniture, cameras, noise.
   int threads = 0;           ///< Render threads; 0: all cores.
   RoomOptions room;          ///< The static scene.
@@ -85,8 +85,10 @@ struct SimulatorOptions {
 /// The names of the presets.
 const std::vector<std::string>& presetNames();
 /// The options of a preset: A (people cover up to ~15 % of the reference view), B (~30 %),
-/// C (50 % or more, close to the array), LOOP (people at the start of a closed loop, gone when it
-/// closes), STATIC (no people). Throws std::invalid_argument for an unknown name.
+/// C (50 % or more, close to the array), C_STOP (C, and people who stop in the robot's way),
+/// CROWD (a group walking ahead with the robot: over 60 % for 12 s on end), LOOP (people at the
+/// start of a closed loop, gone when it closes), STATIC (no people). Throws
+/// std::invalid_argument for an unknown name.
 SimulatorOptions presetOptions(const std::string& name);
 /// Reads options: `preset` first, then every other key overrides it. A `people` list replaces
 /// the preset's people. Throws ConfigError naming the file, key and reason.
