@@ -4,6 +4,7 @@
 # in (pipeline/segmentation/dnn), so a tree installs and packages only with the prefix it was
 # configured with: the package is configured with CMAKE_INSTALL_PREFIX=/usr (tools/package).
 include(GNUInstallDirs)
+include(${CMAKE_CURRENT_LIST_DIR}/ManPages.cmake)  # man pages from --help (help2man)
 
 # Where python3 looks on Debian: /usr/lib/python3/dist-packages for packages (any 3.x), and
 # /usr/local/lib/python3.X/dist-packages for a local install. -DLFSLAM_INSTALL_PYTHONDIR= overrides.
@@ -95,11 +96,13 @@ set(CPACK_PACKAGE_VERSION ${PROJECT_VERSION})
 set(CPACK_PACKAGE_CONTACT "lfslam maintainers <lfslam@localhost>")
 set(CPACK_PACKAGE_DESCRIPTION_SUMMARY
     "light-field SLAM front-end for a synchronized camera array (lfslamd)")
+# Lines of at most 80 characters (Debian policy 5.6.13).
 string(CONCAT CPACK_DEBIAN_PACKAGE_DESCRIPTION
-  "lfslamd segments the people in every view of a linear camera array, estimates the depth of\n"
-  "the static background from all views at once and publishes the see-through image and the\n"
-  "static depth on LCM, as a systemd service. Also lfslam-refocus and the LCM types (C++,\n"
-  "Java, Python).")
+  "lfslamd segments the people in every view of a linear camera array,\n"
+  "estimates the depth of the static background from all views at once and\n"
+  "publishes the see-through image, the static depth and the robot's pose on\n"
+  "LCM, as a systemd service. Also lfslam-cameras, lfslam-refocus,\n"
+  "lfslam-report, lfslam-spy and the LCM types (C++, Java, Python).")
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 set(CPACK_DEBIAN_PACKAGE_SECTION science)
 # What CPack installs must be what the binaries were compiled for (CPack's DEB default is /usr

@@ -28,9 +28,12 @@ constexpr const char* kUsage =
        lfslamd --print-default-config   print a complete commented config
        lfslamd --version                print the version and the git description
   --set KEY=VALUE   override a key of the config file, e.g. --set segmentation.kind=dnn
-exit status: 0 the run ended (its length, a replay's end, SIGTERM or SIGINT); 1 a fault
-  while running (the trigger line, a replay that cannot be read, no OpenCL device for
-  backend opencl); 2 a bad command line, config, calibration or model
+
+Exit status:
+  0  the run ended (its length, a replay's end, SIGTERM or SIGINT)
+  1  a fault while running (the trigger line, a replay that cannot be read, no OpenCL
+     device for backend opencl)
+  2  a bad command line, config, calibration or model
 )";
 
 // A command-line number that must be finite and >= 0, parsed whole (no trailing text).

@@ -144,6 +144,12 @@ add_test(NAME Version.EveryBinarySaysIt
           $<TARGET_FILE:lfslam-track> $<TARGET_FILE:lfslam-cameras>
           $<$<TARGET_EXISTS:lfslam-refocus>:$<TARGET_FILE:lfslam-refocus>>)
 set_tests_properties(Version.EveryBinarySaysIt PROPERTIES LABELS system TIMEOUT 60)
+# The man pages made from the programs' --help (cmake/ManPages.cmake).
+add_test(NAME ManPages.OnePerInstalledProgramFromItsHelp
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_man_pages.sh ${LFSLAM_MAN_DIR}
+          $<TARGET_FILE:lfslamd> $<TARGET_FILE:lfslam-cameras> ${CMAKE_SOURCE_DIR})
+set_tests_properties(ManPages.OnePerInstalledProgramFromItsHelp PROPERTIES LABELS system
+  TIMEOUT 60 SKIP_RETURN_CODE 77)
 add_test(NAME LfslamEval.JsonWhateverThePathsHold
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_lfslam_eval_json.py
           $<TARGET_FILE:lfslam-eval> ${CMAKE_CURRENT_SOURCE_DIR}/data/evaluation)

@@ -119,7 +119,10 @@ expected=(
   "$datadir/lfslam/models/selfie_segmentation_landscape.onnx"
   "$datadir/java/lfslam_lcmtypes.jar" "$datadir/pkgconfig/lfslam-lcmtypes.pc"
   "$pythondir/lfslam/__init__.py" "$pythondir/bot_core/__init__.py" "$docdir/deploy.md"
-  "$docdir/copyright" "$datadir/lfslam/models/LICENSE" "$datadir/lfslam/models/NOTICE")
+  "$docdir/copyright" "$datadir/lfslam/models/LICENSE" "$datadir/lfslam/models/NOTICE"
+  "$datadir/man/man8/lfslamd.8.gz" "$datadir/man/man1/lfslam-cameras.1.gz"
+  "$datadir/man/man1/lfslam-refocus.1.gz" "$datadir/man/man1/lfslam-spy.1.gz"
+  "$datadir/man/man1/lfslam-report.1.gz")
 for t in "${types[@]}"; do
   expected+=("$includedir/lfslam-lcmtypes/$t.hpp" "$pythondir/$t.py")
 done

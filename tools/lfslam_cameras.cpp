@@ -44,7 +44,13 @@ constexpr const char* kUsage =
     "            and prints every write made.\n"
     "  grab      configures them, triggers N snapshots (software trigger) or takes N (free run)\n"
     "            through the Synchronizer, and reports the sync quality (default N 20).\n"
-    "CAMERA: an IP address (opened by unicast), serial, user id or Aravis device id.\n";
+    "CAMERA: an IP address (opened by unicast), serial, user id or Aravis device id.\n"
+    "\n"
+    "Exit status:\n"
+    "  0  done\n"
+    "  1  a camera, config or feature failed (the message names it and why), or grab got no\n"
+    "     frames from any camera\n"
+    "  2  a bad command line\n";
 
 std::string orDash(const char* text) { return text != nullptr && *text != 0 ? text : "-"; }
 

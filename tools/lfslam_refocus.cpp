@@ -74,7 +74,11 @@ post-processing, see-through refocus) on one snapshot of a calibrated camera arr
                        support_points.png the reference with the support points coloured by
                                           disparity (circles: reference, squares: other views)
                        summary.txt        the one-line summary printed on stdout
-Exit status: 0 done, 2 bad usage or input (the message names the file or option), 1 failure.
+
+Exit status:
+  0  done
+  1  a failure while running
+  2  bad usage or input (the message names the file or option)
 )";
 
 // Bad usage or input: exit status 2.
