@@ -48,9 +48,9 @@ constexpr const char* kUsage =
     "\n"
     "Exit status:\n"
     "  0  done\n"
-    "  1  a camera, config or feature failed (the message names it and why), or grab got no\n"
-    "     frames from any camera\n"
-    "  2  a bad command line\n";
+    "  1  a camera, config, feature or argument failed (the message names it and why), or\n"
+    "     grab got no frames from any camera\n"
+    "  2  an unknown command, or a command without its arguments\n";
 
 std::string orDash(const char* text) { return text != nullptr && *text != 0 ? text : "-"; }
 
