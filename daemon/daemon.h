@@ -45,7 +45,7 @@ sim::SimulatorOptions simulatorOptions(const DriverOptions& d);
 /// driver.kind sim: throws ConfigError (trigger.rate_hz) when the simulated cameras' transfer
 /// outlasts the late window or the period. The synchronizer places a camera's first frames by
 /// the trigger before their arrival: a longer transfer would be taken for the next trigger's
-/// frame (docs/trigger.md), a config that cannot work.
+/// frame (docs/bringup.md), a config that cannot work.
 void checkSimulatedTransfer(const DaemonOptions& o, const SimulatedArrayOptions& array,
                             const std::string& config_name);
 /// driver.kind replay: why a recorded snapshot does not fit the calibration ("": it fits).
