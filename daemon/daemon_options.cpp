@@ -369,7 +369,8 @@ driver:
   calibration: ""           # kind aravis (and replay of its recordings): the array's Kalibr
                             #   camchain.yaml, cameras in array order (docs/calibration.md);
                             #   kind sim uses the simulator's
-  sim_preset: B             # simulator preset (A, B, C, C_STOP, CROWD, LOOP, STATIC) when sim_config is empty
+  sim_preset: B             # simulator preset when sim_config is empty: A, B, C, C_STOP,
+                            #   CROWD, LOOP, STATIC (docs/simulator.md)
   sim_config: ""            # simulator config file (see drivers/sim/example.yaml)
   seed: 1                   # camera clocks and fault draws of the simulated array
   first_frame_id: 65400     # raw id of each camera's first frame (near the 16-bit wrap)

@@ -123,12 +123,13 @@ int main(int argc, char** argv) {
       const DaemonOptions options = loadConfig(check_config, overrides);
       // The segmenter loads and runs its model once: a bad model fails here, not at start.
       checkSegmenter(options.segmentation);
-      // A replay's recording opens and its first snapshot fits the calibration.
+      // The simulated cameras' transfer fits the trigger period.
       if (options.driver.kind == "sim") {
         SimulatedArrayOptions array;
         array.cameras = simulatorOptions(options.driver).array.cameras;
         checkSimulatedTransfer(options, array, check_config);
       }
+      // A replay's recording opens and its first snapshot fits the calibration.
       if (options.driver.kind == "replay")
         openReplay(options, check_config,
                    sim::Simulator(simulatorOptions(options.driver)).calibration());

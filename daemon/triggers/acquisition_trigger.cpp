@@ -4,6 +4,7 @@
 #include <map>
 #include <stdexcept>
 #include <string>
+#include <thread>
 
 #include "daemon/triggers/trigger_sources.h"
 #include "pipeline/core/clock.h"
@@ -11,6 +12,10 @@
 namespace lfslam {
 
 int64_t AcquisitionTrigger::now() const { return monotonicNs(); }
+
+void AcquisitionTrigger::settle(int64_t until_ns) {
+  std::this_thread::sleep_for(std::chrono::nanoseconds(until_ns - monotonicNs()));
+}
 
 std::unique_ptr<AcquisitionTrigger> makeAcquisitionTrigger(const TriggerSetup& setup) {
   using Maker = std::unique_ptr<AcquisitionTrigger> (*)(const TriggerSetup&);

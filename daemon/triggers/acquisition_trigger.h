@@ -24,7 +24,8 @@ struct TriggerSetup {
   AravisCameraArray* aravis = nullptr;  ///< driver.kind aravis (software, free_run), else null.
   SimulatedArray* simulated = nullptr;  ///< driver.kind sim or replay (fake), else null.
   /// The daemon's log: a syslog priority prefix (SD_INFO, ...) and a line.
-  std::function<void(const char* priority, const std::string& text)> log;
+  using Log = std::function<void(const char* priority, const std::string& text)>;
+  Log log;
 };
 
 /// One trigger source, driven by the daemon's acquisition thread. Calls in this order:
@@ -39,17 +40,20 @@ class AcquisitionTrigger {
 
   /// Before the cameras start: `on_pulse` handles the pulses, `sink` takes the frames (the
   /// synchronizer). A free-running master's first frames already are pulses.
-  virtual void armBeforeCameras(PulseHandler on_pulse, FrameSink sink) = 0;
-  /// A camera's frame, on its stream thread, on its way to the sink.
-  virtual void route(RawFrame&& frame) = 0;
+  virtual void armBeforeCameras(PulseHandler on_pulse, FrameSink sink) {
+    on_pulse_ = std::move(on_pulse);
+    sink_ = std::move(sink);
+  }
+  /// A camera's frame, on its stream thread, on its way to the sink (by default straight).
+  virtual void route(RawFrame&& frame) { sink_(std::move(frame)); }
   /// After the cameras started: pulsing begins.
   virtual void start() = 0;
   /// The acquisition thread's step: the next pulse (if one came) to the handler, and what the
   /// source does between pulses. False: the run is over. Throws when the trigger line failed.
   virtual bool step() = 0;
   /// After the last step: lets the frames still in flight until `until_ns` (on now()'s clock)
-  /// arrive.
-  virtual void settle(int64_t until_ns) = 0;
+  /// arrive (by default: waits until then; the cameras deliver on their own threads).
+  virtual void settle(int64_t until_ns);
   /// Stops pulsing; no handler call after it returns.
   virtual void stop() = 0;
 
@@ -68,10 +72,16 @@ class AcquisitionTrigger {
   virtual uint64_t pulsesDropped() const { return 0; }
   /// Extra summary lines ("" none), each ending in a newline.
   virtual std::string summary() const { return ""; }
+
+ protected:
+  PulseHandler on_pulse_;  // armBeforeCameras()'s
+  FrameSink sink_;
 };
 
-/// The source `setup.options->trigger.source` names. Throws ConfigError for a source that does
-/// not fit the driver; opens hardware (a GPIO line) now, so that a missing one fails the start.
+/// The source `setup.options->trigger.source` names; opens hardware (a GPIO line) now, so that
+/// a missing one fails the start (naming it). Throws std::invalid_argument for a source without
+/// what it needs (no options or log, an unknown name, software or free_run without the Aravis
+/// cameras, fake without the simulated array: the options reader refuses such configs first).
 std::unique_ptr<AcquisitionTrigger> makeAcquisitionTrigger(const TriggerSetup& setup);
 
 }  // namespace lfslam

@@ -27,8 +27,7 @@ class FreeRunMasterTrigger final : public AcquisitionTrigger {
 
   // Before the cameras, so that the master's first frames already make pulses.
   void armBeforeCameras(PulseHandler on_pulse, FrameSink sink) override {
-    on_pulse_ = std::move(on_pulse);
-    sink_ = std::move(sink);
+    AcquisitionTrigger::armBeforeCameras(std::move(on_pulse), std::move(sink));
     free_run_.start(rate_hz_, [this](const TriggerEvent& e) {
       if (!done_ && !on_pulse_(e)) done_ = true;
     });
@@ -44,9 +43,6 @@ class FreeRunMasterTrigger final : public AcquisitionTrigger {
     return true;
   }
 
-  void settle(int64_t until_ns) override {
-    std::this_thread::sleep_for(std::chrono::nanoseconds(until_ns - monotonicNs()));
-  }
   void stop() override { free_run_.stop(); }
   // A reopened master counts its frames anew.
   void onReconnected(int camera) override {
@@ -59,9 +55,7 @@ class FreeRunMasterTrigger final : public AcquisitionTrigger {
   FreeRunTrigger free_run_;
   const int master_;
   const double rate_hz_;
-  const std::function<void(const char*, const std::string&)> log_;
-  PulseHandler on_pulse_;
-  FrameSink sink_;
+  const TriggerSetup::Log log_;
   std::atomic<bool> done_{false};  // the handler wanted no more pulses
 };
 

@@ -5,7 +5,6 @@
 #include <cstdio>
 #include <optional>
 #include <stdexcept>
-#include <thread>
 
 #include <systemd/sd-daemon.h>
 
@@ -13,7 +12,6 @@
 #include "drivers/aravis/aravis_array.h"
 #include "drivers/aravis/software_trigger_line.h"
 #include "drivers/gpio/gpio_trigger.h"
-#include "pipeline/core/clock.h"
 #include "pipeline/core/ring_buffer.h"
 
 namespace lfslam {
@@ -30,12 +28,6 @@ class PulseLineTrigger final : public AcquisitionTrigger {
         log_(setup.log) {}
 
   ~PulseLineTrigger() override { pulse_->stop(); }
-
-  void armBeforeCameras(PulseHandler on_pulse, FrameSink sink) override {
-    on_pulse_ = std::move(on_pulse);
-    sink_ = std::move(sink);
-  }
-  void route(RawFrame&& frame) override { sink_(std::move(frame)); }
 
   void start() override {
     pulse_->start(options_.rate_hz, [this](const TriggerEvent& e) { events_.push(e); });
@@ -55,9 +47,6 @@ class PulseLineTrigger final : public AcquisitionTrigger {
     return true;
   }
 
-  void settle(int64_t until_ns) override {
-    std::this_thread::sleep_for(std::chrono::nanoseconds(until_ns - monotonicNs()));
-  }
   void stop() override { pulse_->stop(); }
   std::string failure() const override { return pulse_->error(); }
   std::string name() const override { return pulse_->name(); }
@@ -73,9 +62,7 @@ class PulseLineTrigger final : public AcquisitionTrigger {
   std::unique_ptr<GpioTrigger> pulse_;
   const SoftwareTriggerLine* software_;
   const TriggerOptions options_;
-  const std::function<void(const char*, const std::string&)> log_;
-  PulseHandler on_pulse_;
-  FrameSink sink_;
+  const TriggerSetup::Log log_;
 };
 
 }  // namespace

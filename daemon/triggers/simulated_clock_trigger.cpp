@@ -31,11 +31,6 @@ class SimulatedClockTrigger final : public AcquisitionTrigger {
     fake_ = std::make_unique<FakeTrigger>(to);
   }
 
-  void armBeforeCameras(PulseHandler on_pulse, FrameSink sink) override {
-    on_pulse_ = std::move(on_pulse);
-    sink_ = std::move(sink);
-  }
-  void route(RawFrame&& frame) override { sink_(std::move(frame)); }
   void start() override {
     fake_->start(rate_hz_, [](const TriggerEvent&) {});
   }
@@ -90,8 +85,6 @@ class SimulatedClockTrigger final : public AcquisitionTrigger {
   const double rate_hz_;
   const int64_t period_ns_;
   std::unique_ptr<FakeTrigger> fake_;
-  PulseHandler on_pulse_;
-  FrameSink sink_;
 };
 
 }  // namespace
