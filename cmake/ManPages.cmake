@@ -33,11 +33,7 @@ function(lfslam_man_page name section summary)
     DEPENDS ${include} ${ARG_DEPENDS}
     COMMENT "man page ${name}(${section})" VERBATIM)
   set(_man_pages ${_man_pages} ${page}.gz PARENT_SCOPE)
-  if(section STREQUAL "8")
-    install(FILES ${page}.gz DESTINATION ${CMAKE_INSTALL_MANDIR}/man8)
-  else()
-    install(FILES ${page}.gz DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
-  endif()
+  install(FILES ${page}.gz DESTINATION ${CMAKE_INSTALL_MANDIR}/man${section})
 endfunction()
 
 lfslam_man_page(lfslamd 8 "light-field SLAM front-end daemon: see-through images, depth and poses on LCM"

@@ -32,20 +32,20 @@ struct CameraFaults {
 };
 
 struct SimulatedArrayOptions {
-  int cameras = 5;                  ///< K (must match the simulator's array when rendering).
-  uint32_t first_frame_id = 65400;  ///< Raw id of the first frame: near the 16-bit wrap, like
-                                    ///< Aravis' fake cameras, so that wrapping is exercised.
-  int64_t latency_ns = 8000000;     ///< Trigger to host arrival, plus camera_stagger_ns per
-                                    ///< camera index.
-  int64_t camera_stagger_ns = 1000000;
-  double clock_drift_ppm = 20;       ///< Camera clocks run fast or slow by up to this.
-  uint64_t seed = 1;                 ///< Camera clock offsets, drifts and fault draws.
-  std::vector<CameraFaults> faults;  ///< Per camera; empty or shorter: no faults.
-  bool render = true;                ///< false: frames without pixels (for synchroniser tests).
-  bool tag_frames = false;           ///< With render false: a 1x8 CV_8UC1 image holding the true
-                                     ///< trigger seq instead of no pixels (see frameTag()).
-  uint32_t id_modulus = 65536;       ///< Raw ids count modulo this (GigE: 16 bits).
-  bool id_skips_zero = true;         ///< Ids wrap from modulus-1 to 1 (GigE Vision), not to 0.
+  int cameras = 5;                      ///< K (must match the simulator's array when rendering).
+  uint32_t first_frame_id = 65400;      ///< Raw id of the first frame: near the 16-bit wrap, like
+                                        ///< Aravis' fake cameras, so that wrapping is exercised.
+  int64_t latency_ns = 8000000;         ///< Trigger to host arrival, plus camera_stagger_ns per
+                                        ///< camera index.
+  int64_t camera_stagger_ns = 1000000;  ///< Each camera's frame arrives this much after the last.
+  double clock_drift_ppm = 20;          ///< Camera clocks run fast or slow by up to this.
+  uint64_t seed = 1;                    ///< Camera clock offsets, drifts and fault draws.
+  std::vector<CameraFaults> faults;     ///< Per camera; empty or shorter: no faults.
+  bool render = true;                   ///< false: frames without pixels (for synchroniser tests).
+  bool tag_frames = false;              ///< With render false: a 1x8 CV_8UC1 image holding the true
+                                        ///< trigger seq instead of no pixels (see frameTag()).
+  uint32_t id_modulus = 65536;          ///< Raw ids count modulo this (GigE: 16 bits).
+  bool id_skips_zero = true;            ///< Ids wrap from modulus-1 to 1 (GigE Vision), not to 0.
 
   /// Trigger to the arrival of the last camera's frame (without injected lateness).
   int64_t slowestArrivalNs() const { return latency_ns + camera_stagger_ns * (cameras - 1); }

@@ -36,6 +36,12 @@ PersonScript stand(double time, double distance, double lateral, double duration
   return p;
 }
 
+// C's people, close to the array, a group at the end: 50 % and more at the peaks.
+std::vector<PersonScript> peopleOfC() {
+  return {cross(2.5, 1.5, 1),      lead(6, 1.3, 0.1, 6), cross(8, 3.0, -1),
+          stand(14, 2.9, -0.5, 3), cross(19, 1.15, -1),  cross(19.6, 2.0, 1)};
+}
+
 // An S-shaped drive of about 9.5 m through the middle of the room, as the paper's A/B/C
 // sequences roughly follow one path with growing dynamics. A, B and C drive it there and back
 // (the people's scripts repeat on the way back): 61.8 s, the 60 s and more of the evaluation.
@@ -67,15 +73,13 @@ SimulatorOptions presetOptions(const std::string& name) {
     o.people = {cross(3, 2.2, 1), cross(7, 3.2, -1, 2.5), cross(7.5, 4.5, 1), lead(12, 1.9, 0.4, 5),
                 cross(19.5, 1.8, -1)};
   } else if (name == "C") {
-    // People close to the array, a group at the end: 50 % and more at the peaks.
-    o.people = {cross(2.5, 1.5, 1),      lead(6, 1.3, 0.1, 6), cross(8, 3.0, -1),
-                stand(14, 2.9, -0.5, 3), cross(19, 1.15, -1),  cross(19.6, 2.0, 1)};
+    o.people = peopleOfC();
   } else if (name == "C_STOP") {
     // C, and two people who stop in the robot's way while it drives on towards them (from
     // 2.8 m and 2.6 m to about 1.2 m).
-    o.people = {cross(2.5, 1.5, 1),      lead(6, 1.3, 0.1, 6),       cross(8, 3.0, -1),
-                stand(14, 2.9, -0.5, 3), cross(19, 1.15, -1),        cross(19.6, 2.0, 1),
-                stand(9.5, 2.8, 0.1, 4), stand(15.5, 2.6, -0.1, 3.5)};
+    o.people = peopleOfC();
+    o.people.push_back(stand(9.5, 2.8, 0.1, 4));
+    o.people.push_back(stand(15.5, 2.6, -0.1, 3.5));
   } else if (name == "CROWD") {
     // A group of three walking ahead of the robot at 1-2 m, in its direction (motion that can
     // win a tracker's RANSAC), for 12-14 s: more than 60 % of the reference view for 13 s on

@@ -86,7 +86,7 @@ struct SimulatorOptions {
 const std::vector<std::string>& presetNames();
 /// The options of a preset: A (people cover up to ~15 % of the reference view), B (~30 %),
 /// C (50 % or more, close to the array), C_STOP (C, and people who stop in the robot's way),
-/// CROWD (a group walking ahead with the robot: over 60 % for 12 s on end), LOOP (people at the
+/// CROWD (a group walking ahead with the robot: over 60 % for 13 s on end), LOOP (people at the
 /// start of a closed loop, gone when it closes), STATIC (no people). Throws
 /// std::invalid_argument for an unknown name.
 SimulatorOptions presetOptions(const std::string& name);
