@@ -176,6 +176,7 @@ Daemon::Daemon(DaemonOptions options, const std::string& config_name)
   // alive.
   sync_ = std::make_unique<Synchronizer>(so, [this](Snapshot&& s) {
     s.assembled_ns = monotonicNs();
+    s.utime = epochMicros(s.trigger_time_ns);
     Snapshot copy = s;
     if (!options_.lcm.publish_raw) {
       for (Frame& f : copy.frames) {

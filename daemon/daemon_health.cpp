@@ -29,7 +29,7 @@ lfslam::health_t Daemon::health(double uptime_s, double pipeline_hz, double trig
   const SynchronizerStats ss = replay_ ? replayCounts() : sync_->stats();
   const RingBufferStats rs = ring_->stats();
   lfslam::health_t h{};
-  h.utime = monotonicNs() / 1000;
+  h.utime = realtimeNs() / 1000;
   h.uptime_s = uptime_s;
   h.state = state;
   h.version = versionLine("lfslamd");

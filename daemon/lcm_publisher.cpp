@@ -72,7 +72,7 @@ bot_core::image_t toImageMessage(const cv::Mat& image, int64_t utime, const std:
 
 lfslam::snapshot_status_t toStatusMessage(const Snapshot& s) {
   lfslam::snapshot_status_t msg{};
-  msg.utime = s.trigger_time_ns / 1000;
+  msg.utime = s.epochUtime();
   msg.seq = static_cast<int64_t>(s.seq);
   msg.trigger_time_ns = s.trigger_time_ns;
   msg.complete = s.complete();
@@ -120,7 +120,7 @@ void LcmPublisher::publishRaw(const Snapshot& s) {
 }
 
 void LcmPublisher::publishImage(const std::string& name, const cv::Mat& image, const Snapshot& s) {
-  publish(channel(name), toImageMessage(image, s.trigger_time_ns / 1000, options_.image_encoding,
+  publish(channel(name), toImageMessage(image, s.epochUtime(), options_.image_encoding,
                                         options_.jpeg_quality, s.seq, s.trigger_time_ns));
 }
 
@@ -153,15 +153,15 @@ bot_core::image_t toDepthMessage(const cv::Mat& depth_m, int64_t utime, const st
 
 void LcmPublisher::publishDepth(const std::string& name, const cv::Mat& depth_m,
                                 const Snapshot& s) {
-  publish(channel(name), toDepthMessage(depth_m, s.trigger_time_ns / 1000, options_.depth_encoding,
-                                        s.seq, s.trigger_time_ns));
+  publish(channel(name), toDepthMessage(depth_m, s.epochUtime(), options_.depth_encoding, s.seq,
+                                        s.trigger_time_ns));
 }
 
 void LcmPublisher::publishTimings(const Snapshot& s,
                                   const std::vector<std::pair<std::string, double>>& stages,
                                   double total_ms, double latency_ms) {
   lfslam::stage_timings_t msg{};
-  msg.utime = s.trigger_time_ns / 1000;
+  msg.utime = s.epochUtime();
   msg.seq = static_cast<int64_t>(s.seq);
   for (const auto& [name, ms] : stages) {
     msg.stage.push_back(name);
@@ -178,7 +178,7 @@ void LcmPublisher::publishHealth(const lfslam::health_t& h) { publish(channel("H
 void LcmPublisher::publishPose(const std::string& name, const Eigen::Isometry3d& T,
                                const Eigen::Vector3d& velocity, const Snapshot& s) {
   bot_core::pose_t msg{};
-  msg.utime = s.trigger_time_ns / 1000;
+  msg.utime = s.epochUtime();
   const Eigen::Vector3d p = T.translation();
   const Eigen::Quaterniond q(T.rotation());
   for (int i = 0; i < 3; ++i) {

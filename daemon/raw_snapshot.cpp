@@ -91,7 +91,7 @@ void putMat(const cv::Mat& image, int32_t& width, int32_t& height, std::vector<u
 
 lfslam::raw_snapshot_t toRawSnapshotMessage(const Snapshot& s) {
   lfslam::raw_snapshot_t msg{};
-  msg.utime = s.trigger_time_ns / 1000;
+  msg.utime = s.epochUtime();
   msg.seq = static_cast<int64_t>(s.seq);
   msg.trigger_time_ns = s.trigger_time_ns;
   msg.assembled_ns = s.assembled_ns;
@@ -128,6 +128,7 @@ Snapshot fromRawSnapshotMessage(const lfslam::raw_snapshot_t& msg) {
   s.seq = static_cast<uint64_t>(msg.seq);
   s.trigger_time_ns = msg.trigger_time_ns;
   s.assembled_ns = msg.assembled_ns;
+  s.utime = msg.utime;  // a replay republishes the recording's times
   for (size_t k = 0; k < msg.frames.size(); ++k) {
     const lfslam::raw_frame_t& r = msg.frames[k];
     const std::string what = "camera " + std::to_string(k);

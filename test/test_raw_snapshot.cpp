@@ -3,6 +3,8 @@
 // problems), and the decoder rejects every malformed buffer with RawSnapshotError, never more.
 #include "daemon/raw_snapshot.h"
 
+#include "pipeline/core/clock.h"
+
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -15,6 +17,7 @@ Snapshot sample() {
   s.seq = 41;
   s.trigger_time_ns = 1234567890123;
   s.assembled_ns = 1234567990123;
+  s.utime = 1766620800123456;  // 2025-12-25 on the epoch
   for (int k = 0; k < 3; ++k) {
     Frame f;
     f.camera = k;
@@ -52,6 +55,7 @@ TEST(RawSnapshot, RoundTripIsExact) {
   EXPECT_EQ(d.seq, s.seq);
   EXPECT_EQ(d.trigger_time_ns, s.trigger_time_ns);
   EXPECT_EQ(d.assembled_ns, s.assembled_ns);
+  EXPECT_EQ(d.utime, s.utime);  // a replay republishes the recorded utime
   ASSERT_EQ(d.frames.size(), s.frames.size());
   for (size_t k = 0; k < s.frames.size(); ++k) {
     const Frame &a = s.frames[k], &b = d.frames[k];
@@ -71,6 +75,19 @@ TEST(RawSnapshot, RoundTripIsExact) {
   roi.frames[2].image = big(cv::Rect(2, 3, 4, 3));
   const std::vector<uint8_t> b2 = encode(toRawSnapshotMessage(roi));
   EXPECT_TRUE(same(decodeRawSnapshot(b2.data(), b2.size()).frames[2].image, roi.frames[2].image));
+}
+
+// LCM's utime is on the epoch (bot_core), the trigger time stays on CLOCK_MONOTONIC.
+TEST(RawSnapshot, UtimeIsTheTriggerTimeOnTheEpoch) {
+  Snapshot s = sample();
+  s.utime = 0;
+  s.trigger_time_ns = monotonicNs() - 250'000'000;
+  const int64_t expected_us = realtimeNs() / 1000 - 250'000;
+  const lfslam::raw_snapshot_t m = toRawSnapshotMessage(s);
+  EXPECT_NEAR(static_cast<double>(m.utime), static_cast<double>(expected_us), 50'000.0);
+  EXPECT_EQ(m.trigger_time_ns, s.trigger_time_ns);
+  s.utime = 1766620800123456;
+  EXPECT_EQ(toRawSnapshotMessage(s).utime, s.utime);
 }
 
 TEST(RawSnapshot, EveryTruncationAndCorruptionIsRejected) {

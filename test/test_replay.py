@@ -13,6 +13,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from checks import check, finish, read_log, run_timed  # noqa: E402
@@ -82,8 +83,11 @@ with tempfile.TemporaryDirectory() as tmp:
               "raw frame: uncompressed BGR 240x180")
         check(all(f.mask_width == 240 and f.mask_height == 180 and f.mask_size == 240 * 180 for f in m.frames),
               "raw frames carry the simulator's person masks")
-        check(m.trigger_time_ns > 0 and m.assembled_ns > 0 and m.utime == m.trigger_time_ns // 1000,
-              "raw snapshot times")
+        # utime on the epoch (bot_core), the trigger time on CLOCK_MONOTONIC: both near now.
+        now_us, mono_ns = time.time() * 1e6, time.clock_gettime_ns(time.CLOCK_MONOTONIC)
+        check(0 < mono_ns - m.trigger_time_ns < 600e9 and m.assembled_ns >= m.trigger_time_ns and
+              0 < now_us - m.utime < 600e6, "raw snapshot times: utime %d on the epoch, trigger %d "
+              "and assembled %d on CLOCK_MONOTONIC" % (m.utime, m.trigger_time_ns, m.assembled_ns))
     for ch in COMPARED:
         check(len(live.get(ch, [])) == N, "live %s: %d messages" % (ch, len(live.get(ch, []))))
 

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "pipeline/core/snapshot.h"
 
+#include "pipeline/core/clock.h"
+
 namespace lfslam {
 
 const char* toString(FrameProblem problem) {
@@ -29,5 +31,7 @@ uint32_t Snapshot::problems() const {
     if (f.problem != FrameProblem::kOk) bits |= 1u << static_cast<unsigned>(f.problem);
   return bits;
 }
+
+int64_t Snapshot::epochUtime() const { return utime != 0 ? utime : epochMicros(trigger_time_ns); }
 
 }  // namespace lfslam

@@ -45,12 +45,16 @@ struct Snapshot {
   uint64_t seq = 0;             ///< Trigger sequence number.
   int64_t trigger_time_ns = 0;  ///< Trigger time: CLOCK_MONOTONIC (or a virtual clock), ns.
   int64_t assembled_ns = 0;     ///< CLOCK_MONOTONIC when it left the synchronizer (0: unset).
-  std::vector<Frame> frames;    ///< One per camera, frames[k].camera == k.
+  int64_t utime = 0;  ///< The trigger time on the epoch, us (epochMicros when assembled, or as
+                      ///< recorded): the utime of every message about this snapshot. 0: unset.
+  std::vector<Frame> frames;  ///< One per camera, frames[k].camera == k.
 
   /// True when every camera's frame is there and good.
   bool complete() const;
   /// Bit (1 << problem) set for every problem of any frame; 0 when complete.
   uint32_t problems() const;
+  /// utime, or when unset the trigger time moved onto the epoch now.
+  int64_t epochUtime() const;
 };
 
 }  // namespace lfslam
