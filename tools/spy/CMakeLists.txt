@@ -5,7 +5,8 @@ find_package(Java 11 COMPONENTS Development Runtime REQUIRED)
 find_file(LCM_JAR lcm.jar PATHS /usr/share/java REQUIRED)
 
 set(_src ${CMAKE_CURRENT_SOURCE_DIR}/src/lfslam/spy)
-set(_plugin_java ${_src}/ImageDecoder.java ${_src}/ImagePlugin.java ${_src}/ImageViewer.java)
+set(_plugin_java ${_src}/ImageDecoder.java ${_src}/ImagePlugin.java ${_src}/ImageViewer.java
+    ${_src}/Main.java)
 set(_test_java ${CMAKE_CURRENT_SOURCE_DIR}/test/lfslam/spy/DecoderCheck.java)
 set(_cp ${LCM_JAR}:${LFSLAM_LCMTYPES_JAR})
 set(LFSLAM_SPY_JAR ${CMAKE_CURRENT_BINARY_DIR}/lfslam_spy.jar CACHE INTERNAL "lcm-spy image plugin")

@@ -39,6 +39,19 @@ public final class DecoderCheck {
   }
 
   public static void main(String[] args) throws Exception {
+    // The receive buffer lfslam-spy asks for: the URL's recv_buf_size over the property.
+    check(Main.recvBufSize(null, null) == 8 << 20, "receive buffer default 8 MiB");
+    check(Main.recvBufSize("udpm://239.255.76.67:7667?ttl=0", "5000") == 5000, "the property");
+    check(Main.recvBufSize("udpm://239.255.76.67:7667?ttl=0&recv_buf_size=1234", "5000") == 1234,
+        "the URL's recv_buf_size");
+    boolean refused = false;
+    try {
+      Main.recvBufSize("udpm://239.255.76.67:7667?recv_buf_size=lots", null);
+    } catch (IllegalArgumentException e) {
+      refused = e.getMessage().contains("'lots'");
+    }
+    check(refused, "a recv_buf_size that is no number is refused by name");
+
     // GRAY with padding at the end of each row.
     byte[] g = new byte[2 * 5];
     for (int i = 0; i < g.length; ++i) g[i] = (byte) (i * 20);
