@@ -19,11 +19,11 @@ from checks import check, finish, read_log  # noqa: E402
 
 lfslamd, gen = sys.argv[1], sys.argv[2]
 sys.path.insert(0, gen)
-from bot_core.pose_t import pose_t  # noqa: E402
-from lfslam.health_t import health_t  # noqa: E402
-from lfslam.snapshot_status_t import snapshot_status_t  # noqa: E402
-from lfslam.stage_timings_t import stage_timings_t  # noqa: E402
-from bot_core.image_t import image_t  # noqa: E402
+from lfslam_lcmtypes.bot_core.pose_t import pose_t  # noqa: E402
+from lfslam_lcmtypes.lfslam.health_t import health_t  # noqa: E402
+from lfslam_lcmtypes.lfslam.snapshot_status_t import snapshot_status_t  # noqa: E402
+from lfslam_lcmtypes.lfslam.stage_timings_t import stage_timings_t  # noqa: E402
+from lfslam_lcmtypes.bot_core.image_t import image_t  # noqa: E402
 
 # A 5-camera Kalibr calibration (720x540) for the driver.kind aravis configs.
 RADTAN5 = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "calibration", "radtan5.yaml")

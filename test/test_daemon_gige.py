@@ -15,8 +15,8 @@ source, build, lcmtypes = sys.argv[1:4]
 sys.path.insert(0, lcmtypes)
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from checks import check, finish, read_log  # noqa: E402
-from lfslam.health_t import health_t  # noqa: E402
-from lfslam.snapshot_status_t import snapshot_status_t  # noqa: E402
+from lfslam_lcmtypes.lfslam.health_t import health_t  # noqa: E402
+from lfslam_lcmtypes.lfslam.snapshot_status_t import snapshot_status_t  # noqa: E402
 
 if not shutil.which("arv-fake-gv-camera-0.8") or not shutil.which("lcm-logger"):
     print("SKIP: arv-fake-gv-camera-0.8 or lcm-logger missing")

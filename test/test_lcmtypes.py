@@ -16,13 +16,13 @@ import tempfile
 writer, gen = sys.argv[1], sys.argv[2]
 sys.path.insert(0, gen)
 
-from bot_core.image_t import image_t  # noqa: E402
-from bot_core.image_metadata_t import image_metadata_t  # noqa: E402
-from bot_core.pose_t import pose_t  # noqa: E402
-from lfslam.health_t import health_t  # noqa: E402
-from lfslam.snapshot_status_t import snapshot_status_t  # noqa: E402
-from lfslam.stage_timings_t import stage_timings_t  # noqa: E402
-from lfslam.trigger_t import trigger_t  # noqa: E402
+from lfslam_lcmtypes.bot_core.image_t import image_t  # noqa: E402
+from lfslam_lcmtypes.bot_core.image_metadata_t import image_metadata_t  # noqa: E402
+from lfslam_lcmtypes.bot_core.pose_t import pose_t  # noqa: E402
+from lfslam_lcmtypes.lfslam.health_t import health_t  # noqa: E402
+from lfslam_lcmtypes.lfslam.snapshot_status_t import snapshot_status_t  # noqa: E402
+from lfslam_lcmtypes.lfslam.stage_timings_t import stage_timings_t  # noqa: E402
+from lfslam_lcmtypes.lfslam.trigger_t import trigger_t  # noqa: E402
 
 failures = []
 

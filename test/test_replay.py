@@ -20,9 +20,9 @@ from checks import check, finish, read_log, run_timed  # noqa: E402
 
 lfslamd, lfslam_sim, gen = sys.argv[1], sys.argv[2], sys.argv[3]
 sys.path.insert(0, gen)
-from lfslam.raw_snapshot_t import raw_snapshot_t  # noqa: E402
-from lfslam.raw_frame_t import raw_frame_t  # noqa: E402
-from lfslam.health_t import health_t  # noqa: E402
+from lfslam_lcmtypes.lfslam.raw_snapshot_t import raw_snapshot_t  # noqa: E402
+from lfslam_lcmtypes.lfslam.raw_frame_t import raw_frame_t  # noqa: E402
+from lfslam_lcmtypes.lfslam.health_t import health_t  # noqa: E402
 
 N = 8  # snapshots of the live run
 SIM = """preset: B

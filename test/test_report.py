@@ -26,9 +26,9 @@ from checks import check, finish, read_log, run_timed  # noqa: E402
 lfslamd, lfslam_eval, tools, gen = sys.argv[1:5]
 report = os.path.join(tools, "lfslam-report")
 sys.path.insert(0, gen)
-from lfslam.health_t import health_t  # noqa: E402
-from lfslam.snapshot_status_t import snapshot_status_t  # noqa: E402
-from lfslam.stage_timings_t import stage_timings_t  # noqa: E402
+from lfslam_lcmtypes.lfslam.health_t import health_t  # noqa: E402
+from lfslam_lcmtypes.lfslam.snapshot_status_t import snapshot_status_t  # noqa: E402
+from lfslam_lcmtypes.lfslam.stage_timings_t import stage_timings_t  # noqa: E402
 
 N = 30
 SIM = """preset: B
@@ -203,7 +203,7 @@ with tempfile.TemporaryDirectory() as tmp:
         ([empty], empty, "empty file, not an LCM log"),
         ([foreign], foreign, "no lfslam messages"),
         ([log, "--types", no_types], no_types, "no such directory"),
-        ([log, "--types", tmp], tmp, "no lfslam/health_t.py"),
+        ([log, "--types", tmp], tmp, "no lfslam_lcmtypes/lfslam/health_t.py"),
         ([log, "--gt", missing], missing, "--gt"),
         ([log, "--out", os.path.join(tmp, "no", "dir", "r.png")], os.path.join(tmp, "no", "dir"), "--out"),
     ]

@@ -64,8 +64,8 @@ if ifaces != ["lo"]:
     sys.exit(1)
 
 sys.path.insert(0, gen)
-from bot_core.image_t import image_t  # noqa: E402
-from bot_core.image_metadata_t import image_metadata_t  # noqa: E402
+from lfslam_lcmtypes.bot_core.image_t import image_t  # noqa: E402
+from lfslam_lcmtypes.bot_core.image_metadata_t import image_metadata_t  # noqa: E402
 
 
 # --- the images and what the viewer must draw for them --------------------------------------
