@@ -1,8 +1,8 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-# Install rules (GNUInstallDirs) and the Debian package (CPack DEB); docs/deploy.md.
+# Install rules (GNUInstallDirs); the Debian package is debian/ (tools/package); docs/deploy.md.
 # The daemon's default model directory ${CMAKE_INSTALL_FULL_DATADIR}/lfslam/models is compiled
-# in (pipeline/segmentation/dnn), so a tree installs and packages only with the prefix it was
-# configured with: the package is configured with CMAKE_INSTALL_PREFIX=/usr (tools/package).
+# in (pipeline/segmentation/dnn), so a tree installs only with the prefix it was configured
+# with: the package's is /usr (debhelper's).
 include(GNUInstallDirs)
 include(${CMAKE_CURRENT_LIST_DIR}/ManPages.cmake)  # man pages from --help (help2man)
 
@@ -55,12 +55,24 @@ Cflags: -I\${includedir}
 ")
 install(FILES ${PROJECT_BINARY_DIR}/lfslam-lcmtypes.pc
         DESTINATION ${CMAKE_INSTALL_DATADIR}/pkgconfig)
-install(FILES ${LFSLAM_LCMTYPES_JAR} DESTINATION ${CMAKE_INSTALL_DATADIR}/java)
+# Debian's Java policy: NAME-VERSION.jar, and NAME.jar a link to it (what the users name).
+function(lfslam_install_jar jar)
+  get_filename_component(_name ${jar} NAME_WE)
+  install(FILES ${jar} DESTINATION ${CMAKE_INSTALL_DATADIR}/java
+          RENAME ${_name}-${PROJECT_VERSION}.jar)
+  file(MAKE_DIRECTORY ${PROJECT_BINARY_DIR}/jar-links)
+  file(CREATE_LINK ${_name}-${PROJECT_VERSION}.jar ${PROJECT_BINARY_DIR}/jar-links/${_name}.jar
+       SYMBOLIC)
+  install(FILES ${PROJECT_BINARY_DIR}/jar-links/${_name}.jar DESTINATION ${CMAKE_INSTALL_DATADIR}/java)
+endfunction()
+lfslam_install_jar(${LFSLAM_LCMTYPES_JAR})
 # lfslam-spy: lcm-spy with those types and the image viewer plugin (tools/spy, docs/spy.md); the
 # script finds the jars in ../share/java beside itself.
-install(FILES ${LFSLAM_SPY_JAR} DESTINATION ${CMAKE_INSTALL_DATADIR}/java)
+lfslam_install_jar(${LFSLAM_SPY_JAR})
 install(PROGRAMS ${PROJECT_SOURCE_DIR}/tools/lfslam-spy DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(FILES ${PROJECT_SOURCE_DIR}/docs/spy.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+# The Debian package puts the tools in a package of their own, lfslam-tools, with their docs.
+set(LFSLAM_TOOLS_DOCDIR ${CMAKE_INSTALL_DOCDIR} CACHE STRING "where the tools' docs go")
+install(FILES ${PROJECT_SOURCE_DIR}/docs/spy.md DESTINATION ${LFSLAM_TOOLS_DOCDIR})
 install(DIRECTORY ${LFSLAM_LCMTYPES_PYTHON}/
         DESTINATION ${LFSLAM_INSTALL_PYTHONDIR} FILES_MATCHING PATTERN "*.py")
 # lfslam-report (docs/report.md): it finds tools/lcmlog.py in ../share/lfslam/python beside
@@ -68,7 +80,7 @@ install(DIRECTORY ${LFSLAM_LCMTYPES_PYTHON}/
 # claim a name that is not ours. The types it imports are the ones above.
 install(PROGRAMS ${PROJECT_SOURCE_DIR}/tools/lfslam-report DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES ${PROJECT_SOURCE_DIR}/tools/lcmlog.py DESTINATION ${CMAKE_INSTALL_DATADIR}/lfslam/python)
-install(FILES ${PROJECT_SOURCE_DIR}/docs/report.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(FILES ${PROJECT_SOURCE_DIR}/docs/report.md DESTINATION ${LFSLAM_TOOLS_DOCDIR})
 
 # The service. deploy/lfslamd.service names the package's paths; another prefix gets its own.
 # lib/, not CMAKE_INSTALL_LIBDIR: systemd and udev never look in a multiarch directory.
@@ -79,60 +91,20 @@ string(REPLACE "/usr/bin/" "${CMAKE_INSTALL_FULL_BINDIR}/" _unit "${_unit}")
 string(REPLACE "/etc/lfslam/" "${CMAKE_INSTALL_FULL_SYSCONFDIR}/lfslam/" _unit "${_unit}")
 string(REPLACE "/usr/share/doc/lfslam/" "${CMAKE_INSTALL_FULL_DOCDIR}/" _unit "${_unit}")
 file(CONFIGURE OUTPUT ${PROJECT_BINARY_DIR}/deploy/lfslamd.service CONTENT "${_unit}" @ONLY)
-install(FILES ${PROJECT_BINARY_DIR}/deploy/lfslamd.service DESTINATION lib/systemd/system)
-install(FILES ${_deploy}/sysusers.d/lfslam.conf DESTINATION lib/sysusers.d)
-install(FILES ${_deploy}/udev/70-lfslam.rules DESTINATION lib/udev/rules.d)
+# The Debian package (debian/, tools/package) has debhelper install the unit, the user, the udev
+# rules and the copyright with the maintainer-script snippets they need; a plain install gets
+# the files.
+option(LFSLAM_DEBHELPER "debian/rules builds: leave unit, sysusers, udev, copyright to debhelper" OFF)
+if(NOT LFSLAM_DEBHELPER)
+  install(FILES ${PROJECT_BINARY_DIR}/deploy/lfslamd.service DESTINATION lib/systemd/system)
+  install(FILES ${_deploy}/sysusers.d/lfslam.conf DESTINATION lib/sysusers.d)
+  install(FILES ${_deploy}/udev/70-lfslam.rules DESTINATION lib/udev/rules.d)
+endif()
 # FULL_SYSCONFDIR is /etc for the prefix /usr (GNUInstallDirs), where ConfigurationDirectory= is.
 install(FILES ${_deploy}/lfslamd.yaml DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/lfslam)
 install(FILES ${PROJECT_SOURCE_DIR}/docs/deploy.md ${PROJECT_SOURCE_DIR}/docs/daemon.md
         DESTINATION ${CMAKE_INSTALL_DOCDIR})
 # The licences, as Debian keeps them (a DEP-5 copyright file; the texts are Debian's own).
-install(FILES ${_deploy}/copyright DESTINATION ${CMAKE_INSTALL_DOCDIR})
-
-# The Debian package: cpack -G DEB in a build configured with the prefix /usr (tools/package).
-set(CPACK_GENERATOR DEB)
-set(CPACK_PACKAGE_NAME lfslam)
-set(CPACK_PACKAGE_VERSION ${PROJECT_VERSION})
-set(CPACK_PACKAGE_CONTACT "lfslam maintainers <lfslam@localhost>")
-set(CPACK_PACKAGE_DESCRIPTION_SUMMARY
-    "light-field SLAM front-end for a synchronized camera array (lfslamd)")
-# Lines of at most 80 characters (Debian policy 5.6.13).
-string(CONCAT CPACK_DEBIAN_PACKAGE_DESCRIPTION
-  "lfslamd segments the people in every view of a linear camera array,\n"
-  "estimates the depth of the static background from all views at once and\n"
-  "publishes the see-through image, the static depth and the robot's pose on\n"
-  "LCM, as a systemd service. Also lfslam-cameras, lfslam-refocus,\n"
-  "lfslam-report, lfslam-spy and the LCM types (C++, Java, Python).")
-set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
-set(CPACK_DEBIAN_PACKAGE_SECTION science)
-# What CPack installs must be what the binaries were compiled for (CPack's DEB default is /usr
-# whatever the build's prefix is, which would leave the daemon without its models).
-set(CPACK_PACKAGING_INSTALL_PREFIX ${CMAKE_INSTALL_PREFIX})
-set(CPACK_STRIP_FILES ON)
-# The shared libraries' packages, from dpkg-shlibdeps (dpkg-dev, which build-essential brings).
-set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
-# An OpenCL driver is opened at run time, so shlibdeps cannot see it (PoCL, or the GPU's own);
-# systemd-sysusers creates the user in postinst.
-set(CPACK_DEBIAN_PACKAGE_DEPENDS
-    "pocl-opencl-icd | opencl-icd, systemd | systemd-standalone-sysusers | systemd-sysusers")
-# lfslam-report draws with Debian's matplotlib (and /usr/bin/python3). A recommendation, not a
-# dependency: the daemon runs without it, and a robot image built with --no-install-recommends
-# need not carry numpy and a plotting stack; apt's default installs it.
-set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "udev, liblcm-bin, python3-matplotlib")
-set(CPACK_DEBIAN_PACKAGE_SUGGESTS "liblcm-dev, liblcm-java, python3")
-# lfslam-spy, for watching from a desktop: a JRE with AWT (not -headless) and lcm-spy's charts.
-string(APPEND CPACK_DEBIAN_PACKAGE_SUGGESTS ", default-jre, libjchart2d-java")
-file(CONFIGURE OUTPUT ${PROJECT_BINARY_DIR}/deploy/debian/conffiles @ONLY
-     CONTENT "@CMAKE_INSTALL_FULL_SYSCONFDIR@/lfslam/lfslamd.yaml\n")
-set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA
-    ${PROJECT_BINARY_DIR}/deploy/debian/conffiles ${_deploy}/debian/postinst
-    ${_deploy}/debian/prerm ${_deploy}/debian/postrm)
-set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION ON)
-file(CONFIGURE OUTPUT ${PROJECT_BINARY_DIR}/CPackProjectConfig.cmake @ONLY CONTENT [[
-if(NOT CPACK_PACKAGING_INSTALL_PREFIX STREQUAL "/usr")
-  message(WARNING "lfslam: packaging for the prefix ${CPACK_PACKAGING_INSTALL_PREFIX}, not /usr: "
-                  "the robot's package comes from tools/package")
+if(NOT LFSLAM_DEBHELPER)
+  install(FILES ${PROJECT_SOURCE_DIR}/debian/copyright DESTINATION ${CMAKE_INSTALL_DOCDIR})
 endif()
-]])
-set(CPACK_PROJECT_CONFIG_FILE ${PROJECT_BINARY_DIR}/CPackProjectConfig.cmake)
-include(CPack)

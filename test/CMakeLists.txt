@@ -174,18 +174,22 @@ if(TARGET test_dnn_segmenter)
     LABELS "system;pypi" SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()
 
-# The install tree and the Debian package of this build (cmake/Install.cmake, docs/deploy.md):
-# contents, unit verify and security score, the .deb; then, a test of its own that skips (77)
-# where root may not make a mount namespace, dpkg -i of that .deb into an overlay of /.
-# Sanitizer builds do not ship.
+# The install tree of this build (cmake/Install.cmake, docs/deploy.md): contents, unit verify and
+# security score; the robot's package as tools/package makes it (debian/); then, a test of its
+# own that skips (77) where root may not make a mount namespace, dpkg -i of that .deb into an
+# overlay of /. Sanitizer builds do not ship.
 if(NOT LFSLAM_SANITIZE AND TARGET lfslamd)
   set(_package_args ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR}
       ${CMAKE_INSTALL_PREFIX} ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_SYSCONFDIR}
       ${CMAKE_INSTALL_FULL_DATADIR} ${CMAKE_INSTALL_FULL_INCLUDEDIR} ${CMAKE_INSTALL_FULL_DOCDIR}
       ${LFSLAM_INSTALL_PYTHONDIR} ${CMAKE_CXX_COMPILER})
-  add_test(NAME Package.InstallTreeUnitAndDebianPackage
+  add_test(NAME Package.InstallTreeAndUnit
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_package.sh tree ${_package_args})
-  set_tests_properties(Package.InstallTreeUnitAndDebianPackage PROPERTIES LABELS system TIMEOUT 300
+  set_tests_properties(Package.InstallTreeAndUnit PROPERTIES LABELS system TIMEOUT 300)
+  # tools/package: a Release build of the packaged programs in its own tree (minutes).
+  add_test(NAME Package.DebhelperPackage
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_package.sh deb ${_package_args})
+  set_tests_properties(Package.DebhelperPackage PROPERTIES LABELS system TIMEOUT 2400
     FIXTURES_SETUP debian_package)
   add_test(NAME Package.DpkgInstallIntoAnOverlay
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_package.sh install ${_package_args})

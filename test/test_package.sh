@@ -1,15 +1,18 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: GPL-3.0-or-later
-# The install tree and the Debian package of this build (cmake/Install.cmake, deploy/), in two
-# CTest tests. MODE tree (Package.InstallTreeUnitAndDebianPackage):
+# The install tree and the Debian package (cmake/Install.cmake, deploy/, debian/), in three CTest
+# tests. MODE tree (Package.InstallTreeAndUnit):
 #  1. cmake --install into a DESTDIR staging root, with the build's own prefix (the daemon's model
-#     directory is compiled in for it, part 4 checks it): the files, the config through
-#     --check-config with the staged model, the LCM types (C++ compiles, Python imports, jar);
+#     directory is compiled in for it): the files, the config through --check-config with the
+#     staged model, the LCM types (C++ compiles, Python imports, jar);
 #  2. systemd-sysusers and systemd-analyze verify/security against the staged tree (--root):
-#     verify must print nothing, the exposure score must be <= 4.0 and the one in docs/deploy.md;
-#  3. cpack -G DEB: the package holds the same files, its dependencies and conffile; it is left
-#     in BUILD_DIR/package-test/lfslam.deb for the second test.
-# MODE install (Package.DpkgInstallIntoAnOverlay, after the first):
+#     verify must print nothing, the exposure score must be <= 4.0 and the one in docs/deploy.md.
+# MODE deb (Package.DebhelperPackage):
+#  3. tools/package (dpkg-buildpackage with debhelper) into BUILD_DIR/package-test: the files at
+#     /usr in the package each belongs to, the dependencies, the conffile, hardening (BIND_NOW, fortify, stack protector), the
+#     maintainer scripts from debhelper (sysusers, deb-systemd-helper), lintian's verdict, for
+#     each of the five packages; they are left in BUILD_DIR/package-test/debs for the third test.
+# MODE install (Package.DpkgInstallIntoAnOverlay, after the second):
 #  4. dpkg -i of that package into a throwaway overlay of /, in a private mount namespace: verify
 #     of the installed unit, the installed daemon as the lfslam user, purge. Exits 77 (skipped)
 #     where root may not make a mount namespace.
@@ -18,7 +21,8 @@
 set -euo pipefail
 mode=$1
 shift
-[[ $mode == tree || $mode == install ]] || { echo "test_package.sh: MODE must be tree or install" >&2; exit 2; }
+[[ $mode == tree || $mode == deb || $mode == install ]] ||
+  { echo "test_package.sh: MODE must be tree, deb or install" >&2; exit 2; }
 build=$1 src=$2 prefix=$3 bindir=$4 sysconfdir=$5 datadir=$6 includedir=$7 docdir=$8
 pythondir=$prefix/$9 cxx=${10}
 unitdir=$prefix/lib/systemd/system
@@ -32,11 +36,15 @@ if [[ $(id -u) -ne 0 ]] || ! unshare -m true 2>/dev/null; then
   echo "SKIP: dpkg -i into an overlay needs root and a private mount namespace"
   exit 77
 fi
-[[ -f $handover ]] || fail "$handover: missing (Package.InstallTreeUnitAndDebianPackage makes it)"
-cp "$handover" "$tmp/lfslam.deb"
+compgen -G "$handover/lfslam_*.deb" >/dev/null ||
+  fail "$handover: no packages (Package.DebhelperPackage makes them)"
+# The package's paths, whatever the test build's prefix.
+bindir=/usr/bin sysconfdir=/etc datadir=/usr/share unitdir=/lib/systemd/system
+mkdir -p "$tmp/debs"
+cp "$handover"/*.deb "$tmp/debs/"
 cat >"$tmp/in-root.sh" <<EOF
 set -eu
-dpkg -i /tmp/lfslam.deb >/tmp/dpkg.log 2>&1 || { cat /tmp/dpkg.log; exit 1; }
+dpkg -i /tmp/debs/*.deb >/tmp/dpkg.log 2>&1 || { cat /tmp/dpkg.log; exit 1; }
 id lfslam
 out=\$(systemd-analyze verify lfslamd.service 2>&1)
 [ -z "\$out" ] || { echo "\$out"; echo "verify of the installed unit printed something"; exit 1; }
@@ -55,14 +63,15 @@ model=$datadir/lfslam/models/selfie_segmentation_landscape.onnx
 grep -qF "segmentation fused (dnn (\$model))" /tmp/run.log ||
   { cat /tmp/run.log; echo "the installed daemon did not use the installed model"; exit 1; }
 grep -qE "processed +3" /tmp/run.log || { cat /tmp/run.log; exit 1; }
-/usr/bin/python3 -c "import lfslam.health_t, bot_core.image_t"  # Debian's, not a PATH python
+/usr/bin/python3 -c "import lfslam_lcmtypes.lfslam.health_t, lfslam_lcmtypes.bot_core.image_t"  # Debian's, not a PATH python
 # The installed report tool finds its lcmlog.py, the types and matplotlib: a non-log is named.
 printf 'not an LCM log%.0s\\n' 1 2 3 >/tmp/not.lcmlog
 out=\$($bindir/lfslam-report /tmp/not.lcmlog --out /tmp/r.png 2>&1) && exit 1
 echo "\$out" | grep -q "not.lcmlog: bad sync word .* at byte 0" || { echo "the installed lfslam-report said: \$out"; exit 1; }
 systemctl enable lfslamd.service 2>/dev/null  # the robot's command, offline here
 [ -L /etc/systemd/system/multi-user.target.wants/lfslamd.service ] || { echo "enable"; exit 1; }
-dpkg --purge lfslam >/tmp/dpkg.log 2>&1 || { cat /tmp/dpkg.log; exit 1; }
+dpkg --purge lfslam lfslam-tools python3-lfslam-lcmtypes liblfslam-lcmtypes-java \
+  liblfslam-lcmtypes-dev >/tmp/dpkg.log 2>&1 || { cat /tmp/dpkg.log; exit 1; }
 for f in $bindir/lfslamd $unitdir/lfslamd.service $sysconfdir/lfslam /var/cache/lfslam \
          /etc/systemd/system/multi-user.target.wants/lfslamd.service; do
   [ ! -e \$f ] && [ ! -L \$f ] || { echo "purge left \$f behind"; exit 1; }
@@ -78,7 +87,7 @@ unshare -m bash -c '
   mkdir -p "$o/up" "$o/work" "$o/root"
   mount -t overlay overlay -o "lowerdir=/,upperdir=$o/up,workdir=$o/work" "$o/root"
   for m in proc sys dev; do mount --rbind "/$m" "$o/root/$m"; done
-  cp "$2/lfslam.deb" "$2/in-root.sh" "$o/root/tmp/"
+  cp -r "$2/debs" "$2/in-root.sh" "$o/root/tmp/"
   chroot "$o/root" sh /tmp/in-root.sh' _ "$tmp/ovl" "$tmp" ||
   fail "the package installed into an overlay of /"
 echo "dpkg -i: installed, verify silent, lfslamd ran as lfslam on the installed model," \
@@ -87,14 +96,98 @@ echo "test_package install: passed in $((SECONDS - start)) s"
 exit 0
 }
 
-for tool in systemd-analyze systemd-sysusers cpack dpkg-deb; do
-  command -v $tool >/dev/null || fail "$tool not found (tools/setup installs systemd and dpkg-dev)"
+deb_part() {
+# --- 3. the robot's packages, as tools/package makes them -----------------------------------------
+out=$("$src/tools/package" "$build/package-test" 2>&1) || { echo "$out"; fail "tools/package"; }
+mapfile -t debs < <(grep '\.deb$' <<<"$out")
+version=$(sed -n '1s/^lfslam (\([^)]*\)).*/\1/p' "$src/debian/changelog")
+((${#debs[@]} == 5)) || { echo "$out"; fail "tools/package made ${#debs[@]} packages, not 5"; }
+echo "tools/package: ${debs[*]##*/} in $((SECONDS - start)) s"
+# What each package must hold (the rest of the install is split among them: dh_missing fails the
+# build on a file no package takes).
+declare -A want=(
+  [lfslam]="/usr/bin/lfslamd /usr/bin/lfslam-refocus /usr/bin/lfslam-cameras
+    /lib/systemd/system/lfslamd.service /usr/lib/sysusers.d/lfslam.conf
+    /lib/udev/rules.d/70-lfslam.rules /etc/lfslam/lfslamd.yaml
+    /usr/share/lfslam/models/selfie_segmentation_landscape.onnx
+    /usr/share/lfslam/models/selfie_segmentation.onnx /usr/share/lfslam/models/LICENSE
+    /usr/share/lfslam/models/NOTICE /usr/share/doc/lfslam/copyright
+    /usr/share/doc/lfslam/changelog.gz /usr/share/doc/lfslam/deploy.md.gz
+    /usr/share/man/man8/lfslamd.8.gz /usr/share/man/man1/lfslam-cameras.1.gz"
+  [lfslam-tools]="/usr/bin/lfslam-report /usr/bin/lfslam-spy /usr/share/java/lfslam-spy.jar
+    /usr/share/lfslam/python/lcmlog.py /usr/share/doc/lfslam-tools/spy.md.gz
+    /usr/share/man/man1/lfslam-spy.1.gz /usr/share/man/man1/lfslam-report.1.gz"
+  [liblfslam-lcmtypes-dev]="/usr/share/pkgconfig/lfslam-lcmtypes.pc
+    /usr/include/lfslam-lcmtypes/bot_core/image_t.hpp"
+  [liblfslam-lcmtypes-java]="/usr/share/java/lfslam-lcmtypes.jar
+    /usr/share/java/lfslam-lcmtypes-$version.jar"
+  [python3-lfslam-lcmtypes]="/usr/lib/python3/dist-packages/lfslam_lcmtypes/bot_core/image_t.py
+    /usr/lib/python3/dist-packages/lfslam_lcmtypes/lfslam/health_t.py")
+for deb in "${debs[@]}"; do
+  name=$(dpkg-deb -f "$deb" Package)
+  [[ -n ${want[$name]:-} ]] || fail "an unexpected package: $name"
+  dpkg-deb -c "$deb" | awk '$1 !~ /^d/ { sub(/^\./, "", $6); print $6 }' | sort >"$tmp/$name.txt"
+  for f in ${want[$name]}; do grep -qx "$f" "$tmp/$name.txt" || fail "not in $name: $f"; done
+  grep '^/lib/sysusers.d/\|^/usr/local/\|/dist-packages/\(bot_core\|lfslam\)/' "$tmp/$name.txt" &&
+    fail "$name: a second sysusers file, /usr/local, or a top-level bot_core/lfslam module"
+  [[ $name == lfslam ]] && deb_daemon=$deb
+  [[ $name == lfslam-tools ]] && deb_tools=$deb
+done
+depends=$(dpkg-deb -f "$deb_daemon" Depends)
+for d in pocl-opencl-icd liblcm1 libopencv-dnn406 libsystemd0 libyaml-cpp0.7 systemd; do
+  grep -qE "(^|[ ,|])$d( |,|$)" <<<"$depends" || fail "lfslam does not depend on $d: $depends"
+done
+depends=$(dpkg-deb -f "$deb_tools" Depends)
+for d in python3 python3-matplotlib python3-lfslam-lcmtypes liblcm-java libjchart2d-java \
+         liblfslam-lcmtypes-java; do
+  grep -qE "(^|[ ,|])$d( |,|$)" <<<"$depends" || fail "lfslam-tools does not depend on $d: $depends"
+done
+mkdir -p "$tmp/ctrl" "$tmp/data"
+dpkg-deb -e "$deb_daemon" "$tmp/ctrl"
+dpkg-deb -x "$deb_daemon" "$tmp/data"
+grep -qx /etc/lfslam/lfslamd.yaml "$tmp/ctrl/conffiles" || fail "the config is not a conffile"
+# debhelper's snippets: the user before anything else, the unit through deb-systemd-helper
+# (recorded, not enabled), no systemctl of our own.
+grep -q 'systemd-sysusers' "$tmp/ctrl/postinst" || fail "postinst makes no user"
+grep -q "deb-systemd-helper update-state 'lfslamd.service'" "$tmp/ctrl/postinst" ||
+  fail "postinst does not record the unit with deb-systemd-helper"
+# --no-enable's snippet: links only for a unit that was installed and enabled before.
+grep -q "deb-systemd-helper debian-installed 'lfslamd.service'" "$tmp/ctrl/postinst" ||
+  fail "postinst enables the service on a first install"
+grep -q "deb-systemd-helper purge 'lfslamd.service'" "$tmp/ctrl/postrm" || fail "postrm purge"
+# Hardening (dpkg-buildflags hardening=+all): -z now, fortified calls, the stack protector.
+for b in lfslamd lfslam-refocus lfslam-cameras; do
+  dynamic=$(readelf -d "$tmp/data/usr/bin/$b") symbols=$(readelf --dyn-syms -W "$tmp/data/usr/bin/$b")
+  grep -q 'FLAGS.*BIND_NOW' <<<"$dynamic" || fail "$b: not linked with -z now"
+  grep -qE '__(printf|fprintf|snprintf|memcpy|sprintf|read)_chk' <<<"$symbols" ||
+    fail "$b: no fortified functions"
+  grep -q '__stack_chk_fail' <<<"$symbols" || fail "$b: no stack protector"
+done
+# lintian: no error but the placeholder maintainer address, none of the warnings the CPack
+# package had (maintainer scripts calling systemctl, missing man pages, hardening).
+lintian --tag-display-limit 0 "${debs[@]}" >"$tmp/lintian.txt" 2>&1 || true
+cat "$tmp/lintian.txt"
+grep -E '^E: ' "$tmp/lintian.txt" | grep -v 'bogus-mail-host' && fail "lintian errors (above)"
+grep -E 'maintainer-script-calls-systemctl|no-manual-page|hardening-no-|bad-jar-name' \
+  "$tmp/lintian.txt" && fail "lintian warnings the packages must not have (above)"
+rm -rf "$handover"
+mkdir -p "$handover"
+cp "${debs[@]}" "$handover/"
+echo "packages: $(du -ck "${debs[@]}" | tail -1 | cut -f1) KiB in all; lfslam: $(wc -l <"$tmp/lfslam.txt") files"
+echo "test_package deb: passed in $((SECONDS - start)) s"
+exit 0
+}
+
+for tool in systemd-analyze systemd-sysusers dpkg-deb dpkg-buildpackage dh lintian readelf; do
+  command -v $tool >/dev/null ||
+    fail "$tool not found (tools/setup installs systemd, dpkg-dev, debhelper and lintian)"
 done
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 stage=$tmp/stage
-handover=$build/package-test/lfslam.deb
+handover=$build/package-test/debs
 [[ $mode == install ]] && install_part
+[[ $mode == deb ]] && deb_part
 
 # --- 1. the staged install ---------------------------------------------------------------
 DESTDIR=$stage cmake --install "$build" >"$tmp/install.log" 2>&1 ||
@@ -112,19 +205,19 @@ done
 
 expected=(
   "$bindir/lfslamd" "$bindir/lfslam-refocus" "$bindir/lfslam-cameras" "$bindir/lfslam-spy"
-  "$datadir/java/lfslam_spy.jar" "$bindir/lfslam-report" "$datadir/lfslam/python/lcmlog.py"
+  "$datadir/java/lfslam-spy.jar" "$bindir/lfslam-report" "$datadir/lfslam/python/lcmlog.py"
   "$unitdir/lfslamd.service" "$prefix/lib/sysusers.d/lfslam.conf"
   "$prefix/lib/udev/rules.d/70-lfslam.rules" "$sysconfdir/lfslam/lfslamd.yaml"
   "$datadir/lfslam/models/selfie_segmentation.onnx"
   "$datadir/lfslam/models/selfie_segmentation_landscape.onnx"
-  "$datadir/java/lfslam_lcmtypes.jar" "$datadir/pkgconfig/lfslam-lcmtypes.pc"
-  "$pythondir/lfslam/__init__.py" "$pythondir/bot_core/__init__.py" "$docdir/deploy.md"
+  "$datadir/java/lfslam-lcmtypes.jar" "$datadir/pkgconfig/lfslam-lcmtypes.pc"
+  "$pythondir/lfslam_lcmtypes/lfslam/__init__.py" "$pythondir/lfslam_lcmtypes/bot_core/__init__.py" "$docdir/deploy.md"
   "$docdir/copyright" "$datadir/lfslam/models/LICENSE" "$datadir/lfslam/models/NOTICE"
   "$datadir/man/man8/lfslamd.8.gz" "$datadir/man/man1/lfslam-cameras.1.gz"
   "$datadir/man/man1/lfslam-refocus.1.gz" "$datadir/man/man1/lfslam-spy.1.gz"
   "$datadir/man/man1/lfslam-report.1.gz")
 for t in "${types[@]}"; do
-  expected+=("$includedir/lfslam-lcmtypes/$t.hpp" "$pythondir/$t.py")
+  expected+=("$includedir/lfslam-lcmtypes/$t.hpp" "$pythondir/lfslam_lcmtypes/$t.py")
 done
 # The installed files, before sysusers and verify add some (part 3 compares the package).
 (cd "$stage" && find . -type f | sed 's|^\.||' | sort) >"$tmp/stage.txt"
@@ -152,10 +245,10 @@ PYTHONPATH=$stage$pythondir python3 - "${types[@]}" <<'EOF' || fail "the install
 import importlib, sys
 for t in sys.argv[1:]:
     pkg, name = t.split("/")
-    cls = getattr(importlib.import_module(pkg + "." + name), name)
+    cls = getattr(importlib.import_module("lfslam_lcmtypes." + pkg + "." + name), name)
     assert len(cls._get_packed_fingerprint()) == 8, t
 EOF
-python3 - "$stage$datadir/java/lfslam_lcmtypes.jar" "${types[@]}" <<'EOF' || fail "the jar"
+python3 - "$stage$datadir/java/lfslam-lcmtypes.jar" "${types[@]}" <<'EOF' || fail "the jar"
 import sys, zipfile
 names = set(zipfile.ZipFile(sys.argv[1]).namelist())
 missing = [t for t in sys.argv[2:] if t + ".class" not in names]
@@ -199,22 +292,4 @@ awk -v s="$score" 'BEGIN { exit !(s <= 4.0) }' || fail "exposure $score is above
 grep -qF "lfslamd.service: $score" "$src/docs/deploy.md" ||
   fail "docs/deploy.md does not give the measured exposure $score"
 
-# --- 3. the Debian package ---------------------------------------------------------------
-cpack -G DEB --config "$build/CPackConfig.cmake" -B "$tmp/cpack" >"$tmp/cpack.log" 2>&1 ||
-  { cat "$tmp/cpack.log"; fail "cpack -G DEB"; }
-deb=$(ls "$tmp"/cpack/lfslam_*.deb)
-dpkg-deb -c "$deb" | awk '$1 !~ /^d/ { sub(/^\./, "", $6); print $6 }' | sort >"$tmp/deb.txt"
-diff "$tmp/stage.txt" "$tmp/deb.txt" || fail "the package and the install tree differ (above)"
-depends=$(dpkg-deb -f "$deb" Depends)
-for d in pocl-opencl-icd liblcm1 libopencv-dnn406 libsystemd0 libyaml-cpp0.7 systemd; do
-  grep -qE "(^|[ ,|])$d( |,|$)" <<<"$depends" || fail "the package does not depend on $d: $depends"
-done
-dpkg-deb --ctrl-tarfile "$deb" | tar -xO ./conffiles | grep -qx "$sysconfdir/lfslam/lfslamd.yaml" ||
-  fail "the config is not a conffile"
-for s in postinst prerm postrm; do
-  dpkg-deb --ctrl-tarfile "$deb" | tar -tv "./$s" | grep -q '^-rwxr-xr-x' || fail "no executable $s"
-done
-echo "package: $(basename "$deb"), $(du -k "$deb" | cut -f1) KiB, $(wc -l <"$tmp/deb.txt") files"
-mkdir -p "$(dirname "$handover")"
-cp "$deb" "$handover"
 echo "test_package tree: passed in $((SECONDS - start)) s"

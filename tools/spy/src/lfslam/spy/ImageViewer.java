@@ -134,7 +134,7 @@ final class ImageViewer extends JPanel {
       image = null;
       bad = true;
       title = cd.name;
-      line2 = m == null ? "no decoded message (is lfslam_lcmtypes.jar on the classpath?)"
+      line2 = m == null ? "no decoded message (is lfslam-lcmtypes.jar on the classpath?)"
                         : "not a bot_core.image_t: " + m.getClass().getName();
       return;
     }
