@@ -215,7 +215,7 @@ if(TARGET lfslam_spy)
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tools/spy/test_spy.py
             ${CMAKE_SOURCE_DIR}/tools/lfslam-spy ${CMAKE_BINARY_DIR} ${LFSLAM_LCMTYPES_PYTHON}
             ${CMAKE_BINARY_DIR}/tools/spy/lfslam_spy_screen.png ${_spy_lfslamd})
-  set_tests_properties(Spy.ViewerShowsImagesOnScreen PROPERTIES LABELS "system;netns" TIMEOUT 120
+  set_tests_properties(Spy.ViewerShowsImagesOnScreen PROPERTIES LABELS "system;netns" TIMEOUT 300
     SKIP_RETURN_CODE 77)
 endif()
 

@@ -52,6 +52,15 @@ out=\$(systemd-analyze verify lfslamd.service 2>&1)
 $bindir/lfslamd --check-config $sysconfdir/lfslam/lfslamd.yaml
 $bindir/lfslamd --version | grep -qE "^lfslamd [0-9]+\\.[0-9]+\\.[0-9]+ \\(git " ||
   { echo "the installed lfslamd --version said: \$($bindir/lfslamd --version)"; exit 1; }
+# Every installed page through man itself: formatted, without a word on stderr.
+pages=0
+for page in /usr/share/man/man1/lfslam-*.1.gz /usr/share/man/man8/lfslamd.8.gz; do
+  MANWIDTH=80 man -l "\$page" >/tmp/man.out 2>/tmp/man.err || { cat /tmp/man.err; echo "man -l \$page"; exit 1; }
+  [ ! -s /tmp/man.err ] || { cat /tmp/man.err; echo "man -l \$page printed warnings"; exit 1; }
+  grep -q 'EXIT STATUS' /tmp/man.out || { echo "\$page: no EXIT STATUS"; exit 1; }
+  pages=\$((pages + 1))
+done
+[ "\$pages" -eq 5 ] || { echo "\$pages man pages installed, not 5"; exit 1; }
 mkdir -p /var/cache/lfslam && chown lfslam:lfslam /var/cache/lfslam
 # PATH as systemd sets it: PoCL runs ld to link its kernels. First in, first out: all 3 processed.
 cd / && setpriv --reuid=lfslam --regid=lfslam --init-groups env -i HOME=/nonexistent \
@@ -90,8 +99,8 @@ unshare -m bash -c '
   cp -r "$2/debs" "$2/in-root.sh" "$o/root/tmp/"
   chroot "$o/root" sh /tmp/in-root.sh' _ "$tmp/ovl" "$tmp" ||
   fail "the package installed into an overlay of /"
-echo "dpkg -i: installed, verify silent, lfslamd ran as lfslam on the installed model," \
-     "enabled, purged"
+echo "dpkg -i: installed, verify silent, 5 man pages, lfslamd ran as lfslam on the installed" \
+     "model, enabled, purged"
 echo "test_package install: passed in $((SECONDS - start)) s"
 exit 0
 }
@@ -133,6 +142,8 @@ for deb in "${debs[@]}"; do
   [[ $name == lfslam ]] && deb_daemon=$deb
   [[ $name == lfslam-tools ]] && deb_tools=$deb
 done
+python3 "$src/test/package/check_file_table.py" "$src/docs/deploy.md" "$tmp" ||
+  fail "docs/deploy.md's file table and the packages differ (above)"
 depends=$(dpkg-deb -f "$deb_daemon" Depends)
 for d in pocl-opencl-icd liblcm1 libopencv-dnn406 libsystemd0 libyaml-cpp0.7 systemd; do
   grep -qE "(^|[ ,|])$d( |,|$)" <<<"$depends" || fail "lfslam does not depend on $d: $depends"
@@ -155,21 +166,18 @@ grep -q "deb-systemd-helper update-state 'lfslamd.service'" "$tmp/ctrl/postinst"
 grep -q "deb-systemd-helper debian-installed 'lfslamd.service'" "$tmp/ctrl/postinst" ||
   fail "postinst enables the service on a first install"
 grep -q "deb-systemd-helper purge 'lfslamd.service'" "$tmp/ctrl/postrm" || fail "postrm purge"
-# Hardening (dpkg-buildflags hardening=+all): -z now, fortified calls, the stack protector.
-for b in lfslamd lfslam-refocus lfslam-cameras; do
-  dynamic=$(readelf -d "$tmp/data/usr/bin/$b") symbols=$(readelf --dyn-syms -W "$tmp/data/usr/bin/$b")
-  grep -q 'FLAGS.*BIND_NOW' <<<"$dynamic" || fail "$b: not linked with -z now"
-  grep -qE '__(printf|fprintf|snprintf|memcpy|sprintf|read)_chk' <<<"$symbols" ||
-    fail "$b: no fortified functions"
-  grep -q '__stack_chk_fail' <<<"$symbols" || fail "$b: no stack protector"
-done
-# lintian: no error but the placeholder maintainer address, none of the warnings the CPack
-# package had (maintainer scripts calling systemctl, missing man pages, hardening).
-lintian --tag-display-limit 0 "${debs[@]}" >"$tmp/lintian.txt" 2>&1 || true
+# Hardening (dpkg-buildflags hardening=+all): PIE, the stack protector, fortified calls, RELRO and
+# -z now, as devscripts' hardening-check sees them. Control-flow protection (-fcf-protection) is
+# not part of bookworm's +all and not asked for.
+hardening-check --nocfprotection "$tmp"/data/usr/bin/lfslam{d,-refocus,-cameras} ||
+  fail "hardening-check (above)"
+# lintian --pedantic: no error, and no warning but the one docs/deploy.md justifies.
+lintian --pedantic --tag-display-limit 0 "${debs[@]}" >"$tmp/lintian.txt" 2>&1 || true
 cat "$tmp/lintian.txt"
-grep -E '^E: ' "$tmp/lintian.txt" | grep -v 'bogus-mail-host' && fail "lintian errors (above)"
-grep -E 'maintainer-script-calls-systemctl|no-manual-page|hardening-no-|bad-jar-name' \
-  "$tmp/lintian.txt" && fail "lintian warnings the packages must not have (above)"
+grep -E '^[EW]: ' "$tmp/lintian.txt" | grep -v 'appstream-metadata-missing-modalias-provide' &&
+  fail "lintian errors or warnings (above)"
+grep -qF 'appstream-metadata-missing-modalias-provide' "$src/docs/deploy.md" ||
+  fail "docs/deploy.md does not justify lintian's remaining warning"
 rm -rf "$handover"
 mkdir -p "$handover"
 cp "${debs[@]}" "$handover/"
@@ -178,9 +186,9 @@ echo "test_package deb: passed in $((SECONDS - start)) s"
 exit 0
 }
 
-for tool in systemd-analyze systemd-sysusers dpkg-deb dpkg-buildpackage dh lintian readelf; do
+for tool in systemd-analyze systemd-sysusers dpkg-deb dpkg-buildpackage dh lintian hardening-check; do
   command -v $tool >/dev/null ||
-    fail "$tool not found (tools/setup installs systemd, dpkg-dev, debhelper and lintian)"
+    fail "$tool not found (tools/setup installs systemd, dpkg-dev, debhelper, lintian, devscripts)"
 done
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT

@@ -16,6 +16,7 @@ Usage: test_spy.py LFSLAM_SPY BUILD_DIR GENERATED_PYTHON_DIR SCREENSHOT.png [LFS
 Environment: LFSLAM_SPY_DOCS_PNG=PATH also writes the screenshot there (docs/images)."""
 import math
 import os
+import re
 import select
 import shutil
 import socket
@@ -482,6 +483,35 @@ try:
             finally:
                 daemon.terminate()
                 daemon.wait(20)
+
+            # 6. The main job (deploy/lfslamd-sim.yaml: 720x540 at 10 Hz, 0.8 MB depth images) for
+            # 30 s: the depth viewer's count (the title's #N) grows by every LFSLAM_DEPTH message
+            # lfslamd published. The kernel caps the spy's receive buffer at net.core.rmem_max.
+            with open("/proc/sys/net/core/rmem_max") as f:
+                rmem_max = int(f.read())
+            if rmem_max < (4 << 20):
+                print("note: net.core.rmem_max %d is below 4 MiB: the full-size count is left out "
+                      "(docs/bringup.md, \"The LCM bus\")" % rmem_max)
+            else:
+                def depth_count():
+                    t = " ".join(xdo("getwindowname", depth)).split()
+                    return int(t[-1][1:]) if t and t[-1][:1] == "#" and t[-1][1:].isdigit() else None
+                before = depth_count()
+                main_cfg = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(spy))),
+                                        "deploy", "lfslamd-sim.yaml")
+                r = subprocess.run([lfslamd, "--config", main_cfg, "--duration", "30",
+                                    "--set", "lcm.url=" + URL], capture_output=True, text=True,
+                                   timeout=180)
+                m = re.search(r"processed +([0-9]+)", r.stdout)
+                time.sleep(2)  # the last message's way through the spy
+                after = depth_count()
+                got = after - before if after is not None and before is not None else None
+                print("main job, 30 s: lfslam-spy received %s of the %s LFSLAM_DEPTH messages "
+                      "lfslamd published" % (got, m.group(1) if m else "?"))
+                check(r.returncode == 0 and m is not None and int(m.group(1)) > 0 and
+                      got == int(m.group(1)),
+                      "a 30 s main-job run: lfslam-spy received %s of the %s LFSLAM_DEPTH messages "
+                      "(receive buffer capped at %d bytes)" % (got, m.group(1) if m else "?", rmem_max))
         else:
             print("note: no lfslamd given or built; its part is left out")
         if os.environ.get("LFSLAM_SPY_DOCS_PNG"):

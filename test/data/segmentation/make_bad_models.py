@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: GPL-3.0-or-later
 """Writes the small ONNX files test_dnn_segmenter loads to check that models of the wrong shape
 are refused at start-up: identity_3ch.onnx (3 channels out, not 1 probability map) and
 logits_out_of_range.onnx (one channel of raw values, not probabilities).
