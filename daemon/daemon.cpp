@@ -184,7 +184,7 @@ Daemon::Daemon(DaemonOptions options, const std::string& config_name)
         f.truth_mask.release();
       }
     }
-    acquisition_publish_.post([this, copy = std::move(copy)] {
+    acquisition_publish_->post([this, copy = std::move(copy)] {
       publisher_->publishSnapshot(copy);
       if (options_.lcm.publish_raw) publisher_->publishRaw(copy);
     });
@@ -212,6 +212,8 @@ Daemon::Daemon(DaemonOptions options, const std::string& config_name)
   trigger.simulated = array_.get();
   trigger.log = logLine;
   trigger_ = makeAcquisitionTrigger(trigger);
+  acquisition_publish_ =
+      std::make_unique<PublishQueue>(kAcquisitionPublishCapacity, !trigger_->onRealTime());
 }
 
 int Daemon::run(std::atomic<bool>& stop_requested) {
@@ -233,7 +235,7 @@ int Daemon::run(std::atomic<bool>& stop_requested) {
   superviseUntilDone(stop_requested);
   acquisition.join();
   worker.join();
-  acquisition_publish_.finish();  // what acquisition made is sent before the last health
+  acquisition_publish_->finish();  // what acquisition made is sent before the last health
   trigger_->stop();
   if (aravis_) camera_stats_ = aravis_->stats();  // Aravis' counters go with the streams
   cameras_->stop();

@@ -180,11 +180,10 @@ class Daemon {
   int64_t last_pose_ns_ = 0;
   std::unique_ptr<LcmPublisher> publisher_;
   // Trigger, status and raw messages from the acquisition side; the raw frames it holds are
-  // shared with the ring buffer's snapshots. After publisher_, which its sends use.
-  // An unpaced simulation is not on real time: its acquisition waits for the publisher rather
-  // than lose statuses.
-  PublishQueue acquisition_publish_{
-      kAcquisitionPublishCapacity, options_.trigger.source == "fake" && !options_.trigger.realtime};
+  // shared with the ring buffer's snapshots. After publisher_, which its sends use. Made with
+  // the trigger: a source not on real time (an unpaced simulation) waits for the publisher
+  // rather than lose statuses.
+  std::unique_ptr<PublishQueue> acquisition_publish_;
   std::unique_ptr<RingBuffer<Snapshot>> ring_;
   std::unique_ptr<Synchronizer> sync_;
   std::unique_ptr<SimulatedArray> array_;  // driver.kind sim

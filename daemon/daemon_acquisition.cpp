@@ -58,7 +58,7 @@ bool Daemon::handleTrigger(const TriggerEvent& e) {
   if (max > 0 && static_cast<int64_t>(e.seq) >= max) return false;
   if (duration > 0 && (e.time_ns - first_trigger_ns_) >= duration * 1e9) return false;
   ++counters_.triggers;
-  acquisition_publish_.post([this, e] { publisher_->publishTrigger(e); });
+  acquisition_publish_->post([this, e] { publisher_->publishTrigger(e); });
   // The cameras' rendering is the simulated exposure, not overhead: time the
   // synchronizer's share of the acquisition thread on its own.
   const int64_t t0 = monotonicNs();

@@ -53,7 +53,7 @@ lfslam::health_t Daemon::health(double uptime_s, double pipeline_hz, double trig
   h.stages_p50_ms = stages_.percentile(0.5);
   h.trigger_hz = trigger_hz;
   h.errors = static_cast<int64_t>(counters_.errors);
-  h.acquisition_messages_dropped = static_cast<int64_t>(acquisition_publish_.dropped());
+  h.acquisition_messages_dropped = static_cast<int64_t>(acquisition_publish_->dropped());
   for (int i = 0; i < kFrontEndConditionCount; ++i) {
     h.condition.push_back(conditionName(i));
     h.condition_count.push_back(static_cast<int64_t>(counters_.conditions[static_cast<size_t>(i)]));
@@ -199,7 +199,7 @@ void Daemon::printSummary() {
               h.last_error.empty() ? "" : ", last: ", h.last_error.c_str());
   std::printf("  lcm send failures   %" PRIu64
               ", acquisition messages dropped (publishing behind) %" PRIu64 "\n",
-              publisher_->failures(), acquisition_publish_.dropped());
+              publisher_->failures(), acquisition_publish_->dropped());
   std::printf("  trigger             %s, overruns %" PRIu64
               ", pulses dropped (acquisition behind) %" PRIu64 "\n",
               h.trigger.c_str(), static_cast<uint64_t>(h.trigger_overruns),

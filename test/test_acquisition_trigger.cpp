@@ -99,6 +99,7 @@ TEST(AcquisitionTrigger, SimulatedClockRunsUntilTheHandlerStopsAndEveryFrameArri
   EXPECT_EQ(rig.trigger->overruns(), 0u);
   EXPECT_EQ(rig.trigger->failure(), "");
   EXPECT_EQ(rig.trigger->summary(), "") << "unpaced: no pulse is ever late";
+  EXPECT_FALSE(rig.trigger->onRealTime()) << "unpaced: its publisher may wait, never drop";
 }
 
 TEST(AcquisitionTrigger, SimulatedClockPacedOnTheWallClockSaysHowManyPulsesFiredLate) {
@@ -107,6 +108,7 @@ TEST(AcquisitionTrigger, SimulatedClockPacedOnTheWallClockSaysHowManyPulsesFired
   ASSERT_EQ(rig.snapshots.size(), 5u);
   for (const Snapshot& s : rig.snapshots) EXPECT_TRUE(s.complete()) << "snapshot " << s.seq;
   EXPECT_NE(rig.trigger->summary().find("pulses fired late"), std::string::npos);
+  EXPECT_TRUE(rig.trigger->onRealTime());
 }
 
 TEST(AcquisitionTrigger, TheFactoryRefusesASourceWithoutItsCameras) {

@@ -70,6 +70,9 @@ class AcquisitionTrigger {
   virtual uint64_t overruns() const = 0;
   /// Pulses the acquisition thread fell behind on and dropped.
   virtual uint64_t pulsesDropped() const { return 0; }
+  /// False for a source that runs only as fast as the pipeline (a simulated clock not paced on
+  /// the wall): whoever publishes for the acquisition may then wait rather than drop messages.
+  virtual bool onRealTime() const { return true; }
   /// Extra summary lines ("" none), each ending in a newline.
   virtual std::string summary() const { return ""; }
 

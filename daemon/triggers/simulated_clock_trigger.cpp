@@ -51,6 +51,7 @@ class SimulatedClockTrigger final : public AcquisitionTrigger {
   void settle(int64_t until_ns) override { array_.drain(until_ns); }
   void stop() override { fake_->stop(); }
   int64_t now() const override { return fake_->now(); }
+  bool onRealTime() const override { return realtime_; }
   std::string name() const override { return fake_->name(); }
   uint64_t overruns() const override { return fake_->overruns(); }
 
