@@ -186,11 +186,12 @@ if(NOT LFSLAM_SANITIZE AND TARGET lfslamd)
   add_test(NAME Package.InstallTreeAndUnit
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_package.sh tree ${_package_args})
   set_tests_properties(Package.InstallTreeAndUnit PROPERTIES LABELS system TIMEOUT 300)
-  # tools/package: a Release build of the packaged programs in its own tree (minutes).
+  # tools/package: a Release build of the packaged programs in its own tree (minutes, on every
+  # core), run alone so that it takes no CPU from the tests that time their threads.
   add_test(NAME Package.DebhelperPackage
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_package.sh deb ${_package_args})
   set_tests_properties(Package.DebhelperPackage PROPERTIES LABELS system TIMEOUT 2400
-    FIXTURES_SETUP debian_package)
+    FIXTURES_SETUP debian_package RUN_SERIAL TRUE)
   add_test(NAME Package.DpkgInstallIntoAnOverlay
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_package.sh install ${_package_args})
   set_tests_properties(Package.DpkgInstallIntoAnOverlay PROPERTIES LABELS system TIMEOUT 300
