@@ -331,13 +331,13 @@ try:
     depth = window("^LFSLAM_DEPTH  utime 1000111 ")
     check(refocused is not None and depth is not None,
           "both viewers opened, titled with channel and utime (after %.1f s)" % (time.time() - T0))
-    # lcm-java never sizes its socket's receive buffer; lfslam-spy asks for 8 MiB, which the
+    # lcm-java never sizes its socket's receive buffer; lfslam-spy asks for 32 MiB, which the
     # kernel caps at net.core.rmem_max (docs/spy.md).
     with open("/proc/sys/net/core/rmem_max") as f:
-        granted = min(8 << 20, int(f.read()))
+        granted = min(32 << 20, int(f.read()))
     with open(spy_log) as f:
         spy_out = f.read()
-    check("lfslam-spy: receive buffer %d bytes (asked %d)" % (granted, 8 << 20) in spy_out,
+    check("lfslam-spy: receive buffer %d bytes (asked %d)" % (granted, 32 << 20) in spy_out,
           "the spy's multicast socket got the receive buffer the kernel allows (%d bytes): %s" %
           (granted, spy_out[-400:]))
     if refocused and depth:

@@ -15,11 +15,12 @@ import lcm.spy.Spy;
  * recv_buf_size: with the kernel's default (net.core.rmem_default, 208 KiB on Debian) the
  * fragments of a 0.8 MB depth image overflow it and whole messages are lost (lcm-spy once showed
  * 5 of 58 LFSLAM_DEPTH messages). The size comes from the URL's recv_buf_size, as C LCM reads it,
- * else -Dlfslam.spy.recv_buf_size, else 8 MiB: two snapshots' raw images. The kernel caps it at
+ * else -Dlfslam.spy.recv_buf_size, else 32 MiB: the largest message on the bus, a raw snapshot of
+ * five 5 MP cameras (lcm.publish_raw, 25 MB), fits. The kernel caps it at
  * net.core.rmem_max; what it granted is printed, with a warning when that is less than asked.
  */
 public final class Main {
-  static final int DEFAULT_RECV_BUF_SIZE = 8 << 20;
+  static final int DEFAULT_RECV_BUF_SIZE = 32 << 20;
 
   private Main() {}
 
@@ -63,7 +64,7 @@ public final class Main {
     }
   }
 
-  /** The receive buffer to ask for: the URL's recv_buf_size, else the property, else 8 MiB. */
+  /** The receive buffer to ask for: the URL's recv_buf_size, else the property, else 32 MiB. */
   static int recvBufSize(String url, String property) {
     String value = property;
     if (url != null && url.indexOf('?') >= 0) {

@@ -40,7 +40,7 @@ public final class DecoderCheck {
 
   public static void main(String[] args) throws Exception {
     // The receive buffer lfslam-spy asks for: the URL's recv_buf_size over the property.
-    check(Main.recvBufSize(null, null) == 8 << 20, "receive buffer default 8 MiB");
+    check(Main.recvBufSize(null, null) == 32 << 20, "receive buffer default 32 MiB");
     check(Main.recvBufSize("udpm://239.255.76.67:7667?ttl=0", "5000") == 5000, "the property");
     check(Main.recvBufSize("udpm://239.255.76.67:7667?ttl=0&recv_buf_size=1234", "5000") == 1234,
         "the URL's recv_buf_size");
