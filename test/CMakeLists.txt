@@ -213,7 +213,8 @@ if(TARGET lfslam_spy)
     set(_spy_lfslamd $<TARGET_FILE:lfslamd>)
   endif()
   add_test(NAME Spy.ViewerShowsImagesOnScreen
-    COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tools/spy/test_spy.py
+    COMMAND ${CMAKE_COMMAND} -E env LFSLAM_SANITIZED=${LFSLAM_SANITIZE}
+            ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tools/spy/test_spy.py
             ${CMAKE_SOURCE_DIR}/tools/lfslam-spy ${CMAKE_BINARY_DIR} ${LFSLAM_LCMTYPES_PYTHON}
             ${CMAKE_BINARY_DIR}/tools/spy/lfslam_spy_screen.png ${_spy_lfslamd})
   set_tests_properties(Spy.ViewerShowsImagesOnScreen PROPERTIES LABELS "system;netns" TIMEOUT 300

@@ -489,7 +489,10 @@ try:
             # lfslamd published. The kernel caps the spy's receive buffer at net.core.rmem_max.
             with open("/proc/sys/net/core/rmem_max") as f:
                 rmem_max = int(f.read())
-            if rmem_max < (4 << 20):
+            if os.environ.get("LFSLAM_SANITIZED"):
+                print("note: a sanitizer build: the full-size count is left out (it measures the "
+                      "spy's reception, not lfslamd's memory, and the sanitizer slows lfslamd 3-10 x)")
+            elif rmem_max < (4 << 20):
                 print("note: net.core.rmem_max %d is below 4 MiB: the full-size count is left out "
                       "(docs/bringup.md, \"The LCM bus\")" % rmem_max)
             else:
@@ -503,8 +506,14 @@ try:
                                     "--set", "lcm.url=" + URL], capture_output=True, text=True,
                                    timeout=180)
                 m = re.search(r"processed +([0-9]+)", r.stdout)
-                time.sleep(2)  # the last message's way through the spy
-                after = depth_count()
+                # The last messages' way through the spy (its viewer polls every 40 ms).
+                end, after = time.time() + 15, None
+                while time.time() < end:
+                    after = depth_count()
+                    if m is None or after is None or before is None or \
+                            after - before >= int(m.group(1)):
+                        break
+                    time.sleep(0.5)
                 got = after - before if after is not None and before is not None else None
                 print("main job, 30 s: lfslam-spy received %s of the %s LFSLAM_DEPTH messages "
                       "lfslamd published" % (got, m.group(1) if m else "?"))
