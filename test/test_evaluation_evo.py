@@ -153,12 +153,12 @@ def user_errors(binary, workdir, gt):
     with open(bad, "w") as f:
         f.write("# ok\n1 0 0 0 0 0 0 1\n2 0 0 0 0 0 1\n")
     cases = [
-        ([], "--gt FILE is required"),
+        ([], "--gt is required"),
         (["--gt", gt, "--est", os.path.join(workdir, "missing.txt")],
          "missing.txt: cannot open for reading"),
         (["--gt", gt, "--est", bad], "bad.txt:3: expected 8 fields"),
-        (["--gt", gt, "--est", gt, "--align", "affine"], "--align 'affine'"),
-        (["--gt", gt, "--est", gt, "--max-diff", "-1"], "--max-diff '-1' is not a positive"),
+        (["--gt", gt, "--est", gt, "--align", "affine"], "--align: expected none, se3 or sim3, got 'affine'"),
+        (["--gt", gt, "--est", gt, "--max-diff", "-1"], "--max-diff: expected a number > 0, got '-1'"),
         (["--gt", gt, "--est", gt, "--plot", os.path.join(workdir, "no", "dir.png")],
          "cannot write the plot"),
     ]

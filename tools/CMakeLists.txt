@@ -1,17 +1,17 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 # Command-line tools over the libraries.
 add_executable(lfslam-sim lfslam_sim.cpp)
-target_link_libraries(lfslam-sim PRIVATE lfslam_version lfslam_sim lfslam_dataset)
+target_link_libraries(lfslam-sim PRIVATE lfslam_command_line lfslam_sim lfslam_dataset)
 # lfslam-eval: an estimated trajectory against ground truth (docs/evaluation.md).
 add_executable(lfslam-eval lfslam_eval.cpp)
-target_link_libraries(lfslam-eval PRIVATE lfslam_version lfslam_evaluation opencv_imgproc opencv_imgcodecs
+target_link_libraries(lfslam-eval PRIVATE lfslam_command_line lfslam_evaluation opencv_imgproc opencv_imgcodecs
   nlohmann_json::nlohmann_json)
 
 # Benchmarks: programs that print figures (see docs/benchmarks.md); not tests.
 add_executable(bench_simulator bench/bench_simulator.cpp)
 target_link_libraries(bench_simulator PRIVATE lfslam_sim)
 add_executable(lfslam-track lfslam_track.cpp)
-target_link_libraries(lfslam-track PRIVATE lfslam_version lfslam_tracking lfslam_rgbd_peer lfslam_frontend
+target_link_libraries(lfslam-track PRIVATE lfslam_command_line lfslam_tracking lfslam_rgbd_peer lfslam_frontend
                       lfslam_dataset lfslam_segmentation_dnn lfslam_snapshot_pipeline
                       lfslam_evaluation opencv_imgcodecs)
 add_executable(bench_tracker bench/bench_tracker.cpp)

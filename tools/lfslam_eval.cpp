@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -14,33 +15,25 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "pipeline/core/version.h"
+#include "pipeline/core/command_line.h"
 #include "pipeline/evaluation/trajectory.h"
 
 namespace {
 
 using namespace lfslam::evaluation;
 
-constexpr const char* kUsage = R"(usage:
-  lfslam-eval --gt FILE --est FILE [--align se3|sim3|none] [--max-diff S] [--delta M]
-              [--plot OUT.png] [--json OUT.json]
+constexpr const char* kDescription =
+    "Compares an estimated trajectory with the ground truth; both are TUM files, one pose a "
+    "line: \"t tx ty tz qx qy qz qw\" (seconds, metres, world-from-body quaternion), '#' starts "
+    "a comment. Prints ATE, evo's RPE per metre and rpg_trajectory_evaluation's relative "
+    "errors.";
 
-Compares an estimated trajectory with the ground truth; both are TUM files, one pose a line:
-"t tx ty tz qx qy qz qw" (seconds, metres, world-from-body quaternion), '#' starts a comment.
+constexpr const char* kExitCodes =
+    "  0  done\n"
+    "  1  a failure while evaluating\n"
+    "  2  a bad command line or input (the message names the file or option)\n";
 
-  --gt FILE        Ground truth trajectory.
-  --est FILE       Estimated trajectory.
-  --align A        Alignment of the estimate onto the ground truth before the errors: se3
-                   (rotation and translation, the default), sim3 (and scale, for monocular
-                   estimates) or none.
-  --max-diff S     Largest stamp difference of an associated pair, seconds (default 0.02).
-  --delta M        Path length between the poses of an RPE pair, metres (default 1).
-  --plot OUT.png   Draws the x-y top view: the ground truth and the aligned estimate.
-  --json OUT.json  Writes every figure at full precision.
-Exit status: 0 done, 2 bad usage or input (the message names the file or option), 1 failure.
-)";
-
-// Bad usage or input: exit status 2.
+// Bad input: exit status 2.
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
@@ -50,57 +43,23 @@ struct Args {
   EvaluationOptions options;
 };
 
-double positiveNumber(const std::string& text, const std::string& name) {
-  size_t used = 0;
-  double value = 0;
-  try {
-    value = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != text.size() || !std::isfinite(value) || value <= 0)
-    throw UsageError(name + " '" + text + "' is not a positive number");
-  return value;
-}
-
-Args parseArgs(int argc, char** argv) {
-  Args a;
-  auto value = [&](int& i, const std::string& name) -> std::string {
-    if (i + 1 >= argc || std::string(argv[i + 1]).rfind("--", 0) == 0)
-      throw UsageError(name + " needs a value");
-    return argv[++i];
-  };
-  for (int i = 1; i < argc; ++i) {
-    const std::string opt = argv[i];
-    if (opt == "--gt") {
-      a.gt = value(i, opt);
-    } else if (opt == "--est") {
-      a.est = value(i, opt);
-    } else if (opt == "--align") {
-      const std::string v = value(i, opt);
-      if (v == "se3")
-        a.options.alignment = Alignment::kSe3;
-      else if (v == "sim3")
-        a.options.alignment = Alignment::kSim3;
-      else if (v == "none")
-        a.options.alignment = Alignment::kNone;
-      else
-        throw UsageError("--align '" + v + "': expected se3, sim3 or none");
-    } else if (opt == "--max-diff") {
-      a.options.association.max_diff_s = positiveNumber(value(i, opt), opt);
-    } else if (opt == "--delta") {
-      a.options.rpe.delta_m = positiveNumber(value(i, opt), opt);
-    } else if (opt == "--plot") {
-      a.plot = value(i, opt);
-    } else if (opt == "--json") {
-      a.json = value(i, opt);
-    } else {
-      throw UsageError("unknown option '" + opt + "'");
-    }
-  }
-  if (a.gt.empty()) throw UsageError("--gt FILE is required");
-  if (a.est.empty()) throw UsageError("--est FILE is required");
-  return a;
+void addOptions(CLI::App& app, Args& a) {
+  app.add_option("--gt", a.gt, "ground truth trajectory")->required();
+  app.add_option("--est", a.est, "estimated trajectory")->required();
+  const std::map<std::string, Alignment> alignments = {
+      {"se3", Alignment::kSe3}, {"sim3", Alignment::kSim3}, {"none", Alignment::kNone}};
+  lfslam::addChoice(app, "--align", a.options.alignment, alignments,
+                    "alignment of the estimate onto the ground truth before the errors: se3 "
+                    "(rotation and translation, the default), sim3 (and scale, for monocular "
+                    "estimates) or none");
+  app.add_option("--max-diff", a.options.association.max_diff_s,
+                 "largest stamp difference of an associated pair, s (default 0.02)")
+      ->check(lfslam::positiveNumber());
+  app.add_option("--delta", a.options.rpe.delta_m,
+                 "path length between the poses of an RPE pair, m (default 1)")
+      ->check(lfslam::positiveNumber());
+  app.add_option("--plot", a.plot, "draws the x-y top view: the truth and the aligned estimate");
+  app.add_option("--json", a.json, "writes every figure at full precision");
 }
 
 std::string number(double v, int precision) {
@@ -247,13 +206,7 @@ void drawPlot(const std::string& file, const Trajectory& gt, const Trajectory& e
   if (!written) throw UsageError(file + ": cannot write the plot (a .png path in a folder)");
 }
 
-int run(int argc, char** argv) {
-  for (int i = 1; i < argc; ++i)
-    if (std::string(argv[i]) == "--help" || std::string(argv[i]) == "-h") {
-      std::cout << kUsage;
-      return 0;
-    }
-  const Args a = parseArgs(argc, argv);
+int run(const Args& a) {
   Trajectory gt, est;
   Evaluation e;
   try {
@@ -307,12 +260,12 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc == 2 && std::string(argv[1]) == "--version") {
-    std::cout << lfslam::versionLine("lfslam-eval") << "\n";
-    return 0;
-  }
+  auto app = lfslam::makeCommandLine("lfslam-eval", kDescription, kExitCodes);
+  Args args;
+  addOptions(*app, args);
+  if (const int status = lfslam::parseCommandLine(*app, argc, argv); status >= 0) return status;
   try {
-    return run(argc, argv);
+    return run(args);
   } catch (const UsageError& error) {
     std::cerr << "lfslam-eval: " << error.what() << "\n(lfslam-eval --help for the usage)\n";
     return 2;

@@ -12,7 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "drivers/sim/simulator.h"
-#include "pipeline/core/version.h"
+#include "pipeline/core/command_line.h"
 #include "pipeline/dataset/contact_sheet.h"
 #include "pipeline/dataset/dataset.h"
 
@@ -22,62 +22,38 @@ using lfslam::sim::Simulator;
 using lfslam::sim::SimulatorOptions;
 namespace fs = std::filesystem;
 
-constexpr const char* kUsage = R"(usage:
-  lfslam-sim simulate [--config FILE] [--preset NAME] [--snapshots N] [--seed S] [--threads N] --out DIR
-      Renders a sequence and writes it as a dataset folder (docs/dataset.md); prints a summary.
-  lfslam-sim sheet (--dataset DIR | [--config FILE] [--preset NAME]) --frame N --out FILE.png
-      Draws the contact sheet of one snapshot: the views, masks, depth and true background.
-  lfslam-sim coverage [--config FILE] [--preset NAME] [--snapshots N]
-      Prints, per snapshot, the time and the share of the reference view covered by people.
-Presets: A, B, C (growing dynamics), C_STOP (C, people stop in the way), CROWD (a group walking
-ahead, over 60 % of the view), LOOP (a closed loop), STATIC (no people). Default: B.
-)";
+constexpr const char* kPresets =
+    "Presets: A, B, C (growing dynamics), C_STOP (C, people stop in the way), CROWD (a group\n"
+    "walking ahead, over 60 % of the view), LOOP (a closed loop), STATIC (no people). Default: B.";
+
+constexpr const char* kExitCodes =
+    "  0  done\n"
+    "  1  a file that cannot be read or written (config, dataset, image)\n"
+    "  2  a bad command line\n";
+
+// The command line of every command; which options a command takes is set where it is added.
+struct Args {
+  std::string config, preset, dataset, out;
+  long snapshots = -1, seed = -1, threads = -1, frame = 0;
+};
 
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// --key value pairs after the command.
-std::map<std::string, std::string> parseArgs(int argc, char** argv,
-                                             const std::vector<std::string>& known) {
-  std::map<std::string, std::string> args;
-  for (int i = 2; i < argc; ++i) {
-    const std::string a = argv[i];
-    bool ok = false;
-    for (const auto& k : known) ok = ok || a == "--" + k;
-    if (!ok) throw UsageError("unknown option '" + a + "'");
-    if (i + 1 >= argc) throw UsageError(a + " needs a value");
-    args[a.substr(2)] = argv[++i];
-  }
-  return args;
-}
-
-long toNumber(const std::map<std::string, std::string>& args, const std::string& key,
-              long fallback) {
-  auto it = args.find(key);
-  if (it == args.end()) return fallback;
-  try {
-    size_t used = 0;
-    const long v = std::stol(it->second, &used);
-    if (used != it->second.size() || v < 0) throw std::invalid_argument("");
-    return v;
-  } catch (const std::exception&) {
-    throw UsageError("--" + key + " needs a non-negative integer, got '" + it->second + "'");
-  }
-}
-
-SimulatorOptions optionsFrom(const std::map<std::string, std::string>& args) {
+// The scene options: --config or --preset (default B), then the numbers given.
+SimulatorOptions optionsFrom(const Args& args) {
   SimulatorOptions o;
-  if (args.count("config")) {
-    lfslam::ConfigReader cfg = lfslam::ConfigReader::loadFile(args.at("config"));
+  if (!args.config.empty()) {
+    lfslam::ConfigReader cfg = lfslam::ConfigReader::loadFile(args.config);
     o = lfslam::sim::readSimulatorOptions(cfg);
-    if (args.count("preset")) throw UsageError("give --preset or a config's preset key, not both");
+    if (!args.preset.empty()) throw UsageError("give --preset or a config's preset key, not both");
   } else {
-    o = lfslam::sim::presetOptions(args.count("preset") ? args.at("preset") : "B");
+    o = lfslam::sim::presetOptions(args.preset.empty() ? "B" : args.preset);
   }
-  o.path.snapshots = static_cast<int>(toNumber(args, "snapshots", o.path.snapshots));
-  o.seed = static_cast<uint64_t>(toNumber(args, "seed", static_cast<long>(o.seed)));
-  o.threads = static_cast<int>(toNumber(args, "threads", o.threads));
+  if (args.snapshots >= 0) o.path.snapshots = static_cast<int>(args.snapshots);
+  if (args.seed >= 0) o.seed = static_cast<uint64_t>(args.seed);
+  if (args.threads >= 0) o.threads = static_cast<int>(args.threads);
   if (o.threads > 0) cv::setNumThreads(o.threads);
   return o;
 }
@@ -86,14 +62,11 @@ double seconds(std::chrono::steady_clock::duration d) {
   return std::chrono::duration<double>(d).count();
 }
 
-int simulate(int argc, char** argv) {
-  const auto args =
-      parseArgs(argc, argv, {"config", "preset", "snapshots", "seed", "threads", "out"});
-  if (!args.count("out")) throw UsageError("simulate needs --out DIR");
+int simulate(const Args& args) {
   const auto t0 = std::chrono::steady_clock::now();
   const Simulator sim(optionsFrom(args));
   const auto t1 = std::chrono::steady_clock::now();
-  const fs::path out = args.at("out");
+  const fs::path out = args.out;
   lfslam::DatasetWriter writer(
       out, sim.calibration(), sim.referenceCamera(),
       "lfslam-sim preset " + sim.options().preset + " seed " + std::to_string(sim.options().seed));
@@ -143,17 +116,14 @@ int simulate(int argc, char** argv) {
   return 0;
 }
 
-int sheet(int argc, char** argv) {
-  const auto args =
-      parseArgs(argc, argv, {"dataset", "config", "preset", "frame", "out", "threads", "seed"});
-  if (!args.count("out")) throw UsageError("sheet needs --out FILE.png");
-  const int frame = static_cast<int>(toNumber(args, "frame", 0));
+int sheet(const Args& args) {
+  const int frame = static_cast<int>(args.frame);
   lfslam::GroundTruthSnapshot gt;
   std::string title;
-  if (args.count("dataset")) {
-    const lfslam::DatasetReader reader(args.at("dataset"));
+  if (!args.dataset.empty()) {
+    const lfslam::DatasetReader reader(args.dataset);
     gt = reader.read(frame);
-    title = args.at("dataset") + "  snapshot " + std::to_string(frame) +
+    title = args.dataset + "  snapshot " + std::to_string(frame) +
             "  t=" + lfslam::secondsString(gt.snapshot.trigger_time_ns);
   } else {
     const Simulator sim(optionsFrom(args));
@@ -162,15 +132,13 @@ int sheet(int argc, char** argv) {
             "  t=" + std::to_string(sim.timeSeconds(frame)) + " s";
   }
   const cv::Mat img = lfslam::contactSheet(gt, title);
-  if (!cv::imwrite(args.at("out"), img))
-    throw std::runtime_error(args.at("out") + ": cannot write the image");
-  std::printf("%s: %dx%d contact sheet of snapshot %d\n", args.at("out").c_str(), img.cols,
-              img.rows, frame);
+  if (!cv::imwrite(args.out, img)) throw std::runtime_error(args.out + ": cannot write the image");
+  std::printf("%s: %dx%d contact sheet of snapshot %d\n", args.out.c_str(), img.cols, img.rows,
+              frame);
   return 0;
 }
 
-int coverage(int argc, char** argv) {
-  const auto args = parseArgs(argc, argv, {"config", "preset", "snapshots", "seed", "threads"});
+int coverage(const Args& args) {
   const Simulator sim(optionsFrom(args));
   std::printf("# snapshot time_s coverage\n");
   for (int i = 0; i < sim.snapshotCount(); ++i) {
@@ -179,26 +147,54 @@ int coverage(int argc, char** argv) {
   return 0;
 }
 
+// The scene's options, shared by the commands that render.
+void addSceneOptions(CLI::App& cmd, Args& args, bool counts) {
+  cmd.add_option("--config", args.config, "a simulator config (docs/simulator.md)");
+  cmd.add_option("--preset", args.preset, "a preset scene (default B)");
+  cmd.add_option("--seed", args.seed, "the people's and the noise's seed")
+      ->check(lfslam::nonNegativeInteger());
+  cmd.add_option("--threads", args.threads, "render threads (0: all cores)")
+      ->check(lfslam::nonNegativeInteger());
+  if (counts)
+    cmd.add_option("--snapshots", args.snapshots, "snapshots to render")
+        ->check(lfslam::nonNegativeInteger());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc == 2 && std::string(argv[1]) == "--version") {
-    std::cout << lfslam::versionLine("lfslam-sim") << "\n";
-    return 0;
-  }
-  const std::string cmd = argc > 1 ? argv[1] : "";
+  auto app = lfslam::makeCommandLine(
+      "lfslam-sim", "Runs the light-field scene simulator, writes datasets, draws contact sheets.",
+      kExitCodes);
+  app->footer(std::string(kPresets) + "\n\n" + app->get_footer());
+  app->require_subcommand(1);
+  Args args;
+  CLI::App* simulate_cmd = app->add_subcommand(
+      "simulate",
+      "Renders a sequence and writes it as a dataset folder (docs/dataset.md); prints a summary.");
+  addSceneOptions(*simulate_cmd, args, true);
+  simulate_cmd->add_option("--out", args.out, "the dataset folder")->required();
+  CLI::App* sheet_cmd = app->add_subcommand(
+      "sheet",
+      "Draws the contact sheet of one snapshot: the views, masks, depth and true background.");
+  addSceneOptions(*sheet_cmd, args, false);
+  sheet_cmd->add_option("--dataset", args.dataset, "a dataset folder instead of a scene")
+      ->excludes("--config")
+      ->excludes("--preset");
+  sheet_cmd->add_option("--frame", args.frame, "the snapshot")->check(lfslam::nonNegativeInteger());
+  sheet_cmd->add_option("--out", args.out, "the PNG file")->required();
+  CLI::App* coverage_cmd = app->add_subcommand(
+      "coverage",
+      "Prints, per snapshot, the time and the share of the reference view covered by people.");
+  addSceneOptions(*coverage_cmd, args, true);
+  if (const int status = lfslam::parseCommandLine(*app, argc, argv); status >= 0) return status;
   try {
-    if (cmd == "simulate") return simulate(argc, argv);
-    if (cmd == "sheet") return sheet(argc, argv);
-    if (cmd == "coverage") return coverage(argc, argv);
-    if (cmd == "-h" || cmd == "--help" || cmd == "help") {
-      std::cout << kUsage;
-      return 0;
-    }
-    throw UsageError(cmd.empty() ? "no command" : "unknown command '" + cmd + "'");
+    if (simulate_cmd->parsed()) return simulate(args);
+    if (sheet_cmd->parsed()) return sheet(args);
+    return coverage(args);
   } catch (const UsageError& e) {
-    std::cerr << "lfslam-sim: " << e.what() << "\n" << kUsage;
-    return 2;
+    std::cerr << "lfslam-sim: " << e.what() << "\n";
+    return lfslam::kExitUsage;
   } catch (const std::exception& e) {
     std::cerr << "lfslam-sim: " << e.what() << "\n";
     return 1;

@@ -23,3 +23,7 @@ add_library(lfslam_version version.cpp)
 add_dependencies(lfslam_version lfslam_version_header)
 target_include_directories(lfslam_version PUBLIC ${CMAKE_SOURCE_DIR}
   PRIVATE ${CMAKE_BINARY_DIR}/generated)
+
+# lfslam_command_line: the programs' shared argv convention (CLI11, header-only in Debian).
+add_library(lfslam_command_line command_line.cpp)
+target_link_libraries(lfslam_command_line PUBLIC lfslam_version CLI11::CLI11)
