@@ -13,4 +13,4 @@ target_link_libraries(lfslam_daemon_engine PUBLIC lfslam_daemon lfslam_snapshot_
   lfslam_version
   PkgConfig::SYSTEMD Threads::Threads)
 add_executable(lfslamd lfslamd.cpp)
-target_link_libraries(lfslamd PRIVATE lfslam_daemon_engine)
+target_link_libraries(lfslamd PRIVATE lfslam_daemon_engine lfslam_command_line)

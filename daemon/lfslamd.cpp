@@ -13,41 +13,64 @@
 #include <vector>
 
 #include "daemon/daemon.h"
+#include "pipeline/core/command_line.h"
 #include "pipeline/core/version.h"
 #include "pipeline/segmentation/segmenter_factory.h"
 
 namespace lfslam {
 namespace {
 
-constexpr const char* kUsage =
-    R"(usage: lfslamd --config FILE [--set KEY=VALUE]... [--duration SECONDS] [--max-snapshots N]
-       lfslamd --check-config FILE [--set KEY=VALUE]...
-                                        validate a config and the files it names (the
-                                        segmentation model, mask folders) and exit (0: good,
-                                        2: bad)
-       lfslamd --print-default-config   print a complete commented config
-       lfslamd --version                print the version and the git description
-  --set KEY=VALUE   override a key of the config file, e.g. --set segmentation.kind=dnn
+constexpr const char* kDescription =
+    "The light-field SLAM front-end as a service: triggers and grabs the camera array, sees "
+    "through the people and publishes refocused images, depth, poses and health on LCM. Runs "
+    "with --config FILE; --check-config FILE validates a config and the files it names (the "
+    "segmentation model, mask folders) and exits (0: good, 2: bad).";
 
-Exit status:
-  0  the run ended (its length, a replay's end, SIGTERM or SIGINT)
-  1  a fault while running (the trigger line, a replay that cannot be read, no OpenCL
-     device for backend opencl)
-  2  a bad command line, config, calibration or model
-)";
+constexpr const char* kExitCodes =
+    "  0  the run ended (its length, a replay's end, SIGTERM or SIGINT)\n"
+    "  1  a fault while running (the trigger line, a replay that cannot be read, no OpenCL\n"
+    "     device for backend opencl)\n"
+    "  2  a bad command line, config, calibration or model\n";
 
-// A command-line number that must be finite and >= 0, parsed whole (no trailing text).
-double nonNegative(const std::string& option, const std::string& text) {
-  size_t used = 0;
-  double v = 0;
-  try {
-    v = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != text.size() || !std::isfinite(v) || v < 0)
-    throw std::invalid_argument(option + ": expected a number >= 0, got '" + text + "'");
-  return v;
+// --set KEY=VALUE: a key before the '='.
+CLI::Validator keyValue() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        const size_t eq = text.find('=');
+        if (eq != std::string::npos && eq > 0) return "";
+        return "expected KEY=VALUE, got '" + text + "'";
+      },
+      "");
+}
+
+struct CommandLine {
+  std::string config, check_config;
+  std::vector<std::string> sets;
+  bool print_default = false;
+  double duration = -1;
+  long long max_snapshots = -1;
+};
+
+void addOptions(CLI::App& app, CommandLine& c) {
+  CLI::Option* config = app.add_option("--config", c.config, "the config to run");
+  CLI::Option* check = app.add_option(
+      "--check-config", c.check_config,
+      "validate a config and the files it names (the segmentation model, mask folders), exit");
+  CLI::Option* print = app.add_flag("--print-default-config", c.print_default,
+                                    "print a complete commented config and exit");
+  config->excludes(check)->excludes(print);
+  check->excludes(print);
+  app.add_option("--set", c.sets,
+                 "override a key of the config file, e.g. --set segmentation.kind=dnn "
+                 "(repeatable)")
+      ->check(keyValue())
+      ->type_name("KEY=VALUE");
+  app.add_option("--duration", c.duration, "stop after this many seconds")
+      ->check(nonNegativeNumber())
+      ->type_name("SECONDS");
+  app.add_option("--max-snapshots", c.max_snapshots, "stop after N snapshots")
+      ->check(nonNegativeInteger())
+      ->type_name("N");
 }
 
 std::atomic<bool> g_stop{false};
@@ -66,58 +89,23 @@ DaemonOptions loadConfig(const std::string& file,
 int main(int argc, char** argv) {
   using namespace lfslam;
   setLogToTerminal(isatty(STDERR_FILENO));
-  std::string config, check_config;
-  std::vector<std::pair<std::string, std::string>> overrides;
-  double duration = -1;
-  long long max_snapshots = -1;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&](const char* what) -> std::string {
-      if (i + 1 >= argc) {
-        std::cerr << "lfslamd: " << a << " needs " << what << "\n" << kUsage;
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    try {
-      if (a == "--print-default-config") {
-        std::cout << defaultDaemonConfig();
-        return 0;
-      } else if (a == "--check-config") {
-        check_config = value("a file");
-      } else if (a == "--set") {
-        const std::string assignment = value("KEY=VALUE");
-        const size_t eq = assignment.find('=');
-        if (eq == std::string::npos || eq == 0)
-          throw std::invalid_argument("--set " + assignment + ": expected KEY=VALUE");
-        overrides.emplace_back(assignment.substr(0, eq), assignment.substr(eq + 1));
-      } else if (a == "--config") {
-        config = value("a file");
-      } else if (a == "--duration") {
-        duration = nonNegative(a, value("seconds"));
-      } else if (a == "--max-snapshots") {
-        const double n = nonNegative(a, value("a count"));
-        if (n != static_cast<double>(static_cast<long long>(n)))
-          throw std::invalid_argument(a + ": expected a whole number");
-        max_snapshots = static_cast<long long>(n);
-      } else if (a == "--version") {
-        std::cout << versionLine("lfslamd") << "\n";
-        return 0;
-      } else if (a == "-h" || a == "--help") {
-        std::cout << kUsage;
-        return 0;
-      } else {
-        std::cerr << "lfslamd: unknown option '" << a << "'\n" << kUsage;
-        return 2;
-      }
-    } catch (const ConfigError& e) {
-      std::cerr << "lfslamd: " << e.what() << "\n";
-      return 2;
-    } catch (const std::invalid_argument& e) {
-      std::cerr << "lfslamd: " << e.what() << "\n";
-      return 2;
-    }
+  auto app = makeCommandLine("lfslamd", kDescription, kExitCodes);
+  CommandLine c;
+  addOptions(*app, c);
+  if (const int status = parseCommandLine(*app, argc, argv); status >= 0) return status;
+  if (c.print_default) {
+    std::cout << defaultDaemonConfig();
+    return 0;
   }
+  std::vector<std::pair<std::string, std::string>> overrides;
+  for (const std::string& set : c.sets) {
+    const size_t eq = set.find('=');
+    overrides.emplace_back(set.substr(0, eq), set.substr(eq + 1));
+  }
+  const std::string& config = c.config;
+  const std::string& check_config = c.check_config;
+  const double duration = c.duration;
+  const long long max_snapshots = c.max_snapshots;
   if (!check_config.empty()) {
     try {
       const DaemonOptions options = loadConfig(check_config, overrides);
@@ -141,7 +129,7 @@ int main(int argc, char** argv) {
     }
   }
   if (config.empty()) {
-    std::cerr << "lfslamd: --config FILE is required\n" << kUsage;
+    std::cerr << "lfslamd: --config FILE is required\nRun lfslamd --help for the options.\n";
     return 2;
   }
   try {

@@ -27,6 +27,8 @@ function(lfslam_test name)
 endfunction()
 
 lfslam_test(test_config_reader lfslam_core)
+# The programs' argv convention (CLI11): --opt=value, --version, exit 2 naming the option.
+lfslam_test(test_command_line lfslam_command_line)
 lfslam_test(test_calibration lfslam_core)
 
 lfslam_test(test_simulator TIMEOUT 600 lfslam_sim)
@@ -142,7 +144,11 @@ add_test(NAME Version.EveryBinarySaysIt
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_versions.py
           $<TARGET_FILE:lfslamd> $<TARGET_FILE:lfslam-sim> $<TARGET_FILE:lfslam-eval>
           $<TARGET_FILE:lfslam-track> $<TARGET_FILE:lfslam-cameras>
-          $<$<TARGET_EXISTS:lfslam-refocus>:$<TARGET_FILE:lfslam-refocus>>)
+          $<$<TARGET_EXISTS:lfslam-refocus>:$<TARGET_FILE:lfslam-refocus>>
+          $<TARGET_FILE:bench_frontend> $<TARGET_FILE:bench_tracker>
+          $<TARGET_FILE:bench_segmentation> $<TARGET_FILE:bench_simulator>
+          $<TARGET_FILE:bench_support_points> $<TARGET_FILE:bench_dense_matcher>
+          $<TARGET_FILE:bench_refocus> $<$<TARGET_EXISTS:bench_hci>:$<TARGET_FILE:bench_hci>>)
 set_tests_properties(Version.EveryBinarySaysIt PROPERTIES LABELS system TIMEOUT 60)
 # The man pages made from the programs' --help (cmake/ManPages.cmake).
 add_test(NAME ManPages.OnePerInstalledProgramFromItsHelp

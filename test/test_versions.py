@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Every installed binary answers --version with one line, "NAME VERSION (git DESCRIPTION)",
-the same version and description for all of them, and exits 0.
+"""Every binary answers --version with one line, "NAME VERSION (git DESCRIPTION)", the same
+version and description for all of them, and exits 0; and keeps the command-line convention
+(pipeline/core/command_line.h): --help on stdout ending with its exit codes, an unknown option
+refused with exit 2 and a message that names it.
 
 Usage: test_versions.py BINARY..."""
 import os
@@ -22,5 +24,11 @@ for binary in sys.argv[1:]:
           "%s --version: exit %d, %r" % (name, r.returncode, r.stdout))
     if m:
         seen.add((m.group(2), m.group(3)))
+    r = subprocess.run([binary, "--help"], capture_output=True, text=True, timeout=30)
+    check(r.returncode == 0 and re.search(r"\nExit status:\n  0  .*\n  2  ", r.stdout, re.S) is not None,
+          "%s --help: exit %d, exit codes listed: %r" % (name, r.returncode, r.stdout[-300:]))
+    r = subprocess.run([binary, "--no-such-option=1"], capture_output=True, text=True, timeout=30)
+    check(r.returncode == 2 and name + ": " in r.stderr and "--no-such-option" in r.stderr,
+          "%s --no-such-option=1: exit %d, %r" % (name, r.returncode, r.stderr[-200:]))
 check(len(sys.argv) > 2 and len(seen) == 1, "one version and description for all: %s" % seen)
 finish()

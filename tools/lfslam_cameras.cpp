@@ -23,34 +23,23 @@
 #include "drivers/free_run_trigger.h"
 #include "drivers/synchronizer.h"
 #include "pipeline/core/clock.h"
+#include "pipeline/core/command_line.h"
 #include "pipeline/core/config_reader.h"
-#include "pipeline/core/version.h"
 
 namespace lfslam {
 namespace {
 
-constexpr const char* kUsage =
-    "usage: lfslam-cameras list\n"
-    "       lfslam-cameras features CAMERA [NAME...]\n"
-    "       lfslam-cameras set CAMERA NAME=VALUE...\n"
-    "       lfslam-cameras profile CONFIG\n"
-    "       lfslam-cameras grab CONFIG [--snapshots N]\n"
-    "\n"
-    "  list      GigE Vision and USB3 Vision cameras (GigE discovery broadcasts on every\n"
-    "            interface): id, vendor, model, serial, address.\n"
-    "  features  a camera's features and values (all, by category, or the NAMEs given).\n"
-    "  set       writes features (GenICam string form; a command is executed), in order.\n"
-    "  profile   opens and configures the cameras of an lfslamd config's driver.aravis block\n"
-    "            and prints every write made.\n"
-    "  grab      configures them, triggers N snapshots (software trigger) or takes N (free run)\n"
-    "            through the Synchronizer, and reports the sync quality (default N 20).\n"
-    "CAMERA: an IP address (opened by unicast), serial, user id or Aravis device id.\n"
-    "\n"
-    "Exit status:\n"
+constexpr const char* kDescription =
+    "Bring-up of the camera array (docs/bringup.md): lists GigE Vision and USB3 Vision cameras, "
+    "shows and sets GenICam features, applies the driver.aravis block of an lfslamd config, and "
+    "grabs test snapshots through the Synchronizer to report the array's sync quality. CAMERA: "
+    "an IP address (opened by unicast), serial, user id or Aravis device id.";
+
+constexpr const char* kExitCodes =
     "  0  done\n"
-    "  1  a camera, config, feature or argument failed (the message names it and why), or\n"
-    "     grab got no frames from any camera\n"
-    "  2  an unknown command, or a command without its arguments\n";
+    "  1  a camera, config or feature failed (the message names it and why), or grab got no\n"
+    "     frames from any camera\n"
+    "  2  a bad command line: an unknown command, or a command without its arguments\n";
 
 std::string orDash(const char* text) { return text != nullptr && *text != 0 ? text : "-"; }
 
@@ -369,50 +358,52 @@ int grab(const std::string& file, int wanted) {
   return 0;
 }
 
+struct Args {
+  std::string camera, config;
+  std::vector<std::string> names;
+  int snapshots = 20;
+};
+
+// The commands, each a subcommand with its arguments; returns the exit status.
 int run(int argc, char** argv) {
-  if (argc < 2) {
-    std::fputs(kUsage, stderr);
-    return 2;
-  }
-  const std::string command = argv[1];
-  std::vector<std::string> args(argv + 2, argv + argc);
-  if (command == "-h" || command == "--help" || command == "help") {
-    std::fputs(kUsage, stdout);
-    return 0;
-  }
-  if (command == "list" && args.empty()) return list();
-  if (command == "features" && !args.empty())
-    return features(args[0], std::vector<std::string>(args.begin() + 1, args.end()));
-  if (command == "set" && args.size() >= 2)
-    return set(args[0], std::vector<std::string>(args.begin() + 1, args.end()));
-  if (command == "profile" && args.size() == 1) return profile(args[0]);
-  if (command == "grab" && !args.empty()) {
-    int wanted = 20;
-    for (size_t i = 1; i < args.size(); ++i) {
-      if (args[i] == "--snapshots" && i + 1 < args.size()) {
-        char* end = nullptr;
-        const long n = std::strtol(args[++i].c_str(), &end, 10);
-        if (end == nullptr || *end != 0 || n < 1 || n > 1000000)
-          throw std::invalid_argument("--snapshots " + args[i] + ": expected 1..1000000");
-        wanted = static_cast<int>(n);
-      } else {
-        throw std::invalid_argument("grab: unexpected argument '" + args[i] + "'");
-      }
-    }
-    return grab(args[0], wanted);
-  }
-  std::fputs(kUsage, stderr);
-  return 2;
+  auto app = makeCommandLine("lfslam-cameras", kDescription, kExitCodes);
+  app->require_subcommand(1);
+  Args a;
+  CLI::App* list_cmd = app->add_subcommand(
+      "list",
+      "GigE Vision and USB3 Vision cameras (GigE discovery broadcasts on every interface): id, "
+      "vendor, model, serial, address");
+  CLI::App* features_cmd = app->add_subcommand(
+      "features", "a camera's features and values (all, by category, or the NAMEs given)");
+  features_cmd->add_option("CAMERA", a.camera, "the camera")->required();
+  features_cmd->add_option("NAME", a.names, "features to show");
+  CLI::App* set_cmd = app->add_subcommand(
+      "set", "writes features (GenICam string form; a command is executed), in order");
+  set_cmd->add_option("CAMERA", a.camera, "the camera")->required();
+  set_cmd->add_option("NAME=VALUE", a.names, "features to write")->required();
+  CLI::App* profile_cmd = app->add_subcommand(
+      "profile",
+      "opens and configures the cameras of an lfslamd config's driver.aravis block and prints "
+      "every write made");
+  profile_cmd->add_option("CONFIG", a.config, "an lfslamd config")->required();
+  CLI::App* grab_cmd = app->add_subcommand(
+      "grab",
+      "configures them, triggers N snapshots (software trigger) or takes N (free run) through "
+      "the Synchronizer, and reports the sync quality");
+  grab_cmd->add_option("CONFIG", a.config, "an lfslamd config")->required();
+  grab_cmd->add_option("--snapshots", a.snapshots, "N (default 20)")->check(CLI::Range(1, 1000000));
+  if (const int status = parseCommandLine(*app, argc, argv); status >= 0) return status;
+  if (list_cmd->parsed()) return list();
+  if (features_cmd->parsed()) return features(a.camera, a.names);
+  if (set_cmd->parsed()) return set(a.camera, a.names);
+  if (profile_cmd->parsed()) return profile(a.config);
+  return grab(a.config, a.snapshots);
 }
 
 }  // namespace
 }  // namespace lfslam
 
 int main(int argc, char** argv) {
-  if (argc == 2 && std::string(argv[1]) == "--version") {
-    std::cout << lfslam::versionLine("lfslam-cameras") << "\n";
-    return 0;
-  }
   int status = 1;
   try {
     status = lfslam::run(argc, argv);

@@ -18,9 +18,9 @@
 #include <opencv2/imgproc.hpp>
 
 #include "pipeline/core/calibration.h"
+#include "pipeline/core/command_line.h"
 #include "pipeline/core/config_reader.h"
 #include "pipeline/core/pfm.h"
-#include "pipeline/core/version.h"
 #include "pipeline/frontend/light_field_frontend.h"
 #include "pipeline/segmentation/dnn/dnn_segmenter.h"
 
@@ -29,57 +29,36 @@ namespace {
 namespace fs = std::filesystem;
 using namespace lfslam;
 
-constexpr const char* kUsage = R"(usage:
-  lfslam-refocus --camchain FILE (--images F0 F1 ... | --folder DIR)
-                 [--masks M0 M1 ... | --mask-folder DIR | --segment] [--cameras 0,2,4,6,8]
-                 [--reference N] [--config FILE] [--backend opencl|cpu] --out DIR
+constexpr const char* kDescription =
+    "Runs the light-field front-end (static masks, support points, Delaunay prior, dense "
+    "matching, post-processing, see-through refocus) on one snapshot of a calibrated camera "
+    "array.";
 
-Runs the light-field front-end (static masks, support points, Delaunay prior, dense matching,
-post-processing, see-through refocus) on one snapshot of a calibrated camera array.
+constexpr const char* kOutputs = R"(Output files, in --out DIR (created):
+  disparity.pfm         static-background disparity of the reference, px (generalized
+                        disparity, -1 = invalid)
+  depth.pfm             z-depth, m (0 = invalid)
+  depth_mm.png          uint16 z-depth in mm (0 = invalid, 65535 = farther)
+  disparity.png         the disparity colour-coded (black = invalid)
+  refocused.png         the refocused reference view
+  reference.png         the reference view, undistorted
+  static_mask_camK.png  per view (calibration index K), 255 = static
+  probability_camK.png  --segment: the network's person probability x 255
+  unseen.png            255 = dynamic pixels whose background no view sees
+  support_points.png    the reference with the support points coloured by disparity
+                        (circles: reference, squares: other views)
+  summary.txt           the one-line summary printed on stdout
 
-  --camchain FILE    Kalibr camchain.yaml of the array (cam0..camN-1).
-  --images F...      One image per camera, in camera order: either all N cameras of the camchain
-                     or one per camera of --cameras, in that order. "-" marks a missing view.
-  --folder DIR       The image files of DIR (png, jpg, bmp, tif, ppm, pgm), sorted by name, as
-                     for --images.
-  --masks M...       Person masks per image, 8-bit, same size as its image: 255 = dynamic, or a
-                     probability of "dynamic" scaled to 0..255 (dynamic where >= mask_threshold).
-                     "-" = nothing dynamic in that view. Default: nothing dynamic anywhere.
-  --mask-folder DIR  The mask files of DIR sorted by name, as for --masks.
-  --segment          Find the people with the person network (docs/segmentation.md; the model
-                     tools/setup writes) instead of mask files, and carry each view's people
-                     into the others (cross_view); writes probability_camK.png too.
-  --cameras LIST     Calibration indices of the views to use, comma-separated (default: all).
-  --reference N      Calibration index of the reference camera (default: the camera of LIST
-                     nearest to the array's centre).
-  --config FILE      YAML with any of: backend (opencl|cpu), opencl_device (auto|cpu|gpu|name),
-                     mask_threshold, mask_dilation_px, cross_view (true: carry each view's
-                     people into the others, for masks of a per-view segmenter),
-                     refocus (see_through|focal_plane), visibility_test (true|false),
-                     visibility_margin (px), focal_depth_m, and a depth: section with the
-                     DepthOptions keys (disp_min, disp_max, disp_step, sampling, beta, ...;
-                     docs/method.md).
-  --backend B        opencl or cpu; overrides the config (default opencl).
-  --out DIR          Output folder (created):
-                       disparity.pfm      static-background disparity of the reference, px
-                                          (generalized disparity, -1 = invalid)
-                       depth.pfm          z-depth, m (0 = invalid)
-                       depth_mm.png       uint16 z-depth in mm (0 = invalid, 65535 = farther)
-                       disparity.png      the disparity colour-coded (black = invalid)
-                       refocused.png      the refocused reference view
-                       reference.png      the reference view, undistorted
-                       static_mask_camK.png  per view (calibration index K), 255 = static
-                       probability_camK.png  --segment: the network's person probability x 255
-                       unseen.png         255 = dynamic pixels whose background no view sees
-                       support_points.png the reference with the support points coloured by
-                                          disparity (circles: reference, squares: other views)
-                       summary.txt        the one-line summary printed on stdout
+--config FILE: YAML with any of: backend (opencl|cpu), opencl_device (auto|cpu|gpu|name),
+mask_threshold, mask_dilation_px, cross_view (true: carry each view's people into the others,
+for masks of a per-view segmenter), refocus (see_through|focal_plane), visibility_test
+(true|false), visibility_margin (px), focal_depth_m, and a depth: section with the
+DepthOptions keys (disp_min, disp_max, disp_step, sampling, beta, ...; docs/method.md).)";
 
-Exit status:
-  0  done
-  1  a failure while running
-  2  bad usage or input (the message names the file or option)
-)";
+constexpr const char* kExitCodes =
+    "  0  done\n"
+    "  1  a failure while running\n"
+    "  2  bad usage or input (the message names the file or option)\n";
 
 // Bad usage or input: exit status 2.
 struct UsageError : std::runtime_error {
@@ -89,70 +68,50 @@ struct UsageError : std::runtime_error {
 struct Args {
   std::string camchain, folder, mask_folder, config, backend, out, cameras;
   std::vector<std::string> images, masks;
-  std::optional<int> reference;
-  bool images_given = false, masks_given = false, segment = false;
+  int reference = -1;  // -1: the central camera
+  bool segment = false;
 };
 
-Args parseArgs(int argc, char** argv) {
-  Args a;
-  auto value = [&](int& i, const std::string& name) -> std::string {
-    if (i + 1 >= argc || std::string(argv[i + 1]).rfind("--", 0) == 0)
-      throw UsageError(name + " needs a value");
-    return argv[++i];
-  };
-  auto list = [&](int& i, const std::string& name) {
-    std::vector<std::string> files;
-    while (i + 1 < argc && std::string(argv[i + 1]).rfind("--", 0) != 0) files.push_back(argv[++i]);
-    if (files.empty()) throw UsageError(name + " needs at least one file");
-    return files;
-  };
-  for (int i = 1; i < argc; ++i) {
-    const std::string opt = argv[i];
-    if (opt == "--camchain")
-      a.camchain = value(i, opt);
-    else if (opt == "--images")
-      a.images = list(i, opt), a.images_given = true;
-    else if (opt == "--folder")
-      a.folder = value(i, opt);
-    else if (opt == "--masks")
-      a.masks = list(i, opt), a.masks_given = true;
-    else if (opt == "--mask-folder")
-      a.mask_folder = value(i, opt);
-    else if (opt == "--segment")
-      a.segment = true;
-    else if (opt == "--cameras")
-      a.cameras = value(i, opt);
-    else if (opt == "--config")
-      a.config = value(i, opt);
-    else if (opt == "--backend")
-      a.backend = value(i, opt);
-    else if (opt == "--out")
-      a.out = value(i, opt);
-    else if (opt == "--reference") {
-      const std::string v = value(i, opt);
-      size_t used = 0;
-      int n = -1;
-      try {
-        n = std::stoi(v, &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used != v.size() || n < 0)
-        throw UsageError("--reference needs a camera index (a non-negative integer), got '" + v +
-                         "'");
-      a.reference = n;
-    } else {
-      throw UsageError("unknown option '" + opt + "' (see --help)");
-    }
-  }
-  if (a.camchain.empty()) throw UsageError("--camchain is required");
-  if (a.images_given == !a.folder.empty()) throw UsageError("give one of --images and --folder");
-  if (a.masks_given + !a.mask_folder.empty() + a.segment > 1)
-    throw UsageError("give one of --masks, --mask-folder and --segment");
-  if (a.out.empty()) throw UsageError("--out is required");
-  if (!a.backend.empty() && a.backend != "opencl" && a.backend != "cpu")
-    throw UsageError("--backend must be opencl or cpu, got '" + a.backend + "'");
-  return a;
+void addOptions(CLI::App& app, Args& a) {
+  app.add_option("--camchain", a.camchain, "Kalibr camchain.yaml of the array (cam0..camN-1)")
+      ->required();
+  CLI::Option* images = app.add_option(
+      "--images", a.images,
+      "one image per camera, in camera order: either all N cameras of the camchain or one per "
+      "camera of --cameras, in that order; \"-\" marks a missing view");
+  CLI::Option* folder = app.add_option(
+      "--folder", a.folder,
+      "the image files of DIR (png, jpg, bmp, tif, ppm, pgm), sorted by name, as for --images");
+  images->excludes(folder);
+  CLI::Option* masks = app.add_option(
+      "--masks", a.masks,
+      "person masks per image, 8-bit, same size as its image: 255 = dynamic, or a probability "
+      "of \"dynamic\" scaled to 0..255 (dynamic where >= mask_threshold); \"-\" = nothing "
+      "dynamic in that view (default: nothing dynamic anywhere)");
+  CLI::Option* mask_folder = app.add_option("--mask-folder", a.mask_folder,
+                                            "the mask files of DIR sorted by name, as for --masks");
+  CLI::Option* segment = app.add_flag(
+      "--segment", a.segment,
+      "find the people with the person network (docs/segmentation.md; the model tools/setup "
+      "writes) instead of mask files, and carry each view's people into the others "
+      "(cross_view); writes probability_camK.png too");
+  masks->excludes(mask_folder)->excludes(segment);
+  mask_folder->excludes(segment);
+  app.add_option("--cameras", a.cameras,
+                 "calibration indices of the views to use, comma-separated (default: all)");
+  app.add_option("--reference", a.reference,
+                 "calibration index of the reference camera (default: the camera of --cameras "
+                 "nearest to the array's centre)")
+      ->check(nonNegativeInteger());
+  app.add_option("--config", a.config, "front-end options, YAML (below)");
+  app.add_option("--backend", a.backend, "overrides the config (default opencl)")
+      ->check(oneOf({"opencl", "cpu"}));
+  app.add_option("--out", a.out, "output folder (created; the files below)")->required();
+}
+
+// What CLI11 cannot say: one of --images and --folder is needed.
+void checkArgs(const Args& a) {
+  if (a.images.empty() == a.folder.empty()) throw UsageError("give one of --images and --folder");
 }
 
 std::vector<int> parseCameraList(const std::string& text, int calibration_size) {
@@ -332,14 +291,8 @@ void writeImage(const fs::path& file, const cv::Mat& image) {
     throw std::runtime_error(file.string() + ": cannot write the image");
 }
 
-int run(int argc, char** argv) {
-  for (int i = 1; i < argc; ++i) {
-    if (std::string(argv[i]) == "--help" || std::string(argv[i]) == "-h") {
-      std::cout << kUsage;
-      return 0;
-    }
-  }
-  const Args args = parseArgs(argc, argv);
+int run(const Args& args) {
+  checkArgs(args);
   FrontEndOptions options = readOptions(args.config);
   if (!args.backend.empty())
     options.backend = args.backend == "cpu" ? ComputeBackend::kCpu : ComputeBackend::kOpenCl;
@@ -351,7 +304,7 @@ int run(int argc, char** argv) {
   std::vector<int> cameras(static_cast<size_t>(calibration.size()));
   for (int i = 0; i < calibration.size(); ++i) cameras[static_cast<size_t>(i)] = i;
   if (!args.cameras.empty()) cameras = parseCameraList(args.cameras, calibration.size());
-  const int reference = args.reference.value_or(centralCamera(calibration, cameras));
+  const int reference = args.reference >= 0 ? args.reference : centralCamera(calibration, cameras);
   if (std::find(cameras.begin(), cameras.end(), reference) == cameras.end())
     throw UsageError("--reference: camera " + std::to_string(reference) +
                      " is not one of the views used");
@@ -364,9 +317,9 @@ int run(int argc, char** argv) {
   }
   const int K = geometry->viewCount();
 
-  const std::vector<std::string> image_files =
-      filesPerView(args.images_given ? args.images : imageFilesIn(args.folder, "--folder"), cameras,
-                   calibration.size(), args.images_given ? "--images" : "--folder " + args.folder);
+  const std::vector<std::string> image_files = filesPerView(
+      !args.images.empty() ? args.images : imageFilesIn(args.folder, "--folder"), cameras,
+      calibration.size(), !args.images.empty() ? "--images" : "--folder " + args.folder);
   FrontEndInput input;
   input.images.resize(static_cast<size_t>(K));
   for (int k = 0; k < K; ++k) {
@@ -374,10 +327,10 @@ int run(int argc, char** argv) {
     if (!file.empty())
       input.images[static_cast<size_t>(k)] = readImage(file, geometry->model(k), "image");
   }
-  if (args.masks_given || !args.mask_folder.empty()) {
+  if (!args.masks.empty() || !args.mask_folder.empty()) {
     const std::vector<std::string> mask_files = filesPerView(
-        args.masks_given ? args.masks : imageFilesIn(args.mask_folder, "--mask-folder"), cameras,
-        calibration.size(), args.masks_given ? "--masks" : "--mask-folder " + args.mask_folder);
+        !args.masks.empty() ? args.masks : imageFilesIn(args.mask_folder, "--mask-folder"), cameras,
+        calibration.size(), !args.masks.empty() ? "--masks" : "--mask-folder " + args.mask_folder);
     input.dynamic_probability.resize(static_cast<size_t>(K));
     for (int k = 0; k < K; ++k) {
       const std::string& file = mask_files[static_cast<size_t>(k)];
@@ -479,12 +432,13 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc == 2 && std::string(argv[1]) == "--version") {
-    std::cout << lfslam::versionLine("lfslam-refocus") << "\n";
-    return 0;
-  }
+  auto app = makeCommandLine("lfslam-refocus", kDescription, kExitCodes);
+  app->footer(std::string(kOutputs) + "\n\n" + app->get_footer());
+  Args args;
+  addOptions(*app, args);
+  if (const int status = parseCommandLine(*app, argc, argv); status >= 0) return status;
   try {
-    return run(argc, argv);
+    return run(args);
   } catch (const UsageError& e) {
     std::cerr << "lfslam-refocus: " << e.what() << "\n";
     return 2;

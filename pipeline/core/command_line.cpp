@@ -31,7 +31,15 @@ int parseCommandLine(CLI::App& app, int argc, char** argv) {
     std::cout << versionLine(app.get_name()) << "\n";
     return 0;
   } catch (const CLI::ParseError& e) {
-    std::cerr << app.get_name() << ": " << e.what() << "\nRun " << app.get_name()
+    // An unknown option explains a missing required one ("--outt x"): it is named first.
+    const std::vector<std::string> unknown = app.remaining(true);
+    const std::string why =
+        unknown.empty() || dynamic_cast<const CLI::ExtrasError*>(&e) != nullptr
+            ? e.what()
+            : (unknown.size() == 1 ? "The following argument was not expected: "
+                                   : "The following arguments were not expected: ") +
+                  CLI::detail::join(unknown, " ");
+    std::cerr << app.get_name() << ": " << why << "\nRun " << app.get_name()
               << " --help for the options.\n";
     return kExitUsage;
   }
@@ -70,6 +78,16 @@ CLI::Validator nonNegativeInteger() {
         return "expected a whole number >= 0, got '" + text + "'";
       },
       "INT>=0");
+}
+
+CLI::Validator positiveInteger() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        double v = 0;
+        if (parseNumber(text, v) && v > 0 && v == std::floor(v) && v < 9.2e18) return "";
+        return "expected a whole number > 0, got '" + text + "'";
+      },
+      "INT>0");
 }
 
 CLI::Validator positiveNumber() {

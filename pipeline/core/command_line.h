@@ -34,6 +34,8 @@ CLI::Validator nonNegativeNumber();
 CLI::Validator nonNegativeInteger();
 /// A finite number > 0.
 CLI::Validator positiveNumber();
+/// A whole number > 0.
+CLI::Validator positiveInteger();
 /// One of `choices`: "expected a, b or c, got 'x'".
 CLI::Validator oneOf(const std::vector<std::string>& choices);
 

@@ -21,6 +21,7 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "pipeline/core/command_line.h"
 #include "pipeline/depth/dense_matcher.h"
 
 namespace {
@@ -167,9 +168,17 @@ Timing median(int n, F&& f) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const int runs = argc > 1 ? std::max(1, std::stoi(argv[1])) : 5;
-  const int threads = argc > 2 ? std::stoi(argv[2]) : 0;
-  const std::string device = argc > 3 ? argv[3] : "auto";
+  auto app =
+      makeCommandLine("bench_dense_matcher",
+                      "The dense matcher's variants on a synthetic slanted plane, CPU and OpenCL.",
+                      "  0  done\n  1  a failure\n  2  a bad command line\n");
+  int runs = 5, threads = 0;
+  std::string device = "auto";
+  app->add_option("RUNS", runs, "runs per variant, the median kept (default 5)")
+      ->check(positiveInteger());
+  app->add_option("THREADS", threads, "OpenCV threads (0: all cores)")->check(nonNegativeInteger());
+  app->add_option("DEVICE", device, "the OpenCL device: auto, cpu, gpu or a name");
+  if (const int status = parseCommandLine(*app, argc, argv); status >= 0) return status;
   if (threads > 0) cv::setNumThreads(threads);
 
   const Calibration calib = rig();

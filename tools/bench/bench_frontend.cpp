@@ -49,6 +49,7 @@
 #include <opencv2/photo.hpp>
 
 #include "drivers/sim/simulator.h"
+#include "pipeline/core/command_line.h"
 #include "pipeline/core/config_reader.h"
 #include "pipeline/core/image.h"
 #include "pipeline/frontend/light_field_frontend.h"
@@ -191,11 +192,12 @@ void dumpOutput(const std::string& stem, const FrontEndOutput& out) {
   dumpMat(stem + "counts.bin", counts);
 }
 
-}  // namespace
-}  // namespace lfslam
+constexpr const char* kExitCodes =
+    "  0  done\n"
+    "  1  a --dump file that cannot be written\n"
+    "  2  a bad command line, config or --dump folder\n";
 
-int main(int argc, char** argv) {
-  using namespace lfslam;
+struct Args {
   std::vector<std::string> presets = {"A", "B", "C"}, backends = {"opencl", "cpu"};
   int snapshots = 10, dilation = FrontEndOptions().mask_dilation_px;
   double pose_noise_mm = 0, pose_noise_mrad = 0;
@@ -203,53 +205,452 @@ int main(int argc, char** argv) {
   std::string config, write_dir, dump_dir, segmentation = "truth", memory = "tracker";
   bool grey = false;
   uint64_t seed = 0;  // 0: the presets' own
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string a = argv[i], v = argv[i + 1];
-    if (a == "--presets")
-      presets = bench::split(v);
-    else if (a == "--snapshots")
-      snapshots = std::max(1, std::stoi(v));
-    else if (a == "--backends")
-      backends = bench::split(v);
-    else if (a == "--config")
-      config = v;
-    else if (a == "--write")
-      write_dir = v;
-    else if (a == "--dilation")
-      dilation = std::stoi(v);
-    else if (a == "--segmentation")
-      segmentation = v;
-    else if (a == "--threshold")
-      threshold = std::stod(v);
-    else if (a == "--seed" && !v.empty() && v.find_first_not_of("0123456789") == std::string::npos)
-      seed = std::stoull(v);
-    else if (a == "--grey" && (v == "on" || v == "off"))
-      grey = v == "on";
-    else if (a == "--dump")
-      dump_dir = v;
-    else if (a == "--memory" && (v == "tracker" || v == "truth" || v == "off"))
-      memory = v;
-    else if (a == "--memory-pose-noise" &&
-             std::sscanf(v.c_str(), "%lf,%lf", &pose_noise_mm, &pose_noise_mrad) == 2)
-      continue;
-    else {
-      std::fprintf(stderr, "unknown option or value: %s %s\n", a.c_str(), v.c_str());
-      return 2;
+};
+
+void addOptions(CLI::App& app, Args& a) {
+  app.add_option_function<std::string>(
+      "--presets", [&a](const std::string& v) { a.presets = bench::split(v); },
+      "comma-separated presets (default A,B,C)");
+  app.add_option_function<int>(
+         "--snapshots", [&a](int n) { a.snapshots = std::max(1, n); },
+         "the most crowded snapshots per preset (default 10)")
+      ->check(nonNegativeInteger());
+  app.add_option_function<std::string>(
+      "--backends", [&a](const std::string& v) { a.backends = bench::split(v); },
+      "comma-separated, opencl and cpu (default both)");
+  app.add_option("--config", a.config, "a config whose depth: keys the front-end uses");
+  app.add_option("--dilation", a.dilation, "the people masks' dilation, px");
+  app.add_option("--segmentation", a.segmentation, "where the masks come from (default truth)")
+      ->check(oneOf({"truth", "dnn", "fused"}));
+  app.add_option("--threshold", a.threshold, "the masks' probability threshold");
+  app.add_option("--seed", a.seed, "the presets with another seed (0: their own)")
+      ->check(nonNegativeInteger());
+  app.add_option_function<std::string>(
+         "--grey", [&a](const std::string& v) { a.grey = v == "on"; },
+         "the views as Mono8 cameras give them")
+      ->check(oneOf({"on", "off"}));
+  app.add_option("--memory", a.memory, "the static depth memory before each measured snapshot")
+      ->check(oneOf({"tracker", "truth", "off"}));
+  app.add_option_function<std::string>(
+         "--memory-pose-noise",
+         [&a](const std::string& v) {
+           std::sscanf(v.c_str(), "%lf,%lf", &a.pose_noise_mm, &a.pose_noise_mrad);
+         },
+         "--memory truth: Gaussian pose noise, MM,MRAD per axis")
+      ->check(CLI::Validator(
+          [](std::string& v) -> std::string {
+            double mm = 0, mrad = 0;
+            return std::sscanf(v.c_str(), "%lf,%lf", &mm, &mrad) == 2
+                       ? ""
+                       : "expected MM,MRAD, got '" + v + "'";
+          },
+          ""));
+  app.add_option("--write", a.write_dir, "the first snapshot's pictures per preset (and cues)");
+  app.add_option("--dump", a.dump_dir, "every snapshot's outputs as raw bytes");
+}
+
+// One preset's scene and its most crowded snapshots, shared by the backends.
+struct Scene {
+  Scene(const Args& args, const std::string& name)
+      : preset(name),
+        simulator(options(args, name)),
+        geometry(simulator.calibration(), simulator.referenceCamera()),
+        ref(geometry.referenceView()),
+        by_coverage(bench::mostCrowded(simulator, args.snapshots)) {
+    geometry.undistortMaps(ref, mx, my);
+  }
+  static sim::SimulatorOptions options(const Args& args, const std::string& name) {
+    sim::SimulatorOptions o = sim::presetOptions(name);
+    if (args.seed > 0) o.seed = args.seed;  // other textures, furniture and noise
+    return o;
+  }
+  std::string preset;
+  sim::Simulator simulator;
+  ArrayGeometry geometry;
+  int ref;
+  std::vector<std::pair<double, int>> by_coverage;  // the hard cases
+  cv::Mat mx, my;                                   // the reference's undistortion
+};
+
+// What one backend's run over a preset measures.
+struct Figures {
+  Quality q;
+  MaskScore ref_mask, all_masks, frontend_masks;
+  std::vector<double> t_stage[8], t_memory, t_total, t_sgbm, t_segmentation;
+  int tracked_snapshots = 0, lost_snapshots = 0;  // with --memory tracker, all of them
+  void countTracking(const SnapshotResult& r) {
+    if (!r.tracked) return;
+    ++tracked_snapshots;
+    if (r.tracking.state == TrackingState::kLost) ++lost_snapshots;
+  }
+};
+
+// The snapshot as lfslamd gets it: at its time, with the simulator's masks (which only
+// --segmentation truth reads), grey with --grey.
+Snapshot asLive(const GroundTruthSnapshot& t, int i, bool grey) {
+  Snapshot s = t.snapshot;
+  s.trigger_time_ns = static_cast<int64_t>(i) * 100'000'000;
+  for (size_t k = 0; k < s.frames.size(); ++k) {
+    s.frames[k].truth_mask = t.masks[k];
+    if (grey) cv::cvtColor(s.frames[k].image, s.frames[k].image, cv::COLOR_BGR2GRAY);
+  }
+  return s;
+}
+
+// --memory-pose-noise: T off by Gaussian noise.
+Eigen::Isometry3d noisy(const Args& args, cv::RNG& rng, const Eigen::Isometry3d& T) {
+  if (args.pose_noise_mm <= 0 && args.pose_noise_mrad <= 0) return T;
+  Eigen::Vector3d w, t;
+  for (int a = 0; a < 3; ++a) {
+    w[a] = rng.gaussian(args.pose_noise_mrad * 1e-3);
+    t[a] = rng.gaussian(args.pose_noise_mm * 1e-3);
+  }
+  Eigen::Isometry3d d = Eigen::Isometry3d::Identity();
+  if (w.norm() > 0) d.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+  d.translation() = t;
+  return Eigen::Isometry3d(T * d);
+}
+
+// The measured snapshot through `pipeline` (made here when null, reset after: the next measured
+// snapshot starts from nothing) after lfslamd's memory at 10 Hz (keyframes every 0.5 s, the last
+// four). tracker: the 2 s before run through the pipeline (segmenter, front-end, tracker,
+// memory) from its own start, as in lfslamd. truth: the snapshots 2, 1.5, 1 and 0.5 s before,
+// at the simulator's (noisy) poses.
+SnapshotResult measure(const Args& args, const Scene& scene, const SnapshotPipelineOptions& po,
+                       int index, const Snapshot& live, std::unique_ptr<SnapshotPipeline>& pipeline,
+                       Figures& fig, std::optional<FusedSegmenterReport>& cues) {
+  if (!pipeline)
+    pipeline = std::make_unique<SnapshotPipeline>(scene.simulator.calibration(),
+                                                  scene.simulator.referenceCamera(), po);
+  cv::RNG rng(static_cast<uint64_t>(index) + 1);
+  const bool tracked = args.memory == "tracker";
+  if (args.memory != "off")
+    for (int back = 20; back >= 1; back -= tracked ? 1 : 5) {
+      if (index - back < 0) continue;
+      const GroundTruthSnapshot earlier = scene.simulator.render(index - back);
+      const Eigen::Isometry3d pose = noisy(args, rng, earlier.T_world_ref);
+      fig.countTracking(
+          pipeline->process(asLive(earlier, index - back, args.grey), tracked ? nullptr : &pose));
+    }
+  const SnapshotResult result = pipeline->process(live);
+  fig.countTracking(result);
+  const auto* fused = dynamic_cast<const FusedSegmenter*>(&pipeline->segmenter());
+  cues = fused ? std::optional(fused->lastReport()) : std::nullopt;
+  pipeline.reset();
+  return result;
+}
+
+// The segmenter's masks and the front-end's (completed, dilated) against the truth.
+void scoreMasks(const Args& args, const Scene& scene, const SnapshotResult& result,
+                const FrontEndOutput& out, const GroundTruthSnapshot& truth, Figures& fig) {
+  for (size_t k = 0; k < truth.masks.size(); ++k) {
+    const cv::Mat found = result.dynamic_probability[k].empty()
+                              ? cv::Mat::zeros(truth.masks[k].size(), CV_8UC1)
+                              : dynamicMask(result.dynamic_probability[k], args.threshold);
+    fig.all_masks.add(found, truth.masks[k]);
+    if (static_cast<int>(k) == scene.ref) fig.ref_mask.add(found, truth.masks[k]);
+    cv::Mat kx, ky, true_pinhole;
+    scene.geometry.undistortMaps(static_cast<int>(k), kx, ky);
+    cv::remap(truth.masks[k], true_pinhole, kx, ky, cv::INTER_NEAREST);
+    fig.frontend_masks.add(~out.static_masks[k], true_pinhole);
+  }
+}
+
+// The stages' times, and StereoSGBM (HH, block 5, 160 disparities) on the reference and its
+// right neighbour, undistorted (not rectified: timing only), in the same run.
+void timeStages(const Scene& scene, const FrontEndOutput& out, double memory_ms,
+                const std::vector<cv::Mat>& images, cv::StereoSGBM& sgbm, Figures& fig) {
+  const FrontEndTimings& t = out.timings;
+  const double stages[8] = {t.undistort, t.masks, t.descriptors, t.support,
+                            t.prior,     t.dense, t.postprocess, t.refocus};
+  for (int s = 0; s < 8; ++s) fig.t_stage[s].push_back(stages[s]);
+  fig.t_memory.push_back(memory_ms);
+  fig.t_total.push_back(t.total() + memory_ms);
+  cv::Mat disp, rmx, rmy, right;
+  const cv::Mat l = toGray(out.reference);
+  scene.geometry.undistortMaps(scene.ref + 1, rmx, rmy);
+  cv::remap(images[static_cast<size_t>(scene.ref + 1)], right, rmx, rmy, cv::INTER_LINEAR);
+  const cv::Mat r = toGray(right);
+  const auto t0 = Clock::now();
+  sgbm.compute(l, r, disp);
+  fig.t_sgbm.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+}
+
+// The truth of the reference view, undistorted, and what the quality figures compare.
+struct Truth {
+  cv::Mat background, background_depth, dynamic, seen, inpainted;
+};
+
+// The see-through refocus at the true static depth: the method's ceiling here.
+SeeThroughImage refocusAtTrueDepth(const Scene& scene, const FrontEndOptions& fo,
+                                   const FrontEndOutput& out, const std::vector<cv::Mat>& images,
+                                   const cv::Mat& background_depth) {
+  const ArrayGeometry& geometry = scene.geometry;
+  cv::Mat true_disparity(background_depth.size(), CV_32FC1);
+  for (int i = 0; i < static_cast<int>(true_disparity.total()); ++i) {
+    const float z = background_depth.at<float>(i);
+    true_disparity.at<float>(i) = z > 0 ? static_cast<float>(geometry.disparityOf(z)) : -1;
+  }
+  std::vector<cv::Mat> views(images.size());
+  for (size_t k = 0; k < views.size(); ++k) {
+    cv::Mat kx, ky;
+    geometry.undistortMaps(static_cast<int>(k), kx, ky);
+    cv::remap(images[k], views[k], kx, ky, cv::INTER_LINEAR);
+  }
+  SeeThroughOptions see;
+  if (fo.visibility_test) {
+    see.nearest = nearestDisparities(geometry, true_disparity);
+    see.visibility_margin = fo.visibility_margin;
+  }
+  return refocusSeeThroughCpu(geometry, views, out.static_masks, true_disparity, see);
+}
+
+// PSNR inside the people (see-through, focal plane, the true depth, inpainting) and the static
+// depth error, into fig.q; the truth's pictures beside the dumps.
+Truth scoreQuality(const Args& args, const Scene& scene, const FrontEndOptions& fo,
+                   const FrontEndOutput& out, const FrontEndInput& in,
+                   const GroundTruthSnapshot& truth, double coverage, LightFieldFrontEnd& plane,
+                   const std::string& truth_stem, Figures& fig) {
+  Truth t;
+  cv::remap(truth.background, t.background, scene.mx, scene.my, cv::INTER_LINEAR);
+  if (args.grey) t.background = bgr(toGray(t.background));
+  cv::remap(truth.background_depth, t.background_depth, scene.mx, scene.my, cv::INTER_NEAREST);
+  cv::remap(truth.masks[static_cast<size_t>(scene.ref)], t.dynamic, scene.mx, scene.my,
+            cv::INTER_NEAREST);
+  if (!args.dump_dir.empty()) {  // the truth beside the outputs, for analyses of the dumps
+    dumpMat(truth_stem + "depth.bin", t.background_depth);
+    dumpMat(truth_stem + "dynamic.bin", t.dynamic);
+    dumpMat(truth_stem + "background.bin", t.background);
+  }
+  Quality& q = fig.q;
+  t.seen = t.dynamic & ~out.unseen;
+  q.coverage.push_back(coverage);
+  q.dynamic += cv::countNonZero(t.dynamic);
+  q.recovered += cv::countNonZero(t.seen);
+  int n = 0;
+  q.sse_see += sumSquaredError(out.refocused, t.background, t.seen, &n);
+  q.n += n;
+  q.sse_plane += sumSquaredError(bgr(plane.process(in).refocused), t.background, t.seen, &n);
+  const SeeThroughImage ideal = refocusAtTrueDepth(scene, fo, out, in.images, t.background_depth);
+  if (!args.dump_dir.empty()) {
+    dumpMat(truth_stem + "rays.bin", ideal.rays);
+    dumpMat(truth_stem + "refocused.bin", ideal.image);
+  }
+  q.sse_true += sumSquaredError(bgr(ideal.image), t.background, t.seen & ~ideal.unseen, &n);
+  q.recoverable += cv::countNonZero(t.dynamic & ~ideal.unseen);
+  cv::inpaint(out.reference, t.dynamic, t.inpainted, 5, cv::INPAINT_TELEA);
+  q.sse_inpaint += sumSquaredError(t.inpainted, t.background, t.seen, &n);
+  for (int v = 0; v < t.seen.rows; ++v)
+    for (int u = 0; u < t.seen.cols; ++u) {
+      const float z = t.background_depth.at<float>(v, u);
+      if (!t.seen.at<uchar>(v, u) || !(z > 0)) continue;
+      ++q.depth_total;
+      const float e = out.depth.at<float>(v, u);
+      if (!(e > 0) || std::abs(e - z) > 0.05f * z) ++q.depth_bad;
+    }
+  return t;
+}
+
+// A disparity map in colour (TURBO), scaled to 0.6 x disp_max.
+cv::Mat colourDisparity(const cv::Mat& disparity, const DepthOptions& depth) {
+  cv::Mat d8;
+  disparity.convertTo(d8, CV_8U, 255.0 / std::max(1.0f, depth.disp_max * 0.6f));
+  cv::applyColorMap(d8, d8, cv::COLORMAP_TURBO);
+  return d8;
+}
+
+// One picture for the README: what goes in, what comes out, and the truth.
+void writeReadmeSheet(const std::string& path, const FrontEndOutput& out, const Truth& t,
+                      const cv::Mat& d8) {
+  cv::Mat mask_bgr, panels[6];
+  cv::cvtColor(t.dynamic, mask_bgr, cv::COLOR_GRAY2BGR);
+  const cv::Mat sources[6] = {out.reference, mask_bgr,     d8,
+                              out.refocused, t.background, t.inpainted};
+  const char* titles[6] = {"reference view",     "people (mask)",     "static disparity",
+                           "lfslam see-through", "truth (no people)", "cv::inpaint"};
+  for (int p = 0; p < 6; ++p) {
+    cv::resize(sources[p], panels[p], {360, 270}, 0, 0, cv::INTER_AREA);
+    cv::putText(panels[p], titles[p], {8, 22}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 0),
+                3, cv::LINE_AA);
+    cv::putText(panels[p], titles[p], {8, 22}, cv::FONT_HERSHEY_SIMPLEX, 0.6,
+                cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  }
+  cv::Mat top, bottom, sheet;
+  cv::hconcat(panels, 3, top);
+  cv::hconcat(panels + 3, 3, bottom);
+  cv::vconcat(top, bottom, sheet);
+  cv::imwrite(path, sheet, {cv::IMWRITE_JPEG_QUALITY, 88});
+}
+
+// --write: the first measured snapshot's pictures (stem + reference.png, ...).
+void writePictures(const std::string& stem, const DepthOptions& depth, const FrontEndOutput& out,
+                   const Truth& t) {
+  cv::imwrite(stem + "reference.png", out.reference);
+  cv::imwrite(stem + "mask.png", t.dynamic);
+  cv::imwrite(stem + "refocused.png", out.refocused);
+  cv::imwrite(stem + "background.png", t.background);
+  cv::Mat d8 = colourDisparity(out.disparity, depth);
+  d8.setTo(cv::Scalar::all(0), out.disparity < 0);
+  cv::imwrite(stem + "disparity.png", d8);
+  // Static-depth error inside the people: green within 5 %, red beyond, blue invalid.
+  cv::Mat err = out.reference.clone() / 3;
+  for (int v = 0; v < t.seen.rows; ++v)
+    for (int u = 0; u < t.seen.cols; ++u) {
+      const float z = t.background_depth.at<float>(v, u), e = out.depth.at<float>(v, u);
+      if (!t.seen.at<uchar>(v, u) || !(z > 0)) continue;
+      err.at<cv::Vec3b>(v, u) = !(e > 0)                      ? cv::Vec3b(255, 0, 0)
+                                : std::abs(e - z) > 0.05f * z ? cv::Vec3b(0, 0, 255)
+                                                              : cv::Vec3b(0, 200, 0);
+    }
+  cv::imwrite(stem + "depth_error.png", err);
+  cv::Mat colour_error;
+  cv::absdiff(out.refocused, t.background, colour_error);
+  colour_error.setTo(cv::Scalar::all(0), ~t.seen);
+  cv::imwrite(stem + "colour_error_x4.png", colour_error * 4);
+  cv::Mat sp = out.reference.clone();
+  for (const SupportPoint& p : out.support.points)
+    cv::circle(sp, {cvRound(p.u), cvRound(p.v)}, 2,
+               p.source == SupportSource::kReference    ? cv::Scalar(0, 255, 0)
+               : p.source == SupportSource::kOtherViews ? cv::Scalar(0, 0, 255)
+                                                        : cv::Scalar(255, 0, 0),
+               cv::FILLED);
+  cv::imwrite(stem + "support.png", sp);
+  cv::imwrite(stem + "prior.png", colourDisparity(out.prior.mean, depth));
+  std::printf(
+      "support: %zu points, %d from the reference, %d from other views, %d inconsistent and %d "
+      "duplicates removed\n",
+      out.support.points.size(), out.support.from_reference, out.support.from_other_views,
+      out.support.removed_inconsistent, out.support.removed_duplicate);
+  writeReadmeSheet(stem + "sheet.jpg", out, t, d8);
+}
+
+void printFigures(const Scene& scene, const std::string& backend, const std::string& backend_name,
+                  bool quality, const SegmentationOptions& seg, const Figures& fig) {
+  const char* preset = scene.preset.c_str();
+  if (quality) {
+    const Quality& q = fig.q;
+    std::printf(
+        "%s quality: coverage median %.1f %%, recovered %.1f %% of people pixels (%.1f %% at the "
+        "true depth); PSNR inside people: see-through %.1f dB (at the true depth %.1f dB), focal "
+        "plane %.1f dB, inpaint %.1f dB; static depth error > 5 %%: %.1f %% of %ld px\n",
+        preset, 100 * bench::median(q.coverage), q.dynamic ? 100.0 * q.recovered / q.dynamic : 0.0,
+        q.dynamic ? 100.0 * q.recoverable / q.dynamic : 0.0, psnrOf(q.sse_see, q.n),
+        psnrOf(q.sse_true, q.n), psnrOf(q.sse_plane, q.n), psnrOf(q.sse_inpaint, q.n),
+        q.depth_total ? 100.0 * q.depth_bad / q.depth_total : 0.0, q.depth_total);
+    const long pixels =
+        static_cast<long>(scene.by_coverage.size()) * scene.geometry.size(scene.ref).area();
+    std::printf(
+        "%s masks (%s): IoU reference %.3f (false %.2f %% of its pixels), all views %.3f, "
+        "front-end masks %.3f; segmentation ms median %.1f; tracking lost %d of %d snapshots\n",
+        preset, seg.kind.c_str(), fig.ref_mask.iou(), 100 * fig.ref_mask.falseShare(pixels),
+        fig.all_masks.iou(), fig.frontend_masks.iou(), bench::median(fig.t_segmentation),
+        fig.lost_snapshots, fig.tracked_snapshots);
+  }
+  auto m = [&](int s) { return bench::median(fig.t_stage[s]); };
+  std::printf(
+      "%s %s (%s): ms median: undistort %.1f masks %.1f descriptors %.1f support %.1f prior "
+      "%.1f dense %.1f post %.1f refocus %.1f memory %.1f | depth+refocus %.1f | StereoSGBM "
+      "HH pair %.1f | peak RSS %.0f MiB\n",
+      preset, backend.c_str(), backend_name.c_str(), m(0), m(1), m(2), m(3), m(4), m(5), m(6), m(7),
+      bench::median(fig.t_memory), bench::median(fig.t_total), bench::median(fig.t_sgbm),
+      peakRssMiB());
+  std::fflush(stdout);
+}
+
+// One backend over a preset's snapshots: quality (on the first backend only), masks and times.
+void runBackend(const Args& args, const Scene& scene, const DepthOptions& depth,
+                const SegmentationOptions& seg, const std::string& backend) {
+  FrontEndOptions fo;
+  fo.depth = depth;
+  fo.backend = backend == "cpu" ? ComputeBackend::kCpu : ComputeBackend::kOpenCl;
+  applySegmentationOptions(seg, fo);
+  FrontEndOptions plane_options = fo;
+  plane_options.refocus = RefocusMode::kFocalPlane;
+  plane_options.backend = ComputeBackend::kCpu;
+  // lfslamd's pipeline; one per measured snapshot, so that each starts from nothing.
+  SnapshotPipelineOptions po;
+  po.frontend = fo;
+  po.segmentation = seg;
+  po.tracking = args.memory == "tracker";
+  po.tracker.keep_trajectory = false;
+  po.memory = args.memory != "off";
+  std::unique_ptr<SnapshotPipeline> pipeline;
+  std::unique_ptr<LightFieldFrontEnd> plane;
+  try {
+    pipeline = std::make_unique<SnapshotPipeline>(scene.simulator.calibration(),
+                                                  scene.simulator.referenceCamera(), po);
+    plane = std::make_unique<LightFieldFrontEnd>(scene.geometry, plane_options);
+  } catch (const std::exception& e) {
+    std::printf("%s %s: skipped (%s)\n", scene.preset.c_str(), backend.c_str(), e.what());
+    return;
+  }
+  const std::string backend_name = pipeline->frontend().backendName();
+  const bool quality = backend == args.backends.front();  // quality once per preset
+  Figures fig;
+  cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(0, 160, 5, 8 * 5 * 5, 32 * 5 * 5);
+  sgbm->setMode(cv::StereoSGBM::MODE_HH);
+  int written = 0;
+  for (const auto& [coverage, index] : scene.by_coverage) {
+    const GroundTruthSnapshot truth = scene.simulator.render(index);
+    const Snapshot live = asLive(truth, index, args.grey);
+    std::optional<FusedSegmenterReport> cues;
+    const SnapshotResult result = measure(args, scene, po, index, live, pipeline, fig, cues);
+    FrontEndInput in;  // for the focal plane and the refocus at the true depth
+    for (const Frame& f : live.frames) in.images.push_back(f.image);
+    in.dynamic_probability = truth.masks;
+    FrontEndOutput out = result.frontend;
+    out.reference = bgr(out.reference);
+    out.refocused = bgr(out.refocused);
+    fig.t_segmentation.push_back(result.timings.segmentation);
+    scoreMasks(args, scene, result, out, truth, fig);
+    const std::string stem =
+        args.dump_dir + "/" + scene.preset + "_" + backend + "_" + std::to_string(index) + "_";
+    if (!args.dump_dir.empty()) dumpOutput(stem, out);
+    timeStages(scene, out, result.timings.memory, in.images, *sgbm, fig);
+    if (!quality) continue;
+    const Truth t =
+        scoreQuality(args, scene, fo, out, in, truth, coverage, *plane, stem + "truth_", fig);
+    // Every snapshot's cue sheet (P_fused_cues.png, then _1, _2, ...).
+    if (!args.write_dir.empty() && cues) {
+      std::filesystem::create_directories(args.write_dir);
+      writeCueSheet(args.write_dir + "/" + scene.preset + "_fused_cues" +
+                        (written == 0 ? std::string() : "_" + std::to_string(written)) + ".png",
+                    out.reference, *cues, t.dynamic);
+    }
+    if (!args.write_dir.empty() && written++ == 0) {
+      std::filesystem::create_directories(args.write_dir);
+      writePictures(args.write_dir + "/" + scene.preset + "_", depth, out, t);
     }
   }
-  if (!dump_dir.empty()) {
+  printFigures(scene, backend, backend_name, quality, seg, fig);
+}
+
+}  // namespace
+}  // namespace lfslam
+
+int main(int argc, char** argv) {
+  using namespace lfslam;
+  auto app = makeCommandLine(
+      "bench_frontend",
+      "The light-field front-end on the simulator's presets: quality against the ground truth "
+      "and speed per stage, with StereoSGBM timed in the same run (see the file's header).",
+      kExitCodes);
+  Args args;
+  addOptions(*app, args);
+  if (const int status = parseCommandLine(*app, argc, argv); status >= 0) return status;
+  if (!args.dump_dir.empty()) {
     std::error_code error;
-    std::filesystem::create_directories(dump_dir, error);
-    if (error || !std::filesystem::is_directory(dump_dir)) {
+    std::filesystem::create_directories(args.dump_dir, error);
+    if (error || !std::filesystem::is_directory(args.dump_dir)) {
       std::fprintf(stderr, "bench_frontend: --dump %s: cannot create the folder\n",
-                   dump_dir.c_str());
+                   args.dump_dir.c_str());
       return 2;
     }
   }
   DepthOptions depth;
-  if (!config.empty()) {
+  if (!args.config.empty()) {
     try {
-      ConfigReader cfg = ConfigReader::loadFile(config);
+      ConfigReader cfg = ConfigReader::loadFile(args.config);
       ConfigReader d = cfg.child("depth");
       depth = readDepthOptions(d);
       cfg.finish();
@@ -258,337 +659,22 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  SegmentationOptions seg_options;
-  seg_options.threshold = threshold;
-  seg_options.dilation_px = dilation;
-  if (segmentation == "truth")
-    seg_options.kind = "ground_truth";
-  else if (segmentation == "dnn" || segmentation == "fused")
-    seg_options.kind = segmentation;
-  else {
-    std::fprintf(stderr, "bench_frontend: --segmentation truth, dnn or fused\n");
-    return 2;
-  }
+  SegmentationOptions seg;
+  seg.threshold = args.threshold;
+  seg.dilation_px = args.dilation;
+  seg.kind = args.segmentation == "truth" ? "ground_truth" : args.segmentation;
   std::printf(
       "# bench_frontend: %d snapshots per preset (the most crowded ones), 5 x 720x540%s, masks: "
       "%s, memory: %s\n",
-      snapshots, grey ? " grey" : "", seg_options.kind.c_str(), memory.c_str());
-  for (const std::string& preset : presets) {
-    sim::SimulatorOptions sim_options = sim::presetOptions(preset);
-    if (seed > 0) sim_options.seed = seed;  // other textures, furniture and noise
-    const sim::Simulator simulator(sim_options);
-    const ArrayGeometry geometry(simulator.calibration(), simulator.referenceCamera());
-    const int ref = geometry.referenceView();
-    // The most crowded snapshots of the run: the hard cases.
-    const std::vector<std::pair<double, int>> by_coverage =
-        bench::mostCrowded(simulator, snapshots);
-    cv::Mat mx, my;
-    geometry.undistortMaps(ref, mx, my);
-
-    for (const std::string& backend : backends) {
-      FrontEndOptions fo;
-      fo.depth = depth;
-      fo.backend = backend == "cpu" ? ComputeBackend::kCpu : ComputeBackend::kOpenCl;
-      applySegmentationOptions(seg_options, fo);
-      FrontEndOptions plane_options = fo;
-      plane_options.refocus = RefocusMode::kFocalPlane;
-      plane_options.backend = ComputeBackend::kCpu;
-      // lfslamd's pipeline; one per measured snapshot, so that each starts from nothing.
-      SnapshotPipelineOptions po;
-      po.frontend = fo;
-      po.segmentation = seg_options;
-      po.tracking = memory == "tracker";
-      po.tracker.keep_trajectory = false;
-      po.memory = memory != "off";
-      std::unique_ptr<SnapshotPipeline> pipeline;
-      std::unique_ptr<LightFieldFrontEnd> plane;
-      try {
-        pipeline = std::make_unique<SnapshotPipeline>(simulator.calibration(),
-                                                      simulator.referenceCamera(), po);
-        plane = std::make_unique<LightFieldFrontEnd>(geometry, plane_options);
-      } catch (const std::exception& e) {
-        std::printf("%s %s: skipped (%s)\n", preset.c_str(), backend.c_str(), e.what());
-        continue;
-      }
-      const std::string backend_name = pipeline->frontend().backendName();
-      Quality q;
-      MaskScore ref_mask, all_masks, frontend_masks;
-      std::vector<double> t_stage[8], t_memory, t_total, t_sgbm, t_segmentation;
-      int tracked_snapshots = 0, lost_snapshots = 0;  // with --memory tracker, all of them
-      auto countTracking = [&](const SnapshotResult& r) {
-        if (!r.tracked) return;
-        ++tracked_snapshots;
-        if (r.tracking.state == TrackingState::kLost) ++lost_snapshots;
-      };
-      cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(0, 160, 5, 8 * 5 * 5, 32 * 5 * 5);
-      sgbm->setMode(cv::StereoSGBM::MODE_HH);
-      int written = 0;
-      for (const auto& [coverage, index] : by_coverage) {
-        const GroundTruthSnapshot truth = simulator.render(index);
-        FrontEndInput in;
-        for (const Frame& f : truth.snapshot.frames) in.images.push_back(f.image);
-        in.dynamic_probability = truth.masks;
-        if (!pipeline)
-          pipeline = std::make_unique<SnapshotPipeline>(simulator.calibration(),
-                                                        simulator.referenceCamera(), po);
-        // The snapshot as lfslamd gets it: at its time, with the simulator's masks (which only
-        // --segmentation truth reads), grey with --grey.
-        auto asLive = [&](const GroundTruthSnapshot& t, int i) {
-          Snapshot s = t.snapshot;
-          s.trigger_time_ns = static_cast<int64_t>(i) * 100'000'000;
-          for (size_t k = 0; k < s.frames.size(); ++k) {
-            s.frames[k].truth_mask = t.masks[k];
-            if (grey) cv::cvtColor(s.frames[k].image, s.frames[k].image, cv::COLOR_BGR2GRAY);
-          }
-          return s;
-        };
-        cv::RNG rng(static_cast<uint64_t>(index) + 1);
-        auto noisy = [&](const Eigen::Isometry3d& T) {
-          if (pose_noise_mm <= 0 && pose_noise_mrad <= 0) return T;
-          Eigen::Vector3d w, t;
-          for (int a = 0; a < 3; ++a) {
-            w[a] = rng.gaussian(pose_noise_mrad * 1e-3);
-            t[a] = rng.gaussian(pose_noise_mm * 1e-3);
-          }
-          Eigen::Isometry3d d = Eigen::Isometry3d::Identity();
-          if (w.norm() > 0)
-            d.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
-          d.translation() = t;
-          return Eigen::Isometry3d(T * d);
-        };
-        // lfslamd's memory at 10 Hz: keyframes every 0.5 s, the last four. tracker: the 2 s
-        // before run through the pipeline (segmenter, front-end, tracker, memory) from its own
-        // start, as in lfslamd. truth: the snapshots 2, 1.5, 1 and 0.5 s before, at the
-        // simulator's (noisy) poses.
-        const bool tracked = memory == "tracker";
-        if (memory != "off")
-          for (int back = 20; back >= 1; back -= tracked ? 1 : 5) {
-            if (index - back < 0) continue;
-            const GroundTruthSnapshot earlier = simulator.render(index - back);
-            const Eigen::Isometry3d pose = noisy(earlier.T_world_ref);
-            countTracking(
-                pipeline->process(asLive(earlier, index - back), tracked ? nullptr : &pose));
-          }
-        const Snapshot live = asLive(truth, index);
-        if (grey)
-          for (size_t k = 0; k < in.images.size(); ++k) in.images[k] = live.frames[k].image;
-        const SnapshotResult result = pipeline->process(live);
-        countTracking(result);
-        const auto* fused = dynamic_cast<const FusedSegmenter*>(&pipeline->segmenter());
-        const std::optional<FusedSegmenterReport> cues =
-            fused ? std::optional(fused->lastReport()) : std::nullopt;
-        pipeline.reset();  // the next measured snapshot starts from nothing
-        FrontEndOutput out = result.frontend;
-        out.reference = bgr(out.reference);
-        out.refocused = bgr(out.refocused);
-        const double memory_ms = result.timings.memory;
-        t_segmentation.push_back(result.timings.segmentation);
-        for (size_t k = 0; k < truth.masks.size(); ++k) {
-          const cv::Mat found = result.dynamic_probability[k].empty()
-                                    ? cv::Mat::zeros(truth.masks[k].size(), CV_8UC1)
-                                    : dynamicMask(result.dynamic_probability[k], threshold);
-          all_masks.add(found, truth.masks[k]);
-          if (static_cast<int>(k) == ref) ref_mask.add(found, truth.masks[k]);
-          cv::Mat kx, ky, true_pinhole;
-          geometry.undistortMaps(static_cast<int>(k), kx, ky);
-          cv::remap(truth.masks[k], true_pinhole, kx, ky, cv::INTER_NEAREST);
-          frontend_masks.add(~out.static_masks[k], true_pinhole);
-        }
-        if (!dump_dir.empty()) {
-          try {
-            dumpOutput(dump_dir + "/" + preset + "_" + backend + "_" + std::to_string(index) + "_",
-                       out);
-          } catch (const std::exception& e) {
-            std::fprintf(stderr, "bench_frontend: --dump: %s\n", e.what());
-            return 1;
-          }
-        }
-        const FrontEndTimings& t = out.timings;
-        const double stages[8] = {t.undistort, t.masks, t.descriptors, t.support,
-                                  t.prior,     t.dense, t.postprocess, t.refocus};
-        for (int s = 0; s < 8; ++s) t_stage[s].push_back(stages[s]);
-        t_memory.push_back(memory_ms);
-        t_total.push_back(t.total() + memory_ms);
-        // StereoSGBM (HH, block 5, 160 disparities) on the reference and its right neighbour,
-        // undistorted (not rectified: timing only), in the same run.
-        {
-          cv::Mat l, r, disp;
-          l = toGray(out.reference);
-          cv::Mat rmx, rmy, right;
-          geometry.undistortMaps(ref + 1, rmx, rmy);
-          cv::remap(in.images[static_cast<size_t>(ref + 1)], right, rmx, rmy, cv::INTER_LINEAR);
-          r = toGray(right);
-          const auto t0 = Clock::now();
-          sgbm->compute(l, r, disp);
-          t_sgbm.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
-        }
-        if (backend != backends.front()) continue;  // quality once per preset
-        cv::Mat background, background_depth, dynamic;
-        cv::remap(truth.background, background, mx, my, cv::INTER_LINEAR);
-        if (grey) background = bgr(toGray(background));
-        cv::remap(truth.background_depth, background_depth, mx, my, cv::INTER_NEAREST);
-        cv::remap(truth.masks[static_cast<size_t>(ref)], dynamic, mx, my, cv::INTER_NEAREST);
-        // The truth beside the outputs, for analyses of the dumps.
-        const std::string truth_stem =
-            dump_dir + "/" + preset + "_" + backend + "_" + std::to_string(index) + "_truth_";
-        if (!dump_dir.empty()) {
-          dumpMat(truth_stem + "depth.bin", background_depth);
-          dumpMat(truth_stem + "dynamic.bin", dynamic);
-          dumpMat(truth_stem + "background.bin", background);
-        }
-        const cv::Mat seen = dynamic & ~out.unseen;
-        q.coverage.push_back(coverage);
-        q.dynamic += cv::countNonZero(dynamic);
-        q.recovered += cv::countNonZero(seen);
-        int n = 0;
-        q.sse_see += sumSquaredError(out.refocused, background, seen, &n);
-        q.n += n;
-        q.sse_plane += sumSquaredError(bgr(plane->process(in).refocused), background, seen, &n);
-        {
-          // The ceiling of the method here: the see-through refocus at the true static depth.
-          cv::Mat true_disparity(background_depth.size(), CV_32FC1);
-          for (int i = 0; i < static_cast<int>(true_disparity.total()); ++i) {
-            const float z = background_depth.at<float>(i);
-            true_disparity.at<float>(i) = z > 0 ? static_cast<float>(geometry.disparityOf(z)) : -1;
-          }
-          std::vector<cv::Mat> views(in.images.size());
-          for (size_t k = 0; k < views.size(); ++k) {
-            cv::Mat kx, ky;
-            geometry.undistortMaps(static_cast<int>(k), kx, ky);
-            cv::remap(in.images[k], views[k], kx, ky, cv::INTER_LINEAR);
-          }
-          SeeThroughOptions see;
-          if (fo.visibility_test) {
-            see.nearest = nearestDisparities(geometry, true_disparity);
-            see.visibility_margin = fo.visibility_margin;
-          }
-          const SeeThroughImage ideal =
-              refocusSeeThroughCpu(geometry, views, out.static_masks, true_disparity, see);
-          if (!dump_dir.empty()) {  // the refocus at the true depth
-            dumpMat(truth_stem + "rays.bin", ideal.rays);
-            dumpMat(truth_stem + "refocused.bin", ideal.image);
-          }
-          q.sse_true += sumSquaredError(bgr(ideal.image), background, seen & ~ideal.unseen, &n);
-          q.recoverable += cv::countNonZero(dynamic & ~ideal.unseen);
-        }
-        cv::Mat inpainted;
-        cv::inpaint(out.reference, dynamic, inpainted, 5, cv::INPAINT_TELEA);
-        q.sse_inpaint += sumSquaredError(inpainted, background, seen, &n);
-        for (int v = 0; v < seen.rows; ++v)
-          for (int u = 0; u < seen.cols; ++u) {
-            const float z = background_depth.at<float>(v, u);
-            if (!seen.at<uchar>(v, u) || !(z > 0)) continue;
-            ++q.depth_total;
-            const float e = out.depth.at<float>(v, u);
-            if (!(e > 0) || std::abs(e - z) > 0.05f * z) ++q.depth_bad;
-          }
-        // Every snapshot's cue sheet (P_fused_cues.png, then _1, _2, ...).
-        if (!write_dir.empty() && cues) {
-          std::filesystem::create_directories(write_dir);
-          writeCueSheet(write_dir + "/" + preset + "_fused_cues" +
-                            (written == 0 ? std::string() : "_" + std::to_string(written)) + ".png",
-                        out.reference, *cues, dynamic);
-        }
-        if (!write_dir.empty() && written++ == 0) {
-          std::filesystem::create_directories(write_dir);
-          const std::string stem = write_dir + "/" + preset + "_";
-          cv::imwrite(stem + "reference.png", out.reference);
-          cv::imwrite(stem + "mask.png", dynamic);
-          cv::imwrite(stem + "refocused.png", out.refocused);
-          cv::imwrite(stem + "background.png", background);
-          cv::Mat d8;
-          out.disparity.convertTo(d8, CV_8U, 255.0 / std::max(1.0f, depth.disp_max * 0.6f));
-          cv::applyColorMap(d8, d8, cv::COLORMAP_TURBO);
-          d8.setTo(cv::Scalar::all(0), out.disparity < 0);
-          cv::imwrite(stem + "disparity.png", d8);
-          // Static-depth error inside the people: green within 5 %, red beyond, blue invalid.
-          cv::Mat err = out.reference.clone() / 3;
-          for (int v = 0; v < seen.rows; ++v)
-            for (int u = 0; u < seen.cols; ++u) {
-              const float z = background_depth.at<float>(v, u), e = out.depth.at<float>(v, u);
-              if (!seen.at<uchar>(v, u) || !(z > 0)) continue;
-              err.at<cv::Vec3b>(v, u) = !(e > 0)                      ? cv::Vec3b(255, 0, 0)
-                                        : std::abs(e - z) > 0.05f * z ? cv::Vec3b(0, 0, 255)
-                                                                      : cv::Vec3b(0, 200, 0);
-            }
-          cv::imwrite(stem + "depth_error.png", err);
-          cv::Mat colour_error;
-          cv::absdiff(out.refocused, background, colour_error);
-          colour_error.setTo(cv::Scalar::all(0), ~seen);
-          cv::imwrite(stem + "colour_error_x4.png", colour_error * 4);
-          cv::Mat sp = out.reference.clone();
-          for (const SupportPoint& p : out.support.points)
-            cv::circle(sp, {cvRound(p.u), cvRound(p.v)}, 2,
-                       p.source == SupportSource::kReference    ? cv::Scalar(0, 255, 0)
-                       : p.source == SupportSource::kOtherViews ? cv::Scalar(0, 0, 255)
-                                                                : cv::Scalar(255, 0, 0),
-                       cv::FILLED);
-          cv::imwrite(stem + "support.png", sp);
-          cv::Mat prior8;
-          out.prior.mean.convertTo(prior8, CV_8U, 255.0 / std::max(1.0f, depth.disp_max * 0.6f));
-          cv::applyColorMap(prior8, prior8, cv::COLORMAP_TURBO);
-          cv::imwrite(stem + "prior.png", prior8);
-          std::printf(
-              "support: %zu points, %d from the reference, %d from other views, %d "
-              "inconsistent and %d duplicates removed\n",
-              out.support.points.size(), out.support.from_reference, out.support.from_other_views,
-              out.support.removed_inconsistent, out.support.removed_duplicate);
-          // One picture for the README: what goes in, what comes out, and the truth.
-          cv::Mat mask_bgr, panels[6];
-          cv::cvtColor(dynamic, mask_bgr, cv::COLOR_GRAY2BGR);
-          const cv::Mat sources[6] = {out.reference, mask_bgr,   d8,
-                                      out.refocused, background, inpainted};
-          const char* titles[6] = {"reference view",     "people (mask)",     "static disparity",
-                                   "lfslam see-through", "truth (no people)", "cv::inpaint"};
-          for (int p = 0; p < 6; ++p) {
-            cv::resize(sources[p], panels[p], {360, 270}, 0, 0, cv::INTER_AREA);
-            cv::putText(panels[p], titles[p], {8, 22}, cv::FONT_HERSHEY_SIMPLEX, 0.6,
-                        cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
-            cv::putText(panels[p], titles[p], {8, 22}, cv::FONT_HERSHEY_SIMPLEX, 0.6,
-                        cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
-          }
-          cv::Mat top, bottom, sheet;
-          cv::hconcat(panels, 3, top);
-          cv::hconcat(panels + 3, 3, bottom);
-          cv::vconcat(top, bottom, sheet);
-          cv::imwrite(stem + "sheet.jpg", sheet, {cv::IMWRITE_JPEG_QUALITY, 88});
-        }
-      }
-      if (backend == backends.front()) {
-        std::printf(
-            "%s quality: coverage median %.1f %%, recovered %.1f %% of people pixels (%.1f %% at "
-            "the "
-            "true depth); PSNR "
-            "inside people: see-through %.1f dB (at the true depth %.1f dB), focal plane %.1f dB, "
-            "inpaint %.1f dB; static "
-            "depth error > 5 %%: %.1f %% of %ld px\n",
-            preset.c_str(), 100 * bench::median(q.coverage),
-            q.dynamic ? 100.0 * q.recovered / q.dynamic : 0.0,
-            q.dynamic ? 100.0 * q.recoverable / q.dynamic : 0.0, psnrOf(q.sse_see, q.n),
-            psnrOf(q.sse_true, q.n), psnrOf(q.sse_plane, q.n), psnrOf(q.sse_inpaint, q.n),
-            q.depth_total ? 100.0 * q.depth_bad / q.depth_total : 0.0, q.depth_total);
-      }
-      if (backend == backends.front()) {
-        const long pixels = static_cast<long>(by_coverage.size()) * geometry.size(ref).area();
-        std::printf(
-            "%s masks (%s): IoU reference %.3f (false %.2f %% of its pixels), all views %.3f, "
-            "front-end masks %.3f; segmentation ms median %.1f; tracking lost %d of %d "
-            "snapshots\n",
-            preset.c_str(), seg_options.kind.c_str(), ref_mask.iou(),
-            100 * ref_mask.falseShare(pixels), all_masks.iou(), frontend_masks.iou(),
-            bench::median(t_segmentation), lost_snapshots, tracked_snapshots);
-      }
-      std::printf(
-          "%s %s (%s): ms median: undistort %.1f masks %.1f descriptors %.1f support %.1f prior "
-          "%.1f dense %.1f post %.1f refocus %.1f memory %.1f | depth+refocus %.1f | StereoSGBM "
-          "HH pair %.1f | peak RSS %.0f MiB\n",
-          preset.c_str(), backend.c_str(), backend_name.c_str(), bench::median(t_stage[0]),
-          bench::median(t_stage[1]), bench::median(t_stage[2]), bench::median(t_stage[3]),
-          bench::median(t_stage[4]), bench::median(t_stage[5]), bench::median(t_stage[6]),
-          bench::median(t_stage[7]), bench::median(t_memory), bench::median(t_total),
-          bench::median(t_sgbm), peakRssMiB());
-      std::fflush(stdout);
+      args.snapshots, args.grey ? " grey" : "", seg.kind.c_str(), args.memory.c_str());
+  try {
+    for (const std::string& preset : args.presets) {
+      const Scene scene(args, preset);
+      for (const std::string& backend : args.backends) runBackend(args, scene, depth, seg, backend);
     }
+  } catch (const std::exception& e) {  // a --dump file, a preset
+    std::fprintf(stderr, "bench_frontend: %s\n", e.what());
+    return 1;
   }
   return 0;
 }

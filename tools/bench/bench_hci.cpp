@@ -27,6 +27,7 @@
 #include <opencv2/photo.hpp>
 
 #include "pipeline/core/calibration.h"
+#include "pipeline/core/command_line.h"
 #include "pipeline/core/config_reader.h"
 #include "pipeline/core/pfm.h"
 #include "pipeline/frontend/light_field_frontend.h"
@@ -37,22 +38,14 @@ namespace {
 namespace fs = std::filesystem;
 using namespace lfslam;
 
-constexpr const char* kUsage = R"(usage:
-  bench_hci [--data DIR] [--config FILE] [--config-unit FILE] [--backend opencl|cpu]
-            [--only wide|narrow|nine] [--no-sgbm] [--no-see-through] [--write DIR]
-  bench_hci [--data DIR] --score-refocus DIR
-Depth and see-through figures of the front-end on the HCI 'antinous' centre row.
-  --data DIR          the light field (default: test/data/hci_antinous_row4)
-  --config FILE       front-end config of K = 5 wide (default: tools/bench/hci.yaml)
-  --config-unit FILE  front-end config of K = 5 narrow and K = 9, whose unit baseline is half as
-                      long, so all disparities are half as large (default: tools/bench/hci_unit.yaml)
-  --backend B         overrides the configs' backend
-  --only SETUP        run one setup
-  --write DIR         save the occluded views (DIR/views), their masks (DIR/masks) and the
-                      pictures of every setup, for the docs and for lfslam-refocus
-  --score-refocus DIR score DIR/refocused.png and DIR/unseen.png (lfslam-refocus --out DIR on the
-                      views and masks --write saved) like the see-through table
-)";
+constexpr const char* kDescription =
+    "Depth and see-through figures of the front-end on the HCI 'antinous' centre row; with "
+    "--score-refocus DIR only the score of DIR/refocused.png and DIR/unseen.png.";
+
+constexpr const char* kExitCodes =
+    "  0  done\n"
+    "  1  a failure while running\n"
+    "  2  a bad command line, config or light field\n";
 
 // README.md of the data: Z = 5.12 / (d + 5) m for the benchmark's disparity d (px per view step).
 constexpr double kHciDepthScale = 5.12;
@@ -386,44 +379,43 @@ struct Args {
   bool sgbm = true, see_through = true;
 };
 
-Args parseArgs(int argc, char** argv) {
-  Args a;
-  for (int i = 1; i < argc; ++i) {
-    const std::string opt = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) throw UsageError(opt + " needs a value");
-      return argv[++i];
-    };
-    if (opt == "--help" || opt == "-h") {
-      std::cout << kUsage;
-      std::exit(0);
-    } else if (opt == "--data")
-      a.data = value();
-    else if (opt == "--config")
-      a.config = value();
-    else if (opt == "--config-unit")
-      a.config_unit = value();
-    else if (opt == "--backend")
-      a.backend = value();
-    else if (opt == "--only")
-      a.only = value();
-    else if (opt == "--write")
-      a.write = value();
-    else if (opt == "--score-refocus")
-      a.score = value();
-    else if (opt == "--no-sgbm")
-      a.sgbm = false;
-    else if (opt == "--no-see-through")
-      a.see_through = false;
-    else
-      throw UsageError("unknown option '" + opt + "' (see --help)");
+void addOptions(CLI::App& app, Args& a) {
+  app.add_option("--data", a.data, "the light field (default: test/data/hci_antinous_row4)");
+  app.add_option("--config", a.config,
+                 "front-end config of K = 5 wide (default: tools/bench/hci.yaml)");
+  app.add_option("--config-unit", a.config_unit,
+                 "front-end config of K = 5 narrow and K = 9, whose unit baseline is half as "
+                 "long, so all disparities are half as large (default: tools/bench/hci_unit.yaml)");
+  app.add_option("--backend", a.backend, "overrides the configs' backend")
+      ->check(oneOf({"opencl", "cpu"}));
+  std::vector<std::string> setups;
+  for (const Setup& s : kSetups) setups.push_back(s.key);
+  app.add_option("--only", a.only, "run one setup")->check(oneOf(setups));
+  app.add_flag_callback(
+      "--no-sgbm", [&a] { a.sgbm = false; }, "leave out OpenCV's StereoSGBM");
+  app.add_flag_callback(
+      "--no-see-through", [&a] { a.see_through = false; }, "leave out the see-through table");
+  app.add_option("--write", a.write,
+                 "save the occluded views (DIR/views), their masks (DIR/masks) and the pictures "
+                 "of every setup, for the docs and for lfslam-refocus");
+  app.add_option("--score-refocus", a.score,
+                 "score DIR/refocused.png and DIR/unseen.png (lfslam-refocus --out DIR on the "
+                 "views and masks --write saved) like the see-through table");
+}
+
+// --write: the occluded views and their masks, the truth and its disparity.
+void writeOccludedViews(const Args& args, const Occluded& occ, const LightField& lf) {
+  fs::create_directories(fs::path(args.write) / "views");
+  fs::create_directories(fs::path(args.write) / "masks");
+  for (int i = 0; i < kRowCameras; ++i) {
+    const std::string name = "cam" + std::to_string(i) + ".png";
+    cv::imwrite((fs::path(args.write) / "views" / name).string(),
+                occ.views[static_cast<size_t>(i)]);
+    cv::imwrite((fs::path(args.write) / "masks" / name).string(),
+                occ.masks[static_cast<size_t>(i)]);
   }
-  if (!a.backend.empty() && a.backend != "opencl" && a.backend != "cpu")
-    throw UsageError("--backend must be opencl or cpu");
-  if (!a.only.empty() &&
-      std::none_of(kSetups.begin(), kSetups.end(), [&](const Setup& s) { return a.only == s.key; }))
-    throw UsageError("--only must be wide, narrow or nine");
-  return a;
+  cv::imwrite((fs::path(args.write) / "truth_cam4.png").string(), lf.views[kCentreCamera]);
+  cv::imwrite((fs::path(args.write) / "gt_disparity.png").string(), colourHci(lf.gt));
 }
 
 // The region the see-through PSNR is measured over: occluded in Cam040, background seen by some
@@ -452,8 +444,7 @@ int scoreRefocusOutput(const Args& args, const LightField& lf) {
   return 0;
 }
 
-int run(int argc, char** argv) {
-  const Args args = parseArgs(argc, argv);
+int run(const Args& args) {
   const LightField lf = loadLightField(args.data);
   if (!args.score.empty()) return scoreRefocusOutput(args, lf);
 
@@ -461,19 +452,7 @@ int run(int argc, char** argv) {
   const Occluded occ = occlude(lf);
   const cv::Mat& ref_mask = occ.masks[kCentreCamera];
   const cv::Mat& truth = lf.views[kCentreCamera];
-  if (!args.write.empty()) {
-    fs::create_directories(fs::path(args.write) / "views");
-    fs::create_directories(fs::path(args.write) / "masks");
-    for (int i = 0; i < kRowCameras; ++i) {
-      const std::string name = "cam" + std::to_string(i) + ".png";
-      cv::imwrite((fs::path(args.write) / "views" / name).string(),
-                  occ.views[static_cast<size_t>(i)]);
-      cv::imwrite((fs::path(args.write) / "masks" / name).string(),
-                  occ.masks[static_cast<size_t>(i)]);
-    }
-    cv::imwrite((fs::path(args.write) / "truth_cam4.png").string(), truth);
-    cv::imwrite((fs::path(args.write) / "gt_disparity.png").string(), colourHci(lf.gt));
-  }
+  if (!args.write.empty()) writeOccludedViews(args, occ, lf);
   auto out_file = [&](const std::string& name) { return (fs::path(args.write) / name).string(); };
 
   struct DepthRow {
@@ -609,8 +588,12 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  auto app = makeCommandLine("bench_hci", kDescription, kExitCodes);
+  Args args;
+  addOptions(*app, args);
+  if (const int status = parseCommandLine(*app, argc, argv); status >= 0) return status;
   try {
-    return run(argc, argv);
+    return run(args);
   } catch (const UsageError& e) {
     std::cerr << "bench_hci: " << e.what() << "\n";
     return 2;

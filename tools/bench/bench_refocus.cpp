@@ -14,6 +14,7 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "pipeline/core/command_line.h"
 #include "pipeline/refocus/see_through_refocus.h"
 
 namespace {
@@ -50,9 +51,17 @@ double medianMs(int n, F&& call) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const int n = argc > 1 ? std::max(1, std::stoi(argv[1])) : 30;
-  const int threads = argc > 2 ? std::stoi(argv[2]) : 0;
-  const std::string device = argc > 3 ? argv[3] : "auto";
+  auto app = lfslam::makeCommandLine("bench_refocus",
+                                     "The see-through refocus with its z-buffers, CPU and OpenCL.",
+                                     "  0  done\n  1  a failure\n  2  a bad command line\n");
+  int n = 30, threads = 0;
+  std::string device = "auto";
+  app->add_option("CALLS", n, "calls per backend, the median kept (default 30)")
+      ->check(lfslam::positiveInteger());
+  app->add_option("THREADS", threads, "OpenCV threads (0: all cores)")
+      ->check(lfslam::nonNegativeInteger());
+  app->add_option("DEVICE", device, "the OpenCL device: auto, cpu, gpu or a name");
+  if (const int status = lfslam::parseCommandLine(*app, argc, argv); status >= 0) return status;
   if (threads > 0) cv::setNumThreads(threads);
 
   constexpr int kViews = 5, kReference = 2;

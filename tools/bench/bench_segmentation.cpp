@@ -23,6 +23,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "drivers/sim/simulator.h"
+#include "pipeline/core/command_line.h"
 #include "pipeline/segmentation/dnn/dnn_segmenter.h"
 #include "tools/bench/bench_util.h"
 
@@ -61,38 +62,57 @@ int main(int argc, char** argv) {
   DnnSegmenterOptions options;
   std::string write_dir;
   std::vector<double> distances;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string a = argv[i], v = argv[i + 1];
-    if (a == "--presets") {
-      presets = bench::split(v);
-    } else if (a == "--snapshots") {
-      snapshots = std::max(1, std::stoi(v));
-    } else if (a == "--model") {
-      options.model = v;
-    } else if (a == "--network") {
-      if (std::sscanf(v.c_str(), "%dx%d", &options.network_width, &options.network_height) != 2) {
-        std::fprintf(stderr, "--network wants WxH\n");
-        return 2;
-      }
-    } else if (a == "--detector") {
-      options.detector = v;
-    } else if (a == "--detector-scale") {
-      options.detector_scale = std::stod(v);
-    } else if (a == "--full-frame") {
-      options.full_frame = v != "0";
-    } else if (a == "--batch") {
-      options.batch = v != "0";
-    } else if (a == "--threshold") {
-      threshold = std::stod(v);
-    } else if (a == "--distances") {
-      for (const std::string& d : bench::split(v)) distances.push_back(std::stod(d));
-    } else if (a == "--write") {
-      write_dir = v;
-    } else {
-      std::fprintf(stderr, "unknown option %s\n", a.c_str());
-      return 2;
-    }
-  }
+  auto app =
+      makeCommandLine("bench_segmentation",
+                      "The DNN person segmenter on the simulator's presets: mask IoU and time.",
+                      "  0  done\n  1  a failure\n  2  a bad command line or model\n");
+  app->add_option_function<std::string>(
+      "--presets", [&](const std::string& v) { presets = bench::split(v); },
+      "comma-separated presets (default A,B,C)");
+  app->add_option("--snapshots", snapshots, "the most crowded snapshots per preset (default 10)")
+      ->check(positiveInteger());
+  app->add_option("--model", options.model, "the ONNX model");
+  app->add_option_function<std::string>(
+         "--network",
+         [&](const std::string& v) {
+           std::sscanf(v.c_str(), "%dx%d", &options.network_width, &options.network_height);
+         },
+         "the network's input, WxH")
+      ->check(CLI::Validator(
+          [](std::string& v) -> std::string {
+            int w = 0, h = 0;
+            return std::sscanf(v.c_str(), "%dx%d", &w, &h) == 2 ? ""
+                                                                : "expected WxH, got '" + v + "'";
+          },
+          ""));
+  app->add_option("--detector", options.detector, "hog or none")->check(oneOf({"hog", "none"}));
+  app->add_option("--detector-scale", options.detector_scale, "the detector's image scale")
+      ->check(positiveNumber());
+  app->add_option_function<std::string>(
+      "--full-frame", [&](const std::string& v) { options.full_frame = v != "0"; },
+      "0: the network on the detector's crops only");
+  app->add_option_function<std::string>(
+      "--batch", [&](const std::string& v) { options.batch = v != "0"; },
+      "0: one network call per input");
+  app->add_option("--threshold", threshold, "the masks' probability threshold");
+  app->add_option_function<std::string>(
+         "--distances",
+         [&](const std::string& v) {
+           for (const std::string& d : bench::split(v)) distances.push_back(std::stod(d));
+         },
+         "one person at each distance, m (instead of the presets)")
+      ->check(CLI::Validator(
+          [](std::string& v) -> std::string {
+            for (const std::string& d : bench::split(v)) {
+              std::string item = d;
+              if (!positiveNumber()(item).empty())
+                return "expected distances like 1.5,2,3, got '" + v + "'";
+            }
+            return "";
+          },
+          ""));
+  app->add_option("--write", write_dir, "pictures of the masks");
+  if (const int status = parseCommandLine(*app, argc, argv); status >= 0) return status;
   std::unique_ptr<DnnSegmenter> segmenter;
   try {
     segmenter = std::make_unique<DnnSegmenter>(options);

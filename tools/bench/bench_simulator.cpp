@@ -9,11 +9,20 @@
 #include <opencv2/core/utility.hpp>
 
 #include "drivers/sim/simulator.h"
+#include "pipeline/core/command_line.h"
 
 int main(int argc, char** argv) {
-  const std::string preset = argc > 1 ? argv[1] : "B";
-  const int count = argc > 2 ? std::stoi(argv[2]) : 100;
-  const int threads = argc > 3 ? std::stoi(argv[3]) : 0;
+  auto app = lfslam::makeCommandLine(
+      "bench_simulator", "How fast the simulator renders snapshots with all ground truth.",
+      "  0  done\n  1  a failure\n  2  a bad command line or preset\n");
+  std::string preset = "B";
+  int count = 100, threads = 0;
+  app->add_option("PRESET", preset, "the preset (default B)");
+  app->add_option("SNAPSHOTS", count, "snapshots to render (default 100)")
+      ->check(lfslam::positiveInteger());
+  app->add_option("THREADS", threads, "render threads (0: all cores)")
+      ->check(lfslam::nonNegativeInteger());
+  if (const int status = lfslam::parseCommandLine(*app, argc, argv); status >= 0) return status;
   if (threads > 0) cv::setNumThreads(threads);
   lfslam::sim::SimulatorOptions o = lfslam::sim::presetOptions(preset);
   const auto t0 = std::chrono::steady_clock::now();

@@ -14,12 +14,14 @@
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
+#include <map>
 #include <string>
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
 
 #include "drivers/sim/simulator.h"
+#include "pipeline/core/command_line.h"
 #include "pipeline/depth/array_geometry.h"
 #include "pipeline/depth/descriptors.h"
 #include "pipeline/depth/support_points.h"
@@ -63,27 +65,25 @@ int main(int argc, char** argv) {
   std::string preset = "B", dump;
   int snapshots = 1, reps = 5;
   DepthOptions options;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string a = argv[i], v = argv[i + 1];
-    if (a == "--preset") {
-      preset = v;
-    } else if (a == "--snapshots") {
-      snapshots = std::max(1, std::stoi(v));
-    } else if (a == "--reps") {
-      reps = std::max(1, std::stoi(v));
-    } else if (a == "--sampling") {
-      options.sampling = v == "bilinear" ? Sampling::kBilinear : Sampling::kNearest;
-    } else if (a == "--step") {
-      options.disp_step = std::stof(v);
-    } else if (a == "--other-views") {
-      options.support_from_other_views = v != "off";
-    } else if (a == "--dump") {
-      dump = v;
-    } else {
-      std::fprintf(stderr, "unknown option %s\n", a.c_str());
-      return 2;
-    }
-  }
+  auto app = makeCommandLine("bench_support_points",
+                             "The CPU descriptors and findSupportPoints() on simulator snapshots.",
+                             "  0  done\n  1  a failure\n  2  a bad command line\n");
+  app->add_option("--preset", preset, "the preset (default B)");
+  app->add_option("--snapshots", snapshots, "snapshots, most crowded first (default 1)")
+      ->check(positiveInteger());
+  app->add_option("--reps", reps, "repetitions per snapshot (default 5)")->check(positiveInteger());
+  addChoice(*app, "--sampling", options.sampling,
+            std::map<std::string, Sampling>{{"nearest", Sampling::kNearest},
+                                            {"bilinear", Sampling::kBilinear}},
+            "the matching's sampling");
+  app->add_option("--step", options.disp_step, "disparity step, px")->check(positiveNumber());
+  app->add_option_function<std::string>(
+         "--other-views",
+         [&](const std::string& v) { options.support_from_other_views = v == "on"; },
+         "support points from the other views too")
+      ->check(oneOf({"on", "off"}));
+  app->add_option("--dump", dump, "the descriptors' hash and every support point, exactly");
+  if (const int status = parseCommandLine(*app, argc, argv); status >= 0) return status;
   const sim::Simulator simulator(sim::presetOptions(preset));
   const ArrayGeometry geometry(simulator.calibration(), simulator.referenceCamera());
   const int K = geometry.viewCount();

@@ -29,6 +29,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "drivers/sim/simulator.h"
+#include "pipeline/core/command_line.h"
 #include "pipeline/frontend/light_field_frontend.h"
 #include "pipeline/tracking/rgbd_tracker.h"
 #include "tools/bench/bench_util.h"
@@ -44,29 +45,30 @@ int main(int argc, char** argv) {
   double depth_baseline = defaults.depth_baseline_m;
   int ba_keyframes = defaults.local_ba_keyframes;
   bool background_mapping = defaults.background_mapping;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string a = argv[i], v = argv[i + 1];
-    if (a == "--preset")
-      preset = v;
-    else if (a == "--snapshots")
-      snapshots = std::max(2, std::stoi(v));
-    else if (a == "--modes")
-      modes = bench::split(v);
-    else if (a == "--ba-depth-baseline")
-      depth_baseline = std::stod(v);
-    else if (a == "--ba-keyframes")
-      ba_keyframes = std::stoi(v);
-    else if (a == "--mapping" && (v == "background" || v == "inline"))
-      background_mapping = v == "background";
-    else if (a == "--variants")
-      variants = bench::split(v);
-    else if (a == "--verbose")
-      verbose = v != "0";
-    else {
-      std::fprintf(stderr, "unknown option %s\n", a.c_str());
-      return 2;
-    }
-  }
+  auto app = makeCommandLine("bench_tracker",
+                             "The RGB-D tracker under different inputs on a simulated sequence.",
+                             "  0  done\n  1  a failure\n  2  a bad command line\n");
+  app->add_option("--preset", preset, "the preset (default A)");
+  app->add_option_function<int>(
+         "--snapshots", [&](int n) { snapshots = std::max(2, n); }, "snapshots (default 100)")
+      ->check(nonNegativeInteger());
+  app->add_option_function<std::string>(
+      "--modes", [&](const std::string& v) { modes = bench::split(v); },
+      "comma-separated: truth, raw, masked, lfslam");
+  app->add_option_function<std::string>(
+      "--variants", [&](const std::string& v) { variants = bench::split(v); },
+      "comma-separated: vo, ba, loop, full");
+  app->add_option("--ba-depth-baseline", depth_baseline, "TrackerOptions::depth_baseline_m")
+      ->check(positiveNumber());
+  app->add_option("--ba-keyframes", ba_keyframes, "TrackerOptions::local_ba_keyframes")
+      ->check(nonNegativeInteger());
+  app->add_option_function<std::string>(
+         "--mapping", [&](const std::string& v) { background_mapping = v == "background"; },
+         "the mapping thread (background) or inline")
+      ->check(oneOf({"background", "inline"}));
+  app->add_option_function<std::string>(
+      "--verbose", [&](const std::string& v) { verbose = v != "0"; }, "1: every snapshot");
+  if (const int status = parseCommandLine(*app, argc, argv); status >= 0) return status;
   const sim::Simulator simulator(sim::presetOptions(preset));
   const int ref = simulator.referenceCamera();
   const ArrayGeometry geometry(simulator.calibration(), ref);
