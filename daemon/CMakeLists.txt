@@ -6,7 +6,7 @@ target_link_libraries(lfslam_daemon PUBLIC lfslam_core lfslam_drivers lfslam_fak
   lfslam_aravis lfslam_refocus lfslam_depth lfslam_segmenters lfslam_tracking lfslam_lcmtypes
   lfslam_dataset opencv_imgcodecs)
 # The daemon's engine (daemon.h), a library so that its parts can be tested; lfslamd is main().
-add_library(lfslam_daemon_engine daemon.cpp daemon_acquisition.cpp daemon_worker.cpp
+add_library(lfslam_daemon_engine daemon.cpp camera_drivers.cpp daemon_acquisition.cpp daemon_worker.cpp
   daemon_health.cpp triggers/acquisition_trigger.cpp triggers/simulated_clock_trigger.cpp
   triggers/pulse_line_trigger.cpp triggers/free_run_master_trigger.cpp)
 target_link_libraries(lfslam_daemon_engine PUBLIC lfslam_daemon lfslam_snapshot_pipeline lfslam_sim

@@ -80,7 +80,7 @@ bool CameraMonitor::degraded() const {
 }
 
 std::vector<lfslam::camera_health_t> CameraMonitor::health(
-    int64_t now_ns, const std::vector<AravisCameraStats>& transport) const {
+    int64_t now_ns, const std::vector<CameraStats>& transport) const {
   std::vector<lfslam::camera_health_t> out;
   for (size_t k = 0; k < cameras_.size(); ++k) {
     const Camera& c = *cameras_[k];
@@ -95,7 +95,7 @@ std::vector<lfslam::camera_health_t> CameraMonitor::health(
     h.losses = static_cast<int64_t>(c.losses.load());
     h.reconnects = static_cast<int64_t>(c.reconnects);
     if (k < transport.size()) {
-      const AravisCameraStats& t = transport[k];
+      const CameraStats& t = transport[k];
       h.id_gaps = static_cast<int64_t>(t.id_gaps);
       h.underruns = static_cast<int64_t>(t.underruns);
       h.missing_packets = static_cast<int64_t>(t.missing_packets);

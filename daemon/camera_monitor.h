@@ -45,8 +45,8 @@ class CameraMonitor {
   /// True when any camera is not ok (the daemon is degraded).
   bool degraded() const;
   /// The health entries at `now_ns`; `transport` (Aravis' counters) may be empty.
-  std::vector<lfslam::camera_health_t> health(
-      int64_t now_ns, const std::vector<AravisCameraStats>& transport) const;
+  std::vector<lfslam::camera_health_t> health(int64_t now_ns,
+                                              const std::vector<CameraStats>& transport) const;
   int size() const { return static_cast<int>(cameras_.size()); }
 
  private:

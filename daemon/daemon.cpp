@@ -39,22 +39,6 @@ sim::SimulatorOptions simulatorOptions(const DriverOptions& d) {
   }
 }
 
-void checkSimulatedTransfer(const DaemonOptions& o, const SimulatedArrayOptions& array,
-                            const std::string& config_name) {
-  const double period_ms = 1e3 / o.trigger.rate_hz;
-  const double late_ms = o.sync.late_after_periods * period_ms;
-  const double transfer_ms = static_cast<double>(array.slowestArrivalNs()) / 1e6;
-  if (transfer_ms < late_ms && transfer_ms < period_ms) return;
-  char message[320];
-  std::snprintf(message, sizeof message,
-                "%.4g Hz leaves %.1f ms (sync.late_after_periods %.2g of the period) for the "
-                "simulated cameras' transfer of up to %.1f ms: every frame would be late, and "
-                "beyond a whole period it would be taken for the next trigger's; lower the rate%s",
-                o.trigger.rate_hz, late_ms, o.sync.late_after_periods, transfer_ms,
-                transfer_ms < period_ms ? " or raise sync.late_after_periods" : "");
-  throw ConfigError(config_name + ": trigger.rate_hz: " + message);
-}
-
 std::string snapshotMismatch(const Snapshot& s, const Calibration& calib) {
   if (static_cast<int>(s.frames.size()) != calib.size())
     return std::to_string(s.frames.size()) + " cameras, but the calibration has " +
@@ -190,26 +174,25 @@ Daemon::Daemon(DaemonOptions options, const std::string& config_name)
     });
     ring_->push(std::move(s));
   });
-  if (options_.driver.kind == "aravis") {
-    makeAravisArray(calib.size(), period_ns);
-  } else {
-    SimulatedArrayOptions ao;
-    ao.cameras = calib.size();
-    ao.first_frame_id = options_.driver.first_frame_id;
-    ao.seed = options_.driver.seed;
-    ao.faults = options_.driver.faults;
-    ao.render = simulator_ != nullptr;  // a replay with its own camchain has no simulator
-    if (!replay_) checkSimulatedTransfer(options_, ao, config_name_);
-    array_ = std::make_unique<SimulatedArray>(simulator_.get(), ao);
-    std::vector<std::string> names;
-    for (int k = 0; k < calib.size(); ++k) names.push_back(array_->cameraName(k));
-    makeMonitor(std::move(names));
-  }
-  cameras_ = aravis_ ? static_cast<CameraArray*>(aravis_.get()) : array_.get();
+  CameraDriverSetup cameras;
+  cameras.options = &options_;
+  cameras.config_name = config_name_;
+  cameras.cameras = calib.size();
+  cameras.period_ns = period_ns;
+  cameras.simulator = simulator_.get();
+  cameras.log = logLine;
+  const std::vector<std::string> names = cameraNames(cameras);
+  cameras.on_camera_lost = [this, names](int camera) {
+    const std::string text = "camera " + names.at(static_cast<size_t>(camera)) + ": control lost";
+    counters_.error(text);
+    logLine(SD_ERR, text);
+    monitor_->onLost(camera);
+  };
+  makeMonitor(names);  // before the cameras, whose loss callback counts into it
+  array_ = makeCameraArray(cameras);
   TriggerSetup trigger;
   trigger.options = &options_;
-  trigger.aravis = aravis_.get();
-  trigger.simulated = array_.get();
+  trigger.cameras = array_.get();
   trigger.log = logLine;
   trigger_ = makeAcquisitionTrigger(trigger);
   acquisition_publish_ =
@@ -223,7 +206,7 @@ int Daemon::run(std::atomic<bool>& stop_requested) {
   };
   trigger_->armBeforeCameras([this](const TriggerEvent& e) { return handleTrigger(e); },
                              to_synchronizer);
-  cameras_->start([this](RawFrame&& f) {
+  array_->start([this](RawFrame&& f) {
     monitor_->onFrame(f, monotonicNs());
     trigger_->route(std::move(f));
   });
@@ -237,8 +220,8 @@ int Daemon::run(std::atomic<bool>& stop_requested) {
   worker.join();
   acquisition_publish_->finish();  // what acquisition made is sent before the last health
   trigger_->stop();
-  if (aravis_) camera_stats_ = aravis_->stats();  // Aravis' counters go with the streams
-  cameras_->stop();
+  camera_stats_ = array_->stats();  // a driver's counters may go with its streams
+  array_->stop();
   // A last health message, so that a recording ends with the final counts.
   publisher_->publishHealth(
       health(std::chrono::duration<double>(Clock::now() - started_).count(), 0, 0, "stopped"));
@@ -258,22 +241,4 @@ void Daemon::makeMonitor(std::vector<std::string> names) {
       std::make_unique<CameraMonitor>(std::move(names), static_cast<int64_t>(silent_s * 1e9));
 }
 
-void Daemon::makeAravisArray(int calibrated, int64_t period_ns) {
-  AravisArrayOptions ao = options_.driver.aravis;
-  if (static_cast<int>(ao.cameras.size()) != calibrated)
-    throw ConfigError(config_name_ +
-                      ": driver.aravis.cameras: " + std::to_string(ao.cameras.size()) +
-                      " cameras, but the calibration has " + std::to_string(calibrated));
-  ao.frame_rate_hz = 1e9 / static_cast<double>(period_ns);
-  ao.on_camera_lost = [this, names = ao.cameras](int camera) {
-    const std::string text = "camera " + names[static_cast<size_t>(camera)] + ": control lost";
-    counters_.error(text);
-    logLine(SD_ERR, text);
-    monitor_->onLost(camera);
-  };
-  makeMonitor(ao.cameras);  // before the cameras, whose loss callback counts into it
-  aravis_ = std::make_unique<AravisCameraArray>(ao);
-  logLine(SD_INFO, "cameras: " + std::to_string(aravis_->size()) + " on Aravis, master " +
-                       aravis_->cameraName(ao.master));
-}
 }  // namespace lfslam

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "daemon/camera_drivers.h"
 #include "daemon/camera_monitor.h"
 #include "daemon/daemon_options.h"
 #include "daemon/latency_histogram.h"
@@ -24,8 +25,6 @@
 #include "daemon/publish_queue.h"
 #include "daemon/replay_source.h"
 #include "daemon/triggers/acquisition_trigger.h"
-#include "drivers/aravis/aravis_array.h"
-#include "drivers/fake/simulated_array.h"
 #include "drivers/sim/simulator.h"
 #include "drivers/synchronizer.h"
 #include "pipeline/core/ring_buffer.h"
@@ -42,12 +41,6 @@ bool logToTerminal();
 
 /// The simulator's options for driver.kind sim: driver.sim_config's file, else the preset.
 sim::SimulatorOptions simulatorOptions(const DriverOptions& d);
-/// driver.kind sim: throws ConfigError (trigger.rate_hz) when the simulated cameras' transfer
-/// outlasts the late window or the period. The synchronizer places a camera's first frames by
-/// the trigger before their arrival: a longer transfer would be taken for the next trigger's
-/// frame (docs/bringup.md), a config that cannot work.
-void checkSimulatedTransfer(const DaemonOptions& o, const SimulatedArrayOptions& array,
-                            const std::string& config_name);
 /// driver.kind replay: why a recorded snapshot does not fit the calibration ("": it fits).
 std::string snapshotMismatch(const Snapshot& s, const Calibration& calib);
 /// Opens driver.replay.source and checks its first snapshot against the calibration (a
@@ -93,14 +86,12 @@ class Daemon {
  private:
   void makeMonitor(std::vector<std::string> names);
 
-  // driver.kind aravis: opens and configures the cameras now, so that a missing camera or a
-  // feature it lacks fails the start.
-  void makeAravisArray(int calibrated, int64_t period_ns);
   // Reopens lost cameras from the supervising thread (which owns the array), backing off from 1 s
   // to 30 s between failed attempts; the synchronizer re-learns a reopened camera's ids.
   void reconnectLostCameras(Clock::time_point now);
   // driver.aravis.exposure_mode master_auto: the master exposes automatically and the slaves
-  // get its exposure and gain every exposure_sync_period_s (supervising thread).
+  // get its exposure and gain every exposure_sync_period_s (supervising thread; the array
+  // does the writing).
   void syncExposure(Clock::time_point now, bool force = false);
 
   // One trigger event: counted, published, opened in the synchronizer and exposed by cameras
@@ -186,15 +177,14 @@ class Daemon {
   std::unique_ptr<PublishQueue> acquisition_publish_;
   std::unique_ptr<RingBuffer<Snapshot>> ring_;
   std::unique_ptr<Synchronizer> sync_;
-  std::unique_ptr<SimulatedArray> array_;  // driver.kind sim
-  CameraArray* cameras_ = nullptr;         // aravis_ or array_
   std::unique_ptr<CameraMonitor> monitor_;
   DaemonCounters counters_;
-  // driver.kind aravis; after counters_, which its camera-lost callback uses until it is gone.
-  std::unique_ptr<AravisCameraArray> aravis_;
+  // The driver.kind's cameras (camera_drivers.h); after counters_ and monitor_, which its
+  // camera-lost callback uses until it is gone.
+  std::unique_ptr<CameraArray> array_;
   // trigger.source: after the cameras, which its software line and free-running master use.
   std::unique_ptr<AcquisitionTrigger> trigger_;
-  std::vector<AravisCameraStats> camera_stats_;  // at stop, for the summary
+  std::vector<CameraStats> camera_stats_;  // at stop, for the summary
   struct Retry {
     Clock::time_point next{};         // no attempt before this
     std::chrono::seconds backoff{1};  // wait after the next failed attempt

@@ -12,23 +12,22 @@
 namespace lfslam {
 
 void Daemon::reconnectLostCameras(Clock::time_point now) {
-  const std::vector<AravisCameraStats> stats = aravis_->stats();
-  retries_.resize(stats.size());
-  for (size_t i = 0; i < stats.size(); ++i) {
+  retries_.resize(static_cast<size_t>(array_->size()));
+  for (size_t i = 0; i < retries_.size(); ++i) {
     Retry& r = retries_[i];
     const int camera = static_cast<int>(i);
-    if (!stats[i].control_lost && aravis_->device(camera) != nullptr) {
+    if (!array_->lost(camera)) {
       r = Retry{};
       continue;
     }
     if (now < r.next) continue;
     std::string error;
-    if (aravis_->reconnect(camera, &error)) {
+    if (array_->reconnect(camera, &error)) {
       sync_->rearm(camera);
       trigger_->onReconnected(camera);
       syncExposure(now, /*force=*/true);  // a reopened camera starts at exposure_us
       monitor_->onReconnected(camera);
-      logLine(SD_NOTICE, "camera " + aravis_->cameraName(camera) + ": reconnected");
+      logLine(SD_NOTICE, "camera " + array_->cameraName(camera) + ": reconnected");
       r = Retry{};
     } else {
       logLine(SD_WARNING, error + " (next attempt in " + std::to_string(r.backoff.count()) + " s)");
@@ -45,7 +44,7 @@ void Daemon::syncExposure(Clock::time_point now, bool force) {
   next_exposure_sync_ = now + std::chrono::duration_cast<Clock::duration>(
                                   std::chrono::duration<double>(a.exposure_sync_period_s));
   std::string error;
-  const bool synced = aravis_->syncExposure(&error);
+  const bool synced = array_->syncExposure(&error);
   if (!synced && !exposure_sync_failing_)
     logLine(SD_WARNING, "exposure sync: " + error + " (retrying every period)");
   exposure_sync_failing_ = !synced;
@@ -64,7 +63,7 @@ bool Daemon::handleTrigger(const TriggerEvent& e) {
   const int64_t t0 = monotonicNs();
   sync_->onTrigger(e);
   const int64_t t1 = monotonicNs();
-  cameras_->onTrigger(e);  // the simulated cameras expose; real ones are wired to the line
+  array_->onTrigger(e);  // the simulated cameras expose; real ones are wired to the line
   const int64_t t2 = monotonicNs();
   sync_->advanceTo(e.time_ns);
   overhead_.sync_ns += (t1 - t0) + (monotonicNs() - t2);

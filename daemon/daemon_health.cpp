@@ -88,8 +88,8 @@ lfslam::health_t Daemon::health(double uptime_s, double pipeline_hz, double trig
   h.nconditions = static_cast<int32_t>(h.condition.size());
   h.trigger = trigger_->name();
   h.trigger_overruns = static_cast<int64_t>(trigger_->overruns());
-  h.cameras = monitor_->health(monotonicNs(),
-                               aravis_ && camera_stats_.empty() ? aravis_->stats() : camera_stats_);
+  h.cameras =
+      monitor_->health(monotonicNs(), camera_stats_.empty() ? array_->stats() : camera_stats_);
   h.ncameras = static_cast<int32_t>(h.cameras.size());
   std::lock_guard lock(counters_.error_mutex);
   h.last_error = counters_.last_error;
@@ -108,7 +108,7 @@ void Daemon::superviseUntilDone(std::atomic<bool>& stop_requested) {
   while (!worker_done_) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     const auto now = Clock::now();
-    if (aravis_ && !stop_requested) {
+    if (!stop_requested) {
       reconnectLostCameras(now);
       syncExposure(now);
     }
@@ -116,8 +116,7 @@ void Daemon::superviseUntilDone(std::atomic<bool>& stop_requested) {
     // deliver: the last states stand.
     if (!stop_requested && !acquisition_done_) {
       std::vector<bool> lost;
-      if (aravis_)
-        for (const AravisCameraStats& c : aravis_->stats()) lost.push_back(c.control_lost);
+      for (const CameraStats& c : array_->stats()) lost.push_back(c.control_lost);
       for (const std::string& change : monitor_->update(monotonicNs(), lost))
         logLine(change.find(": frames again") != std::string::npos ? SD_NOTICE : SD_WARNING,
                 change);
@@ -211,7 +210,7 @@ void Daemon::printSummary() {
                 "x, lost %" PRId64 "x, reconnected %" PRId64 "x",
                 c.name.c_str(), c.state.c_str(), c.frames, c.bad_frames, c.silences, c.losses,
                 c.reconnects);
-    if (aravis_)
+    if (array_->countsTransport())
       std::printf(", id gaps %" PRId64 ", underruns %" PRId64 ", missing packets %" PRId64
                   ", resent %" PRId64 ", Aravis completed %" PRId64 " failed %" PRId64
                   " timeouts %" PRId64,

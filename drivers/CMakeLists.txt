@@ -2,7 +2,8 @@
 add_subdirectory(sim)
 
 # lfslam_drivers: frames + triggers -> snapshots.
-add_library(lfslam_drivers synchronizer.cpp frame_id_counter.cpp free_run_trigger.cpp)
+add_library(lfslam_drivers camera_array.cpp synchronizer.cpp frame_id_counter.cpp
+  free_run_trigger.cpp)
 target_link_libraries(lfslam_drivers PUBLIC lfslam_core)
 add_subdirectory(fake)
 add_subdirectory(gpio)

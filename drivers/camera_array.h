@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -34,6 +35,30 @@ struct RawFrame {
                        ///< ground-truth segmenter's input); empty from real cameras.
 };
 
+/// What a driver counts per camera, for health and bring-up. Counters a driver does not keep stay
+/// 0 (the simulated array keeps none: the daemon's own per-camera counts cover it).
+struct CameraStats {
+  uint64_t frames = 0;             ///< Frames delivered to the consumer (any status).
+  uint64_t bad_frames = 0;         ///< Of those, with a status other than kSuccess.
+  uint64_t id_gaps = 0;            ///< Frame ids never received (a late frame fills its gap).
+  uint64_t last_frame_id = 0;      ///< The last frame id, unwrapped (64 bits, first one as sent).
+  uint64_t completed = 0;          ///< Transport: buffers completed (Aravis).
+  uint64_t failures = 0;           ///< Transport: buffers failed (Aravis).
+  uint64_t underruns = 0;          ///< Transport: frames lost for want of a free buffer.
+  uint64_t missing_packets = 0;    ///< GigE: packets never received.
+  uint64_t resent_packets = 0;     ///< GigE: packets recovered by resend.
+  uint64_t incomplete_frames = 0;  ///< Frames with status kMissingPackets.
+  uint64_t timeouts = 0;           ///< Frames with status kTimeout.
+  bool control_lost = false;       ///< The control channel was lost (cable, power, heartbeat).
+  uint64_t reconnects = 0;         ///< Successful reconnect() calls.
+  int64_t streaming_since_ns = 0;  ///< CLOCK_MONOTONIC when its acquisition (re)started; 0: none.
+  int64_t last_frame_host_ns = 0;  ///< CLOCK_MONOTONIC arrival of its last frame; 0: none since.
+
+  /// How long the camera has been streaming without a frame at `now_ns` (CLOCK_MONOTONIC): since
+  /// its last frame, or since its acquisition started; 0 when it is not streaming.
+  int64_t silentNs(int64_t now_ns) const;
+};
+
 /// K cameras. Frames are delivered from the driver's threads (or synchronously from the
 /// simulated array), in any order across cameras.
 class CameraArray {
@@ -51,6 +76,23 @@ class CameraArray {
   /// A trigger pulse went out. Cameras wired to the trigger line ignore it (the default);
   /// simulated ones expose here.
   virtual void onTrigger(const TriggerEvent& /*event*/) {}
+
+  // What a driver of real cameras adds; the defaults are those of cameras that cannot be lost.
+  /// The driver's counters, one per camera (safe from any thread); empty when it keeps none.
+  virtual std::vector<CameraStats> stats() const { return {}; }
+  /// Whether the transport counters of stats() mean anything (packets, buffers): the summary
+  /// prints them then.
+  virtual bool countsTransport() const { return false; }
+  /// Whether camera `camera` lost its control channel or is closed after a failed reconnect().
+  virtual bool lost(int /*camera*/) const { return false; }
+  /// Reopens a lost camera (and restarts its stream if the array runs); then call
+  /// Synchronizer::rearm(camera). false with `error` set when it cannot: call again later. From
+  /// the thread that owns the array.
+  virtual bool reconnect(int camera, std::string* error);
+  /// Writes the master's automatic exposure and gain to the other cameras, for a driver whose
+  /// array is configured so (Aravis' exposure_mode master_auto); false with `error` set. The
+  /// default has nothing to keep in step.
+  virtual bool syncExposure(std::string* /*error*/) { return true; }
 };
 
 }  // namespace lfslam

@@ -46,6 +46,8 @@ lfslam_test(test_camera_monitor lfslam_daemon)
 lfslam_test(test_latency_histogram lfslam_daemon)
 lfslam_test(test_publish_queue lfslam_daemon)
 lfslam_test(test_acquisition_trigger lfslam_daemon_engine)
+# The camera drivers by driver.kind, behind CameraArray.
+lfslam_test(test_camera_drivers lfslam_daemon_engine)
 add_executable(lcm_sample_writer lcm_sample_writer.cpp)
 target_link_libraries(lcm_sample_writer PRIVATE lfslam_lcmtypes)
 find_package(Python3 COMPONENTS Interpreter REQUIRED)

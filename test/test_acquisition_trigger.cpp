@@ -46,7 +46,7 @@ struct Rig {
         sync(syncOptions(options), [this](Snapshot&& s) { snapshots.push_back(std::move(s)); }) {
     TriggerSetup setup;
     setup.options = &options_;
-    setup.simulated = &array;
+    setup.cameras = &array;
     setup.log = log.sink();
     trigger = makeAcquisitionTrigger(setup);
   }
@@ -123,6 +123,17 @@ TEST(AcquisitionTrigger, TheFactoryRefusesASourceWithoutItsCameras) {
   }
   TriggerSetup none;
   EXPECT_THROW(makeAcquisitionTrigger(none), std::invalid_argument);
+  // The sources that drive Aravis cameras refuse the simulated array, whatever holds it.
+  SimulatedArray array(nullptr, taggedArray());
+  for (const char* source : {"software", "free_run"}) {
+    DaemonOptions o;
+    o.trigger.source = source;
+    TriggerSetup setup;
+    setup.options = &o;
+    setup.cameras = &array;
+    setup.log = log.sink();
+    EXPECT_THROW(makeAcquisitionTrigger(setup), std::invalid_argument) << source;
+  }
 }
 
 TEST(AcquisitionTrigger, AGpioSourceWithoutItsChipFailsWhenMadeNamingIt) {

@@ -211,7 +211,7 @@ TEST(AravisArray, FiveFakesGiveEverySnapshotTheRightViewOfTheRightFrameAcrossThe
   }
   stop = true;
   trigger.join();
-  const std::vector<AravisCameraStats> stats = array.stats();
+  const std::vector<CameraStats> stats = array.stats();
   array.stop();
   const uint64_t after_stop = delivered;
   std::this_thread::sleep_for(std::chrono::milliseconds(3 * kPeriod / 1000000));
@@ -247,7 +247,7 @@ TEST(AravisArray, FiveFakesGiveEverySnapshotTheRightViewOfTheRightFrameAcrossThe
   EXPECT_GE(complete, 30);
   EXPECT_GT(checked, 30 * kCameras) << ambiguous << " ambiguous frames";
   for (int k = 0; k < kCameras; ++k) {
-    const AravisCameraStats& c = stats[static_cast<size_t>(k)];
+    const CameraStats& c = stats[static_cast<size_t>(k)];
     EXPECT_GT(c.last_frame_id, 65535u) << "camera " << k;  // unwrapped past the 16-bit wrap
     EXPECT_GT(c.frames, 150u) << "camera " << k;
     EXPECT_EQ(c.bad_frames, 0u) << "camera " << k;
@@ -388,7 +388,7 @@ TEST(AravisArray, ControlLostIsReportedOncePerCamera) {
   g_signal_emit_by_name(array.device(1), "control-lost");
   std::lock_guard lock(mutex);
   EXPECT_EQ(lost, std::vector<int>{1});
-  const std::vector<AravisCameraStats> stats = array.stats();
+  const std::vector<CameraStats> stats = array.stats();
   EXPECT_FALSE(stats[0].control_lost);
   EXPECT_TRUE(stats[1].control_lost);
   EXPECT_FALSE(stats[2].control_lost);
@@ -478,7 +478,7 @@ TEST(AravisArray, ReconnectReopensALostCameraAndItsFramesReturnToTheRightSlots) 
 
   stop = true;
   trigger.join();
-  const std::vector<AravisCameraStats> stats = array.stats();
+  const std::vector<CameraStats> stats = array.stats();
   array.stop();
   sync.flush();
   ASSERT_TRUE(ok) << "too few complete snapshots before or after the reconnect";

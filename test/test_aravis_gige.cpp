@@ -430,7 +430,7 @@ class AravisGige : public ::testing::Test {
   std::vector<int64_t> trigger_real_ns_, trigger_mono_ns_;
   std::vector<std::string> trigger_errors_;
   std::vector<int> lost_;
-  std::vector<AravisCameraStats> final_stats_;
+  std::vector<CameraStats> final_stats_;
   std::map<int, std::vector<int64_t>> stamps_;  // camera -> its frames' stamps, in arrival order
 };
 
@@ -455,7 +455,7 @@ TEST_F(AravisGige, SoftwareTriggerGivesOneCompleteSnapshotPerTrigger) {
     std::printf("%zu trigger(s) with a frame stamped a quarter period off (host stalls)\n",
                 stalled.size());
   for (int k = 0; k < kCameras; ++k) {
-    const AravisCameraStats& c = final_stats_[static_cast<size_t>(k)];
+    const CameraStats& c = final_stats_[static_cast<size_t>(k)];
     EXPECT_EQ(c.frames, sent) << "camera " << k;  // one frame per trigger, none without one
     EXPECT_EQ(c.bad_frames, 0u) << "camera " << k;
     EXPECT_EQ(c.id_gaps, 0u) << "camera " << k;
@@ -484,7 +484,7 @@ TEST_F(AravisGige, PacketLossGivesBadFramesNotMixedOnes) {
   const SynchronizerStats ss = sync_->stats();
   const size_t sent = trigger_real_ns_.size();
   EXPECT_EQ(ss.snapshots, sent);
-  const AravisCameraStats& lossy = final_stats_[kLossy];
+  const CameraStats& lossy = final_stats_[kLossy];
   EXPECT_GT(lossy.missing_packets, 0u);
   // Aravis gives up on a frame with packets missing at the next frame (missing packets) or after
   // frame_retention_us (timeout).
@@ -525,9 +525,9 @@ TEST_F(AravisGige, AKilledCameraIsReportedLostAndComesBackOnReconnect) {
   const int64_t lost_ns = nowNs(CLOCK_MONOTONIC);
   EXPECT_EQ(lost_, std::vector<int>{kVictim});
   EXPECT_TRUE(array_->stats()[kVictim].control_lost);
-  const std::vector<AravisCameraStats> at_loss = array_->stats();
+  const std::vector<CameraStats> at_loss = array_->stats();
   std::this_thread::sleep_for(std::chrono::nanoseconds(3 * kPeriod));
-  const std::vector<AravisCameraStats> later = array_->stats();
+  const std::vector<CameraStats> later = array_->stats();
   for (int k = 0; k < kCameras; ++k)
     if (k != kVictim) {
       EXPECT_GT(later[static_cast<size_t>(k)].frames, at_loss[static_cast<size_t>(k)].frames)
@@ -579,12 +579,12 @@ TEST_F(AravisGige, LineTriggerWithoutPulsesIsSilence) {
   open(options("Line0"));
   std::this_thread::sleep_for(std::chrono::milliseconds(1200));
   const int64_t now = nowNs(CLOCK_MONOTONIC);
-  const std::vector<AravisCameraStats> stats = array_->stats();
+  const std::vector<CameraStats> stats = array_->stats();
   const std::vector<std::string> silent = array_->silenceReport(now, 1000000000);
   array_->stop();
   ASSERT_EQ(silent.size(), static_cast<size_t>(kCameras));
   for (int k = 0; k < kCameras; ++k) {
-    const AravisCameraStats& c = stats[static_cast<size_t>(k)];
+    const CameraStats& c = stats[static_cast<size_t>(k)];
     EXPECT_EQ(c.frames, 0u) << "camera " << k;
     EXPECT_EQ(c.last_frame_host_ns, 0) << "camera " << k;
     EXPECT_GE(c.silentNs(now), 1000000000) << "camera " << k;

@@ -101,7 +101,7 @@ TEST(CameraMonitor, TransportCountersGoToTheirCameraAndForeignIndicesAreIgnored)
   m.onFrame(-1, true, kT0);
   m.onLost(3);
   m.onReconnected(-2);
-  std::vector<AravisCameraStats> transport(3);
+  std::vector<CameraStats> transport(3);
   transport[1].id_gaps = 4;
   transport[1].underruns = 5;
   transport[1].missing_packets = 6;

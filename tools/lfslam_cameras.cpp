@@ -267,7 +267,7 @@ int grab(const std::string& file, int wanted) {
   // The last snapshots' deadline, then everything out.
   std::this_thread::sleep_for(
       std::chrono::nanoseconds(static_cast<int64_t>(period_ns * (so.deadline_periods + 0.5))));
-  const std::vector<AravisCameraStats> stats = array.stats();
+  const std::vector<CameraStats> stats = array.stats();
   array.stop();
   if (!software) free_run.stop();
   sync.flush();
@@ -326,7 +326,7 @@ int grab(const std::string& file, int wanted) {
       static_cast<unsigned long long>(ss.frames_after_deadline),
       static_cast<unsigned long long>(ss.rearms));
   for (int c = 0; c < k; ++c) {
-    const AravisCameraStats& st = stats[static_cast<size_t>(c)];
+    const CameraStats& st = stats[static_cast<size_t>(c)];
     const auto& p = problems[static_cast<size_t>(c)];
     std::printf(
         "camera %s: frames %llu, bad %llu (incomplete %llu, timeouts %llu), drops %llu (id gaps "

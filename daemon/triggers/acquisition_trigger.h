@@ -15,14 +15,12 @@
 
 namespace lfslam {
 
-class AravisCameraArray;
-class SimulatedArray;
-
 /// What a trigger source needs from the daemon when it is made.
 struct TriggerSetup {
   const DaemonOptions* options = nullptr;
-  AravisCameraArray* aravis = nullptr;  ///< driver.kind aravis (software, free_run), else null.
-  SimulatedArray* simulated = nullptr;  ///< driver.kind sim or replay (fake), else null.
+  /// The array: the sources that drive a particular driver's cameras (software and free_run:
+  /// Aravis; fake: the simulated array) take it as theirs, and refuse any other.
+  CameraArray* cameras = nullptr;
   /// The daemon's log: a syslog priority prefix (SD_INFO, ...) and a line.
   using Log = std::function<void(const char* priority, const std::string& text)>;
   Log log;
@@ -83,8 +81,9 @@ class AcquisitionTrigger {
 
 /// The source `setup.options->trigger.source` names; opens hardware (a GPIO line) now, so that
 /// a missing one fails the start (naming it). Throws std::invalid_argument for a source without
-/// what it needs (no options or log, an unknown name, software or free_run without the Aravis
-/// cameras, fake without the simulated array: the options reader refuses such configs first).
+/// what it needs (no options or log, an unknown name, software or free_run on cameras other than
+/// Aravis', fake on other than the simulated array: the options reader refuses such configs
+/// first).
 std::unique_ptr<AcquisitionTrigger> makeAcquisitionTrigger(const TriggerSetup& setup);
 
 }  // namespace lfslam

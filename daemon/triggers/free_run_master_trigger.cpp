@@ -62,11 +62,11 @@ class FreeRunMasterTrigger final : public AcquisitionTrigger {
 }  // namespace
 
 std::unique_ptr<AcquisitionTrigger> makeFreeRunMasterTrigger(const TriggerSetup& setup) {
-  if (setup.aravis == nullptr)
+  if (dynamic_cast<AravisCameraArray*>(setup.cameras) == nullptr)
     throw std::invalid_argument("trigger.source free_run: needs the Aravis cameras");
   FreeRunTriggerOptions fo = setup.options->trigger.free_run;
   fo.master = setup.options->driver.aravis.master;
-  fo.master_name = setup.aravis->cameraName(fo.master);
+  fo.master_name = setup.cameras->cameraName(fo.master);
   return std::make_unique<FreeRunMasterTrigger>(fo, setup);
 }
 

@@ -74,9 +74,10 @@ std::unique_ptr<AcquisitionTrigger> makeGpioLineTrigger(const TriggerSetup& setu
 }
 
 std::unique_ptr<AcquisitionTrigger> makeSoftwareLineTrigger(const TriggerSetup& setup) {
-  if (setup.aravis == nullptr)
+  auto* aravis = dynamic_cast<AravisCameraArray*>(setup.cameras);
+  if (aravis == nullptr)
     throw std::invalid_argument("trigger.source software: needs the Aravis cameras");
-  AravisCameraArray& cameras = *setup.aravis;
+  AravisCameraArray& cameras = *aravis;
   const int master = setup.options->driver.aravis.master;
   auto log = setup.log;
   auto line =

@@ -91,9 +91,10 @@ class SimulatedClockTrigger final : public AcquisitionTrigger {
 }  // namespace
 
 std::unique_ptr<AcquisitionTrigger> makeSimulatedClockTrigger(const TriggerSetup& setup) {
-  if (setup.simulated == nullptr)
+  auto* simulated = dynamic_cast<SimulatedArray*>(setup.cameras);
+  if (simulated == nullptr)
     throw std::invalid_argument("trigger.source fake: needs the simulated array");
-  return std::make_unique<SimulatedClockTrigger>(*setup.simulated, setup.options->trigger);
+  return std::make_unique<SimulatedClockTrigger>(*simulated, setup.options->trigger);
 }
 
 }  // namespace lfslam

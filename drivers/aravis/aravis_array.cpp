@@ -256,11 +256,6 @@ Writes aravisProfileWrites(const AravisArrayOptions& o, bool master) {
   return profileWrites(o, master);
 }
 
-int64_t AravisCameraStats::silentNs(int64_t now_ns) const {
-  if (streaming_since_ns == 0) return 0;
-  return std::max<int64_t>(0, now_ns - std::max(streaming_since_ns, last_frame_host_ns));
-}
-
 uint32_t AravisCameraArray::gigeFrameId(uint64_t id) {
   if (id == 0) return 65535;  // a counter that starts at 0 then continues 1, 2, ...
   return static_cast<uint32_t>((id - 1) % 65535 + 1);
@@ -653,11 +648,16 @@ std::string AravisCameraArray::cameraName(int camera) const {
   return impl_->cameras.at(static_cast<size_t>(camera))->name;
 }
 
-std::vector<AravisCameraStats> AravisCameraArray::stats() const {
-  std::vector<AravisCameraStats> out;
+bool AravisCameraArray::lost(int camera) const {
+  const auto& cam = impl_->cameras.at(static_cast<size_t>(camera));
+  return cam->control_lost.load() || device(camera) == nullptr;
+}
+
+std::vector<CameraStats> AravisCameraArray::stats() const {
+  std::vector<CameraStats> out;
   std::lock_guard lock(impl_->stream_mutex);
   for (const auto& cam : impl_->cameras) {
-    AravisCameraStats s;
+    CameraStats s;
     s.frames = cam->frames.load(std::memory_order_relaxed);
     s.bad_frames = cam->bad_frames.load(std::memory_order_relaxed);
     s.id_gaps = cam->id_gaps.load(std::memory_order_relaxed);
@@ -777,7 +777,7 @@ bool AravisCameraArray::syncExposure(std::string* error) {
 std::vector<std::string> AravisCameraArray::silenceReport(int64_t now_ns,
                                                           int64_t silence_ns) const {
   std::vector<std::string> lines;
-  const std::vector<AravisCameraStats> all = stats();
+  const std::vector<CameraStats> all = stats();
   for (size_t i = 0; i < all.size(); ++i) {
     const int64_t silent = all[i].silentNs(now_ns);
     if (silent <= 0 || silent < silence_ns) continue;

@@ -93,28 +93,6 @@ struct AravisArrayOptions {
 };
 
 /// A camera's stream counters, for health.
-struct AravisCameraStats {
-  uint64_t frames = 0;             ///< Frames delivered to the consumer (any status).
-  uint64_t bad_frames = 0;         ///< Of those, with a status other than kSuccess.
-  uint64_t id_gaps = 0;            ///< Frame ids never received (a late frame fills its gap).
-  uint64_t last_frame_id = 0;      ///< The last frame id, unwrapped (64 bits, first one as sent).
-  uint64_t completed = 0;          ///< Aravis: buffers completed.
-  uint64_t failures = 0;           ///< Aravis: buffers failed.
-  uint64_t underruns = 0;          ///< Aravis: frames lost for want of a free buffer.
-  uint64_t missing_packets = 0;    ///< Aravis GigE: packets never received.
-  uint64_t resent_packets = 0;     ///< Aravis GigE: packets recovered by resend.
-  uint64_t incomplete_frames = 0;  ///< Frames with status kMissingPackets.
-  uint64_t timeouts = 0;           ///< Frames with status kTimeout.
-  bool control_lost = false;       ///< The control channel was lost (cable, power, heartbeat).
-  uint64_t reconnects = 0;         ///< Successful reconnect() calls.
-  int64_t streaming_since_ns = 0;  ///< CLOCK_MONOTONIC when its acquisition (re)started; 0: none.
-  int64_t last_frame_host_ns = 0;  ///< CLOCK_MONOTONIC arrival of its last frame; 0: none since.
-
-  /// How long the camera has been streaming without a frame at `now_ns` (CLOCK_MONOTONIC): since
-  /// its last frame, or since its acquisition started; 0 when it is not streaming.
-  int64_t silentNs(int64_t now_ns) const;
-};
-
 /// Opens and configures every camera in the constructor (throws std::runtime_error naming the
 /// camera, and the feature and value of a failed write); start() creates one stream per camera
 /// whose thread converts each buffer into a RawFrame (raw 16-bit GigE-style id, camera time
@@ -129,8 +107,11 @@ class AravisCameraArray : public CameraArray {
   void start(FrameCallback on_frame) override;
   void stop() override;
   std::string cameraName(int camera) const override;
-  /// Counters per camera; safe from any thread.
-  std::vector<AravisCameraStats> stats() const;
+  /// Counters per camera, the transport's included; safe from any thread.
+  std::vector<CameraStats> stats() const override;
+  bool countsTransport() const override { return true; }
+  /// Control lost, or closed after a failed reconnect().
+  bool lost(int camera) const override;
   /// master_trigger Software: executes TriggerSoftware on the master (blackfly_s, raw), or on
   /// every camera (aravis_fake), each from its own thread, and waits at most 200 ms for them;
   /// false with `error` set (the first failure; the other cameras are still triggered; a camera
@@ -144,7 +125,7 @@ class AravisCameraArray : public CameraArray {
   /// camera with control lost or closed is skipped and reported). Each camera's device is used
   /// under the lock triggerSoftware() and reconnect() take: safe from the supervising thread
   /// while the streams run; call it every exposure_sync_period_s.
-  bool syncExposure(std::string* error);
+  bool syncExposure(std::string* error) override;
   /// Cameras that have been streaming without a frame for at least `silence_ns` at `now_ns`
   /// (CLOCK_MONOTONIC), one line each: "camera NAME (index K): no frame for N ms". A triggered
   /// array without pulses, a dead stream or a lost camera is silent. Safe from any thread.
@@ -156,7 +137,7 @@ class AravisCameraArray : public CameraArray {
   /// restarting its stream if the array runs; then call Synchronizer::rearm(camera). false
   /// with `error` set when it cannot (the camera stays closed; call again later, backing off).
   /// Not concurrent with start(), stop() or itself: call from the thread that owns the array.
-  bool reconnect(int camera, std::string* error);
+  bool reconnect(int camera, std::string* error) override;
 
   /// A frame id in the GigE convention the synchronizer expects (16 bits, 65535 -> 1): GigE ids
   /// pass unchanged, 64-bit ids (USB3, GigE Vision 2 extended ids) are folded onto it.

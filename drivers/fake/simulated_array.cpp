@@ -249,9 +249,9 @@ void SimulatedArray::stop() {
   impl_->in_flight.clear();  // acquisition aborted: frames in flight are lost
 }
 
-std::string SimulatedArray::cameraName(int camera) const {
-  return "sim-cam" + std::to_string(camera);
-}
+std::string SimulatedArray::cameraName(int camera) const { return nameOf(camera); }
+
+std::string SimulatedArray::nameOf(int camera) { return "sim-cam" + std::to_string(camera); }
 
 void SimulatedArray::onTrigger(const TriggerEvent& event) {
   std::lock_guard delivery(impl_->delivery_mutex);

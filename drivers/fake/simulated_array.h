@@ -81,6 +81,8 @@ class SimulatedArray : public CameraArray {
   void start(FrameCallback on_frame) override;
   void stop() override;
   std::string cameraName(int camera) const override;
+  /// cameraName() without an array: "sim-camK".
+  static std::string nameOf(int camera);
   /// The trigger line: exposes all cameras for this pulse.
   void onTrigger(const TriggerEvent& event) override;
   /// Delivers every held frame whose arrival time is at or before `now_ns`.
