@@ -132,14 +132,14 @@ SnapshotResult SnapshotPipeline::process(const Snapshot& snapshot,
   const FrontEndOutput& out = result.frontend;
   if (!(out.conditions & kReferenceMissing)) {
     // What the segmenter learns from the measured depth (something in front of the remembered
-    // background) is neither tracked nor remembered as background.
+    // background) is not remembered as background. The tracker still gets those pixels: left out
+    // of it they cost more trajectory error than they saved (docs/segmentation.md, 30 s runs).
     const cv::Mat in_front = segmenter_->observeStaticDepth(
         out.disparity,
         out.static_masks.at(static_cast<size_t>(frontend_->geometry().referenceView())));
     if (tracker_) {
       cv::Mat seen;
       if (!out.unseen.empty()) cv::bitwise_not(out.unseen, seen);
-      if (!in_front.empty()) seen = seen.empty() ? ~in_front : seen & ~in_front;
       result.tracking = tracker_->track(out.refocused, out.depth, seen, time_s);
       result.tracked = true;
     }
