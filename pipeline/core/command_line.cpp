@@ -60,44 +60,37 @@ bool parseNumber(const std::string& text, double& v) {
 
 }  // namespace
 
+namespace {
+
+// A number that `accept` takes, whole numbers only when `integer`; else "expected <what>".
+CLI::Validator numberCheck(const std::string& what, const std::string& name, bool integer,
+                           bool (*accept)(double)) {
+  return CLI::Validator(
+      [what, integer, accept](std::string& text) -> std::string {
+        double v = 0;
+        if (parseNumber(text, v) && accept(v) && (!integer || (v == std::floor(v) && v < 9.2e18)))
+          return "";
+        return "expected " + what + ", got '" + text + "'";
+      },
+      name);
+}
+
+bool atLeastZero(double v) { return v >= 0; }
+bool aboveZero(double v) { return v > 0; }
+
+}  // namespace
+
 CLI::Validator nonNegativeNumber() {
-  return CLI::Validator(
-      [](std::string& text) -> std::string {
-        double v = 0;
-        if (parseNumber(text, v) && v >= 0) return "";
-        return "expected a number >= 0, got '" + text + "'";
-      },
-      "NUMBER>=0");
+  return numberCheck("a number >= 0", "NUMBER>=0", false, atLeastZero);
 }
-
 CLI::Validator nonNegativeInteger() {
-  return CLI::Validator(
-      [](std::string& text) -> std::string {
-        double v = 0;
-        if (parseNumber(text, v) && v >= 0 && v == std::floor(v) && v < 9.2e18) return "";
-        return "expected a whole number >= 0, got '" + text + "'";
-      },
-      "INT>=0");
+  return numberCheck("a whole number >= 0", "INT>=0", true, atLeastZero);
 }
-
 CLI::Validator positiveInteger() {
-  return CLI::Validator(
-      [](std::string& text) -> std::string {
-        double v = 0;
-        if (parseNumber(text, v) && v > 0 && v == std::floor(v) && v < 9.2e18) return "";
-        return "expected a whole number > 0, got '" + text + "'";
-      },
-      "INT>0");
+  return numberCheck("a whole number > 0", "INT>0", true, aboveZero);
 }
-
 CLI::Validator positiveNumber() {
-  return CLI::Validator(
-      [](std::string& text) -> std::string {
-        double v = 0;
-        if (parseNumber(text, v) && v > 0) return "";
-        return "expected a number > 0, got '" + text + "'";
-      },
-      "NUMBER>0");
+  return numberCheck("a number > 0", "NUMBER>0", false, aboveZero);
 }
 
 CLI::Validator oneOf(const std::vector<std::string>& choices) {
