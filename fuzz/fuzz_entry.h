@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // The reader entry points the fuzz targets (fuzz/*.cpp) and their regression test
-// (test/test_fuzz_regressions.cpp) share, so a kept input replays exactly what the fuzzer ran.
+// (test/fuzz/test_fuzz_regressions.cpp) share, so a kept input replays exactly what the fuzzer ran.
 // Each returns true when the reader accepted the input and false when it rejected it with its
 // documented error; any other exception escapes (a bug: the fuzzers abort on it with
 // LFSLAM_FUZZ_STRICT=1, the regression test fails).

@@ -28,7 +28,8 @@ import threading
 import time
 import zlib
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "test"))
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "test",
+                                "system"))
 from checks import check, finish  # noqa: E402
 
 spy, build, gen, out_png = sys.argv[1:5]

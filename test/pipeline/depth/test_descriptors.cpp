@@ -9,7 +9,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "opencl_test_env.h"
+#include "test/support/opencl_test_env.h"
 #include "pipeline/depth/descriptors.h"
 
 namespace lfslam {

@@ -10,7 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "drivers/sim/simulator.h"
-#include "opencl_test_env.h"
+#include "test/support/opencl_test_env.h"
 #include "pipeline/depth/dense_matcher.h"
 #include "pipeline/frontend/light_field_frontend.h"
 

@@ -7,7 +7,7 @@
 # instead of the committed ones.
 # Exit status: the C++ test's; 77 (skip) when PyPI cannot be reached to build the venv, or when
 # the C++ test skips.
-# Usage: test/test_segmentation_fidelity.sh TEST_DNN_SEGMENTER_BINARY
+# Usage: test/system/test_segmentation_fidelity.sh TEST_DNN_SEGMENTER_BINARY
 set -euo pipefail
 
 if [[ $# -ne 1 || ! -x "$1" ]]; then
@@ -15,7 +15,7 @@ if [[ $# -ne 1 || ! -x "$1" ]]; then
   exit 2
 fi
 test_bin="$1"
-repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 images="$repo/test/data/segmentation/fidelity"
 filter='*Fidelity*'
 

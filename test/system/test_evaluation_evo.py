@@ -22,7 +22,7 @@ import sys
 import tempfile
 import zipfile
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 MAX_DIFF = 0.02  # passed to both: evo's own default is 0.01
 REL_TOL, ABS_TOL = 1e-6, 1e-9
 STATS = ("rmse", "mean", "median", "std", "min", "max")

@@ -142,7 +142,7 @@ for deb in "${debs[@]}"; do
   [[ $name == lfslam ]] && deb_daemon=$deb
   [[ $name == lfslam-tools ]] && deb_tools=$deb
 done
-python3 "$src/test/package/check_file_table.py" "$src/docs/deploy.md" "$tmp" ||
+python3 "$src/test/system/package/check_file_table.py" "$src/docs/deploy.md" "$tmp" ||
   fail "docs/deploy.md's file table and the packages differ (above)"
 depends=$(dpkg-deb -f "$deb_daemon" Depends)
 for d in pocl-opencl-icd liblcm1 libopencv-dnn406 libsystemd0 libyaml-cpp0.7 systemd; do

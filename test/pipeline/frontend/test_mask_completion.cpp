@@ -5,7 +5,7 @@
 
 #include <gtest/gtest.h>
 
-#include "test/synthetic_light_field.h"
+#include "test/support/synthetic_light_field.h"
 
 namespace lfslam {
 namespace {

@@ -26,7 +26,8 @@ from lfslam_lcmtypes.lfslam.stage_timings_t import stage_timings_t  # noqa: E402
 from lfslam_lcmtypes.bot_core.image_t import image_t  # noqa: E402
 
 # A 5-camera Kalibr calibration (720x540) for the driver.kind aravis configs.
-RADTAN5 = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "calibration", "radtan5.yaml")
+RADTAN5 = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data", "calibration",
+                       "radtan5.yaml")
 FIVE = "[{id: fake:A}, {id: fake:B}, {id: fake:C}, {id: fake:D}, {id: fake:E}]"
 
 

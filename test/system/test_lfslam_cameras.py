@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 # SPDX-License-Identifier: GPL-3.0-or-later
 """lfslam-cameras against five arv-fake-gv-camera-0.8 processes: list, features, set, profile and
-grab, and their errors. Run by test/run_in_netns.sh inside a private network namespace (lo only,
+grab, and their errors. Run by test/support/run_in_netns.sh inside a private network namespace (lo only,
 127.0.0.2..6): list broadcasts. Exits 77 (skip) outside such a namespace.
 
 Usage: test_lfslam_cameras.py LFSLAM_CAMERAS
@@ -76,7 +76,7 @@ def config(directory, name, trigger="Software", source="software", features=""):
 def main():
     names = [n for _, n in socket.if_nameindex()]
     if names != ["lo"]:
-        print(f"SKIP: interfaces {names}: not a loopback-only namespace (test/run_in_netns.sh)")
+        print(f"SKIP: interfaces {names}: not a loopback-only namespace (test/support/run_in_netns.sh)")
         return 77
     fakes = []
     try:

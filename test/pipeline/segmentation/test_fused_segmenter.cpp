@@ -15,7 +15,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "pipeline/segmentation/fused/fused_segmenter.h"
-#include "test/synthetic_light_field.h"
+#include "test/support/synthetic_light_field.h"
 
 namespace lfslam {
 namespace {

@@ -11,7 +11,7 @@
 
 #include "drivers/sim/simulator.h"
 #include "pipeline/dataset/dataset.h"
-#include "small_preset.h"
+#include "test/support/small_preset.h"
 
 namespace lfslam {
 namespace {

@@ -15,7 +15,7 @@
 #include "pipeline/depth/descriptors.h"
 #include "pipeline/depth/disparity_prior.h"
 #include "pipeline/depth/support_points.h"
-#include "synthetic_light_field.h"
+#include "test/support/synthetic_light_field.h"
 
 namespace lfslam {
 namespace {

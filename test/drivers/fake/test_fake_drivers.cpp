@@ -13,7 +13,7 @@
 #include "drivers/fake/simulated_array.h"
 #include "drivers/sim/simulator.h"
 #include "pipeline/core/clock.h"
-#include "small_preset.h"
+#include "test/support/small_preset.h"
 
 namespace lfslam {
 namespace {

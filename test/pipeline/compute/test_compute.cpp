@@ -7,7 +7,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 
-#include "opencl_test_env.h"
+#include "test/support/opencl_test_env.h"
 #include "pipeline/compute/compute_context.h"
 
 namespace lfslam {

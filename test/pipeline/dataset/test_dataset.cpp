@@ -12,7 +12,7 @@
 
 #include "drivers/sim/simulator.h"
 #include "pipeline/dataset/contact_sheet.h"
-#include "small_preset.h"
+#include "test/support/small_preset.h"
 
 namespace lfslam {
 namespace {

@@ -7,8 +7,8 @@
 #include <opencv2/core.hpp>
 
 #include "drivers/sim/simulator.h"
-#include "opencl_test_env.h"
-#include "small_preset.h"
+#include "test/support/opencl_test_env.h"
+#include "test/support/small_preset.h"
 
 namespace lfslam {
 namespace {

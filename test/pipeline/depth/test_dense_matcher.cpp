@@ -17,7 +17,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "opencl_test_env.h"
+#include "test/support/opencl_test_env.h"
 #include "pipeline/depth/dense_matcher.h"
 
 namespace lfslam {

@@ -2,7 +2,7 @@
 // The Aravis array against Aravis' own GigE Vision fake cameras (arv-fake-gv-camera-0.8: real
 // GVCP control and GVSP streams over loopback): five fakes opened by IP through the array and the
 // Synchronizer with the software trigger, packet loss, a camera killed and brought back, and a
-// hardware trigger that never fires. Run by test/run_in_netns.sh inside a private network
+// hardware trigger that never fires. Run by test/support/run_in_netns.sh inside a private network
 // namespace (lo only, 127.0.0.2..6); outside one every case skips, so that nothing is sent to a
 // real network. The fakes are this process's children, killed at the end of each case and by
 // the kernel (PR_SET_PDEATHSIG) should the test die.
@@ -162,7 +162,7 @@ class AravisGige : public ::testing::Test {
  protected:
   void SetUp() override {
     if (!loopbackOnly())
-      GTEST_SKIP() << "not inside a loopback-only network namespace (test/run_in_netns.sh)";
+      GTEST_SKIP() << "not inside a loopback-only network namespace (test/support/run_in_netns.sh)";
     if (!haveBinary(kFakeBinary)) GTEST_SKIP() << kFakeBinary << " is not installed";
     arv_disable_interface("USB3Vision");  // GigE only; the cameras are opened by address
   }

@@ -4,7 +4,7 @@
 # may send to another host): lo up, 127.0.0.2..6 added for Aravis' GV fake cameras, a multicast route for LCM.
 # Nothing it starts can reach another host. Exits 77 (CTest: skipped) when no namespace can be
 # made (no unshare or ip, or not permitted) or arv-fake-gv-camera-0.8 is missing.
-# Usage: test/run_in_netns.sh COMMAND [ARGS...]
+# Usage: test/support/run_in_netns.sh COMMAND [ARGS...]
 set -u
 # Listing a GoogleTest program's cases (gtest_discover_tests) needs no network.
 if [[ "${2:-}" == --gtest_list_tests ]]; then exec "$@"; fi

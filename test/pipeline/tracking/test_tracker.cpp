@@ -5,7 +5,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
-#include "test/simulated_reference_view.h"
+#include "test/support/simulated_reference_view.h"
 
 namespace lfslam {
 namespace {
