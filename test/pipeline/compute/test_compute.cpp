@@ -7,8 +7,8 @@
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 
-#include "test/support/opencl_test_env.h"
 #include "pipeline/compute/compute_context.h"
+#include "test/support/opencl_test_env.h"
 
 namespace lfslam {
 namespace {

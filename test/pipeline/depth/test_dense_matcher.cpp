@@ -17,8 +17,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "test/support/opencl_test_env.h"
 #include "pipeline/depth/dense_matcher.h"
+#include "test/support/opencl_test_env.h"
 
 namespace lfslam {
 namespace {

@@ -9,8 +9,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "test/support/opencl_test_env.h"
 #include "pipeline/depth/descriptors.h"
+#include "test/support/opencl_test_env.h"
 
 namespace lfslam {
 namespace {

@@ -10,9 +10,9 @@
 #include <opencv2/imgproc.hpp>
 
 #include "drivers/sim/simulator.h"
-#include "test/support/opencl_test_env.h"
 #include "pipeline/depth/dense_matcher.h"
 #include "pipeline/frontend/light_field_frontend.h"
+#include "test/support/opencl_test_env.h"
 
 namespace lfslam {
 namespace {

@@ -10,9 +10,9 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "test/support/opencl_test_env.h"
 #include "pipeline/depth/dense_matcher.h"
 #include "pipeline/refocus/see_through_refocus.h"
+#include "test/support/opencl_test_env.h"
 
 namespace lfslam {
 namespace {
