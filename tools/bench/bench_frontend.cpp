@@ -232,19 +232,12 @@ void addOptions(CLI::App& app, Args& a) {
   app.add_option("--memory", a.memory, "the static depth memory before each measured snapshot")
       ->check(oneOf({"tracker", "truth", "off"}));
   app.add_option_function<std::string>(
-         "--memory-pose-noise",
-         [&a](const std::string& v) {
-           std::sscanf(v.c_str(), "%lf,%lf", &a.pose_noise_mm, &a.pose_noise_mrad);
-         },
-         "--memory truth: Gaussian pose noise, MM,MRAD per axis")
-      ->check(CLI::Validator(
-          [](std::string& v) -> std::string {
-            double mm = 0, mrad = 0;
-            return std::sscanf(v.c_str(), "%lf,%lf", &mm, &mrad) == 2
-                       ? ""
-                       : "expected MM,MRAD, got '" + v + "'";
-          },
-          ""));
+      "--memory-pose-noise",
+      [&a](const std::string& v) {
+        if (std::sscanf(v.c_str(), "%lf,%lf", &a.pose_noise_mm, &a.pose_noise_mrad) != 2)
+          throw CLI::ValidationError("--memory-pose-noise", "expected MM,MRAD, got '" + v + "'");
+      },
+      "--memory truth: Gaussian pose noise, MM,MRAD per axis");
   app.add_option("--write", a.write_dir, "the first snapshot's pictures per preset (and cues)");
   app.add_option("--dump", a.dump_dir, "every snapshot's outputs as raw bytes");
 }

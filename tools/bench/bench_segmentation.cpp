@@ -73,18 +73,12 @@ int main(int argc, char** argv) {
       ->check(positiveInteger());
   app->add_option("--model", options.model, "the ONNX model");
   app->add_option_function<std::string>(
-         "--network",
-         [&](const std::string& v) {
-           std::sscanf(v.c_str(), "%dx%d", &options.network_width, &options.network_height);
-         },
-         "the network's input, WxH")
-      ->check(CLI::Validator(
-          [](std::string& v) -> std::string {
-            int w = 0, h = 0;
-            return std::sscanf(v.c_str(), "%dx%d", &w, &h) == 2 ? ""
-                                                                : "expected WxH, got '" + v + "'";
-          },
-          ""));
+      "--network",
+      [&](const std::string& v) {
+        if (std::sscanf(v.c_str(), "%dx%d", &options.network_width, &options.network_height) != 2)
+          throw CLI::ValidationError("--network", "expected WxH, got '" + v + "'");
+      },
+      "the network's input, WxH");
   app->add_option("--detector", options.detector, "hog or none")->check(oneOf({"hog", "none"}));
   app->add_option("--detector-scale", options.detector_scale, "the detector's image scale")
       ->check(positiveNumber());
@@ -96,21 +90,16 @@ int main(int argc, char** argv) {
       "0: one network call per input");
   app->add_option("--threshold", threshold, "the masks' probability threshold");
   app->add_option_function<std::string>(
-         "--distances",
-         [&](const std::string& v) {
-           for (const std::string& d : bench::split(v)) distances.push_back(std::stod(d));
-         },
-         "one person at each distance, m (instead of the presets)")
-      ->check(CLI::Validator(
-          [](std::string& v) -> std::string {
-            for (const std::string& d : bench::split(v)) {
-              std::string item = d;
-              if (!positiveNumber()(item).empty())
-                return "expected distances like 1.5,2,3, got '" + v + "'";
-            }
-            return "";
-          },
-          ""));
+      "--distances",
+      [&](const std::string& v) {
+        for (std::string d : bench::split(v)) {
+          if (!positiveNumber()(d).empty())
+            throw CLI::ValidationError("--distances",
+                                       "expected distances like 1.5,2,3, got '" + v + "'");
+          distances.push_back(std::stod(d));
+        }
+      },
+      "one person at each distance, m (instead of the presets)");
   app->add_option("--write", write_dir, "pictures of the masks");
   if (const int status = parseCommandLine(*app, argc, argv); status >= 0) return status;
   std::unique_ptr<DnnSegmenter> segmenter;

@@ -25,6 +25,7 @@
 #include "pipeline/depth/array_geometry.h"
 #include "pipeline/depth/descriptors.h"
 #include "pipeline/depth/support_points.h"
+#include "tools/bench/bench_util.h"
 
 namespace {
 
@@ -87,11 +88,7 @@ int main(int argc, char** argv) {
   const sim::Simulator simulator(sim::presetOptions(preset));
   const ArrayGeometry geometry(simulator.calibration(), simulator.referenceCamera());
   const int K = geometry.viewCount();
-  std::vector<std::pair<double, int>> by_coverage;
-  for (int i = 0; i < simulator.snapshotCount(); i += 2)
-    by_coverage.emplace_back(simulator.coverage(i), i);
-  std::sort(by_coverage.rbegin(), by_coverage.rend());
-  by_coverage.resize(std::min<size_t>(by_coverage.size(), static_cast<size_t>(snapshots)));
+  const std::vector<std::pair<double, int>> by_coverage = bench::mostCrowded(simulator, snapshots);
   std::vector<cv::Mat> map_x(static_cast<size_t>(K)), map_y(static_cast<size_t>(K));
   for (int k = 0; k < K; ++k) geometry.undistortMaps(k, map_x[k], map_y[k]);
   const cv::Mat dilate = cv::getStructuringElement(cv::MORPH_ELLIPSE, {7, 7});
