@@ -3,7 +3,7 @@
 """Every binary answers --version with one line, "NAME VERSION (git DESCRIPTION)", the same
 version and description for all of them, and exits 0; and keeps the command-line convention
 (pipeline/core/command_line.h): --help on stdout ending with its exit codes, an unknown option
-refused with exit 2 and a message that names it.
+refused with exit 2 and a message that names it; a benchmark's unknown preset likewise.
 
 Usage: test_versions.py BINARY..."""
 import os
@@ -30,5 +30,13 @@ for binary in sys.argv[1:]:
     r = subprocess.run([binary, "--no-such-option=1"], capture_output=True, text=True, timeout=30)
     check(r.returncode == 2 and name + ": " in r.stderr and "--no-such-option" in r.stderr,
           "%s --no-such-option=1: exit %d, %r" % (name, r.returncode, r.stderr[-200:]))
+    # A benchmark's bad preset or backend is refused before the run, not thrown in the middle.
+    bad = {"bench_frontend": ["--presets", "A,Q"], "bench_tracker": ["--preset", "Q"],
+           "bench_simulator": ["Q"], "bench_segmentation": ["--presets", "Q"],
+           "bench_support_points": ["--preset", "Q"]}.get(name)
+    if bad:
+        r = subprocess.run([binary] + bad, capture_output=True, text=True, timeout=30)
+        check(r.returncode == 2 and "got 'Q'" in r.stderr and "CROWD" in r.stderr,
+              "%s %s: exit %d, %r" % (name, " ".join(bad), r.returncode, r.stderr[-200:]))
 check(len(sys.argv) > 2 and len(seen) == 1, "one version and description for all: %s" % seen)
 finish()

@@ -209,20 +209,24 @@ struct Args {
 
 void addOptions(CLI::App& app, Args& a) {
   app.add_option_function<std::string>(
-      "--presets", [&a](const std::string& v) { a.presets = bench::split(v); },
-      "comma-separated presets (default A,B,C)");
+         "--presets", [&a](const std::string& v) { a.presets = bench::split(v); },
+         "comma-separated presets (default A,B,C)")
+      ->check(bench::listOf(sim::presetNames()));
   app.add_option_function<int>(
          "--snapshots", [&a](int n) { a.snapshots = std::max(1, n); },
          "the most crowded snapshots per preset (default 10)")
       ->check(nonNegativeInteger());
   app.add_option_function<std::string>(
-      "--backends", [&a](const std::string& v) { a.backends = bench::split(v); },
-      "comma-separated, opencl and cpu (default both)");
+         "--backends", [&a](const std::string& v) { a.backends = bench::split(v); },
+         "comma-separated, opencl and cpu (default both)")
+      ->check(bench::listOf({"opencl", "cpu"}));
   app.add_option("--config", a.config, "a config whose depth: keys the front-end uses");
-  app.add_option("--dilation", a.dilation, "the people masks' dilation, px");
+  app.add_option("--dilation", a.dilation, "the people masks' dilation, px")
+      ->check(nonNegativeInteger());
   app.add_option("--segmentation", a.segmentation, "where the masks come from (default truth)")
       ->check(oneOf({"truth", "dnn", "fused"}));
-  app.add_option("--threshold", a.threshold, "the masks' probability threshold");
+  app.add_option("--threshold", a.threshold, "the masks' probability threshold")
+      ->check(CLI::Range(0.0, 1.0));
   app.add_option("--seed", a.seed, "the presets with another seed (0: their own)")
       ->check(nonNegativeInteger());
   app.add_option_function<std::string>(

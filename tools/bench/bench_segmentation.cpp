@@ -67,8 +67,9 @@ int main(int argc, char** argv) {
                       "The DNN person segmenter on the simulator's presets: mask IoU and time.",
                       "  0  done\n  1  a failure\n  2  a bad command line or model\n");
   app->add_option_function<std::string>(
-      "--presets", [&](const std::string& v) { presets = bench::split(v); },
-      "comma-separated presets (default A,B,C)");
+         "--presets", [&](const std::string& v) { presets = bench::split(v); },
+         "comma-separated presets (default A,B,C)")
+      ->check(bench::listOf(sim::presetNames()));
   app->add_option("--snapshots", snapshots, "the most crowded snapshots per preset (default 10)")
       ->check(positiveInteger());
   app->add_option("--model", options.model, "the ONNX model");
@@ -83,12 +84,15 @@ int main(int argc, char** argv) {
   app->add_option("--detector-scale", options.detector_scale, "the detector's image scale")
       ->check(positiveNumber());
   app->add_option_function<std::string>(
-      "--full-frame", [&](const std::string& v) { options.full_frame = v != "0"; },
-      "0: the network on the detector's crops only");
+         "--full-frame", [&](const std::string& v) { options.full_frame = v == "1"; },
+         "0: the network on the detector's crops only")
+      ->check(oneOf({"0", "1"}));
   app->add_option_function<std::string>(
-      "--batch", [&](const std::string& v) { options.batch = v != "0"; },
-      "0: one network call per input");
-  app->add_option("--threshold", threshold, "the masks' probability threshold");
+         "--batch", [&](const std::string& v) { options.batch = v == "1"; },
+         "0: one network call per input")
+      ->check(oneOf({"0", "1"}));
+  app->add_option("--threshold", threshold, "the masks' probability threshold")
+      ->check(CLI::Range(0.0, 1.0));
   app->add_option_function<std::string>(
       "--distances",
       [&](const std::string& v) {

@@ -17,7 +17,8 @@ int main(int argc, char** argv) {
       "  0  done\n  1  a failure\n  2  a bad command line or preset\n");
   std::string preset = "B";
   int count = 100, threads = 0;
-  app->add_option("PRESET", preset, "the preset (default B)");
+  app->add_option("PRESET", preset, "the preset (default B)")
+      ->check(lfslam::oneOf(lfslam::sim::presetNames()));
   app->add_option("SNAPSHOTS", count, "snapshots to render (default 100)")
       ->check(lfslam::positiveInteger());
   app->add_option("THREADS", threads, "render threads (0: all cores)")

@@ -69,7 +69,7 @@ int main(int argc, char** argv) {
   auto app = makeCommandLine("bench_support_points",
                              "The CPU descriptors and findSupportPoints() on simulator snapshots.",
                              "  0  done\n  1  a failure\n  2  a bad command line\n");
-  app->add_option("--preset", preset, "the preset (default B)");
+  app->add_option("--preset", preset, "the preset (default B)")->check(oneOf(sim::presetNames()));
   app->add_option("--snapshots", snapshots, "snapshots, most crowded first (default 1)")
       ->check(positiveInteger());
   app->add_option("--reps", reps, "repetitions per snapshot (default 5)")->check(positiveInteger());

@@ -48,7 +48,7 @@ int main(int argc, char** argv) {
   auto app = makeCommandLine("bench_tracker",
                              "The RGB-D tracker under different inputs on a simulated sequence.",
                              "  0  done\n  1  a failure\n  2  a bad command line\n");
-  app->add_option("--preset", preset, "the preset (default A)");
+  app->add_option("--preset", preset, "the preset (default A)")->check(oneOf(sim::presetNames()));
   app->add_option_function<int>(
          "--snapshots", [&](int n) { snapshots = std::max(2, n); }, "snapshots (default 100)")
       ->check(nonNegativeInteger());
@@ -67,7 +67,8 @@ int main(int argc, char** argv) {
          "the mapping thread (background) or inline")
       ->check(oneOf({"background", "inline"}));
   app->add_option_function<std::string>(
-      "--verbose", [&](const std::string& v) { verbose = v != "0"; }, "1: every snapshot");
+         "--verbose", [&](const std::string& v) { verbose = v == "1"; }, "1: every snapshot")
+      ->check(oneOf({"0", "1"}));
   if (const int status = parseCommandLine(*app, argc, argv); status >= 0) return status;
   const sim::Simulator simulator(sim::presetOptions(preset));
   const int ref = simulator.referenceCamera();

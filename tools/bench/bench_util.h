@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "drivers/sim/simulator.h"
+#include "pipeline/core/command_line.h"
 
 namespace lfslam::bench {
 
@@ -22,6 +23,20 @@ inline std::vector<std::string> split(const std::string& s) {
   for (std::string item; std::getline(ss, item, ',');)
     if (!item.empty()) out.push_back(item);
   return out;
+}
+
+/// A comma-separated list (one item or more) whose every item is one of `choices`: the check of
+/// --presets and --backends, whose bad item would otherwise surface as an exception mid-run.
+inline CLI::Validator listOf(const std::vector<std::string>& choices) {
+  return CLI::Validator(
+      [choices](std::string& text) -> std::string {
+        const std::vector<std::string> items = split(text);
+        if (items.empty()) return "expected one or more of them, got '" + text + "'";
+        for (std::string item : items)
+          if (const std::string why = oneOf(choices)(item); !why.empty()) return why;
+        return "";
+      },
+      "");
 }
 
 /// The median (upper for even counts); NaN for none.
