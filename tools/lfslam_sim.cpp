@@ -150,7 +150,8 @@ int coverage(const Args& args) {
 // The scene's options, shared by the commands that render.
 void addSceneOptions(CLI::App& cmd, Args& args, bool counts) {
   cmd.add_option("--config", args.config, "a simulator config (docs/simulator.md)");
-  cmd.add_option("--preset", args.preset, "a preset scene (default B)");
+  cmd.add_option("--preset", args.preset, "a preset scene (default B)")
+      ->check(lfslam::oneOf(lfslam::sim::presetNames()));
   cmd.add_option("--seed", args.seed, "the people's and the noise's seed")
       ->check(lfslam::nonNegativeInteger());
   cmd.add_option("--threads", args.threads, "render threads (0: all cores)")

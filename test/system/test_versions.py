@@ -33,7 +33,7 @@ for binary in sys.argv[1:]:
     # A benchmark's bad preset or backend is refused before the run, not thrown in the middle.
     bad = {"bench_frontend": ["--presets", "A,Q"], "bench_tracker": ["--preset", "Q"],
            "bench_simulator": ["Q"], "bench_segmentation": ["--presets", "Q"],
-           "bench_support_points": ["--preset", "Q"]}.get(name)
+           "bench_support_points": ["--preset", "Q"], "lfslam-sim": ["coverage", "--preset", "Q"]}.get(name)
     if bad:
         r = subprocess.run([binary] + bad, capture_output=True, text=True, timeout=30)
         check(r.returncode == 2 and "got 'Q'" in r.stderr and "CROWD" in r.stderr,
