@@ -232,8 +232,10 @@ if(TARGET lfslam_spy)
             ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tools/spy/test_spy.py
             ${CMAKE_SOURCE_DIR}/tools/lfslam-spy ${CMAKE_BINARY_DIR} ${LFSLAM_LCMTYPES_PYTHON}
             ${CMAKE_BINARY_DIR}/tools/spy/lfslam_spy_screen.png ${_spy_lfslamd})
+  # Run alone: its count of the depth messages the spy received measures UDP reception, which
+  # another test's load on the two cores can starve (a CI run lost 1 of 73 beside the others).
   set_tests_properties(Spy.ViewerShowsImagesOnScreen PROPERTIES LABELS "system;netns" TIMEOUT 300
-    SKIP_RETURN_CODE 77)
+    SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 endif()
 
 # The Aravis array against arv-fake-gv-camera-0.8 (real GVCP/GVSP on loopback), inside a private
