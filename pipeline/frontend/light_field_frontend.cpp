@@ -270,6 +270,15 @@ LightFieldFrontEnd::ViewsInfo LightFieldFrontEnd::checkInput(const FrontEndInput
        input.remembered_disparity.size() != geometry_.size(ref)))
     throw std::invalid_argument(
         "front-end: the remembered disparity must be CV_32FC1 of the reference's size");
+  const cv::Mat& image = input.remembered_image;
+  const cv::Mat& known = input.remembered_known;
+  if (image.empty() != known.empty())
+    throw std::invalid_argument("front-end: the remembered image needs its known mask");
+  if (!image.empty() && (image.size() != geometry_.size(ref) || image.type() != info.type ||
+                         known.size() != image.size() || known.type() != CV_8UC1))
+    throw std::invalid_argument(
+        "front-end: the remembered image must have the views' type and the reference's size, its "
+        "known mask CV_8UC1 of that size");
   return info;
 }
 
@@ -362,8 +371,7 @@ void LightFieldFrontEnd::referenceAlone(FrontEndOutput& out) const {
   out.depth = cv::Mat::zeros(ref_size, CV_32FC1);
   cv::bitwise_not(out.static_masks[static_cast<size_t>(ref)], out.unseen);
   out.refocused = out.reference.clone();
-  out.refocused.setTo(cv::Scalar::all(0), out.unseen);
-  if (cv::countNonZero(out.unseen) > 0) out.conditions |= kUnseenBackground;
+  fillHoles(FrontEndInput{}, out);
 }
 
 std::vector<DescriptorImage> LightFieldFrontEnd::describeViews(
@@ -385,6 +393,23 @@ std::vector<DescriptorImage> LightFieldFrontEnd::describeViews(
     });
   }
   return descriptors;
+}
+
+// What no view sees is filled, never left black: from the memory where it has the pixel, else
+// painted from the background beside it. With nothing seen at all, the reference stays.
+void LightFieldFrontEnd::fillHoles(const FrontEndInput& input, FrontEndOutput& out) const {
+  const int unseen = cv::countNonZero(out.unseen);
+  if (unseen == 0) return;
+  out.conditions |= kUnseenBackground;
+  const bool memory = !input.remembered_image.empty();  // checked by checkInput()
+  if (unseen == static_cast<int>(out.unseen.total()) &&
+      (!memory || cv::countNonZero(input.remembered_known) == 0)) {
+    out.reference.copyTo(out.refocused);
+    return;
+  }
+  out.filled = fillUnseen(out.refocused, out.unseen, out.disparity,
+                          memory ? input.remembered_image : cv::Mat(),
+                          memory ? input.remembered_known : cv::Mat());
 }
 
 void LightFieldFrontEnd::refocusSeeThrough(const FrontEndInput& input, int type,
@@ -434,7 +459,7 @@ void LightFieldFrontEnd::refocusSeeThrough(const FrontEndInput& input, int type,
   out.refocused = std::move(refocused.image);
   out.unseen = std::move(refocused.unseen);
   out.rays = std::move(refocused.rays);
-  if (cv::countNonZero(out.unseen) > 0) out.conditions |= kUnseenBackground;
+  fillHoles(input, out);
 
   int valid = 0;
   out.depth = depthOf(out.disparity, geometry_.disparityScale(), valid);

@@ -19,6 +19,7 @@
 #include "pipeline/depth/support_points.h"
 #include "pipeline/frontend/mask_completion.h"
 #include "pipeline/refocus/focal_plane_refocus.h"
+#include "pipeline/refocus/hole_fill.h"
 #include "pipeline/segmentation/segmenter.h"
 
 namespace lfslam {
@@ -81,6 +82,10 @@ struct FrontEndInput {
   /// The dynamic reference pixels that exactly one other view sees take it where it is finite,
   /// instead of the prior's plane; empty: none.
   cv::Mat remembered_disparity;
+  /// Optional, with remembered_known: StaticDepthMemory::predict()'s image at the same pose (the
+  /// views' pixel type), where remembered_known (CV_8UC1) is non-zero. The see-through fills the
+  /// pixels no view sees with it first (fillUnseen()).
+  cv::Mat remembered_image, remembered_known;
 };
 
 /// Milliseconds per stage.
@@ -97,7 +102,8 @@ struct FrontEndOutput {
   cv::Mat disparity;  ///< CV_32FC1 static-background disparity, px; < 0 invalid.
   cv::Mat depth;      ///< CV_32FC1 z-depth, m; 0 where invalid.
   cv::Mat refocused;  ///< Refocused image of the static background (type of the inputs).
-  cv::Mat unseen;     ///< CV_8UC1 255: dynamic and no view sees the background.
+  cv::Mat unseen;     ///< CV_8UC1 255: dynamic and no view sees the background; `refocused`
+                      ///< has them filled (remembered or painted: fillUnseen()), never black.
   cv::Mat rays;       ///< CV_8UC1: static rays averaged per pixel (SeeThroughImage::rays).
   cv::Mat measured;   ///< CV_8UC1 255: the dense matcher's disparity, static in the reference or
                       ///< seen by >= 2 views (not filled, not remembered); see_through only.
@@ -106,6 +112,7 @@ struct FrontEndOutput {
   DisparityPrior prior;                  ///< The prior used.
   uint32_t conditions = kConditionNone;  ///< FrontEndCondition bits.
   int remembered = 0;                    ///< Pixels that took FrontEndInput::remembered_disparity.
+  HoleFillStats filled;                  ///< How the unseen pixels were filled.
   MaskCompletionStats completion;        ///< What the cross-view mask completion added.
   FrontEndTimings timings;               ///< Per stage, ms.
 };
@@ -143,6 +150,7 @@ class LightFieldFrontEnd {
                        std::vector<cv::Mat>& grays, FrontEndOutput& out) const;
   void refocusAtFocalPlane(const FrontEndInput& input, FrontEndOutput& out) const;
   void referenceAlone(FrontEndOutput& out) const;
+  void fillHoles(const FrontEndInput& input, FrontEndOutput& out) const;
   std::vector<DescriptorImage> describeViews(const std::vector<cv::Mat>& views,
                                              const std::vector<cv::Mat>& grays) const;
   // The see-through image at the measured disparity (missing views as black images, the other

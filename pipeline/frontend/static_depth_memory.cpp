@@ -35,16 +35,19 @@ bool StaticDepthMemory::remember(const FrontEndOutput& out, const Eigen::Isometr
   const int ref = geometry_.referenceView();
   const CameraModel& m = geometry_.model(ref);
   const cv::Mat& static_mask = out.static_masks.at(static_cast<size_t>(ref));
-  // The grey each point is remembered with: the reference's own where it sees the background,
-  // the see-through image's behind a person.
-  cv::Mat grey;
+  // The grey and colour each point is remembered with: the reference's own where it sees the
+  // background, the see-through image's behind a person.
+  cv::Mat grey, colour;
   if (!out.reference.empty() && !out.refocused.empty() && out.reference.depth() == CV_8U &&
-      out.refocused.depth() == CV_8U) {
-    grey = toGray(out.refocused).clone();
-    toGray(out.reference).copyTo(grey, static_mask);
+      out.refocused.depth() == CV_8U && out.reference.type() == out.refocused.type()) {
+    colour = out.refocused.clone();
+    out.reference.copyTo(colour, static_mask);
     // A point stands for its 2x2 pixels (every second one is kept): their mean, not one of
     // them, or a fine texture would alias.
+    grey = toGray(colour).clone();
     cv::blur(grey, grey, {2, 2}, {0, 0}, cv::BORDER_REPLICATE);
+    cv::blur(colour, colour, {2, 2}, {0, 0}, cv::BORDER_REPLICATE);
+    image_type_ = colour.type();
   }
   Keyframe k;
   k.T_world_ref = T_world_ref;
@@ -62,7 +65,11 @@ bool StaticDepthMemory::remember(const FrontEndOutput& out, const Eigen::Isometr
       const double z = geometry_.depthOf(d[u]);
       k.points.emplace_back(static_cast<float>((u - m.cx) / m.fx * z),
                             static_cast<float>((v - m.cy) / m.fy * z), static_cast<float>(z));
-      if (g) k.grey.push_back(g[u]);
+      if (g) {
+        k.grey.push_back(g[u]);
+        k.colour.push_back(colour.channels() == 3 ? colour.at<cv::Vec3b>(v, u)
+                                                  : cv::Vec3b::all(g[u]));
+      }
     }
   }
   keyframes_.push_back(std::move(k));
@@ -106,67 +113,80 @@ bool StaticDepthMemory::predictedMotion(double time_s, Eigen::Isometry3d* T_worl
   return true;
 }
 
-cv::Mat StaticDepthMemory::predict(const Eigen::Isometry3d& T_world_ref, cv::Mat* grey) const {
+cv::Mat StaticDepthMemory::predict(const Eigen::Isometry3d& T_world_ref, cv::Mat* grey,
+                                   cv::Mat* image) const {
   constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
   if (grey) grey->release();
+  if (image) image->release();
   if (keyframes_.empty()) return {};
+  const cv::Size size = geometry_.size(geometry_.referenceView());
+  // One z-buffer per keyframe (m, with the nearest point's index), projected in parallel, then
+  // merged newest first.
+  std::vector<cv::Mat> nearest(keyframes_.size()), nearest_point(keyframes_.size());
+  cv::parallel_for_(cv::Range(0, static_cast<int>(keyframes_.size())), [&](const cv::Range& r) {
+    for (int i = r.start; i < r.end; ++i)
+      project(keyframes_[static_cast<size_t>(i)], T_world_ref, nearest[static_cast<size_t>(i)],
+              nearest_point[static_cast<size_t>(i)]);
+  });
+  cv::Mat disparity(size, CV_32FC1, cv::Scalar(kNaN));
+  if (grey) *grey = cv::Mat(size, CV_32FC1, cv::Scalar(kNaN));
+  if (grey && image) *image = cv::Mat::zeros(size, image_type_);
+  const float scale = static_cast<float>(geometry_.disparityScale());
+  for (size_t i = nearest.size(); i-- > 0;) {
+    const Keyframe& k = keyframes_[i];
+    const bool with_grey = grey && k.grey.size() == k.points.size();
+    const bool with_image = with_grey && image && k.colour.size() == k.points.size();
+    for (int v = 0; v < size.height; ++v) {
+      const float* zr = nearest[i].ptr<float>(v);
+      const int* point = nearest_point[i].ptr<int>(v);
+      float* d = disparity.ptr<float>(v);
+      for (int u = 0; u < size.width; ++u) {
+        if (!std::isnan(d[u]) || !std::isfinite(zr[u])) continue;
+        d[u] = scale / zr[u];
+        if (!with_grey) continue;
+        const size_t n = static_cast<size_t>(point[u]);
+        grey->at<float>(v, u) = k.grey[n];
+        if (!with_image) continue;
+        if (image_type_ == CV_8UC3)
+          image->at<cv::Vec3b>(v, u) = k.colour[n];
+        else
+          image->at<uchar>(v, u) = k.grey[n];
+      }
+    }
+  }
+  return disparity;
+}
+
+void StaticDepthMemory::project(const Keyframe& k, const Eigen::Isometry3d& T_world_ref, cv::Mat& z,
+                                cv::Mat& point) const {
   const int ref = geometry_.referenceView();
   const CameraModel& m = geometry_.model(ref);
   const cv::Size size = geometry_.size(ref);
   const float fx = static_cast<float>(m.fx), fy = static_cast<float>(m.fy);
   const float cx = static_cast<float>(m.cx), cy = static_cast<float>(m.cy);
   constexpr float kNearest = 0.05f;  // m: points closer to the camera are left out
-  // One z-buffer per keyframe (m, with the nearest point's grey), projected in parallel, then
-  // merged newest first.
-  std::vector<cv::Mat> nearest(keyframes_.size()), nearest_grey(keyframes_.size());
-  cv::parallel_for_(cv::Range(0, static_cast<int>(keyframes_.size())), [&](const cv::Range& r) {
-    for (int i = r.start; i < r.end; ++i) {
-      const Keyframe& k = keyframes_[static_cast<size_t>(i)];
-      const Eigen::Isometry3f T = (T_world_ref.inverse() * k.T_world_ref).cast<float>();
-      cv::Mat& z = nearest[static_cast<size_t>(i)];
-      z.create(size, CV_32FC1);
-      z.setTo(cv::Scalar(std::numeric_limits<float>::infinity()));
-      const bool with_grey = grey != nullptr && k.grey.size() == k.points.size();
-      cv::Mat& g = nearest_grey[static_cast<size_t>(i)];
-      if (with_grey) g = cv::Mat(size, CV_32FC1, cv::Scalar(kNaN));
-      for (size_t n = 0; n < k.points.size(); ++n) {
-        const Eigen::Vector3f q = T * k.points[n];
-        if (!(q.z() > kNearest)) continue;
-        const float x = fx * q.x() / q.z() + cx, y = fy * q.y() / q.z() + cy;
-        if (!(x > -1 && y > -1 && x < static_cast<float>(size.width) &&
-              y < static_cast<float>(size.height)))
-          continue;
-        const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
-        for (int yy = std::max(y0, 0); yy <= std::min(y0 + 1, size.height - 1); ++yy) {
-          float* row = z.ptr<float>(yy);
-          for (int xx = std::max(x0, 0); xx <= std::min(x0 + 1, size.width - 1); ++xx) {
-            if (!(q.z() < row[xx])) continue;
-            row[xx] = q.z();
-            if (with_grey) g.at<float>(yy, xx) = k.grey[n];
-          }
-        }
+  const Eigen::Isometry3f T = (T_world_ref.inverse() * k.T_world_ref).cast<float>();
+  z.create(size, CV_32FC1);
+  z.setTo(cv::Scalar(std::numeric_limits<float>::infinity()));
+  point = cv::Mat(size, CV_32SC1, cv::Scalar(-1));
+  for (size_t n = 0; n < k.points.size(); ++n) {
+    const Eigen::Vector3f q = T * k.points[n];
+    if (!(q.z() > kNearest)) continue;
+    const float x = fx * q.x() / q.z() + cx, y = fy * q.y() / q.z() + cy;
+    if (!(x > -1 && y > -1 && x < static_cast<float>(size.width) &&
+          y < static_cast<float>(size.height)))
+      continue;
+    const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+    for (int yy = std::max(y0, 0); yy <= std::min(y0 + 1, size.height - 1); ++yy) {
+      float* row = z.ptr<float>(yy);
+      int* index = point.ptr<int>(yy);
+      for (int xx = std::max(x0, 0); xx <= std::min(x0 + 1, size.width - 1); ++xx) {
+        if (!(q.z() < row[xx])) continue;
+        row[xx] = q.z();
+        index[xx] = static_cast<int>(n);
       }
     }
-  });
-  cv::Mat disparity(size, CV_32FC1, cv::Scalar(kNaN));
-  if (grey) *grey = cv::Mat(size, CV_32FC1, cv::Scalar(kNaN));
-  const float scale = static_cast<float>(geometry_.disparityScale());
-  for (size_t i = nearest.size(); i-- > 0;) {
-    const cv::Mat& z = nearest[i];
-    const cv::Mat& zg = nearest_grey[i];
-    for (int v = 0; v < size.height; ++v) {
-      const float* zr = z.ptr<float>(v);
-      const float* gr = zg.empty() ? nullptr : zg.ptr<float>(v);
-      float* d = disparity.ptr<float>(v);
-      float* out_grey = grey ? grey->ptr<float>(v) : nullptr;
-      for (int u = 0; u < size.width; ++u)
-        if (std::isnan(d[u]) && std::isfinite(zr[u])) {
-          d[u] = scale / zr[u];
-          if (out_grey && gr) out_grey[u] = gr[u];
-        }
-    }
   }
-  return disparity;
 }
 
 Eigen::Isometry3d extrapolatePose(const Eigen::Isometry3d& T_prev, double t_prev,

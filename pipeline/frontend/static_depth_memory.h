@@ -53,8 +53,11 @@ class StaticDepthMemory {
   /// around its projection, the nearest point wins within a keyframe and the newest keyframe
   /// wins over older ones. Empty when there is nothing remembered. With `grey`, also the
   /// remembered background's grey level (0..255) of the same points: CV_32FC1, NaN where none
-  /// lands or the keyframe had no image.
-  cv::Mat predict(const Eigen::Isometry3d& T_world_ref, cv::Mat* grey = nullptr) const;
+  /// lands or the keyframe had no image. With `image` (needs `grey`), the same points' pixels in
+  /// the type of the remembered images (CV_8UC3 or CV_8UC1), valid where `grey` is finite: what
+  /// the front-end fills the pixels no view sees with.
+  cv::Mat predict(const Eigen::Isometry3d& T_world_ref, cv::Mat* grey = nullptr,
+                  cv::Mat* image = nullptr) const;
 
   /// What a caller with a tracker does after tracking a snapshot: records its pose for
   /// predictAt(), then remember() it. A lost snapshot (its pose is the motion model's) is not
@@ -84,10 +87,17 @@ class StaticDepthMemory {
     double time_s = 0;
     std::vector<Eigen::Vector3f> points;  ///< In the keyframe's reference camera frame, m.
     std::vector<uint8_t> grey;            ///< Per point (empty: the output had no image).
+    std::vector<cv::Vec3b> colour;        ///< Per point beside grey (mono: grey three times).
   };
+  /// One keyframe's points seen from `T_world_ref`: the nearest's depth `z` (CV_32FC1, m; inf
+  /// where none lands) and index `point` (CV_32SC1, -1 where none) on every pixel it covers.
+  void project(const Keyframe& k, const Eigen::Isometry3d& T_world_ref, cv::Mat& z,
+               cv::Mat& point) const;
+
   ArrayGeometry geometry_;
   StaticDepthMemoryOptions options_;
   std::deque<Keyframe> keyframes_;  ///< Oldest first.
+  int image_type_ = CV_8UC1;        ///< The type of the last remembered image.
   /// The poses and times of the last two update()s (time < 0: none yet).
   Eigen::Isometry3d last_pose_ = Eigen::Isometry3d::Identity(), previous_pose_ = last_pose_;
   double last_time_s_ = -1, previous_time_s_ = -1;

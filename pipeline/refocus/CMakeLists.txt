@@ -2,7 +2,7 @@
 # lfslam_refocus: synthetic-aperture refocusing: the focal-plane baseline and the see-through
 # refocus of the static background (CPU reference and OpenCL kernel).
 set(LFSLAM_REFOCUS_SOURCES focal_plane_refocus.cpp
-  see_through_refocus.cpp ${CMAKE_CURRENT_BINARY_DIR}/see_through_refocus_cl.h
+  see_through_refocus.cpp hole_fill.cpp ${CMAKE_CURRENT_BINARY_DIR}/see_through_refocus_cl.h
 )
 lfslam_embed_cl(see_through_refocus.cl kSeeThroughRefocusCl)
 # No fused multiply-add: the kernel repeats ViewWarp::apply's float expression bit for bit.

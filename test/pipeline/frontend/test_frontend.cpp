@@ -196,6 +196,51 @@ TEST(FrontEnd, RememberedDisparityGoesToThePixelsThatOneOtherViewSees) {
   EXPECT_THROW(frontend.process(in), std::invalid_argument);
 }
 
+// The pixels no view sees are filled, never black: with a remembered image (here the truth, a
+// perfect memory) they take it exactly; without one they are painted from the background
+// beside them. They stay marked unseen, and a remembered image that does not fit is misuse.
+TEST(FrontEnd, UnseenPixelsAreFilledFromTheMemoryOrTheirSurroundings) {
+  const sim::Simulator simulator(smallPreset("C"));
+  const ArrayGeometry geometry(simulator.calibration(), simulator.referenceCamera());
+  const Scene scene = render(simulator, geometry, findCrowdedSnapshot(simulator));
+  LightFieldFrontEnd frontend(geometry, smallOptions(ComputeBackend::kCpu));
+  const FrontEndOutput painted = frontend.process(scene.input);
+  const int unseen = cv::countNonZero(painted.unseen);
+  ASSERT_GT(unseen, 100) << "a crowded snapshot has pixels no view sees";
+  EXPECT_TRUE(painted.conditions & kUnseenBackground);
+  EXPECT_EQ(painted.filled.painted, unseen);
+  cv::Mat black;
+  cv::inRange(painted.refocused, cv::Scalar::all(0), cv::Scalar::all(0), black);
+  EXPECT_EQ(cv::countNonZero(black & painted.unseen), 0);
+
+  FrontEndInput in = scene.input;
+  in.remembered_image = scene.background;
+  in.remembered_known = cv::Mat(scene.background.size(), CV_8UC1, cv::Scalar(255));
+  const FrontEndOutput remembered = frontend.process(in);
+  EXPECT_EQ(cv::norm(remembered.unseen, painted.unseen, cv::NORM_INF), 0) << "still unseen";
+  EXPECT_EQ(remembered.filled.remembered, unseen);
+  EXPECT_EQ(remembered.filled.painted, 0);
+  cv::Mat diff;
+  cv::absdiff(remembered.refocused, scene.background, diff);
+  int exact = 0;
+  for (int v = 0; v < diff.rows; ++v)
+    for (int u = 0; u < diff.cols; ++u)
+      exact += remembered.unseen.at<uchar>(v, u) && diff.at<cv::Vec3b>(v, u) == cv::Vec3b();
+  EXPECT_EQ(exact, unseen);
+  const double psnr_painted = psnr(painted.refocused, scene.background, painted.unseen);
+  const double psnr_black = psnr(cv::Mat::zeros(scene.background.size(), scene.background.type()),
+                                 scene.background, painted.unseen);
+  std::printf("unseen %d px: painted %.1f dB against the truth, black %.1f dB\n", unseen,
+              psnr_painted, psnr_black);
+  EXPECT_GT(psnr_painted, psnr_black + 6);
+
+  in.remembered_known.release();
+  EXPECT_THROW(frontend.process(in), std::invalid_argument);
+  in.remembered_known = cv::Mat(scene.background.size(), CV_8UC1, cv::Scalar(255));
+  cv::cvtColor(scene.background, in.remembered_image, cv::COLOR_BGR2GRAY);
+  EXPECT_THROW(frontend.process(in), std::invalid_argument) << "another pixel type";
+}
+
 class FrontEndDegenerate : public ::testing::Test {
  protected:
   FrontEndDegenerate()
@@ -217,6 +262,8 @@ TEST_F(FrontEndDegenerate, EverythingDynamic) {
   EXPECT_TRUE(out.conditions & kFewSupportPoints);
   EXPECT_TRUE(out.conditions & kUnseenBackground);
   EXPECT_EQ(cv::countNonZero(out.unseen), static_cast<int>(out.unseen.total()));
+  EXPECT_EQ(cv::norm(out.refocused, out.reference, cv::NORM_INF), 0)
+      << "nothing seen, nothing to paint from: the reference, not black";
 }
 
 TEST_F(FrontEndDegenerate, NoTexture) {

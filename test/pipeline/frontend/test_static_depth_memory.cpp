@@ -212,6 +212,33 @@ TEST(StaticDepthMemory, RemembersTheBackgroundsGreyAndLeavesOutTheExcluded) {
   EXPECT_FALSE(std::isnan(d.at<float>(60, size.width - 10)));
 }
 
+// ... and its colour, for the pixels no view sees: the same points, valid where the grey is.
+TEST(StaticDepthMemory, RemembersTheBackgroundsColour) {
+  const Calibration calib = pinholeArray();
+  const ArrayGeometry g(calib, 2);
+  StaticDepthMemory memory(g, {});
+  FrontEndOutput out = planeOutput(g, 3.0);
+  const cv::Size size = out.disparity.size();
+  out.reference = cv::Mat(size, CV_8UC3, cv::Scalar(10, 20, 30));
+  out.refocused = cv::Mat(size, CV_8UC3, cv::Scalar(200, 150, 100));
+  cv::Mat static_ref(size, CV_8UC1, cv::Scalar(255));
+  static_ref(cv::Rect(0, 0, size.width / 2, size.height)).setTo(0);
+  out.static_masks[static_cast<size_t>(g.referenceView())] = static_ref;
+  out.rays.setTo(2);
+  ASSERT_TRUE(memory.remember(out, Eigen::Isometry3d::Identity(), 0.0));
+  cv::Mat grey, image;
+  memory.predict(moved(0.05, 0, 0), &grey, &image);
+  ASSERT_EQ(image.type(), CV_8UC3);
+  EXPECT_EQ(image.at<cv::Vec3b>(75, 40), cv::Vec3b(200, 150, 100)) << "the see-through's";
+  EXPECT_EQ(image.at<cv::Vec3b>(75, 160), cv::Vec3b(10, 20, 30)) << "the reference's own";
+  // Moved 5 cm right, the plane at 3 m shifts 3.3 px left: the right border is not remembered.
+  EXPECT_TRUE(std::isnan(grey.at<float>(75, size.width - 1)));
+  EXPECT_FALSE(std::isnan(grey.at<float>(75, size.width - 10)));
+  cv::Mat only_disparity;
+  memory.predict(Eigen::Isometry3d::Identity(), nullptr, &only_disparity);
+  EXPECT_TRUE(only_disparity.empty()) << "the image needs the grey";
+}
+
 // The simulator's poses and the front-end's pinhole geometry fit: the memory of a snapshot, at
 // the true poses, gives a snapshot a second later its true background disparity.
 TEST(StaticDepthMemory, PredictsTheSimulatorsBackgroundASecondLater) {
