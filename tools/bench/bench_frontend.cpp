@@ -149,6 +149,9 @@ void writeCueSheet(const std::string& path, const cv::Mat& reference, const Fuse
 struct Quality {
   double sse_see = 0, sse_plane = 0, sse_inpaint = 0, sse_true = 0;
   int n = 0;
+  double sse_all = 0;  // see-through over every people pixel some view sees, holes filled
+  int n_all = 0;
+  long black = 0;  // people pixels left black in the see-through
   long dynamic = 0, recovered = 0, recoverable = 0, depth_total = 0, depth_bad = 0;
   std::vector<double> coverage;
 };
@@ -435,6 +438,11 @@ Truth scoreQuality(const Args& args, const Scene& scene, const FrontEndOptions& 
   }
   q.sse_true += sumSquaredError(bgr(ideal.image), t.background, t.seen & ~ideal.unseen, &n);
   q.recoverable += cv::countNonZero(t.dynamic & ~ideal.unseen);
+  q.sse_all += sumSquaredError(out.refocused, t.background, t.dynamic & ~ideal.unseen, &n);
+  q.n_all += n;
+  cv::Mat black;
+  cv::inRange(out.refocused, cv::Scalar::all(0), cv::Scalar::all(0), black);
+  q.black += cv::countNonZero(black & t.dynamic);
   cv::inpaint(out.reference, t.dynamic, t.inpainted, 5, cv::INPAINT_TELEA);
   q.sse_inpaint += sumSquaredError(t.inpainted, t.background, t.seen, &n);
   for (int v = 0; v < t.seen.rows; ++v)
@@ -534,6 +542,10 @@ void printFigures(const Scene& scene, const std::string& backend, const std::str
         q.dynamic ? 100.0 * q.recoverable / q.dynamic : 0.0, psnrOf(q.sse_see, q.n),
         psnrOf(q.sse_true, q.n), psnrOf(q.sse_plane, q.n), psnrOf(q.sse_inpaint, q.n),
         q.depth_total ? 100.0 * q.depth_bad / q.depth_total : 0.0, q.depth_total);
+    std::printf(
+        "%s holes: see-through over every people pixel some view sees at the true depth (the "
+        "unseen ones filled) %.1f dB; people pixels left black %ld\n",
+        preset, psnrOf(q.sse_all, q.n_all), q.black);
     const long pixels =
         static_cast<long>(scene.by_coverage.size()) * scene.geometry.size(scene.ref).area();
     std::printf(

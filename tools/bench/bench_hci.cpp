@@ -465,6 +465,8 @@ int run(const Args& args) {
     std::string name;
     double seen = 0;
     RefocusScores ours, equal, inpaint, oracle;
+    RefocusScores all;  // ours over every occluded pixel some view sees (the method's holes too)
+    int black = 0;      // occluded pixels left black
     DepthScores under, around;
     double ms = 0;
   };
@@ -526,7 +528,12 @@ int run(const Args& args) {
         true_d.at<float>(v, u) = static_cast<float>(oursFromHci(g, lf.gt.at<float>(v, u)));
     const SeeThroughImage oracle = refocusSeeThroughCpu(g, input.images, see.static_masks, true_d);
     // Over its own seen pixels: with the true disparity fewer rays may reach the background.
-    s.oracle = psnrIn(oracle.image, truth, seenOccluded(ref_mask, oracle.unseen));
+    const cv::Mat truly_seen = seenOccluded(ref_mask, oracle.unseen);
+    s.oracle = psnrIn(oracle.image, truth, truly_seen);
+    s.all = psnrIn(see.refocused, truth, truly_seen);
+    cv::Mat black;
+    cv::inRange(see.refocused, cv::Scalar::all(0), cv::Scalar::all(0), black);
+    s.black = cv::countNonZero(black & ref_mask);
     cv::Mat see_hci = toHci(g, see.disparity);
     fillInvalid(see_hci);
     s.under = scoreDepth(see_hci, lf.gt, ref_mask);
@@ -574,13 +581,15 @@ int run(const Args& args) {
         kPersons.size(), occluded_px);
     std::printf(
         "| setup | seen %% | ours | equal-weight at true d | Telea inpaint | "
-        "see-through at true d: seen %% | PSNR | BadPix under / around persons %% | ms |\n");
-    std::printf("|---|---|---|---|---|---|---|---|---|\n");
+        "see-through at true d: seen %% | PSNR | ours over those (holes filled) | black px | "
+        "BadPix under / around persons %% | ms |\n");
+    std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (const SeeRow& s : see_rows)
-      std::printf("| %s | %.1f | %.2f | %.2f | %.2f | %.1f | %.2f | %.1f / %.1f | %.0f |\n",
-                  s.name.c_str(), s.seen, s.ours.psnr, s.equal.psnr, s.inpaint.psnr,
-                  100.0 * s.oracle.pixels / std::max(1, occluded_px), s.oracle.psnr, s.under.badpix,
-                  s.around.badpix, s.ms);
+      std::printf(
+          "| %s | %.1f | %.2f | %.2f | %.2f | %.1f | %.2f | %.2f | %d | %.1f / %.1f | %.0f |\n",
+          s.name.c_str(), s.seen, s.ours.psnr, s.equal.psnr, s.inpaint.psnr,
+          100.0 * s.oracle.pixels / std::max(1, occluded_px), s.oracle.psnr, s.all.psnr, s.black,
+          s.under.badpix, s.around.badpix, s.ms);
   }
   return 0;
 }
