@@ -47,35 +47,59 @@ struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// The choices, parsed once (addChoice); their names for what the run prints.
+enum class Input { kLfslam, kRaw, kMasked };
+enum class People { kFiles, kDnn, kFused };
+enum class TrackerKind { kFeatures, kRgbdOdometry };
+const std::map<std::string, Input> kInputs = {
+    {"lfslam", Input::kLfslam}, {"raw", Input::kRaw}, {"masked", Input::kMasked}};
+const std::map<std::string, People> kPeople = {
+    {"files", People::kFiles}, {"dnn", People::kDnn}, {"fused", People::kFused}};
+const std::map<std::string, TrackerKind> kTrackers = {
+    {"features", TrackerKind::kFeatures}, {"rgbd-odometry", TrackerKind::kRgbdOdometry}};
+const std::map<std::string, ComputeBackend> kBackends = {{"cpu", ComputeBackend::kCpu},
+                                                         {"opencl", ComputeBackend::kOpenCl}};
+const std::map<std::string, bool> kOnOff = {{"on", true}, {"off", false}};
+
+template <class T>
+std::string nameOf(const std::map<std::string, T>& choices, T value) {
+  for (const auto& [name, v] : choices)
+    if (v == value) return name;
+  return "?";
+}
+
 struct Options {
-  std::string dataset, out, input = "lfslam", segmentation = "files", backend = "cpu";
-  std::string tracker = "features", cache, map_out, summary, memory = "on";
+  std::string dataset, out, cache, map_out, summary;
+  Input input = Input::kLfslam;
+  People segmentation = People::kFiles;
+  ComputeBackend backend = ComputeBackend::kCpu;
+  TrackerKind tracker = TrackerKind::kFeatures;
+  bool memory = true;
   int limit = -1, seed = -1;
+  std::string inputName() const { return nameOf(kInputs, input); }
+  std::string segmentationName() const { return nameOf(kPeople, segmentation); }
+  std::string trackerName() const { return nameOf(kTrackers, tracker); }
 };
 
 void addOptions(CLI::App& app, Options& o) {
   app.add_option("--dataset", o.dataset, "the dataset folder")->required();
   app.add_option("--out", o.out, "the trajectory, TUM")->required();
-  app.add_option("--input", o.input,
-                 "lfslam: the see-through image of the static background and its depth "
-                 "(default); raw: the reference image and a multi-view depth that ignores the "
-                 "people; masked: raw, with no features on the people (masks grown by 31 x 31, "
-                 "as DynaSLAM)")
-      ->check(oneOf({"lfslam", "raw", "masked"}));
-  app.add_option("--segmentation", o.segmentation,
-                 "where the people come from: the dataset's segmasks/ (files, default), the "
-                 "person network (dnn), or the fused segmenter (fused: the network with the "
-                 "remembered background and the tracker's poses, exactly as lfslamd runs it, "
-                 "through its SnapshotPipeline; --input lfslam, --tracker features, no --cache)")
-      ->check(oneOf({"files", "dnn", "fused"}));
-  app.add_option("--backend", o.backend, "the front-end's backend")
-      ->check(oneOf({"cpu", "opencl"}));
+  addChoice(app, "--input", o.input, kInputs,
+            "lfslam: the see-through image of the static background and its depth "
+            "(default); raw: the reference image and a multi-view depth that ignores the "
+            "people; masked: raw, with no features on the people (masks grown by 31 x 31, "
+            "as DynaSLAM)");
+  addChoice(app, "--segmentation", o.segmentation, kPeople,
+            "where the people come from: the dataset's segmasks/ (files, default), the "
+            "person network (dnn), or the fused segmenter (fused: the network with the "
+            "remembered background and the tracker's poses, exactly as lfslamd runs it, "
+            "through its SnapshotPipeline; --input lfslam, --tracker features, no --cache)");
+  addChoice(app, "--backend", o.backend, kBackends, "the front-end's backend");
   app.add_option("--snapshots", o.limit, "the first N snapshots only")->check(nonNegativeInteger());
-  app.add_option("--tracker", o.tracker,
-                 "features: our RGB-D feature tracker (default); rgbd-odometry: OpenCV "
-                 "contrib's dense RgbdOdometry, frame to frame (an outside peer; a failed "
-                 "compute() is a loss and keeps the last pose)")
-      ->check(oneOf({"features", "rgbd-odometry"}));
+  addChoice(app, "--tracker", o.tracker, kTrackers,
+            "features: our RGB-D feature tracker (default); rgbd-odometry: OpenCV "
+            "contrib's dense RgbdOdometry, frame to frame (an outside peer; a failed "
+            "compute() is a loss and keeps the last pose)");
   app.add_option("--cache", o.cache,
                  "keep the front-end's outputs (image, depth, mask per snapshot) in DIR and read "
                  "them back on a later run: the tracker is what is run again (one folder per "
@@ -91,22 +115,22 @@ void addOptions(CLI::App& app, Options& o) {
   app.add_option("--summary", o.summary,
                  "a JSON summary: snapshots, losses, states, loops, keyframes, ms, and the "
                  "snapshots that reported a closed loop or were not tracked from the map");
-  app.add_option("--memory", o.memory,
-                 "lfslam: the static depth memory at the tracked poses, as lfslamd (on, "
-                 "default), or every snapshot alone (off; cached in a folder of its own)")
-      ->check(oneOf({"on", "off"}));
+  addChoice(app, "--memory", o.memory, kOnOff,
+            "lfslam: the static depth memory at the tracked poses, as lfslamd (on, "
+            "default), or every snapshot alone (off; cached in a folder of its own)");
 }
 
 // The options that do not go together.
 void checkCombination(const Options& o) {
-  if (o.segmentation == "fused" && (o.input != "lfslam" || o.tracker != "features"))
+  if (o.segmentation == People::kFused &&
+      (o.input != Input::kLfslam || o.tracker != TrackerKind::kFeatures))
     throw UsageError(
         "--segmentation fused needs --input lfslam and --tracker features (it segments with "
         "the tracker's poses)");
-  if (o.segmentation == "fused" && !o.cache.empty())
+  if (o.segmentation == People::kFused && !o.cache.empty())
     throw UsageError(
         "--segmentation fused has no --cache: its masks depend on the run's own poses");
-  if (!o.map_out.empty() && o.tracker != "features")
+  if (!o.map_out.empty() && o.tracker != TrackerKind::kFeatures)
     throw UsageError("--map-out needs --tracker features (the peer has no map)");
 }
 
@@ -126,8 +150,9 @@ class TrajectoryWriter {
  public:
   TrajectoryWriter(const Options& o, Tally& tally) : path_(o.out), tally_(tally), file_(o.out) {
     if (!file_) throw std::runtime_error(o.out + ": cannot write");
-    file_ << "# lfslam-track " << o.dataset << " --input " << o.input << " --segmentation "
-          << o.segmentation << " --tracker " << o.tracker << "\n# t tx ty tz qx qy qz qw\n"
+    file_ << "# lfslam-track " << o.dataset << " --input " << o.inputName() << " --segmentation "
+          << o.segmentationName() << " --tracker " << o.trackerName()
+          << "\n# t tx ty tz qx qy qz qw\n"
           << std::fixed << std::setprecision(9);
   }
   void record(int i, double t_s, const Eigen::Isometry3d& T_world_camera, const std::string& state,
@@ -170,33 +195,35 @@ class OfflineFrontEnd {
         geometry_(reader.calibration(), reader.reference()),
         memory_(geometry_, memoryOptions(o)),
         grow_(cv::getStructuringElement(cv::MORPH_RECT, {31, 31})) {
-    fo_.backend = o.backend == "cpu" ? ComputeBackend::kCpu : ComputeBackend::kOpenCl;
-    fo_.completion.enabled = o.segmentation == "dnn";
-    if (o.segmentation == "dnn") dnn_ = std::make_unique<DnnSegmenter>(DnnSegmenterOptions{});
+    fo_.backend = o.backend;
+    fo_.completion.enabled = o.segmentation == People::kDnn;
+    if (o.segmentation == People::kDnn)
+      dnn_ = std::make_unique<DnnSegmenter>(DnnSegmenterOptions{});
     const CameraModel& model = reader.calibration().camera(reader.reference());
     model.undistortMaps(model.cameraMatrix(), model.resolution, mx_, my_);
     if (!o.cache.empty()) {
       // raw and masked share one front-end pass (no people given to it); lfslam without the
       // memory gives other outputs: a folder of its own.
-      const std::string kind = o.input != "lfslam" ? "raw-"
-                               : o.memory == "off" ? "lfslam-nomemory-"
-                                                   : "lfslam-";
-      cache_dir_ = fs::path(o.cache) / (kind + o.segmentation + "-" + o.backend);
+      const std::string kind = o.input != Input::kLfslam ? "raw-"
+                               : !o.memory               ? "lfslam-nomemory-"
+                                                         : "lfslam-";
+      cache_dir_ =
+          fs::path(o.cache) / (kind + o.segmentationName() + "-" + nameOf(kBackends, o.backend));
       fs::create_directories(cache_dir_);
     }
   }
 
   static StaticDepthMemoryOptions memoryOptions(const Options& o) {
     StaticDepthMemoryOptions m;
-    m.enabled = o.memory == "on";
+    m.enabled = o.memory;
     return m;
   }
 
   TrackerInput next(int i, double t_s, Tally& tally) {
     const Files f = files(i);
-    const bool masked_cached = o_.input == "masked" && fs::exists(f.dynamic);
+    const bool masked_cached = o_.input == Input::kMasked && fs::exists(f.dynamic);
     // The people are needed by the front-end (lfslam) and by the masked input only.
-    const bool need_people = (o_.input == "masked" && !masked_cached) || cache_dir_.empty() ||
+    const bool need_people = (o_.input == Input::kMasked && !masked_cached) || cache_dir_.empty() ||
                              !(fs::exists(f.image) || fs::exists(f.missing));
     GroundTruthSnapshot s;
     std::vector<cv::Mat> people;
@@ -217,14 +244,14 @@ class OfflineFrontEnd {
       if (!cache_dir_.empty()) writeCache(f, in, unseen);
     }
     if (in.missing) return in;
-    if (o_.input == "lfslam" && !unseen.empty()) in.mask = ~unseen;
+    if (o_.input == Input::kLfslam && !unseen.empty()) in.mask = ~unseen;
     if (masked_cached) {
       const cv::Mat dynamic = cv::imread(f.dynamic.string(), cv::IMREAD_UNCHANGED);
       if (dynamic.size() != in.image.size() || dynamic.type() != CV_8UC1)
         throw std::runtime_error(f.dynamic.string() +
                                  ": unreadable cache entry (delete the cache folder)");
       in.mask = ~dynamic;
-    } else if (o_.input == "masked") {
+    } else if (o_.input == Input::kMasked) {
       in.mask = ~maskedPeople(people, in.image.size(), f);
     }
     return in;
@@ -233,7 +260,8 @@ class OfflineFrontEnd {
   // lfslam: the memory learns the snapshot at its tracked pose.
   void remember(const TrackerInput& in, const Eigen::Isometry3d& T_world_camera, double t_s,
                 bool lost) {
-    if (in.fresh && o_.input == "lfslam") memory_.update(*in.fresh, T_world_camera, t_s, lost);
+    if (in.fresh && o_.input == Input::kLfslam)
+      memory_.update(*in.fresh, T_world_camera, t_s, lost);
   }
 
  private:
@@ -268,7 +296,7 @@ class OfflineFrontEnd {
     if (!frontend_) frontend_ = std::make_unique<LightFieldFrontEnd>(geometry_, fo_);
     FrontEndInput fi;
     for (const Frame& f : s.snapshot.frames) fi.images.push_back(f.image);
-    if (o_.input == "lfslam") {
+    if (o_.input == Input::kLfslam) {
       fi.dynamic_probability = people;
       fi.remembered_disparity = memory_.predictAt(t_s);
     }
@@ -277,9 +305,9 @@ class OfflineFrontEnd {
     tally.frontend_ms.push_back(out.timings.total());
     in.missing = out.conditions & kReferenceMissing;
     if (in.missing) return;
-    in.image = o_.input == "lfslam" ? out.refocused : out.reference;
+    in.image = o_.input == Input::kLfslam ? out.refocused : out.reference;
     in.depth = out.depth;
-    if (o_.input == "lfslam") unseen = out.unseen;
+    if (o_.input == Input::kLfslam) unseen = out.unseen;
   }
 
   void writeCache(const Files& f, const TrackerInput& in, const cv::Mat& unseen) {
@@ -396,8 +424,8 @@ double medianOrZero(const std::vector<double>& v) { return v.empty() ? 0.0 : ben
 
 void printSummary(const Options& o, int n, const Tally& tally, const RgbdTracker* tracker) {
   std::printf("lfslam-track: %d snapshots of %s, input %s, segmentation %s, tracker %s -> %s\n", n,
-              o.dataset.c_str(), o.input.c_str(), o.segmentation.c_str(), o.tracker.c_str(),
-              o.out.c_str());
+              o.dataset.c_str(), o.inputName().c_str(), o.segmentationName().c_str(),
+              o.trackerName().c_str(), o.out.c_str());
   for (const auto& [state, count] : tally.states) std::printf("  %-12s %d\n", state.c_str(), count);
   std::printf("  ms median: front-end %.1f (%d snapshots from the cache), tracker %.1f\n",
               medianOrZero(tally.frontend_ms), tally.cached, medianOrZero(tally.tracker_ms));
@@ -412,8 +440,8 @@ void printSummary(const Options& o, int n, const Tally& tally, const RgbdTracker
 void writeJsonSummary(const Options& o, int n, const Tally& tally, const RgbdTracker* tracker) {
   const TrackerStats st = tracker ? tracker->stats() : TrackerStats{};
   nlohmann::ordered_json j = {{"dataset", o.dataset},
-                              {"input", o.input},
-                              {"tracker", o.tracker},
+                              {"input", o.inputName()},
+                              {"tracker", o.trackerName()},
                               {"seed", o.seed},
                               {"snapshots", n},
                               {"tracked", tally.stamps.size()},
@@ -444,13 +472,13 @@ int run(const Options& o) {
   std::unique_ptr<SnapshotPipeline> pipeline;
   std::unique_ptr<RgbdTracker> own_tracker;
   std::unique_ptr<RgbdOdometryPeer> peer;
-  if (o.segmentation == "fused") {
+  if (o.segmentation == People::kFused) {
     SnapshotPipelineOptions po;
-    po.frontend.backend = o.backend == "cpu" ? ComputeBackend::kCpu : ComputeBackend::kOpenCl;
+    po.frontend.backend = o.backend;
     po.segmentation.kind = "fused";
     po.memory_options = OfflineFrontEnd::memoryOptions(o);
     pipeline = std::make_unique<SnapshotPipeline>(reader.calibration(), reader.reference(), po);
-  } else if (o.tracker == "features") {
+  } else if (o.tracker == TrackerKind::kFeatures) {
     own_tracker = std::make_unique<RgbdTracker>(model.cameraMatrix());
   } else {
     peer = std::make_unique<RgbdOdometryPeer>(model.cameraMatrix());
