@@ -298,7 +298,7 @@ class OfflineFrontEnd {
     for (const Frame& f : s.snapshot.frames) fi.images.push_back(f.image);
     if (o_.input == Input::kLfslam) {
       fi.dynamic_probability = people;
-      fi.remembered_disparity = memory_.predictAt(t_s);
+      memory_.predictInputAt(t_s, fi);
     }
     in.fresh = std::make_unique<FrontEndOutput>(frontend_->process(fi));
     const FrontEndOutput& out = *in.fresh;

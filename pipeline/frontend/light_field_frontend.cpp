@@ -210,7 +210,7 @@ FrontEndOutput LightFieldFrontEnd::process(const FrontEndInput& input) {
     return out;
   }
   if (info.usable < 2) {
-    referenceAlone(out);
+    referenceAlone(input, out);
     return out;
   }
   const std::vector<DescriptorImage> descriptors = describeViews(views, grays);
@@ -362,8 +362,9 @@ void LightFieldFrontEnd::refocusAtFocalPlane(const FrontEndInput& input,
   out.depth = cv::Mat(ref_size, CV_32FC1, cv::Scalar(options_.focal_depth_m));
 }
 
-// One view: no depth from it; the output is the reference with its people marked unseen.
-void LightFieldFrontEnd::referenceAlone(FrontEndOutput& out) const {
+// One view: no depth from it; the output is the reference with its people marked unseen and
+// filled (from the memory where it has them).
+void LightFieldFrontEnd::referenceAlone(const FrontEndInput& input, FrontEndOutput& out) const {
   const int ref = geometry_.referenceView();
   const cv::Size ref_size = geometry_.size(ref);
   out.conditions |= kTooFewViews | kNoValidDepth;
@@ -371,7 +372,7 @@ void LightFieldFrontEnd::referenceAlone(FrontEndOutput& out) const {
   out.depth = cv::Mat::zeros(ref_size, CV_32FC1);
   cv::bitwise_not(out.static_masks[static_cast<size_t>(ref)], out.unseen);
   out.refocused = out.reference.clone();
-  fillHoles(FrontEndInput{}, out);
+  fillHoles(input, out);
 }
 
 std::vector<DescriptorImage> LightFieldFrontEnd::describeViews(

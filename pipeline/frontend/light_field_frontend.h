@@ -149,7 +149,7 @@ class LightFieldFrontEnd {
   void makeStaticMasks(const FrontEndInput& input, const std::vector<cv::Mat>& views,
                        std::vector<cv::Mat>& grays, FrontEndOutput& out) const;
   void refocusAtFocalPlane(const FrontEndInput& input, FrontEndOutput& out) const;
-  void referenceAlone(FrontEndOutput& out) const;
+  void referenceAlone(const FrontEndInput& input, FrontEndOutput& out) const;
   void fillHoles(const FrontEndInput& input, FrontEndOutput& out) const;
   std::vector<DescriptorImage> describeViews(const std::vector<cv::Mat>& views,
                                              const std::vector<cv::Mat>& grays) const;

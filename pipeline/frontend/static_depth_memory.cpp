@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "pipeline/frontend/static_depth_memory.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -98,6 +99,27 @@ cv::Mat StaticDepthMemory::predictAt(double time_s) const {
   Eigen::Isometry3d last, predicted;
   if (keyframes_.empty() || !predictedMotion(time_s, &last, &predicted)) return {};
   return predict(predicted);
+}
+
+void StaticDepthMemory::predictInput(const Eigen::Isometry3d& T_world_ref, FrontEndInput& input,
+                                     cv::Mat* grey) const {
+  cv::Mat own_grey;
+  cv::Mat& g = grey ? *grey : own_grey;
+  input.remembered_disparity = predict(T_world_ref, &g, &input.remembered_image);
+  input.remembered_known = g == g;  // not NaN: the image is remembered there
+  const auto present = std::find_if(input.images.begin(), input.images.end(),
+                                    [](const cv::Mat& m) { return !m.empty(); });
+  if (present == input.images.end() || present->type() != input.remembered_image.type()) {
+    input.remembered_image.release();  // remembered from views of another pixel type
+    input.remembered_known.release();
+  }
+}
+
+bool StaticDepthMemory::predictInputAt(double time_s, FrontEndInput& input) const {
+  Eigen::Isometry3d last, predicted;
+  if (keyframes_.empty() || !predictedMotion(time_s, &last, &predicted)) return false;
+  predictInput(predicted, input);
+  return true;
 }
 
 bool StaticDepthMemory::predictedMotion(double time_s, Eigen::Isometry3d* T_world_last,

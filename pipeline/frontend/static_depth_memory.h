@@ -20,6 +20,7 @@
 
 namespace lfslam {
 
+struct FrontEndInput;
 struct FrontEndOutput;
 
 struct StaticDepthMemoryOptions {
@@ -71,6 +72,15 @@ class StaticDepthMemory {
   /// extrapolate to `time_s` (constant velocity). Empty when nothing is remembered or the last
   /// two update()s were not both tracked (no velocity yet).
   cv::Mat predictAt(double time_s) const;
+
+  /// predict() at `T_world_ref` into what the front-end takes (`input.images` already set):
+  /// remembered_disparity and, where the remembered images have the views' pixel type,
+  /// remembered_image with remembered_known (where the grey is finite). `grey` as predict()'s.
+  void predictInput(const Eigen::Isometry3d& T_world_ref, FrontEndInput& input,
+                    cv::Mat* grey = nullptr) const;
+  /// predictInput() at the pose predictAt(time_s) predicts at; false (input untouched) where it
+  /// predicts nothing.
+  bool predictInputAt(double time_s, FrontEndInput& input) const;
 
   /// The pose predictAt(time_s) predicts at, and the last update()'s pose; false where
   /// predictAt() gives nothing.

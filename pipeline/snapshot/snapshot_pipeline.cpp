@@ -112,14 +112,7 @@ SnapshotResult SnapshotPipeline::process(const Snapshot& snapshot,
   Eigen::Isometry3d T_world_last, T_world_now;
   if (memory_ && memory_->predictedMotion(time_s, &T_world_last, &T_world_now)) {
     cv::Mat grey;
-    input.remembered_disparity = memory_->predict(T_world_now, &grey, &input.remembered_image);
-    input.remembered_known = grey == grey;  // not NaN: the image is remembered there
-    const auto present = std::find_if(input.images.begin(), input.images.end(),
-                                      [](const cv::Mat& m) { return !m.empty(); });
-    if (present == input.images.end() || present->type() != input.remembered_image.type()) {
-      input.remembered_image.release();  // remembered from views of another pixel type
-      input.remembered_known.release();
-    }
+    memory_->predictInput(T_world_now, input, &grey);
     if (segmenter_->usesBackgroundGrey()) context.background_grey = grey;
     context.background_disparity = input.remembered_disparity;
     const Eigen::Matrix3d R = (T_world_now.inverse() * T_world_last).rotation();
