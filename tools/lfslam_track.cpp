@@ -61,13 +61,6 @@ const std::map<std::string, ComputeBackend> kBackends = {{"cpu", ComputeBackend:
                                                          {"opencl", ComputeBackend::kOpenCl}};
 const std::map<std::string, bool> kOnOff = {{"on", true}, {"off", false}};
 
-template <class T>
-std::string nameOf(const std::map<std::string, T>& choices, T value) {
-  for (const auto& [name, v] : choices)
-    if (v == value) return name;
-  return "?";
-}
-
 struct Options {
   std::string dataset, out, cache, map_out, summary;
   Input input = Input::kLfslam;
@@ -76,9 +69,9 @@ struct Options {
   TrackerKind tracker = TrackerKind::kFeatures;
   bool memory = true;
   int limit = -1, seed = -1;
-  std::string inputName() const { return nameOf(kInputs, input); }
-  std::string segmentationName() const { return nameOf(kPeople, segmentation); }
-  std::string trackerName() const { return nameOf(kTrackers, tracker); }
+  std::string inputName() const { return choiceName(kInputs, input); }
+  std::string segmentationName() const { return choiceName(kPeople, segmentation); }
+  std::string trackerName() const { return choiceName(kTrackers, tracker); }
 };
 
 void addOptions(CLI::App& app, Options& o) {
@@ -207,8 +200,8 @@ class OfflineFrontEnd {
       const std::string kind = o.input != Input::kLfslam ? "raw-"
                                : !o.memory               ? "lfslam-nomemory-"
                                                          : "lfslam-";
-      cache_dir_ =
-          fs::path(o.cache) / (kind + o.segmentationName() + "-" + nameOf(kBackends, o.backend));
+      cache_dir_ = fs::path(o.cache) /
+                   (kind + o.segmentationName() + "-" + choiceName(kBackends, o.backend));
       fs::create_directories(cache_dir_);
     }
   }

@@ -52,4 +52,12 @@ CLI::Option* addChoice(CLI::App& app, const std::string& name, T& target,
       ->check(oneOf(keys));
 }
 
+/// The key of `choices` whose value is `value` (the inverse of addChoice's parsing), "?" if none.
+template <class T>
+std::string choiceName(const std::map<std::string, T>& choices, T value) {
+  for (const auto& [key, v] : choices)
+    if (v == value) return key;
+  return "?";
+}
+
 }  // namespace lfslam

@@ -37,6 +37,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <map>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
@@ -200,12 +201,18 @@ constexpr const char* kExitCodes =
     "  1  a --dump file that cannot be written\n"
     "  2  a bad command line, config or --dump folder\n";
 
+// Where the static depth memory's poses come from before each measured snapshot.
+enum class MemoryPoses { kTracker, kTruth, kOff };
+const std::map<std::string, MemoryPoses> kMemoryPoses = {
+    {"tracker", MemoryPoses::kTracker}, {"truth", MemoryPoses::kTruth}, {"off", MemoryPoses::kOff}};
+
 struct Args {
   std::vector<std::string> presets = {"A", "B", "C"}, backends = {"opencl", "cpu"};
   int snapshots = 10, dilation = FrontEndOptions().mask_dilation_px;
   double pose_noise_mm = 0, pose_noise_mrad = 0;
   double threshold = FrontEndOptions().mask_threshold;
-  std::string config, write_dir, dump_dir, segmentation = "truth", memory = "tracker";
+  std::string config, write_dir, dump_dir, segmentation = "truth";
+  MemoryPoses memory = MemoryPoses::kTracker;
   bool grey = false;
   uint64_t seed = 0;  // 0: the presets' own
 };
@@ -236,8 +243,9 @@ void addOptions(CLI::App& app, Args& a) {
          "--grey", [&a](const std::string& v) { a.grey = v == "on"; },
          "the views as Mono8 cameras give them")
       ->check(oneOf({"on", "off"}));
-  app.add_option("--memory", a.memory, "the static depth memory before each measured snapshot")
-      ->check(oneOf({"tracker", "truth", "off"}));
+  addChoice(app, "--memory", a.memory, kMemoryPoses,
+            "the static depth memory before each measured snapshot: at the tracker's poses "
+            "(default), at the true ones, or off");
   app.add_option_function<std::string>(
       "--memory-pose-noise",
       [&a](const std::string& v) {
@@ -323,8 +331,8 @@ SnapshotResult measure(const Args& args, const Scene& scene, const SnapshotPipel
     pipeline = std::make_unique<SnapshotPipeline>(scene.simulator.calibration(),
                                                   scene.simulator.referenceCamera(), po);
   cv::RNG rng(static_cast<uint64_t>(index) + 1);
-  const bool tracked = args.memory == "tracker";
-  if (args.memory != "off")
+  const bool tracked = args.memory == MemoryPoses::kTracker;
+  if (args.memory != MemoryPoses::kOff)
     for (int back = 20; back >= 1; back -= tracked ? 1 : 5) {
       if (index - back < 0) continue;
       const GroundTruthSnapshot earlier = scene.simulator.render(index - back);
@@ -580,9 +588,9 @@ void runBackend(const Args& args, const Scene& scene, const DepthOptions& depth,
   SnapshotPipelineOptions po;
   po.frontend = fo;
   po.segmentation = seg;
-  po.tracking = args.memory == "tracker";
+  po.tracking = args.memory == MemoryPoses::kTracker;
   po.tracker.keep_trajectory = false;
-  po.memory = args.memory != "off";
+  po.memory = args.memory != MemoryPoses::kOff;
   std::unique_ptr<SnapshotPipeline> pipeline;
   std::unique_ptr<LightFieldFrontEnd> plane;
   try {
@@ -675,7 +683,8 @@ int main(int argc, char** argv) {
   std::printf(
       "# bench_frontend: %d snapshots per preset (the most crowded ones), 5 x 720x540%s, masks: "
       "%s, memory: %s\n",
-      args.snapshots, args.grey ? " grey" : "", seg.kind.c_str(), args.memory.c_str());
+      args.snapshots, args.grey ? " grey" : "", seg.kind.c_str(),
+      choiceName(kMemoryPoses, args.memory).c_str());
   try {
     for (const std::string& preset : args.presets) {
       const Scene scene(args, preset);

@@ -60,6 +60,12 @@ TEST(CommandLine, TakesBothSpellingsOfAValue) {
   EXPECT_EQ(r.err, "");
 }
 
+TEST(CommandLine, ChoiceNameIsTheInverseOfTheParsing) {
+  const std::map<std::string, Colour> colours = {{"red", Colour::kRed}, {"green", Colour::kGreen}};
+  for (const auto& [name, colour] : colours) EXPECT_EQ(choiceName(colours, colour), name);
+  EXPECT_EQ(choiceName(std::map<std::string, Colour>{{"red", Colour::kRed}}, Colour::kGreen), "?");
+}
+
 TEST(CommandLine, VersionAndHelpExitZeroOnStdout) {
   Program version;
   const Parsed v = version.parse({"--version"});
