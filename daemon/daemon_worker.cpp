@@ -12,7 +12,6 @@
 #include "pipeline/core/clock.h"
 
 namespace lfslam {
-
 void Daemon::process() {
   while (true) {
     std::optional<Snapshot> s = ring_->pop(std::chrono::milliseconds(100));
@@ -62,7 +61,7 @@ void Daemon::processOne(const Snapshot& s) {
   } else {
     if (options_.lcm.publish_reference) publisher_->publishImage("REFERENCE", out.reference, s);
     publisher_->publishImage("REFOCUSED", out.refocused, s);
-    if (options_.lcm.publish_depth) publisher_->publishDepth("DEPTH", out.depth, s);
+    if (options_.lcm.publish_depth) publisher_->publishDepth("DEPTH", seenDepth(out), s);
   }
   const auto t4 = Clock::now();
   if (result.tracked) track(result.tracking, s);

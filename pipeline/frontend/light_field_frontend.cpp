@@ -122,6 +122,13 @@ int takeRememberedDisparities(const cv::Mat& remembered, cv::Mat& rays, const cv
 
 }  // namespace
 
+cv::Mat seenDepth(const FrontEndOutput& out) {
+  if (out.unseen.empty() || cv::countNonZero(out.unseen) == 0) return out.depth;
+  cv::Mat depth = out.depth.clone();
+  depth.setTo(0, out.unseen);
+  return depth;
+}
+
 const char* conditionName(int index) {
   return index >= 0 && index < kFrontEndConditionCount ? kConditionNames[index] : "?";
 }

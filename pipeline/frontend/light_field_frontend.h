@@ -117,6 +117,12 @@ struct FrontEndOutput {
   FrontEndTimings timings;               ///< Per stage, ms.
 };
 
+/// `out.depth` with 0 (unknown) where no view sees the background (`out.unseen`): what lfslamd
+/// publishes. The see-through image fills those pixels with a guess; the depth there is the
+/// prior's or a neighbour's, and a consumer must not take it as measured (the tracker leaves
+/// them out too).
+cv::Mat seenDepth(const FrontEndOutput& out);
+
 class LightFieldFrontEnd {
  public:
   /// Validates the options and, for kOpenCl, creates the device context and builds the kernels

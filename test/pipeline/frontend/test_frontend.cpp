@@ -234,6 +234,13 @@ TEST(FrontEnd, UnseenPixelsAreFilledFromTheMemoryOrTheirSurroundings) {
               psnr_painted, psnr_black);
   EXPECT_GT(psnr_painted, psnr_black + 6);
 
+  // What lfslamd publishes as depth: unknown (0) where no view sees, the rest as measured.
+  const cv::Mat seen_depth = seenDepth(painted);
+  EXPECT_EQ(cv::countNonZero((seen_depth != 0) & painted.unseen), 0);
+  const cv::Mat seen = painted.unseen == 0;
+  EXPECT_EQ(cv::norm(seen_depth, painted.depth, cv::NORM_INF, seen), 0);
+  EXPECT_GT(cv::countNonZero((painted.depth != 0) & painted.unseen), 0) << "the guess had one";
+
   in.remembered_known.release();
   EXPECT_THROW(frontend.process(in), std::invalid_argument);
   in.remembered_known = cv::Mat(scene.background.size(), CV_8UC1, cv::Scalar(255));
