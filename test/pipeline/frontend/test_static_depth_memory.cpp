@@ -183,6 +183,21 @@ TEST(StaticDepthMemory, UpdatesPredictAtTheConstantVelocityPose) {
   EXPECT_EQ(memory.keyframeCount(), 0u) << "lost for 1 s: forgotten";
 }
 
+// The plane at 3 m with a person on the reference's left half: the reference (`reference`
+// everywhere) sees them, the other views the background behind them (`refocused`).
+FrontEndOutput personOnTheLeft(const ArrayGeometry& g, const cv::Scalar& reference,
+                               const cv::Scalar& refocused) {
+  FrontEndOutput out = planeOutput(g, 3.0);
+  const cv::Size size = out.disparity.size();
+  out.reference = cv::Mat(size, CV_8UC3, reference);
+  out.refocused = cv::Mat(size, CV_8UC3, refocused);
+  cv::Mat static_ref(size, CV_8UC1, cv::Scalar(255));
+  static_ref(cv::Rect(0, 0, size.width / 2, size.height)).setTo(0);
+  out.static_masks[static_cast<size_t>(g.referenceView())] = static_ref;
+  out.rays.setTo(2);
+  return out;
+}
+
 // The memory keeps each point's grey (the reference's where it is static there, the
 // see-through image's behind a person) and predicts it with the disparity; excluded pixels are
 // not remembered.
@@ -190,15 +205,8 @@ TEST(StaticDepthMemory, RemembersTheBackgroundsGreyAndLeavesOutTheExcluded) {
   const Calibration calib = pinholeArray();
   const ArrayGeometry g(calib, 2);
   StaticDepthMemory memory(g, {});
-  FrontEndOutput out = planeOutput(g, 3.0);
+  const FrontEndOutput out = personOnTheLeft(g, cv::Scalar::all(100), cv::Scalar::all(200));
   const cv::Size size = out.disparity.size();
-  out.reference = cv::Mat(size, CV_8UC3, cv::Scalar(100, 100, 100));
-  out.refocused = cv::Mat(size, CV_8UC3, cv::Scalar(200, 200, 200));
-  // A person on the left half: the reference sees them, the other views the background.
-  cv::Mat static_ref(size, CV_8UC1, cv::Scalar(255));
-  static_ref(cv::Rect(0, 0, size.width / 2, size.height)).setTo(0);
-  out.static_masks[static_cast<size_t>(g.referenceView())] = static_ref;
-  out.rays.setTo(2);
   cv::Mat exclude = cv::Mat::zeros(size, CV_8UC1);
   exclude(cv::Rect(size.width - 40, 0, 40, 40)).setTo(255);  // found in front after all
   ASSERT_TRUE(memory.remember(out, Eigen::Isometry3d::Identity(), 0.0, exclude));
@@ -217,14 +225,8 @@ TEST(StaticDepthMemory, RemembersTheBackgroundsColour) {
   const Calibration calib = pinholeArray();
   const ArrayGeometry g(calib, 2);
   StaticDepthMemory memory(g, {});
-  FrontEndOutput out = planeOutput(g, 3.0);
+  const FrontEndOutput out = personOnTheLeft(g, {10, 20, 30}, {200, 150, 100});
   const cv::Size size = out.disparity.size();
-  out.reference = cv::Mat(size, CV_8UC3, cv::Scalar(10, 20, 30));
-  out.refocused = cv::Mat(size, CV_8UC3, cv::Scalar(200, 150, 100));
-  cv::Mat static_ref(size, CV_8UC1, cv::Scalar(255));
-  static_ref(cv::Rect(0, 0, size.width / 2, size.height)).setTo(0);
-  out.static_masks[static_cast<size_t>(g.referenceView())] = static_ref;
-  out.rays.setTo(2);
   ASSERT_TRUE(memory.remember(out, Eigen::Isometry3d::Identity(), 0.0));
   cv::Mat grey, image;
   memory.predict(moved(0.05, 0, 0), &grey, &image);
