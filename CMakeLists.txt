@@ -15,7 +15,10 @@ set(LFSLAM_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,unde
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(LFSLAM_SANITIZE)
-  add_compile_options(-fsanitize=${LFSLAM_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  # -g1: line tables and function names, what the sanitizers' stack traces and suppressions
+  # need; full debug info made the sanitizer builds, CI's longest steps, a quarter slower.
+  add_compile_options(-fsanitize=${LFSLAM_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all
+    -g1)
   add_link_options(-fsanitize=${LFSLAM_SANITIZE})
 endif()
 
